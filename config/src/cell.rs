@@ -1,0 +1,174 @@
+//! The cell description: one TOML file, one [`CellConfig`].
+//!
+//! Every section and every key has a default (the embedded default cell), so a user file
+//! only states what differs. Unknown keys are errors, not silently ignored: a typo in a
+//! safety-relevant value must never fall back to a default unnoticed.
+//!
+//! Units: metres, radians and seconds unless a key's suffix says otherwise
+//! (`_m`, `_rad`, `_rad_s`, `_rad_s2`, `_s`, `_hz`, `_deg`).
+
+use serde::{Deserialize, Serialize};
+
+/// A whole robot cell: the arm, its gripper, the table and pin, and the software around them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CellConfig {
+    pub robot: RobotConfig,
+    pub gripper: GripperConfig,
+    pub table: TableConfig,
+    pub pin: PinConfig,
+    pub workspace: WorkspaceConfig,
+    pub planner: PlannerConfig,
+    pub executor: ExecutorConfig,
+    pub logging: LoggingConfig,
+    /// The arms of the cell; each is served by one executor process addressed by its name.
+    #[serde(rename = "arm")]
+    pub arms: Vec<ArmConfig>,
+}
+
+/// The manipulator model and the limits the URDF does not carry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// `"builtin"` for the embedded IRB140 model, or a URDF path relative to the cell file.
+    pub urdf: String,
+    /// Per-joint acceleration limits (rad/s²). ABB publishes none for the IRB140; the default
+    /// is twice each joint's speed limit per second.
+    pub acceleration_limits_rad_s2: [f64; 6],
+}
+
+/// The Robotiq 2F-85 box model (gripper frame: z = approach, y = jaw opening, origin at the
+/// flange).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GripperConfig {
+    /// Largest jaw opening (m).
+    pub stroke_m: f64,
+    /// Distance from the flange to the grasp centre along the approach axis (m).
+    pub tcp_offset_m: f64,
+    /// Palm box size along x, y, z (m); it spans z = 0 … size z from the flange.
+    pub palm_size_m: [f64; 3],
+    /// Finger box width along x (m).
+    pub finger_width_m: f64,
+    /// Finger box thickness along y (m).
+    pub finger_thickness_m: f64,
+    /// Finger boxes span this z range from the flange (m).
+    pub finger_z_range_m: [f64; 2],
+    /// Pad box size along x, y, z (m).
+    pub pad_size_m: [f64; 3],
+    /// Pad centre height from the flange (m).
+    pub pad_center_z_m: f64,
+    /// Pad centre lies at |y| = opening/2 + this (m).
+    pub pad_offset_m: f64,
+    /// Jaw closing/opening speed (m/s).
+    pub jaw_speed_m_s: f64,
+}
+
+/// The flat table. The world frame is the robot base frame; the table top is at `surface_z_m`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TableConfig {
+    /// Height of the table top in the robot base frame (m).
+    pub surface_z_m: f64,
+    /// Table top extent along x (m): [min, max].
+    pub x_range_m: [f64; 2],
+    /// Table top extent along y (m): [min, max].
+    pub y_range_m: [f64; 2],
+    /// Slab thickness, for drawing and collision (m).
+    pub thickness_m: f64,
+}
+
+/// The vertical support pin on the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PinConfig {
+    /// Pin height above the table top (m).
+    pub length_m: f64,
+    /// Pin radius (m).
+    pub radius_m: f64,
+    /// Where the pin stands on the table, x and y in the robot base frame (m).
+    pub position_m: [f64; 2],
+}
+
+/// The workspace grid of the experiments (paper §IV-A).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorkspaceConfig {
+    /// Extent along x (m): [min, max].
+    pub x_range_m: [f64; 2],
+    /// Extent along y (m): [min, max].
+    pub y_range_m: [f64; 2],
+    /// Grid square size (m).
+    pub cell_size_m: f64,
+    /// Trials per grid corner.
+    pub trials_per_point: u32,
+}
+
+/// Regrasp planner parameters (DESIGN §6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Grid step of the pin-contact surface samples (m).
+    pub sample_step_m: f64,
+    /// Samples closer than this to a face border are dropped (m).
+    pub edge_margin_m: f64,
+    /// Planar stability: d/h must be at least this (dimensionless).
+    pub stability_margin: f64,
+    /// Friction coefficient at the pin and at the jaw pads.
+    pub friction_mu: f64,
+    /// Rotations sampled about each grasp's jaw axis.
+    pub grasp_density: u32,
+    /// Yaw angles tried at the intermediate spot.
+    pub yaw_samples: u32,
+    /// Intermediate spot relative to the object's position, x and y (m).
+    pub intermediate_offset_m: [f64; 2],
+    /// Straight-line approach/retreat along the gripper's approach axis (m).
+    pub approach_distance_m: f64,
+    /// Vertical lift after a pick and before a place (m).
+    pub lift_distance_m: f64,
+    /// Largest TCP displacement between two collision checks along a motion (m).
+    pub collision_step_m: f64,
+    /// Scale of built-in objects (1.0 = 100 %).
+    pub object_scale: f64,
+}
+
+/// Motion executor parameters (DESIGN §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExecutorConfig {
+    /// Control loop rate (Hz).
+    pub rate_hz: f64,
+    /// Abort and hold when measured and commanded joints differ by more than this (rad).
+    pub path_tolerance_rad: f64,
+    /// A segment's first waypoint must be within this of the current command (rad).
+    pub continuity_tolerance_rad: f64,
+    /// Deceleration used for a controlled stop, as a fraction of the acceleration limits.
+    pub stop_deceleration_fraction: f64,
+    /// Try SCHED_FIFO at this priority (1–99); 0 disables the attempt.
+    pub realtime_priority: u32,
+    /// CPU to pin the control thread to; -1 leaves it unpinned.
+    pub cpu: i32,
+}
+
+/// Where rerun data goes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LoggingConfig {
+    /// `"file"`, `"spawn"`, `"connect"` or `"none"`.
+    pub sink: String,
+    /// `.rrd` path for the file sink, relative to the working directory.
+    pub path: String,
+    /// Viewer address for the connect sink.
+    pub url: String,
+}
+
+/// One arm of the cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    /// Executor address: services are `cell/<name>/…`. Letters, digits, `-` and `_`.
+    pub name: String,
+    /// Robot base position in the world (m).
+    #[serde(default)]
+    pub base_position_m: [f64; 3],
+}

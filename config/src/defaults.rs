@@ -1,0 +1,129 @@
+//! Default values of every key. `config/cell.toml` states the same values with comments;
+//! a test keeps the two equal.
+
+use crate::cell::*;
+
+/// IRB140 joint speed limits (deg/s), DESIGN §4; the URDF carries them too.
+const SPEED_LIMITS_DEG_S: [f64; 6] = [200.0, 200.0, 260.0, 360.0, 360.0, 450.0];
+
+impl Default for CellConfig {
+    fn default() -> Self {
+        Self {
+            robot: RobotConfig::default(),
+            gripper: GripperConfig::default(),
+            table: TableConfig::default(),
+            pin: PinConfig::default(),
+            workspace: WorkspaceConfig::default(),
+            planner: PlannerConfig::default(),
+            executor: ExecutorConfig::default(),
+            logging: LoggingConfig::default(),
+            arms: vec![ArmConfig {
+                name: "arm1".into(),
+                base_position_m: [0.0; 3],
+            }],
+        }
+    }
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        // No published acceleration limits: twice the speed limit per second, rounded to 4
+        // decimals so the TOML file can state the same numbers.
+        let acceleration_limits_rad_s2 =
+            SPEED_LIMITS_DEG_S.map(|v| (2.0 * v.to_radians() * 1e4).round() / 1e4);
+        Self {
+            urdf: "builtin".into(),
+            acceleration_limits_rad_s2,
+        }
+    }
+}
+
+impl Default for GripperConfig {
+    fn default() -> Self {
+        Self {
+            stroke_m: 0.085,
+            tcp_offset_m: 0.130,
+            palm_size_m: [0.075, 0.085, 0.094],
+            finger_width_m: 0.027,
+            finger_thickness_m: 0.012,
+            finger_z_range_m: [0.055, 0.112],
+            pad_size_m: [0.022, 0.00635, 0.0375],
+            pad_center_z_m: 0.130,
+            pad_offset_m: 0.0032,
+            jaw_speed_m_s: 0.1,
+        }
+    }
+}
+
+impl Default for TableConfig {
+    fn default() -> Self {
+        Self {
+            surface_z_m: 0.0,
+            x_range_m: [0.15, 0.95],
+            y_range_m: [-0.6, 0.6],
+            thickness_m: 0.04,
+        }
+    }
+}
+
+impl Default for PinConfig {
+    fn default() -> Self {
+        Self {
+            length_m: 0.03,
+            radius_m: 0.003,
+            position_m: [0.5, 0.25],
+        }
+    }
+}
+
+impl Default for WorkspaceConfig {
+    fn default() -> Self {
+        Self {
+            x_range_m: [0.2, 0.8],
+            y_range_m: [-0.4, 0.4],
+            cell_size_m: 0.04,
+            trials_per_point: 10,
+        }
+    }
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            sample_step_m: 0.005,
+            edge_margin_m: 0.005,
+            stability_margin: 0.1,
+            friction_mu: 0.5,
+            grasp_density: 8,
+            yaw_samples: 8,
+            intermediate_offset_m: [0.0, 0.2],
+            approach_distance_m: 0.05,
+            lift_distance_m: 0.05,
+            collision_step_m: 0.002,
+            object_scale: 1.0,
+        }
+    }
+}
+
+impl Default for ExecutorConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 250.0,
+            path_tolerance_rad: 0.05,
+            continuity_tolerance_rad: 0.01,
+            stop_deceleration_fraction: 1.0,
+            realtime_priority: 80,
+            cpu: -1,
+        }
+    }
+}
+
+impl Default for LoggingConfig {
+    fn default() -> Self {
+        Self {
+            sink: "file".into(),
+            path: "out/cell.rrd".into(),
+            url: "rerun+http://127.0.0.1:9876/proxy".into(),
+        }
+    }
+}

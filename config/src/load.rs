@@ -1,0 +1,102 @@
+//! Reading cell files: the embedded default, a file on disk, or a string.
+
+use std::path::{Path, PathBuf};
+
+use crate::cell::CellConfig;
+use crate::error::{ConfigError, SpanIndex, line_column};
+use crate::robot::{RobotModel, RobotModelError};
+use crate::validate::validate;
+
+/// The embedded default cell (`config/cell.toml`), with its comments.
+pub const DEFAULT_CELL_TOML: &str = include_str!("../cell.toml");
+
+/// Where a configuration came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CellSource {
+    Embedded,
+    File(PathBuf),
+}
+
+/// A validated cell configuration and its origin (for resolving relative paths).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cell {
+    pub config: CellConfig,
+    pub source: CellSource,
+}
+
+impl Cell {
+    /// The embedded default cell.
+    pub fn embedded() -> Result<Self, ConfigError> {
+        let config = parse_str(DEFAULT_CELL_TOML, "<embedded cell.toml>")?;
+        Ok(Self {
+            config,
+            source: CellSource::Embedded,
+        })
+    }
+
+    /// `path` when given, else the embedded default.
+    pub fn load(path: Option<&Path>) -> Result<Self, ConfigError> {
+        match path {
+            Some(path) => Self::from_file(path),
+            None => Self::embedded(),
+        }
+    }
+
+    /// Reads and validates a cell file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Io {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        let config = parse_str(&text, &path.display().to_string())?;
+        Ok(Self {
+            config,
+            source: CellSource::File(path.to_path_buf()),
+        })
+    }
+
+    /// The robot model named by `robot.urdf`, relative paths taken from the cell file's folder.
+    pub fn robot_model(&self) -> Result<RobotModel, RobotModelError> {
+        let urdf = &self.config.robot.urdf;
+        if urdf == "builtin" {
+            return RobotModel::builtin();
+        }
+        let base = match &self.source {
+            CellSource::File(file) => file.parent().map(Path::to_path_buf).unwrap_or_default(),
+            CellSource::Embedded => PathBuf::new(),
+        };
+        let path = base.join(urdf);
+        let text = std::fs::read_to_string(&path).map_err(|e| RobotModelError::Structure {
+            source_name: path.display().to_string(),
+            message: format!("cannot read it: {e}\n  fix: set robot.urdf to \"builtin\" or to an existing file (relative to the cell file)"),
+        })?;
+        RobotModel::from_urdf_str(&text, &path.display().to_string())
+    }
+}
+
+/// Parses and validates cell TOML; `file` names the source in errors.
+pub fn parse_str(text: &str, file: &str) -> Result<CellConfig, ConfigError> {
+    let spans = SpanIndex::new(text);
+    let config: CellConfig = toml::from_str(text).map_err(|e| {
+        let offset = e.span().map_or(0, |s| s.start);
+        let (line, column) = line_column(text, offset);
+        ConfigError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            key: e.span().and_then(|s| spans.key_at(s.start)),
+            message: e.message().trim().to_string(),
+        }
+    })?;
+    let mut problems = validate(&config);
+    if problems.is_empty() {
+        return Ok(config);
+    }
+    for p in &mut problems {
+        p.line = spans.line_of(&p.key);
+    }
+    Err(ConfigError::Invalid {
+        file: file.to_string(),
+        problems,
+    })
+}

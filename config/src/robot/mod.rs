@@ -1,0 +1,20 @@
+//! The robot both processes share: the manipulator from its URDF and the gripper box model.
+//!
+//! - [`RobotModel::from_urdf_str`] / [`RobotModel::builtin`]: links, joints, limits and
+//!   collision primitives from a URDF (the single source of those facts).
+//! - [`RobotModel::forward`]: every link frame for joint values (drawing, collision);
+//!   [`RobotModel::flange`]: just the flange frame (kinematics, planning).
+//! - [`GripperModel`]: the Robotiq 2F-85 as boxes in the flange frame, with its TCP.
+//!
+//! Inverse kinematics is the planner's (`cell-planner::kinematics`); forward kinematics
+//! lives here because the executor draws the arm with it too.
+
+mod forward;
+mod gripper;
+mod model;
+
+pub use forward::LinkPoses;
+pub use gripper::{GripperBox, GripperModel};
+pub use model::{
+    JOINT_COUNT, JointModel, LinkModel, Primitive, RobotModel, RobotModelError, Shape,
+};

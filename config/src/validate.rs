@@ -1,0 +1,327 @@
+//! Range and consistency checks on a parsed [`CellConfig`]. Every check names its key and
+//! what is allowed; all problems are collected, not just the first.
+
+use crate::cell::CellConfig;
+use crate::error::Problem;
+
+/// Longest arm name; it must fit the fixed-size name fields of the IPC messages.
+pub const MAX_ARM_NAME_LEN: usize = 32;
+
+/// Collects problems by key path; lines are filled in later from the file's spans.
+#[derive(Default)]
+struct Checker {
+    problems: Vec<Problem>,
+}
+
+impl Checker {
+    fn fail(
+        &mut self,
+        key: impl Into<String>,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+    ) {
+        self.problems.push(Problem {
+            key: key.into(),
+            line: None,
+            value: value.into(),
+            allowed: allowed.into(),
+        });
+    }
+
+    /// `lo < value <= hi` when `open_low`, else `lo <= value <= hi`.
+    fn range(&mut self, key: &str, value: f64, lo: f64, hi: f64, open_low: bool, unit: &str) {
+        let low_ok = if open_low { value > lo } else { value >= lo };
+        if !(value.is_finite() && low_ok && value <= hi) {
+            let bracket = if open_low { "(" } else { "[" };
+            self.fail(
+                key,
+                format!("{value}"),
+                format!("must be a number in {bracket}{lo}, {hi}] {unit}"),
+            );
+        }
+    }
+
+    fn positive(&mut self, key: &str, value: f64, hi: f64, unit: &str) {
+        self.range(key, value, 0.0, hi, true, unit);
+    }
+
+    fn ordered(&mut self, key: &str, pair: [f64; 2], limit: f64) {
+        let ok = pair.iter().all(|v| v.is_finite() && v.abs() <= limit) && pair[0] < pair[1];
+        if !ok {
+            self.fail(
+                key,
+                format!("[{}, {}]", pair[0], pair[1]),
+                format!("must be [min, max] with min < max, both within ±{limit} m"),
+            );
+        }
+    }
+
+    fn count(&mut self, key: &str, value: u32, lo: u32, hi: u32) {
+        if !(lo..=hi).contains(&value) {
+            self.fail(
+                key,
+                value.to_string(),
+                format!("must be a whole number from {lo} to {hi}"),
+            );
+        }
+    }
+}
+
+/// All problems of `config`; empty when it is usable.
+pub fn validate(config: &CellConfig) -> Vec<Problem> {
+    let mut c = Checker::default();
+    check_robot_and_gripper(&mut c, config);
+    check_table_pin_workspace(&mut c, config);
+    check_planner(&mut c, config);
+    check_executor_and_logging(&mut c, config);
+    check_arms(&mut c, config);
+    c.problems
+}
+
+fn check_robot_and_gripper(c: &mut Checker, config: &CellConfig) {
+    if config.robot.urdf.trim().is_empty() {
+        c.fail(
+            "robot.urdf",
+            "\"\"",
+            "must be \"builtin\" or a path to a URDF file",
+        );
+    }
+    for (i, a) in config.robot.acceleration_limits_rad_s2.iter().enumerate() {
+        c.positive(
+            &format!("robot.acceleration_limits_rad_s2[{i}]"),
+            *a,
+            200.0,
+            "rad/s²",
+        );
+    }
+    let g = &config.gripper;
+    c.positive("gripper.stroke_m", g.stroke_m, 0.3, "m");
+    c.positive("gripper.tcp_offset_m", g.tcp_offset_m, 0.5, "m");
+    for (i, v) in g.palm_size_m.iter().enumerate() {
+        c.positive(&format!("gripper.palm_size_m[{i}]"), *v, 0.5, "m");
+    }
+    c.positive("gripper.finger_width_m", g.finger_width_m, 0.2, "m");
+    c.positive("gripper.finger_thickness_m", g.finger_thickness_m, 0.1, "m");
+    let [z0, z1] = g.finger_z_range_m;
+    if !(z0.is_finite() && z1.is_finite() && 0.0 <= z0 && z0 < z1 && z1 <= 0.5) {
+        c.fail(
+            "gripper.finger_z_range_m",
+            format!("[{z0}, {z1}]"),
+            "must be [start, end] with 0 <= start < end <= 0.5 m",
+        );
+    }
+    for (i, v) in g.pad_size_m.iter().enumerate() {
+        c.positive(&format!("gripper.pad_size_m[{i}]"), *v, 0.2, "m");
+    }
+    c.positive("gripper.pad_center_z_m", g.pad_center_z_m, 0.5, "m");
+    c.range(
+        "gripper.pad_offset_m",
+        g.pad_offset_m,
+        0.0,
+        0.05,
+        false,
+        "m",
+    );
+    c.positive("gripper.jaw_speed_m_s", g.jaw_speed_m_s, 1.0, "m/s");
+}
+
+fn check_table_pin_workspace(c: &mut Checker, config: &CellConfig) {
+    let t = &config.table;
+    c.range("table.surface_z_m", t.surface_z_m, -2.0, 2.0, false, "m");
+    c.ordered("table.x_range_m", t.x_range_m, 5.0);
+    c.ordered("table.y_range_m", t.y_range_m, 5.0);
+    c.positive("table.thickness_m", t.thickness_m, 1.0, "m");
+
+    let p = &config.pin;
+    c.positive("pin.length_m", p.length_m, 0.5, "m");
+    c.positive("pin.radius_m", p.radius_m, 0.05, "m");
+    let [px, py] = p.position_m;
+    let on_table = (t.x_range_m[0]..=t.x_range_m[1]).contains(&px)
+        && (t.y_range_m[0]..=t.y_range_m[1]).contains(&py);
+    if !on_table {
+        c.fail(
+            "pin.position_m",
+            format!("[{px}, {py}]"),
+            format!(
+                "must stand on the table: x in [{}, {}] m, y in [{}, {}] m",
+                t.x_range_m[0], t.x_range_m[1], t.y_range_m[0], t.y_range_m[1]
+            ),
+        );
+    }
+
+    let w = &config.workspace;
+    c.ordered("workspace.x_range_m", w.x_range_m, 5.0);
+    c.ordered("workspace.y_range_m", w.y_range_m, 5.0);
+    let shortest = (w.x_range_m[1] - w.x_range_m[0]).min(w.y_range_m[1] - w.y_range_m[0]);
+    c.positive(
+        "workspace.cell_size_m",
+        w.cell_size_m,
+        shortest.max(0.0),
+        "m (at most the workspace's shorter side)",
+    );
+    c.count("workspace.trials_per_point", w.trials_per_point, 1, 1000);
+}
+
+fn check_planner(c: &mut Checker, config: &CellConfig) {
+    let p = &config.planner;
+    c.range(
+        "planner.sample_step_m",
+        p.sample_step_m,
+        0.0005,
+        0.05,
+        false,
+        "m",
+    );
+    c.range(
+        "planner.edge_margin_m",
+        p.edge_margin_m,
+        0.0,
+        0.05,
+        false,
+        "m",
+    );
+    c.range(
+        "planner.stability_margin",
+        p.stability_margin,
+        0.0,
+        1.0,
+        false,
+        "(d/h)",
+    );
+    c.positive("planner.friction_mu", p.friction_mu, 2.0, "");
+    c.count("planner.grasp_density", p.grasp_density, 1, 64);
+    c.count("planner.yaw_samples", p.yaw_samples, 1, 360);
+    for (i, v) in p.intermediate_offset_m.iter().enumerate() {
+        c.range(
+            &format!("planner.intermediate_offset_m[{i}]"),
+            *v,
+            -2.0,
+            2.0,
+            false,
+            "m",
+        );
+    }
+    c.positive(
+        "planner.approach_distance_m",
+        p.approach_distance_m,
+        0.3,
+        "m",
+    );
+    c.range(
+        "planner.lift_distance_m",
+        p.lift_distance_m,
+        0.0,
+        0.5,
+        false,
+        "m",
+    );
+    // A motion is checked at discrete steps: a step wider than the pin could jump over it.
+    let pin_diameter = 2.0 * config.pin.radius_m;
+    let step_limit = if pin_diameter.is_finite() && pin_diameter > 0.0 {
+        pin_diameter.min(0.01)
+    } else {
+        0.01
+    };
+    c.positive(
+        "planner.collision_step_m",
+        p.collision_step_m,
+        step_limit,
+        "m (at most the pin's diameter, so no check steps over the pin)",
+    );
+    c.range(
+        "planner.object_scale",
+        p.object_scale,
+        0.1,
+        10.0,
+        false,
+        "(1.0 = 100 %)",
+    );
+}
+
+fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
+    let e = &config.executor;
+    c.range("executor.rate_hz", e.rate_hz, 10.0, 2000.0, false, "Hz");
+    c.positive(
+        "executor.path_tolerance_rad",
+        e.path_tolerance_rad,
+        1.0,
+        "rad",
+    );
+    c.positive(
+        "executor.continuity_tolerance_rad",
+        e.continuity_tolerance_rad,
+        0.5,
+        "rad",
+    );
+    c.positive(
+        "executor.stop_deceleration_fraction",
+        e.stop_deceleration_fraction,
+        1.0,
+        "(fraction of the acceleration limits)",
+    );
+    c.count("executor.realtime_priority", e.realtime_priority, 0, 99);
+    if e.cpu < -1 {
+        c.fail(
+            "executor.cpu",
+            e.cpu.to_string(),
+            "must be -1 (unpinned) or a CPU index >= 0",
+        );
+    }
+
+    let l = &config.logging;
+    const SINKS: [&str; 4] = ["file", "spawn", "connect", "none"];
+    if !SINKS.contains(&l.sink.as_str()) {
+        c.fail(
+            "logging.sink",
+            format!("\"{}\"", l.sink),
+            "must be one of \"file\", \"spawn\", \"connect\", \"none\"",
+        );
+    }
+    if l.sink == "file" && l.path.trim().is_empty() {
+        c.fail(
+            "logging.path",
+            "\"\"",
+            "must name an .rrd file when logging.sink = \"file\"",
+        );
+    }
+    if l.sink == "connect" && l.url.trim().is_empty() {
+        c.fail("logging.url", "\"\"", "must be a viewer address such as rerun+http://127.0.0.1:9876/proxy when logging.sink = \"connect\"");
+    }
+}
+
+fn check_arms(c: &mut Checker, config: &CellConfig) {
+    if config.arms.is_empty() {
+        c.fail("arm", "[]", "must list at least one [[arm]] with a name");
+    }
+    for (i, arm) in config.arms.iter().enumerate() {
+        let key = format!("arm[{i}].name");
+        let valid_chars = arm
+            .name
+            .chars()
+            .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
+        if arm.name.is_empty() || arm.name.len() > MAX_ARM_NAME_LEN || !valid_chars {
+            c.fail(
+                &key,
+                format!("\"{}\"", arm.name),
+                format!("must be 1 to {MAX_ARM_NAME_LEN} letters, digits, '-' or '_'"),
+            );
+        }
+        if config.arms[..i].iter().any(|other| other.name == arm.name) {
+            c.fail(
+                &key,
+                format!("\"{}\"", arm.name),
+                "must be unique among the arms",
+            );
+        }
+        for (j, v) in arm.base_position_m.iter().enumerate() {
+            c.range(
+                &format!("arm[{i}].base_position_m[{j}]"),
+                *v,
+                -10.0,
+                10.0,
+                false,
+                "m",
+            );
+        }
+    }
+}

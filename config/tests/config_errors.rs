@@ -1,0 +1,247 @@
+//! Malformed cell files: each must fail with a message naming the line, key, value and fix.
+
+use cell_config::{Cell, CellConfig, ConfigError, DEFAULT_CELL_TOML, parse_str};
+
+fn error_of(text: &str) -> ConfigError {
+    match parse_str(text, "bad.toml") {
+        Ok(config) => panic!("accepted a malformed file:\n{text}\nas {config:?}"),
+        Err(e) => e,
+    }
+}
+
+/// Asserts the rendered message contains every fragment.
+fn assert_message(text: &str, fragments: &[&str]) {
+    let message = error_of(text).to_string();
+    for fragment in fragments {
+        assert!(
+            message.contains(fragment),
+            "message for\n{text}\nlacks `{fragment}`:\n{message}"
+        );
+    }
+}
+
+#[test]
+fn shipped_file_equals_the_built_in_defaults() {
+    let parsed = parse_str(DEFAULT_CELL_TOML, "cell.toml").unwrap();
+    assert_eq!(parsed, CellConfig::default());
+    let on_disk = Cell::from_file(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cell.toml"
+    )));
+    assert_eq!(on_disk.unwrap().config, CellConfig::default());
+}
+
+#[test]
+fn a_partial_file_keeps_the_other_defaults() {
+    let config = parse_str("[pin]\nlength_m = 0.05\n", "partial.toml").unwrap();
+    assert_eq!(config.pin.length_m, 0.05);
+    assert_eq!(config.gripper, CellConfig::default().gripper);
+}
+
+#[test]
+fn whole_numbers_are_accepted_for_float_keys() {
+    let config = parse_str("[executor]\nrate_hz = 1000\n", "int.toml").unwrap();
+    assert_eq!(config.executor.rate_hz, 1000.0);
+}
+
+#[test]
+fn unknown_key_names_its_line_and_key() {
+    assert_message(
+        "[gripper]\nstroke_m = 0.085\nstroke_mm = 85\n",
+        &[
+            "bad.toml:3:",
+            "`gripper.stroke_mm`",
+            "unknown field `stroke_mm`",
+            "stroke_m",
+        ],
+    );
+}
+
+#[test]
+fn unknown_section_is_rejected() {
+    assert_message(
+        "\n[grippr]\nstroke_m = 0.085\n",
+        &["bad.toml:2:", "unknown field `grippr`", "gripper"],
+    );
+}
+
+#[test]
+fn wrong_type_names_the_value_and_expected_type() {
+    assert_message(
+        "[pin]\nlength_m = \"thirty\"\n",
+        &[
+            "bad.toml:2:",
+            "`pin.length_m`",
+            "invalid type: string \"thirty\"",
+            "expected f64",
+        ],
+    );
+}
+
+#[test]
+fn wrong_array_length_is_rejected() {
+    assert_message(
+        "[robot]\nacceleration_limits_rad_s2 = [1.0, 2.0, 3.0]\n",
+        &[
+            "bad.toml:2:",
+            "`robot.acceleration_limits_rad_s2`",
+            "length 3",
+            "6",
+        ],
+    );
+}
+
+#[test]
+fn toml_syntax_error_names_the_line() {
+    let e = error_of("[table\nsurface_z_m = 0.0\n");
+    assert!(matches!(e, ConfigError::Parse { line: 1, .. }), "{e}");
+}
+
+#[test]
+fn negative_pin_length_gives_the_allowed_range() {
+    assert_message(
+        "[pin]\nradius_m = 0.003\nlength_m = -0.03\n",
+        &[
+            "bad.toml:3",
+            "`pin.length_m` = -0.03",
+            "must be a number in (0, 0.5] m",
+        ],
+    );
+}
+
+#[test]
+fn reversed_workspace_range_is_rejected() {
+    assert_message(
+        "[workspace]\nx_range_m = [0.8, 0.2]\n",
+        &[
+            "bad.toml:2",
+            "`workspace.x_range_m` = [0.8, 0.2]",
+            "min < max",
+        ],
+    );
+}
+
+#[test]
+fn unknown_logging_sink_lists_the_choices() {
+    assert_message(
+        "[logging]\nsink = \"printer\"\n",
+        &[
+            "bad.toml:2",
+            "`logging.sink` = \"printer\"",
+            "\"file\", \"spawn\", \"connect\", \"none\"",
+        ],
+    );
+}
+
+#[test]
+fn arm_names_must_be_valid_and_unique() {
+    let text = "[[arm]]\nname = \"left arm\"\n\n[[arm]]\nname = \"b\"\n\n[[arm]]\nname = \"b\"\n";
+    let e = error_of(text);
+    let problems = e.problems();
+    assert_eq!(problems.len(), 2, "{e}");
+    assert_eq!(problems[0].key, "arm[0].name");
+    assert_eq!(problems[0].line, Some(2));
+    assert!(problems[0].allowed.contains("letters, digits"));
+    assert_eq!(problems[1].key, "arm[2].name");
+    assert_eq!(problems[1].line, Some(8));
+    assert!(problems[1].allowed.contains("unique"));
+}
+
+#[test]
+fn an_arm_needs_a_name() {
+    assert_message(
+        "[[arm]]\nbase_position_m = [0.0, 0.0, 0.0]\n",
+        &["bad.toml:1", "missing field `name`"],
+    );
+}
+
+#[test]
+fn no_arms_is_rejected() {
+    assert_message("arm = []\n", &["`arm` = []", "at least one [[arm]]"]);
+}
+
+#[test]
+fn pin_off_the_table_is_rejected() {
+    assert_message(
+        "[pin]\nposition_m = [2.0, 0.0]\n",
+        &[
+            "bad.toml:2",
+            "`pin.position_m` = [2, 0]",
+            "must stand on the table",
+        ],
+    );
+}
+
+#[test]
+fn collision_step_wider_than_the_pin_is_rejected() {
+    assert_message(
+        "[planner]\ncollision_step_m = 0.008\n",
+        &[
+            "bad.toml:2",
+            "`planner.collision_step_m` = 0.008",
+            "pin's diameter",
+        ],
+    );
+}
+
+#[test]
+fn out_of_range_rate_and_density_are_both_reported() {
+    let e = error_of("[executor]\nrate_hz = 5000.0\n[planner]\ngrasp_density = 0\n");
+    let keys: Vec<_> = e
+        .problems()
+        .iter()
+        .map(|p| (p.key.as_str(), p.line))
+        .collect();
+    assert_eq!(
+        keys,
+        [
+            ("planner.grasp_density", Some(4)),
+            ("executor.rate_hz", Some(2))
+        ],
+        "{e}"
+    );
+    assert!(e.to_string().contains("from 1 to 64"), "{e}");
+    assert!(e.to_string().contains("[10, 2000] Hz"), "{e}");
+}
+
+#[test]
+fn negative_count_is_a_type_error() {
+    assert_message(
+        "[planner]\nyaw_samples = -3\n",
+        &["bad.toml:2", "`planner.yaw_samples`", "-3"],
+    );
+}
+
+#[test]
+fn values_left_at_their_default_are_marked_as_such() {
+    // The default collision step (2 mm) is too wide for a 0.5 mm pin: the problem lies in a
+    // key the file does not state.
+    let e = error_of("[pin]\nradius_m = 0.0005\n");
+    assert_eq!(e.problems()[0].key, "planner.collision_step_m");
+    assert_eq!(e.problems()[0].line, None);
+    assert!(e.to_string().contains("bad.toml (default)"), "{e}");
+}
+
+#[test]
+fn missing_file_names_the_path() {
+    let e = Cell::from_file(std::path::Path::new("/nonexistent/cell.toml")).unwrap_err();
+    let message = e.to_string();
+    assert!(message.contains("/nonexistent/cell.toml"), "{message}");
+    assert!(
+        message.contains("embedded default cell is used"),
+        "{message}"
+    );
+}
+
+#[test]
+fn missing_urdf_file_is_reported_when_the_model_loads() {
+    let dir = std::env::temp_dir().join(format!("cell-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("cell.toml");
+    std::fs::write(&file, "[robot]\nurdf = \"missing.urdf\"\n").unwrap();
+    let cell = Cell::from_file(&file).unwrap();
+    let message = cell.robot_model().unwrap_err().to_string();
+    assert!(message.contains("missing.urdf"), "{message}");
+    assert!(message.contains("builtin"), "{message}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

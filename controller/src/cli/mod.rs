@@ -1,0 +1,3 @@
+//! The `cell` command's subcommands as library functions, so tests can call them directly.
+
+pub mod config;

@@ -1,0 +1,202 @@
+//! Enumerations that travel as `u32` codes.
+//!
+//! A Rust enum read from shared memory with an unknown discriminant is undefined
+//! behaviour, so messages carry plain integers and receivers decode them with `TryFrom`,
+//! which fails for codes they do not know.
+
+/// A code that does not name any variant of the enum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} code {code}")]
+pub struct UnknownCode {
+    pub what: &'static str,
+    pub code: u32,
+}
+
+macro_rules! wire_enum {
+    ($(#[$meta:meta])* $name:ident, $what:literal { $($(#[$vmeta:meta])* $variant:ident = $code:literal),+ $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[repr(u32)]
+        pub enum $name {
+            $($(#[$vmeta])* $variant = $code),+
+        }
+
+        impl $name {
+            /// All variants, in code order.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+
+            /// The wire code.
+            pub const fn code(self) -> u32 {
+                self as u32
+            }
+
+            /// Lower-case name for logs and JSON.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => stringify!($variant)),+
+                }
+            }
+        }
+
+        impl TryFrom<u32> for $name {
+            type Error = UnknownCode;
+            fn try_from(code: u32) -> Result<Self, UnknownCode> {
+                match code {
+                    $($code => Ok($name::$variant),)+
+                    _ => Err(UnknownCode { what: $what, code }),
+                }
+            }
+        }
+    };
+}
+
+wire_enum! {
+    /// Which intermediate placements the planner may use.
+    SupportMode, "support mode" {
+        /// Flat on the table only.
+        Planar = 0,
+        /// Leaning on the support pin only.
+        Pin = 1,
+        /// Both.
+        Mixed = 2,
+    }
+}
+
+wire_enum! {
+    /// The life of a placement request, as seen by its client.
+    PlanEventKind, "plan event" {
+        /// Queued for planning.
+        Accepted = 1,
+        /// A sequence was found; `regrasps` and `duration_s` are set.
+        Planned = 2,
+        /// Motion is running; `progress` is set.
+        Executing = 3,
+        /// The part is at its goal. Terminal.
+        Done = 4,
+        /// No plan exists or the request was invalid; `reason` says why. Terminal.
+        Failed = 5,
+        /// Execution stopped before the goal; `reason` says why. Terminal.
+        Aborted = 6,
+    }
+}
+
+impl PlanEventKind {
+    /// Whether no further event follows this one.
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            PlanEventKind::Done | PlanEventKind::Failed | PlanEventKind::Aborted
+        )
+    }
+}
+
+wire_enum! {
+    /// Why a request failed or was aborted.
+    FailureReason, "failure reason" {
+        None = 0,
+        InvalidRequest = 1,
+        UnknownArm = 2,
+        UnknownObject = 3,
+        StartUnreachable = 4,
+        GoalUnreachable = 5,
+        NoCommonGrasp = 6,
+        GraphDisconnected = 7,
+        ExecutorGone = 8,
+        ExecutorRejected = 9,
+        PathTolerance = 10,
+        Stopped = 11,
+        QueueFull = 12,
+        Internal = 13,
+    }
+}
+
+wire_enum! {
+    /// What the gripper does at a waypoint.
+    GripperCommand, "gripper command" {
+        /// Keep the current jaw command.
+        Keep = 0,
+        /// Open to `gripper_width_m`.
+        Open = 1,
+        /// Close until the jaws meet the part or reach `gripper_width_m`.
+        Close = 2,
+    }
+}
+
+wire_enum! {
+    /// The executor's answer to a segment.
+    AckStatus, "ack status" {
+        Accepted = 1,
+        Rejected = 2,
+    }
+}
+
+wire_enum! {
+    /// Why a segment was rejected.
+    RejectReason, "reject reason" {
+        None = 0,
+        /// Codes or counts that do not decode.
+        Malformed = 1,
+        NonFinite = 2,
+        JointLimit = 3,
+        VelocityLimit = 4,
+        TimeNotMonotonic = 5,
+        Discontinuous = 6,
+        Capacity = 7,
+        GripperCommand = 8,
+        /// The executor is stopping, holding or faulted and takes no motion.
+        NotReady = 9,
+        /// Segment index does not follow the previous one of the plan.
+        OutOfSequence = 10,
+    }
+}
+
+wire_enum! {
+    /// What the executor is doing.
+    ExecutorMode, "executor mode" {
+        /// At rest, ready for a segment.
+        Idle = 0,
+        /// Following accepted segments.
+        Executing = 1,
+        /// Decelerating to a stop (command or underrun).
+        Stopping = 2,
+        /// Stopped and holding position; `resume` or `reset` leaves it.
+        Holding = 3,
+        /// Path tolerance violated; holding until `reset`.
+        Fault = 4,
+    }
+}
+
+wire_enum! {
+    /// Operator commands to an executor.
+    CommandKind, "executor command" {
+        /// Controlled deceleration to a stop, then hold; queued motion is dropped.
+        Stop = 1,
+        /// Pause: decelerate and hold, keeping queued motion.
+        Hold = 2,
+        /// Continue queued motion after a hold.
+        Resume = 3,
+        /// Clear a fault and queued motion; back to idle at the current position.
+        Reset = 4,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_round_trips_and_unknown_codes_fail() {
+        for mode in ExecutorMode::ALL {
+            assert_eq!(ExecutorMode::try_from(mode.code()), Ok(*mode));
+        }
+        assert_eq!(
+            ExecutorMode::try_from(77),
+            Err(UnknownCode {
+                what: "executor mode",
+                code: 77
+            })
+        );
+        assert!(PlanEventKind::Done.is_terminal());
+        assert!(!PlanEventKind::Executing.is_terminal());
+    }
+}

@@ -1,0 +1,20 @@
+//! The contract between the cell's processes: message types, service names and typed
+//! iceoryx2 endpoints.
+//!
+//! - [`messages`]: `#[repr(C)]`, fixed-size, zero-copy message types. Enums travel as
+//!   `u32` codes ([`codes`]) and every message has a `validate()` that a receiver calls
+//!   before trusting it: another local process can write anything into shared memory.
+//! - [`services`]: names (`cell/plan`, `cell/<arm>/trajectory`, `cell/<arm>/state`,
+//!   `cell/<arm>/command`) and endpoint constructors with the QoS each needs, each paired
+//!   with an event service so a process can block in a WaitSet instead of spinning.
+//! - [`FixedText`]: bounded UTF-8 text for names and reasons.
+
+pub mod codes;
+pub mod messages;
+pub mod services;
+mod text;
+
+pub use codes::*;
+pub use messages::*;
+pub use services::{Ipc, IpcError, ServiceNames};
+pub use text::{FixedText, TextTooLong};

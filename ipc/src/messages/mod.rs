@@ -1,0 +1,122 @@
+//! The messages of the cell, one file per conversation. All are `#[repr(C)]` plain data of
+//! fixed size; every field states its unit. Receivers call `validate()` before use.
+
+mod command;
+mod placement;
+mod plan_event;
+mod state;
+mod trajectory;
+
+pub use command::{CommandAck, ExecutorCommand};
+pub use placement::{PlacementRequest, TablePose};
+pub use plan_event::PlanEvent;
+pub use state::{JointState, LoopTiming};
+pub use trajectory::{
+    SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck, SegmentDefect, TrajectorySegment,
+    Waypoint,
+};
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Number of arm joints in every joint array.
+pub const JOINTS: usize = 6;
+
+/// Capacity of arm-name fields (bytes).
+pub const ARM_NAME_CAPACITY: usize = 32;
+
+/// Capacity of human-readable reason fields (bytes).
+pub const REASON_CAPACITY: usize = 160;
+
+/// A rigid pose: translation and unit quaternion (x, y, z, w).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct Pose {
+    pub translation_m: [f64; 3],
+    pub rotation_xyzw: [f64; 4],
+}
+
+impl Pose {
+    pub const IDENTITY: Pose = Pose {
+        translation_m: [0.0; 3],
+        rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+
+    /// Finite with a unit quaternion (within 1e-6).
+    pub fn is_valid(&self) -> bool {
+        let finite = self
+            .translation_m
+            .iter()
+            .chain(&self.rotation_xyzw)
+            .all(|v| v.is_finite());
+        let norm2: f64 = self.rotation_xyzw.iter().map(|v| v * v).sum();
+        finite && (norm2 - 1.0).abs() < 1e-6
+    }
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+/// A received message that must not be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid {message}: {field}: {problem}")]
+pub struct MessageError {
+    /// Message type.
+    pub message: &'static str,
+    /// Offending field, with an index where it helps (`waypoints[3].positions_rad[1]`).
+    pub field: String,
+    pub problem: String,
+}
+
+impl MessageError {
+    pub(crate) fn new(
+        message: &'static str,
+        field: impl Into<String>,
+        problem: impl Into<String>,
+    ) -> Self {
+        Self {
+            message,
+            field: field.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+/// Decodes a code field or names it in the error.
+pub(crate) fn decode<T: TryFrom<u32, Error = crate::UnknownCode>>(
+    message: &'static str,
+    field: &str,
+    code: u32,
+) -> Result<T, MessageError> {
+    T::try_from(code).map_err(|e| MessageError::new(message, field, e.to_string()))
+}
+
+/// Checks a text field decodes.
+pub(crate) fn text<const N: usize>(
+    message: &'static str,
+    field: &str,
+    value: &crate::FixedText<N>,
+) -> Result<(), MessageError> {
+    value
+        .as_str()
+        .map(|_| ())
+        .ok_or_else(|| MessageError::new(message, field, "length over capacity or not UTF-8"))
+}
+
+/// Checks every value is finite.
+pub(crate) fn finite(
+    message: &'static str,
+    field: &str,
+    values: &[f64],
+) -> Result<(), MessageError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(MessageError::new(
+            message,
+            format!("{field}[{i}]"),
+            format!("{} is not finite", values[i]),
+        )),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,79 @@
+//! `cell/<arm>/state`: what the executor measured and commanded, every control tick.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::{JOINTS, MessageError, Pose, decode, finite};
+use crate::{ExecutorMode, FailureReason};
+
+/// Control loop timing counters since the executor started.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+pub struct LoopTiming {
+    /// Configured period (s).
+    pub nominal_period_s: f64,
+    /// Last measured period between wake-ups (s).
+    pub last_period_s: f64,
+    /// Largest |period − nominal| seen (s).
+    pub max_jitter_s: f64,
+    /// Ticks whose work finished after their deadline.
+    pub overruns: u64,
+}
+
+/// The executor's state at one tick.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("cell::JointState.v1")]
+pub struct JointState {
+    /// Control tick number since the executor started.
+    pub tick: u64,
+    /// Executor clock (s since start).
+    pub time_s: f64,
+    /// Measured by the driver.
+    pub positions_rad: [f64; JOINTS],
+    pub velocities_rad_s: [f64; JOINTS],
+    /// Sent to the driver this tick.
+    pub commanded_positions_rad: [f64; JOINTS],
+    pub commanded_velocities_rad_s: [f64; JOINTS],
+    /// Measured jaw opening (m).
+    pub gripper_width_m: f64,
+    /// Where the part is (world frame), as the driver models it.
+    pub part_pose: Pose,
+    /// 1 when the part moves with the gripper.
+    pub part_attached: u32,
+    /// `ExecutorMode` code.
+    pub mode: u32,
+    /// Plan being executed, 0 when none.
+    pub active_plan_id: u64,
+    pub active_segment: u32,
+    pub active_waypoint: u32,
+    /// Accepted segments not yet started.
+    pub queued_segments: u32,
+    /// `FailureReason` of the last abort (`PathTolerance`, `Stopped`), `None` otherwise.
+    pub last_abort: u32,
+    pub timing: LoopTiming,
+}
+
+impl JointState {
+    /// Checks codes and numbers; returns the decoded mode.
+    pub fn validate(&self) -> Result<ExecutorMode, MessageError> {
+        const M: &str = "JointState";
+        finite(M, "positions_rad", &self.positions_rad)?;
+        finite(M, "velocities_rad_s", &self.velocities_rad_s)?;
+        finite(M, "commanded_positions_rad", &self.commanded_positions_rad)?;
+        finite(
+            M,
+            "commanded_velocities_rad_s",
+            &self.commanded_velocities_rad_s,
+        )?;
+        finite(M, "time_s", &[self.time_s, self.gripper_width_m])?;
+        if !self.part_pose.is_valid() {
+            return Err(MessageError::new(
+                M,
+                "part_pose",
+                "not a finite pose with a unit quaternion",
+            ));
+        }
+        decode::<FailureReason>(M, "last_abort", self.last_abort)?;
+        decode(M, "mode", self.mode)
+    }
+}

@@ -1,0 +1,294 @@
+//! `cell/<arm>/trajectory`: joint-space segments from the planner, answered by acks.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::{JOINTS, MessageError, Pose, REASON_CAPACITY, decode, finite, text};
+use crate::{AckStatus, FixedText, GripperCommand, RejectReason};
+
+/// Largest number of waypoints in one segment.
+pub const SEGMENT_CAPACITY: usize = 256;
+
+/// One knot of a joint trajectory; the executor interpolates between knots with cubic
+/// Hermite polynomials on positions and velocities.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+pub struct Waypoint {
+    /// Time from the start of the segment (s); strictly increasing within a segment.
+    pub time_from_start_s: f64,
+    pub positions_rad: [f64; JOINTS],
+    pub velocities_rad_s: [f64; JOINTS],
+    /// `GripperCommand` code, applied when this waypoint is reached.
+    pub gripper: u32,
+    pub _reserved: u32,
+    /// Target jaw opening for `Open`, expected part width for `Close` (m).
+    pub gripper_width_m: f64,
+}
+
+/// Flag: `part_pose` says where the part rests when this segment starts (the simulated
+/// driver uses it to place the part in its scene).
+pub const SEGMENT_SETS_PART_POSE_FLAG: u32 = 1;
+
+/// A piece of a plan's motion.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cell::TrajectorySegment.v1")]
+pub struct TrajectorySegment {
+    /// The placement request this motion serves.
+    pub plan_id: u64,
+    /// Position of this segment in the plan, from 0.
+    pub segment_index: u32,
+    /// Number of segments in the plan; this is the last when `segment_index + 1 == segment_count`.
+    pub segment_count: u32,
+    /// Used entries of `waypoints`.
+    pub waypoint_count: u32,
+    /// Bit set of `SEGMENT_*` flags.
+    pub flags: u32,
+    /// Where the part rests at the segment start (world frame), when flagged.
+    pub part_pose: Pose,
+    pub waypoints: [Waypoint; SEGMENT_CAPACITY],
+}
+
+impl Default for TrajectorySegment {
+    fn default() -> Self {
+        Self {
+            plan_id: 0,
+            segment_index: 0,
+            segment_count: 1,
+            waypoint_count: 0,
+            flags: 0,
+            part_pose: Pose::IDENTITY,
+            waypoints: [Waypoint::default(); SEGMENT_CAPACITY],
+        }
+    }
+}
+
+/// A segment that fails the structural checks, with the reason code for the ack.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentDefect {
+    pub reason: RejectReason,
+    pub waypoint_index: Option<usize>,
+    pub error: MessageError,
+}
+
+impl TrajectorySegment {
+    /// The used waypoints. Only meaningful after [`Self::validate`] succeeded; clamps a
+    /// corrupt count instead of reading past the array.
+    pub fn waypoints(&self) -> &[Waypoint] {
+        &self.waypoints[..(self.waypoint_count as usize).min(SEGMENT_CAPACITY)]
+    }
+
+    /// Structural checks that need no robot model: counts, codes, finite numbers, time
+    /// strictly increasing. Joint limits and continuity are the executor's checks.
+    pub fn validate(&self) -> Result<(), SegmentDefect> {
+        const M: &str = "TrajectorySegment";
+        let defect = |reason, index: Option<usize>, field: String, problem: String| SegmentDefect {
+            reason,
+            waypoint_index: index,
+            error: MessageError::new(M, field, problem),
+        };
+        let count = self.waypoint_count as usize;
+        if count == 0 || count > SEGMENT_CAPACITY {
+            return Err(defect(
+                RejectReason::Capacity,
+                None,
+                "waypoint_count".into(),
+                format!("{count} is outside 1 … {SEGMENT_CAPACITY}"),
+            ));
+        }
+        if self.segment_count == 0 || self.segment_index >= self.segment_count {
+            return Err(defect(
+                RejectReason::Malformed,
+                None,
+                "segment_index".into(),
+                format!(
+                    "{} is not below segment_count {}",
+                    self.segment_index, self.segment_count
+                ),
+            ));
+        }
+        if self.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 && !self.part_pose.is_valid() {
+            return Err(defect(
+                RejectReason::NonFinite,
+                None,
+                "part_pose".into(),
+                "not a finite pose with a unit quaternion".into(),
+            ));
+        }
+        let mut previous_time = f64::NEG_INFINITY;
+        for (i, w) in self.waypoints().iter().enumerate() {
+            let field = |name: &str| format!("waypoints[{i}].{name}");
+            for (name, values) in [
+                ("positions_rad", &w.positions_rad[..]),
+                ("velocities_rad_s", &w.velocities_rad_s[..]),
+            ] {
+                finite(M, &field(name), values).map_err(|error| SegmentDefect {
+                    reason: RejectReason::NonFinite,
+                    waypoint_index: Some(i),
+                    error,
+                })?;
+            }
+            let t = w.time_from_start_s;
+            if !t.is_finite() || !w.gripper_width_m.is_finite() {
+                return Err(defect(
+                    RejectReason::NonFinite,
+                    Some(i),
+                    field("time_from_start_s"),
+                    "time or gripper width is not finite".into(),
+                ));
+            }
+            if t < 0.0 || t <= previous_time {
+                return Err(defect(
+                    RejectReason::TimeNotMonotonic,
+                    Some(i),
+                    field("time_from_start_s"),
+                    format!("{t} s does not follow {previous_time} s"),
+                ));
+            }
+            previous_time = t;
+            decode::<GripperCommand>(M, &field("gripper"), w.gripper).map_err(|error| {
+                SegmentDefect {
+                    reason: RejectReason::GripperCommand,
+                    waypoint_index: Some(i),
+                    error,
+                }
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// The executor's answer to one segment.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cell::SegmentAck.v1")]
+pub struct SegmentAck {
+    pub plan_id: u64,
+    pub segment_index: u32,
+    /// `AckStatus` code.
+    pub status: u32,
+    /// `RejectReason` code; `None` when accepted.
+    pub reason: u32,
+    /// Offending waypoint, or `u32::MAX` when none applies.
+    pub waypoint_index: u32,
+    /// Offending joint (0-based), or `u32::MAX`.
+    pub joint_index: u32,
+    pub _reserved: u32,
+    /// What was wrong and how to fix it.
+    pub text: FixedText<REASON_CAPACITY>,
+}
+
+impl SegmentAck {
+    /// An acceptance of `segment`.
+    pub fn accepted(segment: &TrajectorySegment) -> Self {
+        Self {
+            plan_id: segment.plan_id,
+            segment_index: segment.segment_index,
+            status: AckStatus::Accepted.code(),
+            reason: RejectReason::None.code(),
+            waypoint_index: u32::MAX,
+            joint_index: u32::MAX,
+            _reserved: 0,
+            text: FixedText::empty(),
+        }
+    }
+
+    /// A rejection of `segment` for `reason`, explained by `text`.
+    pub fn rejected(segment: &TrajectorySegment, reason: RejectReason, text: &str) -> Self {
+        Self {
+            status: AckStatus::Rejected.code(),
+            reason: reason.code(),
+            text: FixedText::truncated(text),
+            ..Self::accepted(segment)
+        }
+    }
+
+    /// Checks codes and text; returns status and reason.
+    pub fn validate(&self) -> Result<(AckStatus, RejectReason), MessageError> {
+        const M: &str = "SegmentAck";
+        let status = decode(M, "status", self.status)?;
+        let reason = decode(M, "reason", self.reason)?;
+        text(M, "text", &self.text)?;
+        Ok((status, reason))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_point_segment() -> TrajectorySegment {
+        let mut segment = TrajectorySegment {
+            waypoint_count: 2,
+            ..TrajectorySegment::default()
+        };
+        segment.waypoints[1].time_from_start_s = 0.5;
+        segment
+    }
+
+    fn reason_of(segment: &TrajectorySegment) -> (RejectReason, Option<usize>) {
+        let defect = segment
+            .validate()
+            .expect_err("accepted a defective segment");
+        (defect.reason, defect.waypoint_index)
+    }
+
+    #[test]
+    fn a_well_formed_segment_passes() {
+        assert_eq!(two_point_segment().validate(), Ok(()));
+    }
+
+    #[test]
+    fn each_structural_defect_has_its_reason() {
+        let mut s = two_point_segment();
+        s.waypoints[1].positions_rad[3] = f64::NAN;
+        assert_eq!(reason_of(&s), (RejectReason::NonFinite, Some(1)));
+
+        let mut s = two_point_segment();
+        s.waypoints[1].time_from_start_s = 0.0;
+        assert_eq!(reason_of(&s), (RejectReason::TimeNotMonotonic, Some(1)));
+
+        let mut s = two_point_segment();
+        s.waypoint_count = 0;
+        assert_eq!(reason_of(&s).0, RejectReason::Capacity);
+        s.waypoint_count = SEGMENT_CAPACITY as u32 + 1;
+        assert_eq!(reason_of(&s).0, RejectReason::Capacity);
+
+        let mut s = two_point_segment();
+        s.waypoints[0].gripper = 9;
+        assert_eq!(reason_of(&s), (RejectReason::GripperCommand, Some(0)));
+
+        let mut s = two_point_segment();
+        s.segment_index = 3;
+        s.segment_count = 3;
+        assert_eq!(reason_of(&s).0, RejectReason::Malformed);
+
+        let mut s = two_point_segment();
+        s.flags = SEGMENT_SETS_PART_POSE_FLAG;
+        s.part_pose.rotation_xyzw = [0.0; 4];
+        assert_eq!(reason_of(&s).0, RejectReason::NonFinite);
+    }
+
+    #[test]
+    fn a_corrupt_count_never_reads_past_the_array() {
+        let mut s = two_point_segment();
+        s.waypoint_count = u32::MAX;
+        assert_eq!(s.waypoints().len(), SEGMENT_CAPACITY);
+    }
+
+    #[test]
+    fn rejection_ack_carries_reason_and_text() {
+        let ack = SegmentAck::rejected(
+            &two_point_segment(),
+            RejectReason::JointLimit,
+            "J2 beyond 110°",
+        );
+        assert_eq!(
+            ack.validate(),
+            Ok((AckStatus::Rejected, RejectReason::JointLimit))
+        );
+        assert_eq!(ack.text.as_str(), Some("J2 beyond 110°"));
+        let mut bad = ack;
+        bad.status = 0;
+        assert!(bad.validate().is_err());
+    }
+}

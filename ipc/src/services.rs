@@ -1,0 +1,481 @@
+//! Service names and typed endpoints with the QoS each conversation needs.
+//!
+//! | service | pattern | QoS |
+//! |---|---|---|
+//! | `<root>/plan` | request-response `PlacementRequest` → stream of `PlanEvent` | no overflow: nothing lost |
+//! | `<root>/<arm>/trajectory` | request-response `TrajectorySegment` → `SegmentAck` | no overflow |
+//! | `<root>/<arm>/command` | request-response `ExecutorCommand` → `CommandAck` | no overflow |
+//! | `<root>/<arm>/state` | publish-subscribe `JointState` | latest value: buffer 1, history 1, overflow on |
+//!
+//! Each service has an event service of the same name beside it. Whoever sends data
+//! notifies it, so the other side can sleep in a WaitSet on [`Endpoint::listener`] instead
+//! of polling. A wake-up only means "look again": drain the port after it.
+//!
+//! `<root>` is `cell` in production; tests pick their own root so they never meet a
+//! running cell.
+
+use iceoryx2::active_request::ActiveRequest;
+use iceoryx2::node::Node;
+use iceoryx2::pending_response::PendingResponse;
+use iceoryx2::port::client::Client;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::server::Server;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::{
+    EventId, LogLevel, NodeBuilder, NodeName, ZeroCopySend, set_log_level_from_env_or,
+};
+use iceoryx2::sample::Sample;
+use iceoryx2::service::ipc;
+
+use crate::messages::{
+    CommandAck, ExecutorCommand, JointState, PlacementRequest, PlanEvent, SegmentAck,
+    TrajectorySegment,
+};
+
+/// The iceoryx2 service flavour of the cell: inter-process, shared memory.
+pub type Ipc = ipc::Service;
+
+/// Root of the production service names.
+pub const DEFAULT_ROOT: &str = "cell";
+
+/// Event id a sender of requests or samples notifies with.
+pub const EVENT_SENT: EventId = EventId::new(1);
+/// Event id a sender of responses notifies with.
+pub const EVENT_RESPONDED: EventId = EventId::new(2);
+
+/// Most requests a plan client may have open at once. Shared memory for responses is
+/// reserved per open request up front, so this is a window, not a queue length: a client
+/// with more work waits for terminal events before sending more.
+pub const MAX_OPEN_PLAN_REQUESTS: usize = 64;
+/// Events buffered per open plan request; the planner coalesces progress events when a
+/// client reads slowly.
+pub const PLAN_EVENT_BUFFER: usize = 16;
+/// Segments a planner may have in flight to one executor (look-ahead bound).
+pub const MAX_SEGMENTS_IN_FLIGHT: usize = 8;
+
+/// An iceoryx2 call failed; `what` says which.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot {what}: {detail}")]
+pub struct IpcError {
+    pub what: String,
+    pub detail: String,
+}
+
+impl IpcError {
+    pub fn new(what: impl Into<String>, detail: impl std::fmt::Debug) -> Self {
+        Self {
+            what: what.into(),
+            detail: format!("{detail:?}"),
+        }
+    }
+}
+
+/// The service names of one cell.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    root: String,
+}
+
+impl Default for ServiceNames {
+    fn default() -> Self {
+        Self::new(DEFAULT_ROOT)
+    }
+}
+
+impl ServiceNames {
+    pub fn new(root: &str) -> Self {
+        Self {
+            root: root.to_string(),
+        }
+    }
+
+    pub fn root(&self) -> &str {
+        &self.root
+    }
+
+    pub fn plan(&self) -> String {
+        format!("{}/plan", self.root)
+    }
+
+    pub fn trajectory(&self, arm: &str) -> String {
+        format!("{}/{arm}/trajectory", self.root)
+    }
+
+    pub fn state(&self, arm: &str) -> String {
+        format!("{}/{arm}/state", self.root)
+    }
+
+    pub fn command(&self, arm: &str) -> String {
+        format!("{}/{arm}/command", self.root)
+    }
+}
+
+/// A node named `name` (shown by `iox2 node list`); creating one also cleans up what dead
+/// processes left behind.
+pub fn create_node(name: &str) -> Result<Node<Ipc>, IpcError> {
+    // iceoryx2 warns on every start that it runs without a config file; keep its log to
+    // errors unless IOX2_LOG_LEVEL asks for more.
+    set_log_level_from_env_or(LogLevel::Error);
+    let node_name =
+        NodeName::new(name).map_err(|e| IpcError::new(format!("use node name `{name}`"), e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .create::<Ipc>()
+        .map_err(|e| IpcError::new(format!("create node `{name}`"), e))
+}
+
+/// A port plus the notifier and listener of its paired event service.
+pub struct Endpoint<P> {
+    pub port: P,
+    notifier: Notifier<Ipc>,
+    listener: Listener<Ipc>,
+}
+
+impl<P> Endpoint<P> {
+    /// Attach this to a WaitSet to sleep until the other side sent something.
+    pub fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+
+    /// Sleeps until the other side notifies or `timeout` passes (for a process with only
+    /// this one thing to wait for; others attach [`Self::listener`] to a WaitSet).
+    pub fn wait(&self, timeout: std::time::Duration) {
+        let _ = self.listener.timed_wait(|_| {}, timeout);
+    }
+
+    /// Consumes pending wake-ups, so the next WaitSet wait blocks until new data.
+    pub fn drain_wakeups(&self) {
+        let _ = self.listener.try_wait(|_| {});
+    }
+
+    fn notify(&self, id: EventId) {
+        // A lost wake-up only delays the peer until its own timeout; never an error.
+        let _ = self.notifier.notify_with_custom_event_id(id);
+    }
+}
+
+fn event_pair(node: &Node<Ipc>, name: &str) -> Result<(Notifier<Ipc>, Listener<Ipc>), IpcError> {
+    let service_name = name
+        .try_into()
+        .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
+    let event = node
+        .service_builder(&service_name)
+        .event()
+        .max_listeners(16)
+        .max_notifiers(16)
+        .open_or_create()
+        .map_err(|e| IpcError::new(format!("open event service `{name}`"), e))?;
+    let notifier = event
+        .notifier_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create notifier on `{name}`"), e))?;
+    let listener = event
+        .listener_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create listener on `{name}`"), e))?;
+    Ok((notifier, listener))
+}
+
+/// QoS of one request-response conversation.
+struct RequestQos {
+    max_active_requests_per_client: usize,
+    max_response_buffer_size: usize,
+    max_clients: usize,
+}
+
+const PLAN_QOS: RequestQos = RequestQos {
+    max_active_requests_per_client: MAX_OPEN_PLAN_REQUESTS,
+    max_response_buffer_size: PLAN_EVENT_BUFFER,
+    max_clients: 16,
+};
+const TRAJECTORY_QOS: RequestQos = RequestQos {
+    max_active_requests_per_client: MAX_SEGMENTS_IN_FLIGHT,
+    max_response_buffer_size: 2,
+    max_clients: 8,
+};
+const COMMAND_QOS: RequestQos = RequestQos {
+    max_active_requests_per_client: 4,
+    max_response_buffer_size: 2,
+    max_clients: 8,
+};
+
+type RequestFactory<Req, Resp> =
+    iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
+
+fn request_service<Req, Resp>(
+    node: &Node<Ipc>,
+    name: &str,
+    qos: &RequestQos,
+) -> Result<RequestFactory<Req, Resp>, IpcError>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    let service_name = name
+        .try_into()
+        .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
+    node.service_builder(&service_name)
+        .request_response::<Req, Resp>()
+        .enable_safe_overflow_for_requests(false)
+        .enable_safe_overflow_for_responses(false)
+        .max_active_requests_per_client(qos.max_active_requests_per_client)
+        .max_response_buffer_size(qos.max_response_buffer_size)
+        .max_loaned_requests(2)
+        .max_clients(qos.max_clients)
+        // Two servers: a restarted process can come up before its dead predecessor is
+        // cleaned away.
+        .max_servers(2)
+        .open_or_create()
+        .map_err(|e| IpcError::new(format!("open service `{name}`"), e))
+}
+
+/// Client side of a request-response service.
+pub type RequestClient<Req, Resp> = Endpoint<Client<Ipc, Req, (), Resp, ()>>;
+/// Server side of a request-response service.
+pub type RequestServer<Req, Resp> = Endpoint<Server<Ipc, Req, (), Resp, ()>>;
+/// An open request on the client side: receive its responses here.
+pub type Pending<Req, Resp> = PendingResponse<Ipc, Req, (), Resp, ()>;
+/// A request on the server side: respond through it.
+pub type Active<Req, Resp> = ActiveRequest<Ipc, Req, (), Resp, ()>;
+
+fn client<Req, Resp>(
+    node: &Node<Ipc>,
+    name: &str,
+    qos: &RequestQos,
+) -> Result<RequestClient<Req, Resp>, IpcError>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    let factory = request_service::<Req, Resp>(node, name, qos)?;
+    let port = factory
+        .client_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create client on `{name}`"), e))?;
+    let _ = port.update_connections();
+    let (notifier, listener) = event_pair(node, name)?;
+    Ok(Endpoint {
+        port,
+        notifier,
+        listener,
+    })
+}
+
+fn server<Req, Resp>(
+    node: &Node<Ipc>,
+    name: &str,
+    qos: &RequestQos,
+) -> Result<RequestServer<Req, Resp>, IpcError>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    let factory = request_service::<Req, Resp>(node, name, qos)?;
+    let port = factory
+        .server_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create server on `{name}`"), e))?;
+    let _ = port.update_connections();
+    let (notifier, listener) = event_pair(node, name)?;
+    Ok(Endpoint {
+        port,
+        notifier,
+        listener,
+    })
+}
+
+impl<Req, Resp> RequestClient<Req, Resp>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    /// Sends `request` (written straight into shared memory) and wakes the server.
+    pub fn send(&self, request: &Req) -> Result<Pending<Req, Resp>, IpcError> {
+        let _ = self.port.update_connections();
+        let pending = self
+            .port
+            .loan_uninit()
+            .map_err(|e| IpcError::new("loan a request", e))?
+            .write_payload(*request)
+            .send()
+            .map_err(|e| IpcError::new("send a request", e))?;
+        self.notify(EVENT_SENT);
+        Ok(pending)
+    }
+}
+
+impl<Req, Resp> RequestServer<Req, Resp>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    /// The next request, if any. Validate its payload before use.
+    pub fn receive(&self) -> Result<Option<Active<Req, Resp>>, IpcError> {
+        self.port
+            .receive()
+            .map_err(|e| IpcError::new("receive a request", e))
+    }
+
+    /// Sends `response` on `request` and wakes the client.
+    pub fn respond(&self, request: &Active<Req, Resp>, response: &Resp) -> Result<(), IpcError> {
+        request
+            .loan_uninit()
+            .map_err(|e| IpcError::new("loan a response", e))?
+            .write_payload(*response)
+            .send()
+            .map_err(|e| IpcError::new("send a response", e))?;
+        self.notify(EVENT_RESPONDED);
+        Ok(())
+    }
+}
+
+/// Client of `<root>/plan`.
+pub fn plan_client(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestClient<PlacementRequest, PlanEvent>, IpcError> {
+    client(node, &names.plan(), &PLAN_QOS)
+}
+
+/// Server of `<root>/plan` (the planner).
+pub fn plan_server(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestServer<PlacementRequest, PlanEvent>, IpcError> {
+    server(node, &names.plan(), &PLAN_QOS)
+}
+
+/// Client of `<root>/<arm>/trajectory` (the planner).
+pub fn trajectory_client(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<RequestClient<TrajectorySegment, SegmentAck>, IpcError> {
+    client(node, &names.trajectory(arm), &TRAJECTORY_QOS)
+}
+
+/// Server of `<root>/<arm>/trajectory` (the executor).
+pub fn trajectory_server(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<RequestServer<TrajectorySegment, SegmentAck>, IpcError> {
+    server(node, &names.trajectory(arm), &TRAJECTORY_QOS)
+}
+
+/// Client of `<root>/<arm>/command`.
+pub fn command_client(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<RequestClient<ExecutorCommand, CommandAck>, IpcError> {
+    client(node, &names.command(arm), &COMMAND_QOS)
+}
+
+/// Server of `<root>/<arm>/command` (the executor).
+pub fn command_server(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<RequestServer<ExecutorCommand, CommandAck>, IpcError> {
+    server(node, &names.command(arm), &COMMAND_QOS)
+}
+
+type StateFactory =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, JointState, ()>;
+
+fn state_service(node: &Node<Ipc>, name: &str) -> Result<StateFactory, IpcError> {
+    let service_name = name
+        .try_into()
+        .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
+    // Latest-value semantics: a slow reader sees the newest state, never a backlog, and a
+    // late subscriber gets the last published one at once.
+    node.service_builder(&service_name)
+        .publish_subscribe::<JointState>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(1)
+        .history_size(1)
+        .max_publishers(2)
+        .max_subscribers(16)
+        .open_or_create()
+        .map_err(|e| IpcError::new(format!("open service `{name}`"), e))
+}
+
+/// Publisher of `<root>/<arm>/state` (the executor).
+pub type StatePublisher = Endpoint<Publisher<Ipc, JointState, ()>>;
+/// Subscriber of `<root>/<arm>/state`.
+pub type StateSubscriber = Endpoint<Subscriber<Ipc, JointState, ()>>;
+
+pub fn state_publisher(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<StatePublisher, IpcError> {
+    let name = names.state(arm);
+    let port = state_service(node, &name)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create publisher on `{name}`"), e))?;
+    let _ = port.update_connections();
+    let (notifier, listener) = event_pair(node, &name)?;
+    Ok(Endpoint {
+        port,
+        notifier,
+        listener,
+    })
+}
+
+pub fn state_subscriber(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<StateSubscriber, IpcError> {
+    let name = names.state(arm);
+    let port = state_service(node, &name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
+    let _ = port.update_connections();
+    let (notifier, listener) = event_pair(node, &name)?;
+    Ok(Endpoint {
+        port,
+        notifier,
+        listener,
+    })
+}
+
+impl StatePublisher {
+    /// Publishes `state`; with `wake`, also notifies subscribers sleeping in a WaitSet
+    /// (a syscall: the control loop passes `false` and lets readers poll at their rate).
+    pub fn publish(&self, state: &JointState, wake: bool) -> Result<(), IpcError> {
+        self.port
+            .loan_uninit()
+            .map_err(|e| IpcError::new("loan a state sample", e))?
+            .write_payload(*state)
+            .send()
+            .map_err(|e| IpcError::new("publish a state sample", e))?;
+        if wake {
+            self.notify(EVENT_SENT);
+        }
+        Ok(())
+    }
+}
+
+impl StateSubscriber {
+    /// The newest state, if one arrived since the last call. Validate before use.
+    pub fn latest(&self) -> Result<Option<Sample<Ipc, JointState, ()>>, IpcError> {
+        let _ = self.port.update_connections();
+        let mut newest = None;
+        while let Some(sample) = self
+            .port
+            .receive()
+            .map_err(|e| IpcError::new("receive a state sample", e))?
+        {
+            newest = Some(sample);
+        }
+        Ok(newest)
+    }
+}
