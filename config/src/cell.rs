@@ -118,6 +118,8 @@ pub struct PlannerConfig {
     pub friction_mu: f64,
     /// Rotations sampled about each grasp's jaw axis.
     pub grasp_density: u32,
+    /// Grid step of grasp contact centres on each face pair's overlap (m).
+    pub grasp_sample_step_m: f64,
     /// Yaw angles tried at the intermediate spot.
     pub yaw_samples: u32,
     /// Intermediate spot relative to the object's position, x and y (m).

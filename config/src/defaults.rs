@@ -95,6 +95,7 @@ impl Default for PlannerConfig {
             stability_margin: 0.1,
             friction_mu: 0.5,
             grasp_density: 8,
+            grasp_sample_step_m: 0.01,
             yaw_samples: 8,
             intermediate_offset_m: [0.0, 0.2],
             approach_distance_m: 0.05,

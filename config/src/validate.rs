@@ -190,6 +190,14 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
     );
     c.positive("planner.friction_mu", p.friction_mu, 2.0, "");
     c.count("planner.grasp_density", p.grasp_density, 1, 64);
+    c.range(
+        "planner.grasp_sample_step_m",
+        p.grasp_sample_step_m,
+        0.001,
+        0.1,
+        false,
+        "m",
+    );
     c.count("planner.yaw_samples", p.yaw_samples, 1, 360);
     for (i, v) in p.intermediate_offset_m.iter().enumerate() {
         c.range(

@@ -1,7 +1,15 @@
 //! The regrasp planner of the cell (paper §III, DESIGN §6).
 //!
+//! - [`geometry`]: exact f64 meshes, faces, hulls and surface samples of parts.
+//! - [`collision`]: the one module that speaks parry3d.
+//! - [`object`]: the built-in parts and user meshes with their derived geometry.
+//! - [`placement`]: planar and pin placements.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
+pub mod collision;
+pub mod geometry;
 pub mod kinematics;
+pub mod object;
+pub mod placement;

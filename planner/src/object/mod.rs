@@ -1,0 +1,187 @@
+//! Parts the cell handles: the paper's eight models and user meshes.
+//!
+//! - [`ObjectModel::load`]: a built-in name (`l el 3t 3ts 3t2s cross t 1t1p`) or a path to an
+//!   `.stl` / `.obj` file, at a scale about the centre of mass.
+//! - [`catalogue`]: the built-in models as box unions (DESIGN §5).
+//! - [`mesh_file`]: reading and writing mesh files, rejecting open or degenerate meshes.
+//!
+//! Everything is in the object frame: the frame the mesh is defined in (`export-mesh`
+//! writes exactly this mesh).
+
+pub mod catalogue;
+pub mod mesh_file;
+
+use std::path::Path;
+
+use nalgebra::Point3;
+
+use crate::collision::SolidShape;
+use crate::geometry::{ConvexHull, Face, MeshError, TriMesh, faces};
+
+/// Why an object cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ObjectError {
+    #[error("unknown object `{name}`: use one of {known} or a path to an .stl or .obj file")]
+    Unknown { name: String, known: String },
+    #[error("cannot read mesh file `{path}`: {detail}")]
+    Read { path: String, detail: String },
+    #[error("mesh file `{path}` is not a usable part: {error}")]
+    BadMesh { path: String, error: MeshError },
+    #[error("scale {scale} is outside 0.1 … 10 (1.0 = 100 %)")]
+    BadScale { scale: f64 },
+}
+
+/// A part with everything the planner derives from its shape.
+#[derive(Clone)]
+pub struct ObjectModel {
+    /// Built-in name or the file path it came from.
+    pub name: String,
+    pub scale: f64,
+    pub mesh: TriMesh,
+    pub volume_m3: f64,
+    /// Centre of mass of the uniform-density solid.
+    pub com: Point3<f64>,
+    pub faces: Vec<Face>,
+    pub hull: ConvexHull,
+    pub solid: SolidShape,
+}
+
+impl std::fmt::Debug for ObjectModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ObjectModel")
+            .field("name", &self.name)
+            .field("scale", &self.scale)
+            .field("triangles", &self.mesh.triangles.len())
+            .field("faces", &self.faces.len())
+            .field("hull_facets", &self.hull.facets.len())
+            .finish()
+    }
+}
+
+impl ObjectModel {
+    /// A built-in name or a mesh path, scaled about its centre of mass.
+    pub fn load(spec: &str, scale: f64) -> Result<Self, ObjectError> {
+        if !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
+            return Err(ObjectError::BadScale { scale });
+        }
+        if let Some(boxes) = catalogue::boxes(spec) {
+            let mesh = boxes.boundary_mesh();
+            let com = mesh.center_of_mass();
+            let scaled_boxes: Vec<_> = boxes
+                .boxes
+                .iter()
+                .map(|(lo, hi)| (com + (lo - com) * scale, com + (hi - com) * scale))
+                .collect();
+            return Self::build(
+                spec,
+                scale,
+                mesh.scaled(scale, &com),
+                SolidShape::from_boxes(&scaled_boxes),
+            )
+            .map_err(|error| ObjectError::BadMesh {
+                path: spec.to_string(),
+                error,
+            });
+        }
+        let path = Path::new(spec);
+        let is_mesh_file = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("stl") || e.eq_ignore_ascii_case("obj"));
+        if !is_mesh_file {
+            return Err(ObjectError::Unknown {
+                name: spec.to_string(),
+                known: catalogue::NAMES.join(", "),
+            });
+        }
+        let mut mesh = mesh_file::read(path)?;
+        let bad = |error| ObjectError::BadMesh {
+            path: spec.to_string(),
+            error,
+        };
+        mesh.validate_closed().map_err(bad)?;
+        let com = mesh.center_of_mass();
+        let mut mesh = mesh.scaled(scale, &com);
+        mesh.validate_closed().map_err(bad)?;
+        let solid = SolidShape::from_closed_mesh(&mesh.vertices, &mesh.triangles);
+        Self::build(spec, scale, mesh, solid).map_err(bad)
+    }
+
+    fn build(
+        name: &str,
+        scale: f64,
+        mut mesh: TriMesh,
+        solid: SolidShape,
+    ) -> Result<Self, MeshError> {
+        mesh.validate_closed()?;
+        let volume_m3 = mesh.volume();
+        let com = mesh.center_of_mass();
+        let faces = faces(&mesh);
+        let hull = ConvexHull::of(&mesh).ok_or(MeshError::NoVolume { volume: volume_m3 })?;
+        Ok(Self {
+            name: name.to_string(),
+            scale,
+            mesh,
+            volume_m3,
+            com,
+            faces,
+            hull,
+            solid,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_is_closed_with_the_volume_of_its_cubes() {
+        let cube = 0.03f64.powi(3);
+        for (name, cubes) in [
+            ("l", 5),
+            ("el", 7),
+            ("3t", 9),
+            ("3ts", 11),
+            ("3t2s", 13),
+            ("cross", 7),
+            ("t", 5),
+        ] {
+            let object = ObjectModel::load(name, 1.0).unwrap();
+            assert!(
+                (object.volume_m3 - cubes as f64 * cube).abs() < 1e-15,
+                "{name}: {}",
+                object.volume_m3
+            );
+        }
+        let lid = ObjectModel::load("1t1p", 1.0).unwrap();
+        let expected = 0.12 * 0.12 * 0.015 + 0.02 * 0.02 * 0.025 + 0.06 * 0.02 * 0.015;
+        assert!((lid.volume_m3 - expected).abs() < 1e-15);
+        // Plate-heavy: the centre of mass sits low, on the axis.
+        assert!(
+            lid.com.x.abs() < 1e-12
+                && lid.com.y.abs() < 1e-12
+                && (lid.com.z - 0.011270).abs() < 1e-5,
+            "{}",
+            lid.com
+        );
+    }
+
+    #[test]
+    fn scaling_keeps_the_centre_of_mass_and_scales_volume_cubically() {
+        let a = ObjectModel::load("3t", 1.0).unwrap();
+        let b = ObjectModel::load("3t", 1.5).unwrap();
+        assert!((b.com - a.com).norm() < 1e-12);
+        assert!((b.volume_m3 / a.volume_m3 - 1.5f64.powi(3)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn unknown_names_list_the_choices() {
+        let e = ObjectModel::load("teapot", 1.0).unwrap_err().to_string();
+        assert!(
+            e.contains("unknown object `teapot`") && e.contains("3t2s") && e.contains(".stl"),
+            "{e}"
+        );
+        assert!(ObjectModel::load("l", 0.0).is_err());
+    }
+}

@@ -1,0 +1,190 @@
+//! Facts every reported placement must satisfy, checked on every built-in object.
+
+use nalgebra::{Point2, Point3, Vector3};
+
+use super::*;
+use crate::geometry::polygon::{barycentric, signed_distance_to_convex_border};
+use crate::geometry::surface_samples;
+use crate::object::{ObjectModel, catalogue};
+
+const TOL: f64 = 1e-9;
+const PIN: PinParameters = PinParameters {
+    length_m: 0.03,
+    mu: 0.5,
+};
+
+fn all_placements(name: &str) -> (ObjectModel, Vec<Placement>, Vec<Placement>) {
+    let object = ObjectModel::load(name, 1.0).unwrap();
+    let samples = surface_samples(&object.mesh, &object.faces, 0.005, 0.005);
+    let planar = planar_placements(&object, 0.1);
+    let pin = pin_placements(&object, &samples, &PIN);
+    (object, planar, pin)
+}
+
+fn min_z(object: &ObjectModel, p: &Placement) -> f64 {
+    object
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| (p.pose * v).z)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The face of the part `point` (object frame) lies on, if any.
+fn face_containing<'a>(
+    object: &'a ObjectModel,
+    point: &Point3<f64>,
+) -> Option<&'a crate::geometry::Face> {
+    object.faces.iter().find(|face| {
+        face.triangles.iter().any(|&t| {
+            let [a, b, c] = object.mesh.corners(t);
+            let n = face.normal;
+            if n.dot(&(point - a)).abs() > TOL {
+                return false;
+            }
+            let helper = if n.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let u = n.cross(&helper).normalize();
+            let w = n.cross(&u);
+            let flat = |p: &Point3<f64>| Point2::new(p.coords.dot(&u), p.coords.dot(&w));
+            barycentric(&flat(point), &flat(&a), &flat(&b), &flat(&c))
+                .iter()
+                .all(|x| *x >= -TOL)
+        })
+    })
+}
+
+#[test]
+fn every_pin_placement_satisfies_the_pin_constraints() {
+    for name in catalogue::NAMES {
+        let (object, _, pins) = all_placements(name);
+        assert!(!pins.is_empty(), "{name} has no pin placement");
+        for p in &pins {
+            let (base, tip) = p.pin.unwrap();
+            let ctx = format!("{name} pin placement {}", p.id);
+            assert!(
+                ((tip - base).norm() - PIN.length_m).abs() < TOL,
+                "{ctx}: pin length"
+            );
+            assert!(
+                (tip.x - base.x).abs() < TOL && (tip.y - base.y).abs() < TOL,
+                "{ctx}: pin not vertical"
+            );
+            assert!(
+                base.coords.norm() < TOL,
+                "{ctx}: pin base not at the origin"
+            );
+            for e in &p.contacts[..2] {
+                assert!(e.z.abs() < TOL, "{ctx}: edge end at z = {}", e.z);
+            }
+            assert!(min_z(&object, p) >= -TOL, "{ctx}: part below the table");
+            let tip_in_object = p.pose.inverse() * tip;
+            let face = face_containing(&object, &tip_in_object);
+            assert!(face.is_some(), "{ctx}: tip not on the surface");
+            // COM projection strictly inside triangle (e1, e2, base).
+            let flat = |q: &Point3<f64>| Point2::new(q.x, q.y);
+            let weights = barycentric(
+                &flat(&p.com),
+                &flat(&p.contacts[0]),
+                &flat(&p.contacts[1]),
+                &flat(&base),
+            );
+            assert!(
+                weights.iter().all(|w| *w > 0.0),
+                "{ctx}: COM outside the support triangle {weights:?}"
+            );
+            // Friction: the touched face's inward normal within atan(μ) of the pin axis.
+            let face_normal = p.pose.rotation * face.unwrap().normal;
+            let angle = (-face_normal).dot(&Vector3::z()).clamp(-1.0, 1.0).acos();
+            assert!(
+                angle <= PIN.mu.atan() + TOL,
+                "{ctx}: friction angle {angle}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_planar_placement_rests_on_the_table_with_its_margin() {
+    for name in catalogue::NAMES {
+        let (object, planar, _) = all_placements(name);
+        assert!(!planar.is_empty(), "{name} has no planar placement");
+        for p in &planar {
+            let ctx = format!("{name} planar placement {}", p.id);
+            assert!(
+                min_z(&object, p).abs() < TOL,
+                "{ctx}: min z = {}",
+                min_z(&object, p)
+            );
+            assert!(
+                p.contacts.iter().all(|c| c.z.abs() < TOL),
+                "{ctx}: contact off the table"
+            );
+            // COM above the origin, inside the support polygon with the stated margin.
+            assert!(
+                p.com.x.abs() < TOL && p.com.y.abs() < TOL,
+                "{ctx}: COM not above the origin"
+            );
+            let mut polygon: Vec<Point2<f64>> =
+                p.contacts.iter().map(|c| Point2::new(c.x, c.y)).collect();
+            if crate::geometry::polygon::cross(&polygon[0], &polygon[1], &polygon[2]) < 0.0 {
+                polygon.reverse();
+            }
+            let d = signed_distance_to_convex_border(&polygon, &Point2::origin());
+            assert!(
+                (d / p.com.z - p.stability_margin).abs() < 1e-9,
+                "{ctx}: margin"
+            );
+            assert!(
+                p.stability_margin >= 0.1,
+                "{ctx}: margin {}",
+                p.stability_margin
+            );
+        }
+    }
+}
+
+#[test]
+fn the_pot_lid_has_one_body_down_and_four_tilted_planar_placements_and_more_on_the_pin() {
+    let (_, planar, pins) = all_placements("1t1p");
+    let up_in_table = |p: &Placement| p.pose.rotation * Vector3::z();
+    let body_down = planar
+        .iter()
+        .filter(|p| (up_in_table(p) - Vector3::z()).norm() < TOL)
+        .count();
+    let upside_down = planar
+        .iter()
+        .filter(|p| (up_in_table(p) + Vector3::z()).norm() < TOL)
+        .count();
+    let tilted = planar.len() - body_down - upside_down;
+    assert_eq!(body_down, 1, "{planar:#?}");
+    assert_eq!(upside_down, 1);
+    assert_eq!(tilted, 4);
+    assert!(
+        pins.len() > planar.len(),
+        "{} pin vs {} planar",
+        pins.len(),
+        planar.len()
+    );
+}
+
+#[test]
+fn a_longer_pin_changes_the_placements() {
+    let object = ObjectModel::load("l", 1.0).unwrap();
+    let samples = surface_samples(&object.mesh, &object.faces, 0.005, 0.005);
+    let short = pin_placements(&object, &samples, &PIN);
+    let long = pin_placements(
+        &object,
+        &samples,
+        &PinParameters {
+            length_m: 0.06,
+            mu: 0.5,
+        },
+    );
+    assert!(long.iter().all(|p| (p.pin.unwrap().1.z - 0.06).abs() < TOL));
+    assert_ne!(short.len() + long.len(), 0);
+    assert_ne!(short, long);
+}
