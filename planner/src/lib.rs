@@ -4,12 +4,14 @@
 //! - [`collision`]: the one module that speaks parry3d.
 //! - [`object`]: the built-in parts and user meshes with their derived geometry.
 //! - [`placement`]: planar and pin placements.
+//! - [`grasp`]: parallel-jaw grasps of the part alone.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
 pub mod collision;
 pub mod geometry;
+pub mod grasp;
 pub mod kinematics;
 pub mod object;
 pub mod placement;

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use cell_config::Cell;
-use cell_planner::cli::{self, PoseCommand};
+use cell_planner::cli::{self, PlacementsCommand, PoseCommand, SupportArg};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -39,6 +39,47 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         seed: Option<String>,
     },
+    /// Stable placements of an object on the table or leaning on the pin.
+    Placements {
+        /// Built-in object (l el 3t 3ts 3t2s cross t 1t1p) or an .stl/.obj path (metres).
+        #[arg(long)]
+        object: String,
+        /// Scale about the centre of mass (1.0 = 100 %); default from the cell file.
+        #[arg(long)]
+        scale: Option<f64>,
+        #[arg(long, value_enum)]
+        support: SupportArg,
+        /// Pin length (m); default from the cell file.
+        #[arg(long)]
+        pin_length: Option<f64>,
+        /// Friction coefficient at the pin tip; default from the cell file.
+        #[arg(long)]
+        mu: Option<f64>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Parallel-jaw grasps of an object, in its object frame.
+    Grasps {
+        #[arg(long)]
+        object: String,
+        #[arg(long)]
+        scale: Option<f64>,
+        /// Rotations about each grasp's jaw axis; default from the cell file.
+        #[arg(long)]
+        density: Option<u32>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write an object's mesh (object frame, metres) as binary STL.
+    ExportMesh {
+        #[arg(long)]
+        object: String,
+        #[arg(long)]
+        scale: Option<f64>,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -57,6 +98,12 @@ fn run(args: Args) -> anyhow::Result<()> {
     let output = match args.command {
         Command::Fk { joints } => cli::forward(&robot, &joints)?,
         Command::Ik { pose, seed } => cli::inverse(&robot, &PoseCommand { pose, seed })?,
+        Command::Placements { object, scale, support, pin_length, mu, json } => cli::placements(
+            &cell.config,
+            &PlacementsCommand { object: &object, scale, support, pin_length_m: pin_length, mu, json },
+        )?,
+        Command::Grasps { object, scale, density, json } => cli::grasps(&cell.config, &object, scale, density, json)?,
+        Command::ExportMesh { object, scale, out } => cli::export_mesh(&cell.config, &object, scale, &out)?,
     };
     println!("{output}");
     Ok(())

@@ -1,6 +1,8 @@
 //! What the `planner` binary's subcommands compute, as library functions so tests can call
-//! them without spawning the binary. Each returns the JSON text the command prints.
+//! them without spawning the binary. Each returns the text the command prints.
 
 mod kinematics;
+mod parts;
 
 pub use kinematics::{PoseCommand, forward, inverse, parse_joints, parse_pose};
+pub use parts::{PlacementsCommand, SupportArg, export_mesh, grasp_parameters, grasps, placements};

@@ -2,6 +2,8 @@
 //!
 //! - [`convex_hull_triangles`]: hull triangles as indices into the caller's f64 points, so
 //!   all geometry after the hull stays exact f64.
+//! - [`CollisionWorld`]: robot links, hand boxes, table, pin, a resting and a carried part;
+//!   [`CollisionWorld::check`] reports the first [`Hit`].
 //! - [`SolidShape`]: a part as parry sees it (exact cuboids for box unions, a closed
 //!   triangle mesh otherwise), with [`SolidShape::intersects_box`] for hand boxes and
 //!   [`SolidShape::cast_ray`] for the pin segment.
@@ -14,13 +16,17 @@ use parry3d::math::{Pose, Rot3, Vec3};
 use parry3d::query::Ray;
 use parry3d::shape::{Cuboid, SharedShape};
 
+mod world;
+
+pub use world::{CollisionWorld, Fixtures, Hit, PLACE_CONTACT_M, Situation};
+
 /// The part's shape in its object frame.
 #[derive(Clone)]
 pub struct SolidShape {
-    shape: SharedShape,
+    pub(crate) shape: SharedShape,
 }
 
-fn vec3(v: &Vector3<f64>) -> Vec3 {
+pub(crate) fn vec3(v: &Vector3<f64>) -> Vec3 {
     Vec3::new(v.x as f32, v.y as f32, v.z as f32)
 }
 

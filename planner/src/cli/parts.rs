@@ -1,0 +1,173 @@
+//! `planner placements`, `planner grasps` and `planner export-mesh`.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use cell_config::CellConfig;
+use cell_config::robot::GripperModel;
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use serde_json::{Value, json};
+
+use crate::geometry::surface_samples;
+use crate::grasp::{GraspParameters, plan_grasps};
+use crate::object::{ObjectModel, mesh_file};
+use crate::placement::{PinParameters, Placement, pin_placements, planar_placements};
+
+/// Which placements `planner placements` lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SupportArg {
+    Planar,
+    Pin,
+}
+
+fn check_range(flag: &str, value: f64, lo: f64, hi: f64, unit: &str) -> anyhow::Result<()> {
+    if !(value.is_finite() && value > lo && value <= hi) {
+        bail!("{flag} {value} is outside ({lo}, {hi}] {unit}");
+    }
+    Ok(())
+}
+
+fn point(p: &Point3<f64>) -> Value {
+    json!([p.x, p.y, p.z])
+}
+
+fn vector(v: &Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+fn quaternion(q: &UnitQuaternion<f64>) -> Value {
+    let q = q.quaternion();
+    json!([q.i, q.j, q.k, q.w])
+}
+
+fn placement_json(p: &Placement) -> Value {
+    json!({
+        "id": p.id,
+        "kind": p.kind.name(),
+        "rotation_xyzw": quaternion(&p.pose.rotation),
+        "translation_m": vector(&p.pose.translation.vector),
+        "com_m": point(&p.com),
+        "contacts_m": p.contacts.iter().map(point).collect::<Vec<_>>(),
+        "pin_base_m": p.pin.map(|(base, _)| point(&base)),
+        "pin_tip_m": p.pin.map(|(_, tip)| point(&tip)),
+        "stability_margin": p.stability_margin,
+    })
+}
+
+/// Options of `planner placements`.
+pub struct PlacementsCommand<'a> {
+    pub object: &'a str,
+    pub scale: Option<f64>,
+    pub support: SupportArg,
+    pub pin_length_m: Option<f64>,
+    pub mu: Option<f64>,
+    pub json: bool,
+}
+
+/// `planner placements`: the object's planar or pin placements.
+pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::Result<String> {
+    let scale = command.scale.unwrap_or(config.planner.object_scale);
+    let pin_length = command.pin_length_m.unwrap_or(config.pin.length_m);
+    let mu = command.mu.unwrap_or(config.planner.friction_mu);
+    check_range("--pin-length", pin_length, 0.0, 0.5, "m")?;
+    check_range("--mu", mu, 0.0, 2.0, "")?;
+    let object = ObjectModel::load(command.object, scale)?;
+    let list = match command.support {
+        SupportArg::Planar => planar_placements(&object, config.planner.stability_margin),
+        SupportArg::Pin => {
+            let samples = surface_samples(&object.mesh, &object.faces, config.planner.sample_step_m, config.planner.edge_margin_m);
+            pin_placements(&object, &samples, &PinParameters { length_m: pin_length, mu })
+        }
+    };
+    let support = match command.support {
+        SupportArg::Planar => "planar",
+        SupportArg::Pin => "pin",
+    };
+    if command.json {
+        return Ok(json!({
+            "object": command.object,
+            "support": support,
+            "pin_length_m": pin_length,
+            "placements": list.iter().map(placement_json).collect::<Vec<_>>(),
+        })
+        .to_string());
+    }
+    let mut out = format!("{} {support} placements of `{}` (scale {scale}):\n", list.len(), command.object);
+    out.push_str("  id  up (object frame)          COM height  d/h\n");
+    for p in &list {
+        let up = p.pose.rotation.inverse() * Vector3::z();
+        out.push_str(&format!(
+            "  {:>2}  [{:>6.3}, {:>6.3}, {:>6.3}]   {:>6.1} mm  {:.3}\n",
+            p.id,
+            up.x,
+            up.y,
+            up.z,
+            p.com.z * 1e3,
+            p.stability_margin
+        ));
+    }
+    Ok(out.trim_end().to_string())
+}
+
+/// `planner grasps`: the object's grasps in the object frame.
+pub fn grasps(config: &CellConfig, object: &str, scale: Option<f64>, density: Option<u32>, as_json: bool) -> anyhow::Result<String> {
+    let density = density.unwrap_or(config.planner.grasp_density);
+    if !(1..=64).contains(&density) {
+        bail!("--density {density} is outside 1 … 64");
+    }
+    let scale = scale.unwrap_or(config.planner.object_scale);
+    let model = ObjectModel::load(object, scale)?;
+    let gripper = GripperModel::new(config.gripper.clone());
+    let list = plan_grasps(&model, &gripper, &grasp_parameters(config, density));
+    if as_json {
+        let grasps: Vec<Value> = list
+            .iter()
+            .map(|g| {
+                json!({
+                    "id": g.id,
+                    "center_m": point(&g.center),
+                    "approach": vector(&g.approach),
+                    "jaw_axis": vector(&g.jaw_axis),
+                    "width_m": g.width_m,
+                    "contacts_m": g.contacts.iter().map(point).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        return Ok(json!({ "object": object, "density": density, "grasps": grasps }).to_string());
+    }
+    let widths = list.iter().map(|g| g.width_m);
+    let (lo, hi) = widths.fold((f64::INFINITY, 0.0f64), |(lo, hi), w| (lo.min(w), hi.max(w)));
+    Ok(format!(
+        "{} grasps of `{object}` at density {density} (jaw widths {:.1} … {:.1} mm)",
+        list.len(),
+        lo * 1e3,
+        hi * 1e3
+    ))
+}
+
+/// Grasp generation settings of a cell.
+pub fn grasp_parameters(config: &CellConfig, density: u32) -> GraspParameters {
+    GraspParameters {
+        density,
+        sample_step_m: config.planner.grasp_sample_step_m,
+        edge_margin_m: config.planner.edge_margin_m,
+        mu: config.planner.friction_mu,
+        clearance_m: 0.002,
+    }
+}
+
+/// `planner export-mesh`: the object-frame mesh as binary STL.
+pub fn export_mesh(config: &CellConfig, object: &str, scale: Option<f64>, out: &Path) -> anyhow::Result<String> {
+    let scale = scale.unwrap_or(config.planner.object_scale);
+    let model = ObjectModel::load(object, scale)?;
+    mesh_file::write_stl(&model.mesh, out).with_context(|| format!("writing {}", out.display()))?;
+    Ok(format!(
+        "wrote {} ({} triangles, volume {:.3e} m³, centre of mass [{:.4}, {:.4}, {:.4}] m)",
+        out.display(),
+        model.mesh.triangles.len(),
+        model.volume_m3,
+        model.com.x,
+        model.com.y,
+        model.com.z
+    ))
+}
