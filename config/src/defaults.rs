@@ -71,7 +71,7 @@ impl Default for PinConfig {
         Self {
             length_m: 0.03,
             radius_m: 0.003,
-            position_m: [0.5, 0.25],
+            position_m: [0.45, 0.30],
         }
     }
 }

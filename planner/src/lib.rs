@@ -5,13 +5,17 @@
 //! - [`object`]: the built-in parts and user meshes with their derived geometry.
 //! - [`placement`]: planar and pin placements.
 //! - [`grasp`]: parallel-jaw grasps of the part alone.
+//! - [`graph`]: per-part precomputation and the two-layer regrasp graph.
+//! - [`plan`]: one request: search with lazy repair, IK and collision at each moment.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
 pub mod collision;
 pub mod geometry;
+pub mod graph;
 pub mod grasp;
 pub mod kinematics;
 pub mod object;
 pub mod placement;
+pub mod plan;

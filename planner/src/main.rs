@@ -98,12 +98,33 @@ fn run(args: Args) -> anyhow::Result<()> {
     let output = match args.command {
         Command::Fk { joints } => cli::forward(&robot, &joints)?,
         Command::Ik { pose, seed } => cli::inverse(&robot, &PoseCommand { pose, seed })?,
-        Command::Placements { object, scale, support, pin_length, mu, json } => cli::placements(
+        Command::Placements {
+            object,
+            scale,
+            support,
+            pin_length,
+            mu,
+            json,
+        } => cli::placements(
             &cell.config,
-            &PlacementsCommand { object: &object, scale, support, pin_length_m: pin_length, mu, json },
+            &PlacementsCommand {
+                object: &object,
+                scale,
+                support,
+                pin_length_m: pin_length,
+                mu,
+                json,
+            },
         )?,
-        Command::Grasps { object, scale, density, json } => cli::grasps(&cell.config, &object, scale, density, json)?,
-        Command::ExportMesh { object, scale, out } => cli::export_mesh(&cell.config, &object, scale, &out)?,
+        Command::Grasps {
+            object,
+            scale,
+            density,
+            json,
+        } => cli::grasps(&cell.config, &object, scale, density, json)?,
+        Command::ExportMesh { object, scale, out } => {
+            cli::export_mesh(&cell.config, &object, scale, &out)?
+        }
     };
     println!("{output}");
     Ok(())

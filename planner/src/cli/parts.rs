@@ -75,8 +75,20 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
     let list = match command.support {
         SupportArg::Planar => planar_placements(&object, config.planner.stability_margin),
         SupportArg::Pin => {
-            let samples = surface_samples(&object.mesh, &object.faces, config.planner.sample_step_m, config.planner.edge_margin_m);
-            pin_placements(&object, &samples, &PinParameters { length_m: pin_length, mu })
+            let samples = surface_samples(
+                &object.mesh,
+                &object.faces,
+                config.planner.sample_step_m,
+                config.planner.edge_margin_m,
+            );
+            pin_placements(
+                &object,
+                &samples,
+                &PinParameters {
+                    length_m: pin_length,
+                    mu,
+                },
+            )
         }
     };
     let support = match command.support {
@@ -92,7 +104,11 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         })
         .to_string());
     }
-    let mut out = format!("{} {support} placements of `{}` (scale {scale}):\n", list.len(), command.object);
+    let mut out = format!(
+        "{} {support} placements of `{}` (scale {scale}):\n",
+        list.len(),
+        command.object
+    );
     out.push_str("  id  up (object frame)          COM height  d/h\n");
     for p in &list {
         let up = p.pose.rotation.inverse() * Vector3::z();
@@ -110,7 +126,13 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
 }
 
 /// `planner grasps`: the object's grasps in the object frame.
-pub fn grasps(config: &CellConfig, object: &str, scale: Option<f64>, density: Option<u32>, as_json: bool) -> anyhow::Result<String> {
+pub fn grasps(
+    config: &CellConfig,
+    object: &str,
+    scale: Option<f64>,
+    density: Option<u32>,
+    as_json: bool,
+) -> anyhow::Result<String> {
     let density = density.unwrap_or(config.planner.grasp_density);
     if !(1..=64).contains(&density) {
         bail!("--density {density} is outside 1 … 64");
@@ -136,7 +158,9 @@ pub fn grasps(config: &CellConfig, object: &str, scale: Option<f64>, density: Op
         return Ok(json!({ "object": object, "density": density, "grasps": grasps }).to_string());
     }
     let widths = list.iter().map(|g| g.width_m);
-    let (lo, hi) = widths.fold((f64::INFINITY, 0.0f64), |(lo, hi), w| (lo.min(w), hi.max(w)));
+    let (lo, hi) = widths.fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+        (lo.min(w), hi.max(w))
+    });
     Ok(format!(
         "{} grasps of `{object}` at density {density} (jaw widths {:.1} … {:.1} mm)",
         list.len(),
@@ -157,7 +181,12 @@ pub fn grasp_parameters(config: &CellConfig, density: u32) -> GraspParameters {
 }
 
 /// `planner export-mesh`: the object-frame mesh as binary STL.
-pub fn export_mesh(config: &CellConfig, object: &str, scale: Option<f64>, out: &Path) -> anyhow::Result<String> {
+pub fn export_mesh(
+    config: &CellConfig,
+    object: &str,
+    scale: Option<f64>,
+    out: &Path,
+) -> anyhow::Result<String> {
     let scale = scale.unwrap_or(config.planner.object_scale);
     let model = ObjectModel::load(object, scale)?;
     mesh_file::write_stl(&model.mesh, out).with_context(|| format!("writing {}", out.display()))?;

@@ -118,3 +118,49 @@ impl SolidShape {
             .map(f64::from)
     }
 }
+
+/// Whether the hand at `flange` (table frame: table top z = 0, pin base at the origin)
+/// with jaw opening `opening_m` stays above the table and clear of a pin of
+/// (length, radius) standing at the origin.
+pub fn hand_clear_of_fixtures(
+    gripper: &cell_config::robot::GripperModel,
+    flange: &Isometry3<f64>,
+    opening_m: f64,
+    pin: Option<(f64, f64)>,
+) -> bool {
+    let pin_shape = pin.map(|(length, radius)| {
+        let upright = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.0, 0.0, length / 2.0),
+            nalgebra::UnitQuaternion::from_axis_angle(
+                &Vector3::x_axis(),
+                std::f64::consts::FRAC_PI_2,
+            ),
+        );
+        (
+            pose(&upright),
+            parry3d::shape::Cylinder::new((length / 2.0) as f32, radius as f32),
+        )
+    });
+    gripper.boxes(opening_m).iter().all(|b| {
+        let at = flange * b.pose();
+        let h = b.half_extents_m;
+        let above_table = (0..8).all(|k| {
+            let corner = nalgebra::Point3::new(
+                if k & 1 == 0 { -h.x } else { h.x },
+                if k & 2 == 0 { -h.y } else { h.y },
+                if k & 4 == 0 { -h.z } else { h.z },
+            );
+            (at * corner).z >= 0.0
+        });
+        above_table
+            && pin_shape.as_ref().is_none_or(|(pin_pose, cylinder)| {
+                !parry3d::query::intersection_test(
+                    &pose(&at),
+                    &Cuboid::new(vec3(&h)),
+                    pin_pose,
+                    cylinder,
+                )
+                .map_or(true, |hit| hit.intersecting)
+            })
+    })
+}

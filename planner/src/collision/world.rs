@@ -30,7 +30,8 @@ struct Placed {
 }
 
 fn intersects(a: &Placed, b_pose: &Pose, b: &SharedShape) -> bool {
-    parry3d::query::intersection_test(&a.pose, a.shape.as_ref(), b_pose, b.as_ref()).map_or(true, |hit| hit.intersecting)
+    parry3d::query::intersection_test(&a.pose, a.shape.as_ref(), b_pose, b.as_ref())
+        .map_or(true, |hit| hit.intersecting)
 }
 
 /// The robot, its hand and the fixtures as parry shapes.
@@ -84,13 +85,30 @@ impl CollisionWorld {
                 link_shapes.push((index, local, parry_shape));
             }
         }
-        let static_links = robot.links.iter().enumerate().filter(|(_, l)| l.name == "base_link").map(|(i, _)| i).collect();
+        let static_links = robot
+            .links
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.name == "base_link")
+            .map(|(i, _)| i)
+            .collect();
         let slab = |lowered: f64| {
             let [x0, x1] = fixtures.table_x_range_m;
             let [y0, y1] = fixtures.table_y_range_m;
-            let half = Vector3::new((x1 - x0) / 2.0, (y1 - y0) / 2.0, fixtures.table_thickness_m / 2.0);
-            let center = Vector3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, fixtures.table_surface_z_m - lowered - half.z);
-            Placed { pose: pose(&Isometry3::translation(center.x, center.y, center.z)), shape: SharedShape::new(Cuboid::new(vec3(&half))) }
+            let half = Vector3::new(
+                (x1 - x0) / 2.0,
+                (y1 - y0) / 2.0,
+                fixtures.table_thickness_m / 2.0,
+            );
+            let center = Vector3::new(
+                (x0 + x1) / 2.0,
+                (y0 + y1) / 2.0,
+                fixtures.table_surface_z_m - lowered - half.z,
+            );
+            Placed {
+                pose: pose(&Isometry3::translation(center.x, center.y, center.z)),
+                shape: SharedShape::new(Cuboid::new(vec3(&half))),
+            }
         };
         let pin = |shortened: f64| {
             fixtures.pin_xy_m.map(|[x, y]| {
@@ -98,9 +116,18 @@ impl CollisionWorld {
                 // parry cylinders stand along y; turn them upright.
                 let upright = Isometry3::from_parts(
                     Translation3::new(x, y, fixtures.table_surface_z_m + half),
-                    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+                    UnitQuaternion::from_axis_angle(
+                        &Vector3::x_axis(),
+                        std::f64::consts::FRAC_PI_2,
+                    ),
                 );
-                Placed { pose: pose(&upright), shape: SharedShape::new(Cylinder::new(half as f32, fixtures.pin_radius_m as f32)) }
+                Placed {
+                    pose: pose(&upright),
+                    shape: SharedShape::new(Cylinder::new(
+                        half as f32,
+                        fixtures.pin_radius_m as f32,
+                    )),
+                }
             })
         };
         Self {
@@ -120,10 +147,20 @@ impl CollisionWorld {
         let placed_links: Vec<(usize, Placed)> = self
             .link_shapes
             .iter()
-            .map(|(link, local, shape)| (*link, Placed { pose: pose(situation.links.get(*link)) * *local, shape: shape.clone() }))
+            .map(|(link, local, shape)| {
+                (
+                    *link,
+                    Placed {
+                        pose: pose(situation.links.get(*link)) * *local,
+                        shape: shape.clone(),
+                    },
+                )
+            })
             .collect();
         for (link, placed) in &placed_links {
-            if !self.static_links.contains(link) && intersects(placed, &self.table.pose, &self.table.shape) {
+            if !self.static_links.contains(link)
+                && intersects(placed, &self.table.pose, &self.table.shape)
+            {
                 return Some(Hit::LinkTable(link_name(*link)));
             }
             if let Some(pin) = &self.pin {
@@ -137,12 +174,21 @@ impl CollisionWorld {
                 }
             }
         }
-        self.check_hand(situation, &placed_links, &link_name).or_else(|| self.check_carried(situation, &placed_links, &link_name))
+        self.check_hand(situation, &placed_links, &link_name)
+            .or_else(|| self.check_carried(situation, &placed_links, &link_name))
     }
 
-    fn check_hand(&self, s: &Situation, links: &[(usize, Placed)], link_name: &dyn Fn(usize) -> String) -> Option<Hit> {
+    fn check_hand(
+        &self,
+        s: &Situation,
+        links: &[(usize, Placed)],
+        link_name: &dyn Fn(usize) -> String,
+    ) -> Option<Hit> {
         for b in self.gripper.boxes(s.opening_m) {
-            let hand = Placed { pose: pose(&(s.flange * b.pose())), shape: SharedShape::new(Cuboid::new(vec3(&b.half_extents_m))) };
+            let hand = Placed {
+                pose: pose(&(s.flange * b.pose())),
+                shape: SharedShape::new(Cuboid::new(vec3(&b.half_extents_m))),
+            };
             if intersects(&hand, &self.table.pose, &self.table.shape) {
                 return Some(Hit::HandTable);
             }
@@ -167,7 +213,12 @@ impl CollisionWorld {
         None
     }
 
-    fn check_carried(&self, s: &Situation, links: &[(usize, Placed)], link_name: &dyn Fn(usize) -> String) -> Option<Hit> {
+    fn check_carried(
+        &self,
+        s: &Situation,
+        links: &[(usize, Placed)],
+        link_name: &dyn Fn(usize) -> String,
+    ) -> Option<Hit> {
         let (part, at) = s.carried.as_ref()?;
         let shape = part_shape(part);
         let at = pose(at);
@@ -195,11 +246,18 @@ fn part_shape(part: &SolidShape) -> SharedShape {
 /// A URDF primitive as a parry shape and its pose in the link frame.
 fn primitive_shape(origin: &Isometry3<f64>, primitive: &Primitive) -> (Pose, SharedShape) {
     match *primitive {
-        Primitive::Cuboid { half_extents_m } => (pose(origin), SharedShape::new(Cuboid::new(vec3(&half_extents_m)))),
+        Primitive::Cuboid { half_extents_m } => (
+            pose(origin),
+            SharedShape::new(Cuboid::new(vec3(&half_extents_m))),
+        ),
         Primitive::Sphere { radius_m } => (pose(origin), SharedShape::ball(radius_m as f32)),
-        Primitive::Cylinder { radius_m, half_length_m } => {
+        Primitive::Cylinder {
+            radius_m,
+            half_length_m,
+        } => {
             // URDF cylinders run along z, parry's along y.
-            let z_to_y = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+            let z_to_y =
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
             (
                 pose(&(origin * z_to_y)),
                 SharedShape::new(Cylinder::new(half_length_m as f32, radius_m as f32)),

@@ -60,9 +60,18 @@ pub struct GraspParameters {
 }
 
 /// Every collision-free grasp of `object` alone.
-pub fn plan_grasps(object: &ObjectModel, gripper: &GripperModel, params: &GraspParameters) -> Vec<Grasp> {
+pub fn plan_grasps(
+    object: &ObjectModel,
+    gripper: &GripperModel,
+    params: &GraspParameters,
+) -> Vec<Grasp> {
     let cone = params.mu.atan();
-    let contacts = surface_samples(&object.mesh, &object.faces, params.sample_step_m, params.edge_margin_m);
+    let contacts = surface_samples(
+        &object.mesh,
+        &object.faces,
+        params.sample_step_m,
+        params.edge_margin_m,
+    );
     let mut out = Vec::new();
     for (a, face_a) in object.faces.iter().enumerate() {
         for (b, face_b) in object.faces.iter().enumerate().skip(a + 1) {
@@ -82,7 +91,13 @@ pub fn plan_grasps(object: &ObjectModel, gripper: &GripperModel, params: &GraspP
                 if width > gripper.stroke_m() {
                     continue;
                 }
-                let pair = Contact { pa: sample.point, pb, width, jaw, faces: [a, b] };
+                let pair = Contact {
+                    pa: sample.point,
+                    pb,
+                    width,
+                    jaw,
+                    faces: [a, b],
+                };
                 for approach in approaches(&jaw, params.density) {
                     let grasp = pair.grasp(out.len(), approach);
                     if hand_is_clear(object, gripper, &grasp, params.clearance_m) {
@@ -118,14 +133,22 @@ impl Contact {
 }
 
 /// The point of face `b` straight across from `sample` along the jaw axis, and the width.
-fn opposite_contact(object: &ObjectModel, sample: &SurfaceSample, b: &Face, jaw: &Vector3<f64>) -> Option<(Point3<f64>, f64)> {
+fn opposite_contact(
+    object: &ObjectModel,
+    sample: &SurfaceSample,
+    b: &Face,
+    jaw: &Vector3<f64>,
+) -> Option<(Point3<f64>, f64)> {
     let denominator = b.normal.dot(&-jaw);
     let s = (b.offset - b.normal.dot(&sample.point.coords)) / denominator;
     if s <= 0.0 {
         return None;
     }
     let pb = sample.point - jaw * s;
-    let inside = b.triangles.iter().any(|&t| point_in_triangle(&object.mesh.corners(t), &b.normal, &pb));
+    let inside = b
+        .triangles
+        .iter()
+        .any(|&t| point_in_triangle(&object.mesh.corners(t), &b.normal, &pb));
     inside.then_some((pb, s))
 }
 
@@ -162,16 +185,22 @@ fn van_der_corput(k: u32) -> f64 {
 
 /// Whether the hand's boxes, opened `clearance_m` wider than the part on each side, stay
 /// clear of the part.
-pub fn hand_is_clear(object: &ObjectModel, gripper: &GripperModel, grasp: &Grasp, clearance_m: f64) -> bool {
+pub fn hand_is_clear(
+    object: &ObjectModel,
+    gripper: &GripperModel,
+    grasp: &Grasp,
+    clearance_m: f64,
+) -> bool {
     let opening = grasp.width_m + 2.0 * clearance_m;
     if opening > gripper.stroke_m() {
         return false;
     }
     let flange = grasp.flange_in_object(gripper);
-    gripper
-        .boxes(opening)
-        .iter()
-        .all(|b| !object.solid.intersects_box(&(flange * b.pose()), &b.half_extents_m))
+    gripper.boxes(opening).iter().all(|b| {
+        !object
+            .solid
+            .intersects_box(&(flange * b.pose()), &b.half_extents_m)
+    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,142 @@
+//! The two-layer regrasp graph and its search (paper §III-B/C, DESIGN §6.5–6.6).
+//!
+//! - [`PartPlan::compute`]: per part and settings, placements, grasps and each placement's
+//!   usable grasps (hand clear of table and pin). Position-independent: computed once.
+//! - [`RegraspGraph::build`]: for one request, nodes for the start, the goal and every
+//!   intermediate placement × yaw at the intermediate spot; two nodes are adjacent when
+//!   their placements share a grasp (the first layer). The grasps shared along an edge
+//!   are the second layer.
+//! - [`RegraspGraph::shortest_path`]: breadth-first search over the edges still allowed,
+//!   for the lazy-repair loop of [`crate::plan`].
+
+mod grasp_set;
+mod precompute;
+
+pub use grasp_set::GraspSet;
+pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings};
+
+use std::collections::{HashSet, VecDeque};
+
+use nalgebra::Isometry3;
+
+use crate::placement::PlacementKind;
+
+/// What a node stands for in a request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeRole {
+    Start,
+    Goal,
+    Intermediate,
+}
+
+/// A placement of the part at one spot and yaw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    pub role: NodeRole,
+    pub kind: PlacementKind,
+    /// Index into the part's planar or pin placements.
+    pub placement: usize,
+    /// Where the placement is: table x, y (m) and yaw (rad).
+    pub spot: [f64; 3],
+    /// Object frame → world.
+    pub world: Isometry3<f64>,
+}
+
+/// The regrasp graph of one request.
+pub struct RegraspGraph {
+    pub nodes: Vec<Node>,
+    pub start: usize,
+    pub goal: usize,
+    adjacency: Vec<Vec<usize>>,
+    removed: HashSet<(usize, usize)>,
+}
+
+impl RegraspGraph {
+    /// Nodes and first-layer edges. `intermediates` lists (kind, placement, spot) of every
+    /// intermediate node; edges join nodes whose placements share a grasp.
+    pub fn build(part: &PartPlan, start: Node, goal: Node, intermediates: Vec<Node>) -> Self {
+        let mut nodes = vec![start, goal];
+        nodes.extend(intermediates);
+        let sets: Vec<&GraspSet> = nodes
+            .iter()
+            .map(|n| part.grasp_set(n.kind, n.placement))
+            .collect();
+        let mut adjacency = vec![Vec::new(); nodes.len()];
+        for a in 0..nodes.len() {
+            for b in a + 1..nodes.len() {
+                if sets[a].intersects(sets[b]) {
+                    adjacency[a].push(b);
+                    adjacency[b].push(a);
+                }
+            }
+        }
+        Self {
+            nodes,
+            start: 0,
+            goal: 1,
+            adjacency,
+            removed: HashSet::new(),
+        }
+    }
+
+    /// Number of edges, counting removed ones.
+    pub fn edge_count(&self) -> usize {
+        self.adjacency.iter().map(Vec::len).sum::<usize>() / 2
+    }
+
+    /// Forbids the edge a–b (both directions) for later searches.
+    pub fn remove_edge(&mut self, a: usize, b: usize) {
+        self.removed.insert((a.min(b), a.max(b)));
+    }
+
+    pub fn removed_edges(&self) -> usize {
+        self.removed.len()
+    }
+
+    /// Fewest-edges path from start to goal over the allowed edges, start first.
+    pub fn shortest_path(&self) -> Option<Vec<usize>> {
+        let mut previous = vec![usize::MAX; self.nodes.len()];
+        let mut queue = VecDeque::from([self.start]);
+        previous[self.start] = self.start;
+        while let Some(node) = queue.pop_front() {
+            if node == self.goal {
+                let mut path = vec![node];
+                let mut at = node;
+                while at != self.start {
+                    at = previous[at];
+                    path.push(at);
+                }
+                path.reverse();
+                return Some(path);
+            }
+            for &next in &self.adjacency[node] {
+                if previous[next] != usize::MAX
+                    || next == self.start
+                    || self.removed.contains(&(node.min(next), node.max(next)))
+                {
+                    continue;
+                }
+                previous[next] = node;
+                queue.push_back(next);
+            }
+        }
+        None
+    }
+}
+
+impl PartPlan {
+    /// The usable grasps of placement `index` of `kind`.
+    pub fn grasp_set(&self, kind: PlacementKind, index: usize) -> &GraspSet {
+        match kind {
+            PlacementKind::Planar => &self.planar_grasps[index],
+            PlacementKind::Pin => &self.pin_grasps[index],
+        }
+    }
+
+    pub fn placement(&self, kind: PlacementKind, index: usize) -> &crate::placement::Placement {
+        match kind {
+            PlacementKind::Planar => &self.planar[index],
+            PlacementKind::Pin => &self.pin[index],
+        }
+    }
+}

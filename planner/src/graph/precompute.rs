@@ -1,0 +1,169 @@
+//! Everything about a part that does not depend on where it is (paper §III-A): placements,
+//! grasps and which grasps each placement leaves usable. Computed once per part and
+//! settings, then cached by the planner.
+
+use std::time::Instant;
+
+use cell_config::CellConfig;
+use cell_config::robot::GripperModel;
+use nalgebra::Isometry3;
+
+use super::GraspSet;
+use crate::collision::hand_clear_of_fixtures;
+use crate::geometry::surface_samples;
+use crate::grasp::{Grasp, GraspParameters, plan_grasps};
+use crate::object::{ObjectError, ObjectModel};
+use crate::placement::{PinParameters, Placement, pin_placements, planar_placements};
+
+/// Hand opening beyond the part on each side when approaching (m).
+pub const GRASP_CLEARANCE_M: f64 = 0.002;
+
+/// The settings a precomputation depends on (the cache key with the part's name).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartSettings {
+    pub scale: f64,
+    pub grasp: GraspParameters,
+    pub pin: PinParameters,
+    pub pin_radius_m: f64,
+    pub sample_step_m: f64,
+    pub edge_margin_m: f64,
+    pub stability_margin: f64,
+}
+
+impl PartSettings {
+    /// The settings of a cell file at grasp density `density`.
+    pub fn from_config(config: &CellConfig) -> Self {
+        let p = &config.planner;
+        Self {
+            scale: p.object_scale,
+            grasp: GraspParameters {
+                density: p.grasp_density,
+                sample_step_m: p.grasp_sample_step_m,
+                edge_margin_m: p.edge_margin_m,
+                mu: p.friction_mu,
+                clearance_m: GRASP_CLEARANCE_M,
+            },
+            pin: PinParameters {
+                length_m: config.pin.length_m,
+                mu: p.friction_mu,
+            },
+            pin_radius_m: config.pin.radius_m,
+            sample_step_m: p.sample_step_m,
+            edge_margin_m: p.edge_margin_m,
+            stability_margin: p.stability_margin,
+        }
+    }
+}
+
+/// Time spent in each precomputation stage (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PrecomputeTimings {
+    pub object_ms: f64,
+    pub placements_ms: f64,
+    pub grasps_ms: f64,
+    pub placement_grasps_ms: f64,
+}
+
+/// A part's placements and grasps, with each placement's usable grasps.
+pub struct PartPlan {
+    pub object: ObjectModel,
+    pub settings: PartSettings,
+    pub grasps: Vec<Grasp>,
+    pub planar: Vec<Placement>,
+    pub pin: Vec<Placement>,
+    /// Grasps whose hand stays clear of the table (and pin) in each planar placement.
+    pub planar_grasps: Vec<GraspSet>,
+    pub pin_grasps: Vec<GraspSet>,
+    pub timings: PrecomputeTimings,
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+impl PartPlan {
+    /// Loads `object` and computes its placements and grasps.
+    pub fn compute(
+        object: &str,
+        settings: &PartSettings,
+        gripper: &GripperModel,
+    ) -> Result<Self, ObjectError> {
+        let t = Instant::now();
+        let model = ObjectModel::load(object, settings.scale)?;
+        let object_ms = ms(t);
+
+        let t = Instant::now();
+        let planar = planar_placements(&model, settings.stability_margin);
+        let samples = surface_samples(
+            &model.mesh,
+            &model.faces,
+            settings.sample_step_m,
+            settings.edge_margin_m,
+        );
+        let pin = pin_placements(&model, &samples, &settings.pin);
+        let placements_ms = ms(t);
+
+        let t = Instant::now();
+        let grasps = plan_grasps(&model, gripper, &settings.grasp);
+        let grasps_ms = ms(t);
+
+        let t = Instant::now();
+        let usable = |placements: &[Placement], with_pin: bool| -> Vec<GraspSet> {
+            placements
+                .iter()
+                .map(|p| {
+                    let mut set = GraspSet::with_capacity(grasps.len());
+                    for g in &grasps {
+                        let flange = p.pose * g.flange_in_object(gripper);
+                        let pin =
+                            with_pin.then_some((settings.pin.length_m, settings.pin_radius_m));
+                        if hand_clear_of_fixtures(
+                            gripper,
+                            &flange,
+                            g.width_m + 2.0 * GRASP_CLEARANCE_M,
+                            pin,
+                        ) {
+                            set.insert(g.id);
+                        }
+                    }
+                    set
+                })
+                .collect()
+        };
+        let planar_grasps = usable(&planar, false);
+        let pin_grasps = usable(&pin, true);
+        let placement_grasps_ms = ms(t);
+
+        Ok(Self {
+            object: model,
+            settings: settings.clone(),
+            grasps,
+            planar,
+            pin,
+            planar_grasps,
+            pin_grasps,
+            timings: PrecomputeTimings {
+                object_ms,
+                placements_ms,
+                grasps_ms,
+                placement_grasps_ms,
+            },
+        })
+    }
+
+    /// Total precomputation time (ms).
+    pub fn total_ms(&self) -> f64 {
+        let t = &self.timings;
+        t.object_ms + t.placements_ms + t.grasps_ms + t.placement_grasps_ms
+    }
+
+    /// The world pose of the part resting in placement `p` at (x, y) with `yaw` about the
+    /// vertical, on a table at height `surface_z`.
+    pub fn world_pose(p: &Placement, x: f64, y: f64, yaw: f64, surface_z: f64) -> Isometry3<f64> {
+        let spot = Isometry3::new(
+            nalgebra::Vector3::new(x, y, surface_z),
+            nalgebra::Vector3::z() * yaw,
+        );
+        spot * p.pose
+    }
+}

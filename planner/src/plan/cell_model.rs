@@ -1,0 +1,79 @@
+//! The fixed parts of a cell for one arm.
+
+use cell_config::robot::{GripperModel, JOINT_COUNT, RobotModel};
+use cell_config::{ArmConfig, CellConfig};
+use nalgebra::Isometry3;
+
+use crate::collision::{CollisionWorld, Fixtures};
+use crate::kinematics::{ArmKinematics, Joints};
+
+/// Motion settings from the cell file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionParameters {
+    pub approach_distance_m: f64,
+    pub lift_distance_m: f64,
+    pub collision_step_m: f64,
+    pub yaw_samples: u32,
+    pub intermediate_offset_m: [f64; 2],
+    pub acceleration_limits_rad_s2: [f64; JOINT_COUNT],
+}
+
+/// Robot, kinematics, hand and fixtures of one arm's cell.
+pub struct CellModel {
+    pub robot: RobotModel,
+    pub kinematics: ArmKinematics,
+    pub gripper: GripperModel,
+    pub fixtures: Fixtures,
+    pub world: CollisionWorld,
+    /// Robot base in the world.
+    pub base: Isometry3<f64>,
+    pub params: MotionParameters,
+    /// Where the arm waits between tasks: flange pointing down above the workspace.
+    pub home: Joints,
+}
+
+impl CellModel {
+    /// The cell of `arm` as `config` describes it, with the pin where the config puts it.
+    pub fn new(config: &CellConfig, robot: RobotModel, arm: &ArmConfig) -> Self {
+        let fixtures = Fixtures {
+            table_surface_z_m: config.table.surface_z_m,
+            table_x_range_m: config.table.x_range_m,
+            table_y_range_m: config.table.y_range_m,
+            table_thickness_m: config.table.thickness_m,
+            pin_xy_m: Some(config.pin.position_m),
+            pin_length_m: config.pin.length_m,
+            pin_radius_m: config.pin.radius_m,
+        };
+        let p = &config.planner;
+        let params = MotionParameters {
+            approach_distance_m: p.approach_distance_m,
+            lift_distance_m: p.lift_distance_m,
+            collision_step_m: p.collision_step_m,
+            yaw_samples: p.yaw_samples,
+            intermediate_offset_m: p.intermediate_offset_m,
+            acceleration_limits_rad_s2: config.robot.acceleration_limits_rad_s2,
+        };
+        let gripper = GripperModel::new(config.gripper.clone());
+        let [x, y, z] = arm.base_position_m;
+        Self {
+            kinematics: ArmKinematics::irb140(&robot),
+            world: CollisionWorld::new(&robot, &gripper, &fixtures),
+            robot,
+            gripper,
+            fixtures,
+            base: Isometry3::translation(x, y, z),
+            params,
+            home: [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0],
+        }
+    }
+
+    /// The same cell with the pin moved to `xy` (or removed), as the paper's experiments
+    /// put it beside each trial's position.
+    pub fn with_pin_at(&self, xy: Option<[f64; 2]>) -> CollisionWorld {
+        let fixtures = Fixtures {
+            pin_xy_m: xy,
+            ..self.fixtures
+        };
+        CollisionWorld::new(&self.robot, &self.gripper, &fixtures)
+    }
+}

@@ -1,0 +1,22 @@
+//! Planning one placement request (paper §III-C, DESIGN §6.6): from a start placement at
+//! one table pose to a goal placement at another, through intermediate placements.
+//!
+//! - [`CellModel`]: what stays fixed for an arm: robot, kinematics, hand, fixtures.
+//! - [`plan_sequence`]: shortest path in the regrasp graph, then grasps along it, with IK
+//!   and collision checks at every pick-up and place-down moment only for grasps on the
+//!   candidate path; infeasible transitions are removed and the search repeated (lazy
+//!   repair) until a sequence is found or the graph falls apart.
+
+mod cell_model;
+mod moments;
+mod sequence;
+
+pub use cell_model::{CellModel, MotionParameters};
+pub use moments::{Moment, MomentFailure, moment};
+pub use sequence::{
+    PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode, TablePose, Transfer,
+    plan_sequence,
+};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,102 @@
+//! IK and collision at a pick-up or place-down moment: the grasp pose, the retreat along
+//! the approach axis, and the lift above the placement.
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+use super::CellModel;
+use crate::collision::{CollisionWorld, Hit, Situation, SolidShape};
+use crate::graph::GRASP_CLEARANCE_M;
+use crate::grasp::Grasp;
+use crate::kinematics::Joints;
+
+/// Joint configurations of one moment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moment {
+    /// Hand backed off along its approach axis, open, part resting.
+    pub retreat: Joints,
+    /// Hand at the grasp.
+    pub grasp: Joints,
+    /// Hand lifted with the part held.
+    pub lift: Joints,
+}
+
+/// Why a moment is infeasible.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MomentFailure {
+    /// No IK solution within the joint limits for this pose.
+    Unreachable(&'static str),
+    Collision(&'static str, Hit),
+}
+
+/// Flange poses (world) of a moment: retreat, grasp, lift.
+pub fn moment_flanges(
+    cell: &CellModel,
+    part_world: &Isometry3<f64>,
+    grasp: &Grasp,
+) -> [Isometry3<f64>; 3] {
+    let flange = part_world * grasp.flange_in_object(&cell.gripper);
+    let approach = part_world.rotation * grasp.approach;
+    let retreat = Translation3::from(-approach * cell.params.approach_distance_m) * flange;
+    let lift = Translation3::from(Vector3::z() * cell.params.lift_distance_m) * flange;
+    [retreat, flange, lift]
+}
+
+/// The moment of `grasp` on the part resting at `part_world`, checked against `world`.
+pub fn moment(
+    cell: &CellModel,
+    world: &CollisionWorld,
+    solid: &SolidShape,
+    part_world: &Isometry3<f64>,
+    grasp: &Grasp,
+) -> Result<Moment, MomentFailure> {
+    let [retreat_f, grasp_f, lift_f] = moment_flanges(cell, part_world, grasp);
+    let base_inv = cell.base.inverse();
+    let q_grasp = cell
+        .kinematics
+        .nearest(&(base_inv * grasp_f), &cell.home)
+        .ok_or(MomentFailure::Unreachable("grasp"))?;
+    let q_retreat = cell
+        .kinematics
+        .nearest(&(base_inv * retreat_f), &q_grasp)
+        .ok_or(MomentFailure::Unreachable("retreat"))?;
+    let q_lift = cell
+        .kinematics
+        .nearest(&(base_inv * lift_f), &q_grasp)
+        .ok_or(MomentFailure::Unreachable("lift"))?;
+
+    let open = grasp.width_m + 2.0 * GRASP_CLEARANCE_M;
+    let lifted = Translation3::from(Vector3::z() * cell.params.lift_distance_m) * part_world;
+    let checks: [(
+        &'static str,
+        &Joints,
+        Option<Isometry3<f64>>,
+        Option<Isometry3<f64>>,
+    ); 3] = [
+        ("retreat", &q_retreat, Some(*part_world), None),
+        ("grasp", &q_grasp, None, Some(*part_world)),
+        ("lift", &q_lift, None, Some(lifted)),
+    ];
+    for (what, q, resting, carried) in checks {
+        let links = cell.robot.forward(q);
+        let links = cell_config::robot::LinkPoses(links.0.iter().map(|l| cell.base * l).collect());
+        let situation = Situation {
+            links: &links,
+            flange: cell.base * cell.robot.flange(q),
+            opening_m: if carried.is_some() {
+                grasp.width_m
+            } else {
+                open
+            },
+            resting: resting.map(|p| (solid, p)),
+            carried: carried.map(|p| (solid, p)),
+        };
+        if let Some(hit) = world.check(&cell.robot, &situation) {
+            return Err(MomentFailure::Collision(what, hit));
+        }
+    }
+    Ok(Moment {
+        retreat: q_retreat,
+        grasp: q_grasp,
+        lift: q_lift,
+    })
+}

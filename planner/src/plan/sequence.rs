@@ -1,0 +1,323 @@
+//! The regrasp search with lazy repair.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use super::{CellModel, Moment, moment};
+use crate::collision::CollisionWorld;
+use crate::graph::{Node, NodeRole, PartPlan, RegraspGraph};
+use crate::placement::PlacementKind;
+
+/// Which intermediate placements a request may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SupportMode {
+    Planar,
+    Pin,
+    Mixed,
+}
+
+impl SupportMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            SupportMode::Planar => "planar",
+            SupportMode::Pin => "pin",
+            SupportMode::Mixed => "mixed",
+        }
+    }
+}
+
+/// A part resting on the table in one of its planar placements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TablePose {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub yaw_rad: f64,
+    /// Index into the part's planar placements.
+    pub placement: usize,
+}
+
+/// One placement request.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanRequest {
+    pub start: TablePose,
+    pub goal: TablePose,
+    pub support: SupportMode,
+    /// Where planar intermediate placements go; default: start + the configured offset.
+    pub planar_spot_xy: Option<[f64; 2]>,
+}
+
+/// Why no sequence exists.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanFailure {
+    InvalidRequest(String),
+    /// No grasp of the start placement is reachable without collision.
+    StartUnreachable,
+    GoalUnreachable,
+    /// No chain of placements shares grasps from start to goal, before any IK.
+    NoCommonGrasp,
+    /// Lazy repair removed this many infeasible transitions and no path is left.
+    GraphDisconnected {
+        removed_edges: usize,
+    },
+}
+
+impl PlanFailure {
+    pub fn code(&self) -> &'static str {
+        match self {
+            PlanFailure::InvalidRequest(_) => "invalid_request",
+            PlanFailure::StartUnreachable => "start_unreachable",
+            PlanFailure::GoalUnreachable => "goal_unreachable",
+            PlanFailure::NoCommonGrasp => "no_common_grasp",
+            PlanFailure::GraphDisconnected { .. } => "graph_disconnected",
+        }
+    }
+}
+
+impl std::fmt::Display for PlanFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlanFailure::InvalidRequest(why) => write!(f, "invalid request: {why}"),
+            PlanFailure::StartUnreachable => write!(
+                f,
+                "start unreachable: no grasp of the start placement has a collision-free IK solution"
+            ),
+            PlanFailure::GoalUnreachable => write!(
+                f,
+                "goal unreachable: no grasp of the goal placement has a collision-free IK solution"
+            ),
+            PlanFailure::NoCommonGrasp => write!(
+                f,
+                "no common grasp: no chain of placements shares grasps from start to goal"
+            ),
+            PlanFailure::GraphDisconnected { removed_edges } => {
+                write!(
+                    f,
+                    "graph disconnected after removing {removed_edges} infeasible transitions"
+                )
+            }
+        }
+    }
+}
+
+/// One pick-and-place: transfer k picks the part at `path[k]` with `grasp` and puts it down
+/// at `path[k + 1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transfer {
+    pub grasp: usize,
+    pub pick: Moment,
+    pub place: Moment,
+}
+
+/// Counters of one search.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SearchStats {
+    pub nodes: usize,
+    pub edges: usize,
+    pub searches: usize,
+    pub removed_edges: usize,
+    pub moments_checked: usize,
+    pub build_ms: f64,
+    pub search_ms: f64,
+}
+
+/// A found sequence: the graph's nodes on the path and the transfers between them.
+#[derive(Debug, Clone)]
+pub struct RegraspPlan {
+    pub path: Vec<Node>,
+    pub transfers: Vec<Transfer>,
+    pub stats: SearchStats,
+}
+
+impl RegraspPlan {
+    /// Intermediate placements used.
+    pub fn regrasps(&self) -> usize {
+        self.path.len().saturating_sub(2)
+    }
+}
+
+/// Plans `request` for `part` in `cell`, against the obstacles of `world`.
+pub fn plan_sequence(
+    part: &PartPlan,
+    cell: &CellModel,
+    world: &CollisionWorld,
+    request: &PlanRequest,
+) -> Result<RegraspPlan, PlanFailure> {
+    let t = Instant::now();
+    let mut graph = build_graph(part, cell, request)?;
+    let mut stats = SearchStats {
+        nodes: graph.nodes.len(),
+        edges: graph.edge_count(),
+        build_ms: ms(t),
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let mut moments: HashMap<(usize, usize), Option<Moment>> = HashMap::new();
+    let mut feasible = |graph: &RegraspGraph,
+                        node: usize,
+                        grasp: usize,
+                        stats: &mut SearchStats|
+     -> Option<Moment> {
+        *moments.entry((node, grasp)).or_insert_with(|| {
+            stats.moments_checked += 1;
+            moment(
+                cell,
+                world,
+                &part.object.solid,
+                &graph.nodes[node].world,
+                &part.grasps[grasp],
+            )
+            .ok()
+        })
+    };
+    for (node, failure) in [
+        (graph.start, PlanFailure::StartUnreachable),
+        (graph.goal, PlanFailure::GoalUnreachable),
+    ] {
+        let n = &graph.nodes[node];
+        let any = part
+            .grasp_set(n.kind, n.placement)
+            .iter()
+            .any(|g| feasible(&graph, node, g, &mut stats).is_some());
+        if !any {
+            return Err(failure);
+        }
+    }
+    if graph.shortest_path().is_none() {
+        return Err(PlanFailure::NoCommonGrasp);
+    }
+    loop {
+        stats.searches += 1;
+        let Some(path) = graph.shortest_path() else {
+            return Err(PlanFailure::GraphDisconnected {
+                removed_edges: graph.removed_edges(),
+            });
+        };
+        let mut transfers = Vec::with_capacity(path.len() - 1);
+        for pair in path.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
+            let shared = preferred_grasps(part, na, nb);
+            let found = shared.into_iter().find_map(|g| {
+                let pick = feasible(&graph, a, g, &mut stats)?;
+                let place = feasible(&graph, b, g, &mut stats)?;
+                Some(Transfer {
+                    grasp: g,
+                    pick,
+                    place,
+                })
+            });
+            match found {
+                Some(transfer) => transfers.push(transfer),
+                None => {
+                    graph.remove_edge(a, b);
+                    break;
+                }
+            }
+        }
+        if transfers.len() == path.len() - 1 {
+            stats.removed_edges = graph.removed_edges();
+            stats.search_ms = ms(t);
+            let path = path.iter().map(|&i| graph.nodes[i].clone()).collect();
+            return Ok(RegraspPlan {
+                path,
+                transfers,
+                stats,
+            });
+        }
+    }
+}
+
+/// Grasps shared by two nodes, those approaching most steeply from above first: they keep
+/// the arm away from the table and give the shortest straight-line moves.
+fn preferred_grasps(part: &PartPlan, a: &Node, b: &Node) -> Vec<usize> {
+    let set_a = part.grasp_set(a.kind, a.placement);
+    let set_b = part.grasp_set(b.kind, b.placement);
+    let mut shared: Vec<(f64, usize)> = set_a
+        .intersection(set_b)
+        .map(|g| {
+            let approach = part.grasps[g].approach;
+            let down = (a.world.rotation * approach).z + (b.world.rotation * approach).z;
+            (down, g)
+        })
+        .collect();
+    shared.sort_by(|x, y| x.0.total_cmp(&y.0));
+    shared.into_iter().map(|(_, g)| g).collect()
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+fn build_graph(
+    part: &PartPlan,
+    cell: &CellModel,
+    request: &PlanRequest,
+) -> Result<RegraspGraph, PlanFailure> {
+    let surface = cell.fixtures.table_surface_z_m;
+    let end =
+        |pose: &crate::plan::TablePose, role: NodeRole, what: &str| -> Result<Node, PlanFailure> {
+            let placement = part.planar.get(pose.placement).ok_or_else(|| {
+                PlanFailure::InvalidRequest(format!(
+                    "{what} placement {} does not exist: `{}` has planar placements 0 … {}",
+                    pose.placement,
+                    part.object.name,
+                    part.planar.len().saturating_sub(1)
+                ))
+            })?;
+            if ![pose.x_m, pose.y_m, pose.yaw_rad]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(PlanFailure::InvalidRequest(format!(
+                    "{what} pose is not finite"
+                )));
+            }
+            Ok(Node {
+                role,
+                kind: PlacementKind::Planar,
+                placement: pose.placement,
+                spot: [pose.x_m, pose.y_m, pose.yaw_rad],
+                world: PartPlan::world_pose(placement, pose.x_m, pose.y_m, pose.yaw_rad, surface),
+            })
+        };
+    let start = end(&request.start, NodeRole::Start, "start")?;
+    let goal = end(&request.goal, NodeRole::Goal, "goal")?;
+
+    let offset = cell.params.intermediate_offset_m;
+    let planar_spot = request
+        .planar_spot_xy
+        .unwrap_or([request.start.x_m + offset[0], request.start.y_m + offset[1]]);
+    let pin_spot = cell.fixtures.pin_xy_m;
+    let yaws = cell.params.yaw_samples.max(1);
+    let mut intermediates = Vec::new();
+    let mut add = |kind: PlacementKind, count: usize, spot: [f64; 2]| {
+        for placement in 0..count {
+            for k in 0..yaws {
+                let yaw = std::f64::consts::TAU * k as f64 / yaws as f64;
+                let world = PartPlan::world_pose(
+                    part.placement(kind, placement),
+                    spot[0],
+                    spot[1],
+                    yaw,
+                    surface,
+                );
+                intermediates.push(Node {
+                    role: NodeRole::Intermediate,
+                    kind,
+                    placement,
+                    spot: [spot[0], spot[1], yaw],
+                    world,
+                });
+            }
+        }
+    };
+    if matches!(request.support, SupportMode::Planar | SupportMode::Mixed) {
+        add(PlacementKind::Planar, part.planar.len(), planar_spot);
+    }
+    if matches!(request.support, SupportMode::Pin | SupportMode::Mixed) {
+        if let Some(pin) = pin_spot {
+            add(PlacementKind::Pin, part.pin.len(), pin);
+        }
+    }
+    Ok(RegraspGraph::build(part, start, goal, intermediates))
+}

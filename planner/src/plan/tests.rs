@@ -1,0 +1,168 @@
+//! Requests on the default cell, arranged as in the paper's experiments: the intermediate
+//! spot (and, with the pin, the pin) 20 cm to the left of the part.
+
+use cell_config::robot::RobotModel;
+use cell_config::{CellConfig, robot::GripperModel};
+
+use super::*;
+use crate::graph::{PartPlan, PartSettings};
+
+fn setup(object: &str) -> (PartPlan, CellModel) {
+    let config = CellConfig::default();
+    let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
+    let part = PartPlan::compute(
+        object,
+        &PartSettings::from_config(&config),
+        &GripperModel::new(config.gripper.clone()),
+    )
+    .unwrap();
+    (part, cell)
+}
+
+fn request(start: usize, goal: usize, support: SupportMode, x: f64, y: f64) -> PlanRequest {
+    PlanRequest {
+        start: TablePose {
+            x_m: x,
+            y_m: y,
+            yaw_rad: 0.0,
+            placement: start,
+        },
+        goal: TablePose {
+            x_m: x,
+            y_m: y,
+            yaw_rad: 0.0,
+            placement: goal,
+        },
+        support,
+        planar_spot_xy: Some([x, y + 0.2]),
+    }
+}
+
+fn outcome(
+    part: &PartPlan,
+    cell: &CellModel,
+    request: &PlanRequest,
+) -> Result<RegraspPlan, PlanFailure> {
+    let pin = match request.support {
+        SupportMode::Planar => None,
+        _ => request.planar_spot_xy,
+    };
+    plan_sequence(part, cell, &cell.with_pin_at(pin), request)
+}
+
+/// Requests at the workspace centre with start/goal yaws on a 45° grid.
+fn yaw_grid(part: &PartPlan, support: SupportMode) -> Vec<PlanRequest> {
+    let mut out = Vec::new();
+    for start in 0..part.planar.len() {
+        for goal in 0..part.planar.len() {
+            for ys in 0..8 {
+                for yg in 0..8 {
+                    let mut r = request(start, goal, support, 0.5, 0.0);
+                    r.start.yaw_rad = ys as f64 * std::f64::consts::FRAC_PI_4;
+                    r.goal.yaw_rad = yg as f64 * std::f64::consts::FRAC_PI_4;
+                    out.push(r);
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_pin_serves_requests_the_table_alone_cannot() {
+    // One seeded random request per corner of the paper's workspace grid (§IV-A).
+    use rand::{Rng, SeedableRng};
+    let (part, cell) = setup("l");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let (mut planar_ok, mut pin_ok, mut rescued) = (0, 0, 0);
+    for i in 0..=20 {
+        for j in 0..=15 {
+            let (x, y) = (0.2 + 0.04 * j as f64, -0.4 + 0.04 * i as f64);
+            let n = part.planar.len();
+            let mut r = request(
+                rng.random_range(0..n),
+                rng.random_range(0..n),
+                SupportMode::Planar,
+                x,
+                y,
+            );
+            r.start.yaw_rad = rng.random_range(0.0..std::f64::consts::TAU);
+            r.goal.yaw_rad = rng.random_range(0.0..std::f64::consts::TAU);
+            let planar = outcome(&part, &cell, &r).is_ok();
+            let pin = outcome(
+                &part,
+                &cell,
+                &PlanRequest {
+                    support: SupportMode::Pin,
+                    ..r
+                },
+            )
+            .is_ok();
+            planar_ok += planar as usize;
+            pin_ok += pin as usize;
+            rescued += (!planar && pin) as usize;
+        }
+    }
+    assert!(
+        rescued > 0,
+        "no request fails on the table and succeeds with the pin"
+    );
+    assert!(
+        pin_ok > planar_ok,
+        "pin {pin_ok} vs planar {planar_ok} of 336"
+    );
+}
+
+#[test]
+fn a_found_sequence_is_consistent() {
+    let (part, cell) = setup("1t1p");
+    for r in yaw_grid(&part, SupportMode::Mixed).iter().step_by(7) {
+        let Ok(plan) = outcome(&part, &cell, r) else {
+            continue;
+        };
+        assert_eq!(plan.transfers.len(), plan.path.len() - 1);
+        assert_eq!(plan.path[0].role, crate::graph::NodeRole::Start);
+        assert_eq!(plan.path.last().unwrap().role, crate::graph::NodeRole::Goal);
+        for (k, t) in plan.transfers.iter().enumerate() {
+            // The grasp is usable in both placements it joins; every moment is within the
+            // joint limits.
+            for node in [&plan.path[k], &plan.path[k + 1]] {
+                assert!(part.grasp_set(node.kind, node.placement).contains(t.grasp));
+            }
+            for q in [
+                t.pick.retreat,
+                t.pick.grasp,
+                t.pick.lift,
+                t.place.retreat,
+                t.place.grasp,
+                t.place.lift,
+            ] {
+                assert!(cell.robot.within_limits(&q, 0.0), "{q:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_missing_start_placement_is_an_invalid_request() {
+    let (part, cell) = setup("l");
+    let r = request(99, 0, SupportMode::Mixed, 0.5, 0.0);
+    let e = outcome(&part, &cell, &r).unwrap_err();
+    assert!(matches!(e, PlanFailure::InvalidRequest(_)), "{e}");
+    assert!(
+        e.to_string().contains("start placement 99 does not exist"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_out_of_reach_start_is_reported_as_such() {
+    let (part, cell) = setup("l");
+    let mut r = request(0, 1, SupportMode::Mixed, 0.5, 0.0);
+    r.start.x_m = 0.93;
+    r.start.y_m = 0.55;
+    assert_eq!(
+        outcome(&part, &cell, &r).unwrap_err(),
+        PlanFailure::StartUnreachable
+    );
+}
