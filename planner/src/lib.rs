@@ -7,6 +7,7 @@
 //! - [`grasp`]: parallel-jaw grasps of the part alone.
 //! - [`graph`]: per-part precomputation and the two-layer regrasp graph.
 //! - [`plan`]: one request: search with lazy repair, IK and collision at each moment.
+//! - [`motion`]: collision-checked, timed joint motion for a sequence.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
@@ -16,6 +17,7 @@ pub mod geometry;
 pub mod graph;
 pub mod grasp;
 pub mod kinematics;
+pub mod motion;
 pub mod object;
 pub mod placement;
 pub mod plan;

@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use cell_config::Cell;
-use cell_planner::cli::{self, PlacementsCommand, PoseCommand, SupportArg};
+use cell_planner::cli::{
+    self, PlacementsCommand, PlanCommand, PoseCommand, SupportArg, SupportModeArg,
+};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -71,6 +73,30 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Plan one request offline: sequence, moments, motion, timings.
+    /// Exit status: 0 planned, 2 no plan exists (the reason says why), 1 bad input.
+    Plan {
+        #[arg(long)]
+        object: String,
+        #[arg(long)]
+        scale: Option<f64>,
+        /// Start: "x,y,yaw,placement_id" (m, m, rad, planar placement index).
+        #[arg(long, allow_hyphen_values = true)]
+        from: String,
+        /// Goal: "x,y,yaw,placement_id".
+        #[arg(long, allow_hyphen_values = true)]
+        to: String,
+        #[arg(long, value_enum, default_value = "mixed")]
+        support: SupportModeArg,
+        /// Arm to plan for; the cell's first arm by default.
+        #[arg(long)]
+        arm: Option<String>,
+        /// Plan the sequence only, without joint motion.
+        #[arg(long)]
+        no_motion: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
         #[arg(long)]
@@ -84,7 +110,7 @@ enum Command {
 
 fn main() -> ExitCode {
     match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("planner: error: {e:#}");
             ExitCode::FAILURE
@@ -92,10 +118,38 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: Args) -> anyhow::Result<()> {
+fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cell = Cell::load(args.config.as_deref())?;
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {
+        Command::Plan {
+            object,
+            scale,
+            from,
+            to,
+            support,
+            arm,
+            no_motion,
+            json,
+        } => {
+            let command = PlanCommand {
+                object: &object,
+                scale,
+                from: &from,
+                to: &to,
+                support,
+                arm: arm.as_deref(),
+                motion: !no_motion,
+                json,
+            };
+            let (text, planned) = cli::plan(&cell.config, robot, &command)?;
+            println!("{text}");
+            return Ok(if planned {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            });
+        }
         Command::Fk { joints } => cli::forward(&robot, &joints)?,
         Command::Ik { pose, seed } => cli::inverse(&robot, &PoseCommand { pose, seed })?,
         Command::Placements {
@@ -127,5 +181,5 @@ fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     println!("{output}");
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }

@@ -3,6 +3,8 @@
 
 mod kinematics;
 mod parts;
+mod plan;
 
 pub use kinematics::{PoseCommand, forward, inverse, parse_joints, parse_pose};
 pub use parts::{PlacementsCommand, SupportArg, export_mesh, grasp_parameters, grasps, placements};
+pub use plan::{PlanCommand, SupportModeArg, parse_table_pose, plan};

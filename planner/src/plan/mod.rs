@@ -2,6 +2,8 @@
 //! one table pose to a goal placement at another, through intermediate placements.
 //!
 //! - [`CellModel`]: what stays fixed for an arm: robot, kinematics, hand, fixtures.
+//! - [`RequestPlanner`]: the API the planner process serves: cached parts, one call per
+//!   request, sequence plus motion.
 //! - [`plan_sequence`]: shortest path in the regrasp graph, then grasps along it, with IK
 //!   and collision checks at every pick-up and place-down moment only for grasps on the
 //!   candidate path; infeasible transitions are removed and the search repeated (lazy
@@ -9,13 +11,15 @@
 
 mod cell_model;
 mod moments;
+mod planner;
 mod sequence;
 
 pub use cell_model::{CellModel, MotionParameters};
-pub use moments::{Moment, MomentFailure, moment};
+pub use moments::{Moment, MomentFailure, moment, moment_flanges};
+pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
     PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode, TablePose, Transfer,
-    plan_sequence,
+    build_graph, plan_sequence,
 };
 
 #[cfg(test)]

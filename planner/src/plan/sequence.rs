@@ -248,7 +248,8 @@ fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
 
-fn build_graph(
+/// The regrasp graph of `request`: start, goal and intermediate nodes with their edges.
+pub fn build_graph(
     part: &PartPlan,
     cell: &CellModel,
     request: &PlanRequest,

@@ -1,0 +1,139 @@
+//! Planner figures: precompute per object, per-request planning with and without motion,
+//! and the lazy two-layer search against an eager baseline that checks every grasp of
+//! every node up front (what the two-layer graph avoids). Run with
+//! `cargo bench -p cell-planner --bench planning`.
+
+use std::time::Instant;
+
+use cell_config::CellConfig;
+use cell_config::robot::{GripperModel, RobotModel};
+use cell_planner::graph::{PartPlan, PartSettings};
+use cell_planner::object::catalogue;
+use cell_planner::plan::{
+    PlanRequest, RequestPlanner, SupportMode, TablePose, build_graph, moment,
+};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+const REQUESTS: usize = 60;
+
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[((values.len() - 1) as f64 * p).round() as usize]
+}
+
+fn random_request(rng: &mut StdRng, planar: usize) -> PlanRequest {
+    let mut pose = || TablePose {
+        x_m: rng.random_range(0.3..0.7),
+        y_m: rng.random_range(-0.3..0.3),
+        yaw_rad: rng.random_range(0.0..std::f64::consts::TAU),
+        placement: rng.random_range(0..planar),
+    };
+    PlanRequest {
+        start: pose(),
+        goal: pose(),
+        support: SupportMode::Mixed,
+        planar_spot_xy: None,
+    }
+}
+
+fn main() {
+    let config = CellConfig::default();
+    let robot = RobotModel::builtin().expect("builtin robot");
+    let gripper = GripperModel::new(config.gripper.clone());
+    let settings = PartSettings::from_config(&config);
+    println!(
+        "planner benchmark: {REQUESTS} seeded random mixed-support requests per object, release build"
+    );
+    println!(
+        "{:<6} {:>10} {:>6} {:>5} {:>6} | {:>9} {:>9} | {:>9} {:>9} | {:>9} {:>9} {:>7} | {:>5}",
+        "object",
+        "precompute",
+        "grasps",
+        "plan.",
+        "pin",
+        "seq p50",
+        "seq p90",
+        "mot p50",
+        "mot p90",
+        "lazy",
+        "eager",
+        "ratio",
+        "ok"
+    );
+    for name in catalogue::NAMES {
+        // Precompute, best of 3 (first run also warms caches).
+        let precompute = (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                let part = PartPlan::compute(name, &settings, &gripper).expect("part");
+                (t.elapsed().as_secs_f64() * 1e3, part)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .expect("three runs");
+        let (precompute_ms, part) = precompute;
+
+        let mut planner = RequestPlanner::new(&config, robot.clone(), &config.arms[0]);
+        planner.part(name, settings.scale).expect("part");
+        let mut rng = StdRng::seed_from_u64(17);
+        let requests: Vec<PlanRequest> = (0..REQUESTS)
+            .map(|_| random_request(&mut rng, part.planar.len()))
+            .collect();
+        let (mut sequence_ms, mut motion_ms, mut ok) = (Vec::new(), Vec::new(), 0);
+        for r in &requests {
+            let t = Instant::now();
+            let report = planner.plan(name, settings.scale, r, false).expect("plan");
+            sequence_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = Instant::now();
+            let report_motion = planner.plan(name, settings.scale, r, true).expect("plan");
+            motion_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            ok += usize::from(report.success() && report_motion.success());
+        }
+
+        // Lazy search vs eager: check every (node, grasp) moment before searching.
+        let (mut lazy_total, mut eager_total) = (0.0, 0.0);
+        for r in requests.iter().take(15) {
+            let t = Instant::now();
+            let _ = cell_planner::plan::plan_sequence(&part, &planner.cell, &planner.cell.world, r);
+            lazy_total += t.elapsed().as_secs_f64() * 1e3;
+            let t = Instant::now();
+            if let Ok(graph) = build_graph(&part, &planner.cell, r) {
+                for node in &graph.nodes {
+                    for g in part.grasp_set(node.kind, node.placement).iter() {
+                        let _ = moment(
+                            &planner.cell,
+                            &planner.cell.world,
+                            &part.object.solid,
+                            &node.world,
+                            &part.grasps[g],
+                        );
+                    }
+                }
+            }
+            eager_total += t.elapsed().as_secs_f64() * 1e3;
+        }
+        println!(
+            "{:<6} {:>7.2} ms {:>6} {:>5} {:>6} | {:>6.2} ms {:>6.2} ms | {:>6.2} ms {:>6.2} ms | {:>6.1} ms {:>6.1} ms {:>6.1}x | {:>2}/{}",
+            name,
+            precompute_ms,
+            part.grasps.len(),
+            part.planar.len(),
+            part.pin.len(),
+            percentile(&mut sequence_ms.clone(), 0.5),
+            percentile(&mut sequence_ms, 0.9),
+            percentile(&mut motion_ms.clone(), 0.5),
+            percentile(&mut motion_ms, 0.9),
+            lazy_total / 15.0,
+            eager_total / 15.0,
+            eager_total / lazy_total.max(1e-9),
+            ok,
+            REQUESTS
+        );
+    }
+    println!(
+        "seq = sequence only (graph + lazy search + IK/collision at moments); mot = sequence + timed, collision-checked motion"
+    );
+    println!(
+        "lazy / eager = mean ms per request of the lazy search vs checking every node's grasps first (baseline)"
+    );
+}

@@ -1,0 +1,209 @@
+//! `planner plan`: one request offline, as text or JSON.
+
+use anyhow::{Context, bail};
+use cell_config::CellConfig;
+use cell_config::robot::RobotModel;
+use nalgebra::Isometry3;
+use serde_json::{Value, json};
+
+use crate::motion::MotionPlan;
+use crate::plan::{
+    PlanReport, PlanRequest, RegraspPlan, RequestPlanner, SupportMode, TablePose, moment_flanges,
+};
+
+/// Which intermediate placements `planner plan` may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SupportModeArg {
+    Planar,
+    Pin,
+    Mixed,
+}
+
+impl From<SupportModeArg> for SupportMode {
+    fn from(value: SupportModeArg) -> Self {
+        match value {
+            SupportModeArg::Planar => SupportMode::Planar,
+            SupportModeArg::Pin => SupportMode::Pin,
+            SupportModeArg::Mixed => SupportMode::Mixed,
+        }
+    }
+}
+
+/// Options of `planner plan`.
+pub struct PlanCommand<'a> {
+    pub object: &'a str,
+    pub scale: Option<f64>,
+    pub from: &'a str,
+    pub to: &'a str,
+    pub support: SupportModeArg,
+    pub arm: Option<&'a str>,
+    pub motion: bool,
+    pub json: bool,
+}
+
+/// Parses "x,y,yaw,placement_id" (metres, radians, index).
+pub fn parse_table_pose(text: &str, flag: &str) -> anyhow::Result<TablePose> {
+    let format = "\"x,y,yaw,placement_id\" in metres, radians and a planar placement index";
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [x, y, yaw, id] = parts[..] else {
+        bail!("{flag}: got {} values, expected 4 ({format})", parts.len());
+    };
+    let number = |s: &str| -> anyhow::Result<f64> {
+        let v: f64 = s
+            .parse()
+            .with_context(|| format!("{flag}: `{s}` is not a number ({format})"))?;
+        if !v.is_finite() {
+            bail!("{flag}: {v} is not finite ({format})");
+        }
+        Ok(v)
+    };
+    let placement = id
+        .parse()
+        .with_context(|| format!("{flag}: `{id}` is not a placement index ({format})"))?;
+    Ok(TablePose {
+        x_m: number(x)?,
+        y_m: number(y)?,
+        yaw_rad: number(yaw)?,
+        placement,
+    })
+}
+
+fn tcp_json(iso: &Isometry3<f64>) -> Value {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    json!({ "translation_m": [t.x, t.y, t.z], "rotation_xyzw": [q.i, q.j, q.k, q.w] })
+}
+
+fn moments_json(planner: &RequestPlanner, report: &PlanReport, plan: &RegraspPlan) -> Vec<Value> {
+    let cell = &planner.cell;
+    let mut out = Vec::new();
+    for (k, t) in plan.transfers.iter().enumerate() {
+        let grasp = &report.part.grasps[t.grasp];
+        for (kind, node, q) in [
+            ("pick", &plan.path[k], &t.pick.grasp),
+            ("place", &plan.path[k + 1], &t.place.grasp),
+        ] {
+            let flange = moment_flanges(cell, &node.world, grasp)[1];
+            let tcp = flange * cell.gripper.tcp();
+            out.push(json!({ "kind": kind, "grasp": t.grasp, "joints": q, "tcp": tcp_json(&tcp) }));
+        }
+    }
+    out
+}
+
+/// `planner plan`: returns the text to print and whether a plan was found.
+pub fn plan(
+    config: &CellConfig,
+    robot: RobotModel,
+    command: &PlanCommand,
+) -> anyhow::Result<(String, bool)> {
+    let arm = match command.arm {
+        Some(name) => config
+            .arms
+            .iter()
+            .find(|a| a.name == name)
+            .with_context(|| {
+                let names: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
+                format!(
+                    "--arm `{name}` is not an arm of this cell; arms: {}",
+                    names.join(", ")
+                )
+            })?,
+        None => &config.arms[0],
+    };
+    let scale = command.scale.unwrap_or(config.planner.object_scale);
+    let request = PlanRequest {
+        start: parse_table_pose(command.from, "--from")?,
+        goal: parse_table_pose(command.to, "--to")?,
+        support: command.support.into(),
+        planar_spot_xy: None,
+    };
+    let mut planner = RequestPlanner::new(config, robot, arm);
+    let report = planner.plan(command.object, scale, &request, command.motion)?;
+    let success = report.success();
+    let text = if command.json {
+        json_report(&planner, &report).to_string()
+    } else {
+        text_report(&report)
+    };
+    Ok((text, success))
+}
+
+fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
+    let t = &report.timings;
+    let motion = report.motion.as_ref().and_then(|m| m.as_ref().ok());
+    let (sequence, moments, stats) = match &report.plan {
+        Ok(plan) => (
+            plan.path
+                .iter()
+                .map(|n| json!({ "kind": n.kind.name(), "placement_id": n.placement, "spot": n.spot }))
+                .collect::<Vec<_>>(),
+            moments_json(planner, report, plan),
+            json!({
+                "nodes": plan.stats.nodes,
+                "edges": plan.stats.edges,
+                "searches": plan.stats.searches,
+                "removed_edges": plan.stats.removed_edges,
+                "moments_checked": plan.stats.moments_checked,
+            }),
+        ),
+        Err(_) => (Vec::new(), Vec::new(), Value::Null),
+    };
+    json!({
+        "success": report.success(),
+        "reason": report.reason_code(),
+        "detail": report.reason(),
+        "regrasps": report.plan.as_ref().map(|p| p.regrasps()).ok(),
+        "sequence": sequence,
+        "moments": moments,
+        "waypoints": motion.map_or(0, |m: &MotionPlan| m.waypoints().len()),
+        "duration_s": motion.map_or(0.0, MotionPlan::duration_s),
+        "stats": stats,
+        "timings_ms": {
+            "precompute": t.precompute_ms,
+            "graph_build": t.graph_build_ms,
+            "search": t.search_ms,
+            "motion": t.motion_ms,
+            "total": t.total_ms,
+        },
+    })
+}
+
+fn text_report(report: &PlanReport) -> String {
+    let t = &report.timings;
+    let timing = format!(
+        "timings: precompute {:.1} ms, graph {:.2} ms, search {:.2} ms, motion {:.1} ms, total {:.1} ms",
+        t.precompute_ms, t.graph_build_ms, t.search_ms, t.motion_ms, t.total_ms
+    );
+    let Ok(plan) = &report.plan else {
+        return format!("no plan: {}\n{timing}", report.reason().unwrap_or_default());
+    };
+    let mut out = format!("planned: {} regrasp(s)\n", plan.regrasps());
+    for (k, node) in plan.path.iter().enumerate() {
+        out.push_str(&format!(
+            "  {k}: {:?} {} placement {} at ({:.3}, {:.3}) m, yaw {:.1}°",
+            node.role,
+            node.kind.name(),
+            node.placement,
+            node.spot[0],
+            node.spot[1],
+            node.spot[2].to_degrees()
+        ));
+        if let Some(t) = plan.transfers.get(k) {
+            out.push_str(&format!("  → grasp {}", t.grasp));
+        }
+        out.push('\n');
+    }
+    match &report.motion {
+        Some(Ok(m)) => out.push_str(&format!(
+            "motion: {} moves, {} waypoints, {:.2} s\n",
+            m.moves.len(),
+            m.waypoints().len(),
+            m.duration_s()
+        )),
+        Some(Err(e)) => out.push_str(&format!("motion failed: {e}\n")),
+        None => {}
+    }
+    out.push_str(&timing);
+    out
+}

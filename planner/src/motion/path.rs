@@ -1,0 +1,236 @@
+//! Collision-checked joint paths: straight joint moves (with a raised via point when the
+//! direct one is blocked) and straight-line Cartesian moves of the flange.
+
+use cell_config::robot::LinkPoses;
+use cell_ipc::GripperCommand;
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+use super::timing::{TimedWaypoint, time_path};
+use super::{MotionFailure, Move, MoveKind};
+use crate::collision::{CollisionWorld, Hit, Situation};
+use crate::graph::PartPlan;
+use crate::kinematics::Joints;
+use crate::plan::CellModel;
+
+/// Upper bounds on how far any point of the robot, hand or held part can be from each
+/// joint axis (m), so a joint step Δq moves nothing more than Σ |Δqᵢ| · rᵢ.
+pub const LEVER_ARMS_M: Joints = [1.2, 1.1, 0.75, 0.35, 0.35, 0.25];
+
+/// How high the via point of a blocked joint move lifts the flange (m).
+const VIA_LIFT_M: f64 = 0.15;
+
+/// Largest joint change between two IK points of a straight line before it counts as a
+/// jump to another branch (rad).
+const MAX_LINE_JUMP_RAD: f64 = 0.2;
+
+/// Where the part is during a move.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PartState {
+    /// Resting at this world pose.
+    Resting(Isometry3<f64>),
+    /// Held: the part's pose in the flange frame.
+    Carried(Isometry3<f64>),
+}
+
+/// The part and the jaw opening during a move.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoveContext {
+    pub part: PartState,
+    pub opening_m: f64,
+}
+
+/// Builds moves for one plan.
+pub struct MoveBuilder<'a> {
+    part: &'a PartPlan,
+    cell: &'a CellModel,
+    world: &'a CollisionWorld,
+    step_m: f64,
+}
+
+impl<'a> MoveBuilder<'a> {
+    pub fn new(part: &'a PartPlan, cell: &'a CellModel, world: &'a CollisionWorld) -> Self {
+        Self {
+            part,
+            cell,
+            world,
+            step_m: cell.params.collision_step_m,
+        }
+    }
+
+    /// The same builder checking at a different resolution (tests re-check at 1 mm).
+    pub fn with_step(mut self, step_m: f64) -> Self {
+        self.step_m = step_m;
+        self
+    }
+
+    /// The first collision at configuration `q`.
+    pub fn check(&self, q: &Joints, context: &MoveContext) -> Option<Hit> {
+        let cell = self.cell;
+        let links = LinkPoses(
+            cell.robot
+                .forward(q)
+                .0
+                .iter()
+                .map(|l| cell.base * l)
+                .collect(),
+        );
+        let flange = cell.base * cell.robot.flange(q);
+        let solid = &self.part.object.solid;
+        let (resting, carried) = match &context.part {
+            PartState::Resting(at) => (Some((solid, *at)), None),
+            PartState::Carried(in_flange) => (None, Some((solid, flange * in_flange))),
+        };
+        let situation = Situation {
+            links: &links,
+            flange,
+            opening_m: context.opening_m,
+            resting,
+            carried,
+        };
+        self.world.check(&cell.robot, &situation)
+    }
+
+    /// The first collision on the straight joint segment a → b, end included, start not.
+    pub fn check_segment(&self, a: &Joints, b: &Joints, context: &MoveContext) -> Option<Hit> {
+        let sweep: f64 = (0..6).map(|i| (b[i] - a[i]).abs() * LEVER_ARMS_M[i]).sum();
+        let steps = ((sweep / self.step_m).ceil() as usize).max(1);
+        (1..=steps).find_map(|k| {
+            let u = k as f64 / steps as f64;
+            let q: Joints = std::array::from_fn(|i| a[i] + u * (b[i] - a[i]));
+            self.check(&q, context)
+        })
+    }
+
+    /// A collision-free joint path from `from` to `to`: direct, or up–across–down through
+    /// via points raised above both ends.
+    pub fn joint_move(
+        &self,
+        from: &Joints,
+        to: &Joints,
+        context: &MoveContext,
+    ) -> Result<Vec<Joints>, Hit> {
+        let Some(hit) = self.check_segment(from, to, context) else {
+            return Ok(vec![*from, *to]);
+        };
+        let raise = |q: &Joints| {
+            let flange = self.cell.robot.flange(q);
+            let up = Translation3::from(Vector3::z() * VIA_LIFT_M) * flange;
+            self.cell.kinematics.nearest(&up, q)
+        };
+        let (Some(up_from), Some(up_to)) = (raise(from), raise(to)) else {
+            return Err(hit);
+        };
+        let path = vec![*from, up_from, up_to, *to];
+        if path
+            .windows(2)
+            .all(|w| self.check_segment(&w[0], &w[1], context).is_none())
+        {
+            Ok(path)
+        } else {
+            Err(hit)
+        }
+    }
+
+    /// The flange moving in a straight line from FK(`from`) to FK(`to`), as IK points no
+    /// more than one collision step apart, each checked.
+    pub fn straight(
+        &self,
+        from: &Joints,
+        to: &Joints,
+        context: &MoveContext,
+        transfer: usize,
+        kind: MoveKind,
+    ) -> Result<Vec<Joints>, MotionFailure> {
+        let robot = &self.cell.robot;
+        let (a, b) = (robot.flange(from), robot.flange(to));
+        let distance = (b.translation.vector - a.translation.vector).norm();
+        let steps = ((distance / self.step_m).ceil() as usize).max(1);
+        let mut path = vec![*from];
+        for k in 1..=steps {
+            let u = k as f64 / steps as f64;
+            let previous = *path.last().unwrap_or(from);
+            let q = if k == steps {
+                *to
+            } else {
+                let pose = a.lerp_slerp(&b, u);
+                self.cell
+                    .kinematics
+                    .nearest(&pose, &previous)
+                    .ok_or(MotionFailure::NoStraightLine { transfer, kind })?
+            };
+            let jump = (0..6)
+                .map(|i| (q[i] - previous[i]).abs())
+                .fold(0.0, f64::max);
+            if jump > MAX_LINE_JUMP_RAD {
+                return Err(MotionFailure::NoStraightLine { transfer, kind });
+            }
+            if let Some(hit) = self.check_segment(&previous, &q, context) {
+                return Err(MotionFailure::Blocked {
+                    transfer,
+                    kind,
+                    hit,
+                });
+            }
+            path.push(q);
+        }
+        Ok(path)
+    }
+
+    /// Times a path; the first waypoint carries `gripper`, if any.
+    pub fn timed(
+        &self,
+        kind: MoveKind,
+        transfer: usize,
+        path: Vec<Joints>,
+        context: MoveContext,
+        gripper: Option<(GripperCommand, f64)>,
+    ) -> Move {
+        let robot = &self.cell.robot;
+        let mut waypoints = time_path(
+            &path,
+            &robot.velocity_limits(),
+            &self.cell.params.acceleration_limits_rad_s2,
+        );
+        if let (Some((command, width)), Some(first)) = (gripper, waypoints.first_mut()) {
+            first.gripper = command;
+            first.gripper_width_m = width;
+        }
+        Move {
+            kind,
+            transfer,
+            path,
+            context,
+            waypoints,
+        }
+    }
+
+    /// Standing still at `q` while the jaws travel `travel_m` to `width_m`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn dwell(
+        &self,
+        kind: MoveKind,
+        transfer: usize,
+        q: &Joints,
+        context: MoveContext,
+        command: GripperCommand,
+        width_m: f64,
+        travel_m: f64,
+    ) -> Move {
+        // Jaw travel at its speed, plus settling time for the grip.
+        let duration = travel_m.abs() / self.cell.gripper.config.jaw_speed_m_s + 0.2;
+        let still = |t: f64, gripper| TimedWaypoint {
+            time_s: t,
+            positions: *q,
+            velocities: [0.0; 6],
+            gripper,
+            gripper_width_m: width_m,
+        };
+        Move {
+            kind,
+            transfer,
+            path: vec![*q],
+            context,
+            waypoints: vec![still(0.0, command), still(duration, GripperCommand::Keep)],
+        }
+    }
+}

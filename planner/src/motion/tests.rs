@@ -1,0 +1,128 @@
+//! Produced trajectories stay within limits and are collision-free at 1 mm.
+
+use cell_config::CellConfig;
+use cell_config::robot::{GripperModel, RobotModel};
+
+use super::*;
+use crate::graph::PartSettings;
+use crate::plan::{PlanRequest, SupportMode, TablePose, plan_sequence};
+
+fn setup(object: &str) -> (PartPlan, CellModel) {
+    let config = CellConfig::default();
+    let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
+    let part = PartPlan::compute(
+        object,
+        &PartSettings::from_config(&config),
+        &GripperModel::new(config.gripper.clone()),
+    )
+    .unwrap();
+    (part, cell)
+}
+
+fn motions(object: &str, support: SupportMode) -> (PartPlan, CellModel, Vec<MotionPlan>) {
+    let (part, cell) = setup(object);
+    let mut out = Vec::new();
+    let n = part.planar.len();
+    for (start, goal, yaw) in [(0, n - 1, 0.0), (1 % n, 0, 0.8), (n - 1, 1 % n, -1.2)] {
+        let request = PlanRequest {
+            start: TablePose {
+                x_m: 0.45,
+                y_m: -0.1,
+                yaw_rad: yaw,
+                placement: start,
+            },
+            goal: TablePose {
+                x_m: 0.55,
+                y_m: 0.05,
+                yaw_rad: 0.3,
+                placement: goal,
+            },
+            support,
+            planar_spot_xy: Some([0.6, -0.25]),
+        };
+        let Ok(plan) = plan_sequence(&part, &cell, &cell.world, &request) else {
+            continue;
+        };
+        match generate_motion(&plan, &part, &cell, &cell.world, &cell.home) {
+            Ok(motion) => out.push(motion),
+            Err(e) => eprintln!("{object} {start}->{goal}: {e}"),
+        }
+    }
+    (part, cell, out)
+}
+
+#[test]
+fn trajectories_stay_within_joint_and_speed_limits() {
+    for object in ["1t1p", "l"] {
+        let (_, cell, found) = motions(object, SupportMode::Mixed);
+        assert!(!found.is_empty(), "no motion for {object}");
+        for motion in &found {
+            let speed = cell.robot.velocity_limits();
+            let waypoints = motion.waypoints();
+            assert!(
+                waypoints.windows(2).all(|w| w[1].time_s > w[0].time_s),
+                "time not increasing"
+            );
+            for w in &waypoints {
+                assert!(
+                    cell.robot.within_limits(&w.positions, 1e-9),
+                    "{:?}",
+                    w.positions
+                );
+                for i in 0..6 {
+                    assert!(
+                        w.velocities[i].abs() <= speed[i] + 1e-9,
+                        "J{} at {} rad/s",
+                        i + 1,
+                        w.velocities[i]
+                    );
+                }
+            }
+            assert!((motion.duration_s() - waypoints.last().unwrap().time_s).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn trajectories_are_collision_free_at_1mm() {
+    for object in ["1t1p", "l"] {
+        let (part, cell, found) = motions(object, SupportMode::Mixed);
+        for motion in found {
+            let fine = path::MoveBuilder::new(&part, &cell, &cell.world).with_step(0.001);
+            for m in &motion.moves {
+                for pair in m.path.windows(2) {
+                    assert_eq!(
+                        fine.check_segment(&pair[0], &pair[1], &m.context),
+                        None,
+                        "{object}: {} move",
+                        m.kind.name()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_gripper_closes_once_and_opens_per_transfer() {
+    for motion in motions("l", SupportMode::Mixed).2 {
+        let transfers = motion
+            .moves
+            .iter()
+            .filter(|m| m.kind == MoveKind::Transfer)
+            .count();
+        let commands: Vec<GripperCommand> = motion
+            .waypoints()
+            .iter()
+            .map(|w| w.gripper)
+            .filter(|g| *g != GripperCommand::Keep)
+            .collect();
+        let closes = commands
+            .iter()
+            .filter(|g| **g == GripperCommand::Close)
+            .count();
+        assert_eq!(closes, transfers);
+        // Open before each approach and at each release.
+        assert_eq!(commands.len(), 3 * transfers, "{commands:?}");
+    }
+}

@@ -1,0 +1,136 @@
+//! The planning API the `planner` process serves: parts cached per name and settings,
+//! one call per request from table poses to timed motion.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use cell_config::robot::RobotModel;
+use cell_config::{ArmConfig, CellConfig};
+
+use super::{CellModel, PlanFailure, PlanRequest, RegraspPlan, plan_sequence};
+use crate::graph::{PartPlan, PartSettings};
+use crate::motion::{MotionFailure, MotionPlan, generate_motion};
+use crate::object::ObjectError;
+
+/// Time spent per stage of one request (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RequestTimings {
+    /// Zero when the part came from the cache.
+    pub precompute_ms: f64,
+    pub graph_build_ms: f64,
+    pub search_ms: f64,
+    pub motion_ms: f64,
+    pub total_ms: f64,
+}
+
+/// What became of one request.
+pub struct PlanReport {
+    pub part: Arc<PartPlan>,
+    pub plan: Result<RegraspPlan, PlanFailure>,
+    /// `None` when motion was not asked for or no sequence was found.
+    pub motion: Option<Result<MotionPlan, MotionFailure>>,
+    pub timings: RequestTimings,
+}
+
+impl PlanReport {
+    /// Whether the request can be executed (a sequence and, if asked, its motion).
+    pub fn success(&self) -> bool {
+        self.plan.is_ok() && self.motion.as_ref().is_none_or(|m| m.is_ok())
+    }
+
+    /// Machine-readable reason of a failure.
+    pub fn reason_code(&self) -> Option<&'static str> {
+        match (&self.plan, &self.motion) {
+            (Err(e), _) => Some(e.code()),
+            (Ok(_), Some(Err(MotionFailure::NoStraightLine { .. }))) => Some("no_straight_line"),
+            (Ok(_), Some(Err(MotionFailure::Blocked { .. }))) => Some("motion_blocked"),
+            _ => None,
+        }
+    }
+
+    /// Human-readable reason of a failure.
+    pub fn reason(&self) -> Option<String> {
+        match (&self.plan, &self.motion) {
+            (Err(e), _) => Some(e.to_string()),
+            (Ok(_), Some(Err(e))) => Some(e.to_string()),
+            _ => None,
+        }
+    }
+}
+
+/// Plans requests for one arm, caching each part's precomputation.
+pub struct RequestPlanner {
+    pub cell: CellModel,
+    settings: PartSettings,
+    cache: HashMap<(String, u64), Arc<PartPlan>>,
+}
+
+impl RequestPlanner {
+    pub fn new(config: &CellConfig, robot: RobotModel, arm: &ArmConfig) -> Self {
+        Self {
+            cell: CellModel::new(config, robot, arm),
+            settings: PartSettings::from_config(config),
+            cache: HashMap::new(),
+        }
+    }
+
+    /// The precomputed part (from the cache when seen before), and the ms it took.
+    pub fn part(&mut self, object: &str, scale: f64) -> Result<(Arc<PartPlan>, f64), ObjectError> {
+        let key = (object.to_string(), scale.to_bits());
+        if let Some(part) = self.cache.get(&key) {
+            return Ok((part.clone(), 0.0));
+        }
+        let t = Instant::now();
+        let settings = PartSettings {
+            scale,
+            ..self.settings.clone()
+        };
+        let part = Arc::new(PartPlan::compute(object, &settings, &self.cell.gripper)?);
+        self.cache.insert(key, part.clone());
+        Ok((part, t.elapsed().as_secs_f64() * 1e3))
+    }
+
+    /// Plans one request; with `with_motion`, also its timed joint motion from home.
+    pub fn plan(
+        &mut self,
+        object: &str,
+        scale: f64,
+        request: &PlanRequest,
+        with_motion: bool,
+    ) -> Result<PlanReport, ObjectError> {
+        let t = Instant::now();
+        let (part, precompute_ms) = self.part(object, scale)?;
+        let plan = plan_sequence(&part, &self.cell, &self.cell.world, request);
+        let t_motion = Instant::now();
+        let motion = match (&plan, with_motion) {
+            (Ok(p), true) => Some(generate_motion(
+                p,
+                &part,
+                &self.cell,
+                &self.cell.world,
+                &self.cell.home,
+            )),
+            _ => None,
+        };
+        let motion_ms = if motion.is_some() {
+            t_motion.elapsed().as_secs_f64() * 1e3
+        } else {
+            0.0
+        };
+        let stats = plan.as_ref().map(|p| p.stats).unwrap_or_default();
+        let timings = RequestTimings {
+            precompute_ms,
+            graph_build_ms: stats.build_ms,
+            search_ms: stats.search_ms,
+            motion_ms,
+            total_ms: t.elapsed().as_secs_f64() * 1e3,
+        };
+        Ok(PlanReport {
+            part,
+            plan,
+            motion,
+            timings,
+        })
+    }
+}
