@@ -3,7 +3,7 @@
 use cell_config::robot::{GripperModel, LinkPoses, Primitive, RobotModel};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::Pose;
-use parry3d::shape::{Cuboid, Cylinder, SharedShape};
+use parry3d::shape::{Cuboid, Cylinder, Shape, SharedShape};
 
 use super::{SolidShape, pose, vec3};
 
@@ -29,8 +29,24 @@ struct Placed {
     shape: SharedShape,
 }
 
-fn intersects(a: &Placed, b_pose: &Pose, b: &SharedShape) -> bool {
-    parry3d::query::intersection_test(&a.pose, a.shape.as_ref(), b_pose, b.as_ref())
+impl Placed {
+    fn body(&self) -> Body<'_> {
+        Body {
+            pose: self.pose,
+            shape: self.shape.as_ref(),
+        }
+    }
+}
+
+/// A shape at a pose, borrowed for one query.
+#[derive(Clone, Copy)]
+struct Body<'a> {
+    pose: Pose,
+    shape: &'a dyn Shape,
+}
+
+fn intersects(a: &Body, b: &Body) -> bool {
+    parry3d::query::intersection_test(&a.pose, a.shape, &b.pose, b.shape)
         .map_or(true, |hit| hit.intersecting)
 }
 
@@ -40,6 +56,10 @@ pub struct CollisionWorld {
     link_shapes: Vec<(usize, Pose, SharedShape)>,
     /// Links that never move relative to the table (not checked against it).
     static_links: Vec<usize>,
+    /// Links the hand can reach (base, column, upper arm).
+    proximal_links: Vec<usize>,
+    /// Links a carried part can reach (also the elbow).
+    forearm_links: Vec<usize>,
     gripper: GripperModel,
     table: Placed,
     /// The table lowered by `PLACE_CONTACT_M`, for the carried part.
@@ -74,6 +94,8 @@ pub enum Hit {
     PartTable,
     PartPin,
     PartArm(String),
+    /// Distance zero without an intersection (shapes exactly touching).
+    Touching,
 }
 
 impl CollisionWorld {
@@ -85,13 +107,18 @@ impl CollisionWorld {
                 link_shapes.push((index, local, parry_shape));
             }
         }
-        let static_links = robot
-            .links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| l.name == "base_link")
-            .map(|(i, _)| i)
-            .collect();
+        let named = |names: &[&str]| -> Vec<usize> {
+            robot
+                .links
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| names.contains(&l.name.as_str()))
+                .map(|(i, _)| i)
+                .collect()
+        };
+        let static_links = named(&["base_link"]);
+        let proximal_links = named(&["base_link", "link_1", "link_2"]);
+        let forearm_links = named(&["base_link", "link_1", "link_2", "link_3"]);
         let slab = |lowered: f64| {
             let [x0, x1] = fixtures.table_x_range_m;
             let [y0, y1] = fixtures.table_y_range_m;
@@ -133,6 +160,8 @@ impl CollisionWorld {
         Self {
             link_shapes,
             static_links,
+            proximal_links,
+            forearm_links,
             gripper: gripper.clone(),
             table: slab(0.0),
             table_for_part: slab(PLACE_CONTACT_M),
@@ -143,105 +172,129 @@ impl CollisionWorld {
 
     /// The first collision in `situation`, or `None` when everything is clear.
     pub fn check(&self, robot: &RobotModel, situation: &Situation) -> Option<Hit> {
+        let mut found = None;
+        self.visit_pairs(robot, situation, &mut |hit, a, b| {
+            if intersects(a, b) {
+                found = Some(hit());
+                true
+            } else {
+                false
+            }
+        });
+        found
+    }
+
+    /// The smallest distance between anything that must not touch in `situation` (m);
+    /// zero when something touches. Motion checks step by it (conservative advancement).
+    pub fn clearance(&self, robot: &RobotModel, situation: &Situation) -> f64 {
+        let mut nearest = f64::INFINITY;
+        self.visit_pairs(robot, situation, &mut |_, a, b| {
+            let d = parry3d::query::distance(&a.pose, a.shape, &b.pose, b.shape)
+                .map_or(0.0, |d| f64::from(d.distance));
+            nearest = nearest.min(d);
+            nearest <= 0.0
+        });
+        nearest.max(0.0)
+    }
+
+    /// Calls `visit` for every pair that must stay apart, until it returns true.
+    fn visit_pairs(&self, robot: &RobotModel, s: &Situation, visit: &mut PairVisitor) {
         let link_name = |i: usize| robot.links[i].name.clone();
-        let placed_links: Vec<(usize, Placed)> = self
+        let links: Vec<(usize, Body)> = self
             .link_shapes
             .iter()
             .map(|(link, local, shape)| {
                 (
                     *link,
-                    Placed {
-                        pose: pose(situation.links.get(*link)) * *local,
-                        shape: shape.clone(),
+                    Body {
+                        pose: pose(s.links.get(*link)) * *local,
+                        shape: shape.as_ref(),
                     },
                 )
             })
             .collect();
-        for (link, placed) in &placed_links {
+        let table = self.table.body();
+        let pin = self.pin.as_ref().map(Placed::body);
+        let resting = s.resting.as_ref().map(|(part, at)| Body {
+            pose: pose(at),
+            shape: part.shape.as_ref(),
+        });
+        for (link, body) in &links {
+            let l = *link;
             if !self.static_links.contains(link)
-                && intersects(placed, &self.table.pose, &self.table.shape)
+                && visit(&|| Hit::LinkTable(link_name(l)), body, &table)
             {
-                return Some(Hit::LinkTable(link_name(*link)));
+                return;
             }
-            if let Some(pin) = &self.pin {
-                if intersects(placed, &pin.pose, &pin.shape) {
-                    return Some(Hit::LinkPin(link_name(*link)));
+            if let Some(pin) = &pin {
+                if visit(&|| Hit::LinkPin(link_name(l)), body, pin) {
+                    return;
                 }
             }
-            if let Some((part, at)) = &situation.resting {
-                if intersects(placed, &pose(at), &part_shape(part)) {
-                    return Some(Hit::LinkPart(link_name(*link)));
+            if let Some(part) = &resting {
+                if visit(&|| Hit::LinkPart(link_name(l)), body, part) {
+                    return;
                 }
             }
         }
-        self.check_hand(situation, &placed_links, &link_name)
-            .or_else(|| self.check_carried(situation, &placed_links, &link_name))
-    }
-
-    fn check_hand(
-        &self,
-        s: &Situation,
-        links: &[(usize, Placed)],
-        link_name: &dyn Fn(usize) -> String,
-    ) -> Option<Hit> {
-        for b in self.gripper.boxes(s.opening_m) {
-            let hand = Placed {
+        let boxes = self.gripper.boxes(s.opening_m);
+        let cuboids = boxes.map(|b| Cuboid::new(vec3(&b.half_extents_m)));
+        for (b, cuboid) in boxes.iter().zip(&cuboids) {
+            let hand = Body {
                 pose: pose(&(s.flange * b.pose())),
-                shape: SharedShape::new(Cuboid::new(vec3(&b.half_extents_m))),
+                shape: cuboid,
             };
-            if intersects(&hand, &self.table.pose, &self.table.shape) {
-                return Some(Hit::HandTable);
+            if visit(&|| Hit::HandTable, &hand, &table) {
+                return;
             }
-            if let Some(pin) = &self.pin {
-                if intersects(&hand, &pin.pose, &pin.shape) {
-                    return Some(Hit::HandPin);
+            if let Some(pin) = &pin {
+                if visit(&|| Hit::HandPin, &hand, pin) {
+                    return;
                 }
             }
-            if let Some((part, at)) = &s.resting {
-                if intersects(&hand, &pose(at), &part_shape(part)) {
-                    return Some(Hit::HandPart);
+            if let Some(part) = &resting {
+                if visit(&|| Hit::HandPart, &hand, part) {
+                    return;
                 }
             }
-            // The hand against the arm's proximal links (the wrist it is mounted on is not
-            // checked: it always touches the flange).
-            for (link, placed) in links.iter().filter(|(l, _)| *l <= 2) {
-                if intersects(&hand, &placed.pose, &placed.shape) {
-                    return Some(Hit::HandArm(link_name(*link)));
+            // The hand against the arm's proximal links (the wrist it is mounted on always
+            // touches the flange).
+            for (link, body) in links
+                .iter()
+                .filter(|(l, _)| self.proximal_links.contains(l))
+            {
+                let l = *link;
+                if visit(&|| Hit::HandArm(link_name(l)), &hand, body) {
+                    return;
                 }
             }
         }
-        None
-    }
-
-    fn check_carried(
-        &self,
-        s: &Situation,
-        links: &[(usize, Placed)],
-        link_name: &dyn Fn(usize) -> String,
-    ) -> Option<Hit> {
-        let (part, at) = s.carried.as_ref()?;
-        let shape = part_shape(part);
-        let at = pose(at);
-        if intersects(&self.table_for_part, &at, &shape) {
-            return Some(Hit::PartTable);
+        let Some((part, at)) = &s.carried else {
+            return;
+        };
+        let carried = Body {
+            pose: pose(at),
+            shape: part.shape.as_ref(),
+        };
+        if visit(&|| Hit::PartTable, &carried, &self.table_for_part.body()) {
+            return;
         }
         if let Some(pin) = &self.pin_for_part {
-            if intersects(pin, &at, &shape) {
-                return Some(Hit::PartPin);
+            if visit(&|| Hit::PartPin, &carried, &pin.body()) {
+                return;
             }
         }
-        for (link, placed) in links.iter().filter(|(l, _)| *l <= 3) {
-            if intersects(placed, &at, &shape) {
-                return Some(Hit::PartArm(link_name(*link)));
+        for (link, body) in links.iter().filter(|(l, _)| self.forearm_links.contains(l)) {
+            let l = *link;
+            if visit(&|| Hit::PartArm(link_name(l)), &carried, body) {
+                return;
             }
         }
-        None
     }
 }
 
-fn part_shape(part: &SolidShape) -> SharedShape {
-    part.shape.clone()
-}
+/// A pair visitor: (how to name the hit, one body, the other) → stop?
+type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, &Body, &Body) -> bool + 'v;
 
 /// A URDF primitive as a parry shape and its pose in the link frame.
 fn primitive_shape(origin: &Isometry3<f64>, primitive: &Primitive) -> (Pose, SharedShape) {

@@ -1,7 +1,6 @@
 //! Collision-checked joint paths: straight joint moves (with a raised via point when the
 //! direct one is blocked) and straight-line Cartesian moves of the flange.
 
-use cell_config::robot::LinkPoses;
 use cell_ipc::GripperCommand;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
@@ -65,16 +64,20 @@ impl<'a> MoveBuilder<'a> {
 
     /// The first collision at configuration `q`.
     pub fn check(&self, q: &Joints, context: &MoveContext) -> Option<Hit> {
+        self.with_situation(q, context, |robot, situation| {
+            self.world.check(robot, situation)
+        })
+    }
+
+    fn with_situation<T>(
+        &self,
+        q: &Joints,
+        context: &MoveContext,
+        f: impl FnOnce(&cell_config::robot::RobotModel, &Situation) -> T,
+    ) -> T {
         let cell = self.cell;
-        let links = LinkPoses(
-            cell.robot
-                .forward(q)
-                .0
-                .iter()
-                .map(|l| cell.base * l)
-                .collect(),
-        );
-        let flange = cell.base * cell.robot.flange(q);
+        let links = cell.links_in_world(q);
+        let flange = *links.get(cell.robot.flange_link());
         let solid = &self.part.object.solid;
         let (resting, carried) = match &context.part {
             PartState::Resting(at) => (Some((solid, *at)), None),
@@ -87,18 +90,41 @@ impl<'a> MoveBuilder<'a> {
             resting,
             carried,
         };
-        self.world.check(&cell.robot, &situation)
+        f(&cell.robot, &situation)
+    }
+
+    /// Clearance (m) at configuration `q`: the smallest distance between things that must
+    /// not touch.
+    pub fn clearance(&self, q: &Joints, context: &MoveContext) -> f64 {
+        self.with_situation(q, context, |robot, situation| {
+            self.world.clearance(robot, situation)
+        })
     }
 
     /// The first collision on the straight joint segment a → b, end included, start not.
+    ///
+    /// Conservative advancement: no point moves more than Σ |Δqᵢ| · rᵢ, so stepping by the
+    /// current clearance (at least the collision step) cannot jump over an obstacle that
+    /// is thicker than the collision step.
     pub fn check_segment(&self, a: &Joints, b: &Joints, context: &MoveContext) -> Option<Hit> {
         let sweep: f64 = (0..6).map(|i| (b[i] - a[i]).abs() * LEVER_ARMS_M[i]).sum();
-        let steps = ((sweep / self.step_m).ceil() as usize).max(1);
-        (1..=steps).find_map(|k| {
-            let u = k as f64 / steps as f64;
-            let q: Joints = std::array::from_fn(|i| a[i] + u * (b[i] - a[i]));
-            self.check(&q, context)
-        })
+        let at = |u: f64| -> Joints { std::array::from_fn(|i| a[i] + u * (b[i] - a[i])) };
+        if sweep <= 0.0 {
+            return self.check(b, context);
+        }
+        let mut u = 0.0;
+        let mut clearance = self.clearance(a, context);
+        loop {
+            u = (u + clearance.max(self.step_m) / sweep).min(1.0);
+            let q = at(u);
+            clearance = self.clearance(&q, context);
+            if clearance <= 0.0 {
+                return self.check(&q, context).or(Some(Hit::Touching));
+            }
+            if u >= 1.0 {
+                return None;
+            }
+        }
     }
 
     /// A collision-free joint path from `from` to `to`: direct, or up–across–down through
@@ -164,7 +190,17 @@ impl<'a> MoveBuilder<'a> {
             if jump > MAX_LINE_JUMP_RAD {
                 return Err(MotionFailure::NoStraightLine { transfer, kind });
             }
-            if let Some(hit) = self.check_segment(&previous, &q, context) {
+            // IK points are one collision step apart at the flange; when nothing else on the
+            // robot moves further either, checking the point itself is enough.
+            let sweep: f64 = (0..6)
+                .map(|i| (q[i] - previous[i]).abs() * LEVER_ARMS_M[i])
+                .sum();
+            let hit = if sweep <= self.step_m {
+                self.check(&q, context)
+            } else {
+                self.check_segment(&previous, &q, context)
+            };
+            if let Some(hit) = hit {
                 return Err(MotionFailure::Blocked {
                     transfer,
                     kind,

@@ -185,3 +185,58 @@ mod tests {
         assert!(ObjectModel::load("l", 0.0).is_err());
     }
 }
+
+#[cfg(test)]
+mod file_tests {
+    use super::*;
+    use crate::geometry::BoxUnion;
+    use crate::placement::planar_placements;
+
+    fn temp_stl(name: &str, mesh: &TriMesh) -> std::path::PathBuf {
+        let path =
+            std::env::temp_dir().join(format!("cell-planner-{}-{name}.stl", std::process::id()));
+        mesh_file::write_stl(mesh, &path).unwrap();
+        path
+    }
+
+    #[test]
+    fn a_30mm_cube_from_stl_has_six_planar_placements() {
+        let cube = BoxUnion::from_cells(&[[0, 0, 0]], 0.03).boundary_mesh();
+        let path = temp_stl("cube", &cube);
+        let object = ObjectModel::load(path.to_str().unwrap(), 1.0).unwrap();
+        assert_eq!(planar_placements(&object, 0.1).len(), 6);
+        assert!((object.volume_m3 - 2.7e-5).abs() < 1e-11);
+        std::fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn an_open_mesh_is_rejected_with_the_reason() {
+        let mut cube = BoxUnion::from_cells(&[[0, 0, 0]], 0.03).boundary_mesh();
+        cube.triangles.pop();
+        let path = temp_stl("open", &cube);
+        let e = ObjectModel::load(path.to_str().unwrap(), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not closed") && e.contains("watertight"), "{e}");
+        std::fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn a_mesh_in_millimetres_is_rejected_with_a_hint() {
+        let huge = BoxUnion::from_cells(&[[0, 0, 0]], 30.0).boundary_mesh();
+        let path = temp_stl("huge", &huge);
+        let e = ObjectModel::load(path.to_str().unwrap(), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("millimetres"), "{e}");
+        std::fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn a_missing_file_names_the_path() {
+        let e = ObjectModel::load("/nonexistent/part.obj", 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("/nonexistent/part.obj"), "{e}");
+    }
+}

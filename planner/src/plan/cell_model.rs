@@ -1,6 +1,6 @@
 //! The fixed parts of a cell for one arm.
 
-use cell_config::robot::{GripperModel, JOINT_COUNT, RobotModel};
+use cell_config::robot::{GripperModel, JOINT_COUNT, LinkPoses, RobotModel};
 use cell_config::{ArmConfig, CellConfig};
 use nalgebra::Isometry3;
 
@@ -65,6 +65,15 @@ impl CellModel {
             params,
             home: [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0],
         }
+    }
+
+    /// Every link frame in the world for joint values `q`.
+    pub fn links_in_world(&self, q: &Joints) -> LinkPoses {
+        let mut links = self.robot.forward(q);
+        for pose in &mut links.0 {
+            *pose = self.base * *pose;
+        }
+        links
     }
 
     /// The same cell with the pin moved to `xy` (or removed), as the paper's experiments

@@ -77,11 +77,10 @@ pub fn moment(
         ("lift", &q_lift, None, Some(lifted)),
     ];
     for (what, q, resting, carried) in checks {
-        let links = cell.robot.forward(q);
-        let links = cell_config::robot::LinkPoses(links.0.iter().map(|l| cell.base * l).collect());
+        let links = cell.links_in_world(q);
         let situation = Situation {
             links: &links,
-            flange: cell.base * cell.robot.flange(q),
+            flange: *links.get(cell.robot.flange_link()),
             opening_m: if carried.is_some() {
                 grasp.width_m
             } else {
