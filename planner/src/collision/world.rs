@@ -226,15 +226,15 @@ impl CollisionWorld {
             {
                 return;
             }
-            if let Some(pin) = &pin {
-                if visit(&|| Hit::LinkPin(link_name(l)), body, pin) {
-                    return;
-                }
+            if let Some(pin) = &pin
+                && visit(&|| Hit::LinkPin(link_name(l)), body, pin)
+            {
+                return;
             }
-            if let Some(part) = &resting {
-                if visit(&|| Hit::LinkPart(link_name(l)), body, part) {
-                    return;
-                }
+            if let Some(part) = &resting
+                && visit(&|| Hit::LinkPart(link_name(l)), body, part)
+            {
+                return;
             }
         }
         let boxes = self.gripper.boxes(s.opening_m);
@@ -247,15 +247,15 @@ impl CollisionWorld {
             if visit(&|| Hit::HandTable, &hand, &table) {
                 return;
             }
-            if let Some(pin) = &pin {
-                if visit(&|| Hit::HandPin, &hand, pin) {
-                    return;
-                }
+            if let Some(pin) = &pin
+                && visit(&|| Hit::HandPin, &hand, pin)
+            {
+                return;
             }
-            if let Some(part) = &resting {
-                if visit(&|| Hit::HandPart, &hand, part) {
-                    return;
-                }
+            if let Some(part) = &resting
+                && visit(&|| Hit::HandPart, &hand, part)
+            {
+                return;
             }
             // The hand against the arm's proximal links (the wrist it is mounted on always
             // touches the flange).
@@ -279,10 +279,10 @@ impl CollisionWorld {
         if visit(&|| Hit::PartTable, &carried, &self.table_for_part.body()) {
             return;
         }
-        if let Some(pin) = &self.pin_for_part {
-            if visit(&|| Hit::PartPin, &carried, &pin.body()) {
-                return;
-            }
+        if let Some(pin) = &self.pin_for_part
+            && visit(&|| Hit::PartPin, &carried, &pin.body())
+        {
+            return;
         }
         for (link, body) in links.iter().filter(|(l, _)| self.forearm_links.contains(l)) {
             let l = *link;

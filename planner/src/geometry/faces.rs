@@ -52,11 +52,11 @@ pub fn faces(mesh: &TriMesh) -> Vec<Face> {
     }
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for k in 0..3 {
-            if let Some(&other) = edge_owner.get(&(tri[(k + 1) % 3], tri[k])) {
-                if coplanar(t, other) {
-                    let (a, b) = (root(&mut parent, t), root(&mut parent, other));
-                    parent[a] = b;
-                }
+            if let Some(&other) = edge_owner.get(&(tri[(k + 1) % 3], tri[k]))
+                && coplanar(t, other)
+            {
+                let (a, b) = (root(&mut parent, t), root(&mut parent, other));
+                parent[a] = b;
             }
         }
     }

@@ -149,14 +149,14 @@ fn principal_axes(mesh: &TriMesh, face: &Face, border: &[(u32, u32)]) -> [Vector
     order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
     let (l0, l1) = (eigen.eigenvalues[order[0]], eigen.eigenvalues[order[1]]);
     let mut first: Vector3<f64> = eigen.eigenvectors.column(order[0]).into_owned();
-    if (l0 - l1).abs() <= 0.01 * l0.abs() {
-        if let Some(&(a, b)) = border.iter().max_by(|x, y| {
+    if (l0 - l1).abs() <= 0.01 * l0.abs()
+        && let Some(&(a, b)) = border.iter().max_by(|x, y| {
             let len =
                 |e: &(u32, u32)| (mesh.vertices[e.1 as usize] - mesh.vertices[e.0 as usize]).norm();
             len(x).total_cmp(&len(y))
-        }) {
-            first = mesh.vertices[b as usize] - mesh.vertices[a as usize];
-        }
+        })
+    {
+        first = mesh.vertices[b as usize] - mesh.vertices[a as usize];
     }
     // Exactly in the plane, then the second axis completes a right-handed frame.
     let first = (first - face.normal * first.dot(&face.normal)).normalize();

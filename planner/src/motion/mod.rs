@@ -135,16 +135,15 @@ impl MotionPlan {
                 out.push(w);
             }
             // A command on a skipped first waypoint moves to the previous last one.
-            if skip == 1 {
-                if let (Some(first), Some(last)) = (
+            if skip == 1
+                && let (Some(first), Some(last)) = (
                     m.waypoints.first(),
                     out.len().checked_sub(m.waypoints.len()),
-                ) {
-                    if first.gripper != GripperCommand::Keep {
-                        out[last].gripper = first.gripper;
-                        out[last].gripper_width_m = first.gripper_width_m;
-                    }
-                }
+                )
+                && first.gripper != GripperCommand::Keep
+            {
+                out[last].gripper = first.gripper;
+                out[last].gripper_width_m = first.gripper_width_m;
             }
             offset += m.waypoints.last().map_or(0.0, |w| w.time_s);
         }

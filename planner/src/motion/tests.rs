@@ -69,13 +69,8 @@ fn trajectories_stay_within_joint_and_speed_limits() {
                     "{:?}",
                     w.positions
                 );
-                for i in 0..6 {
-                    assert!(
-                        w.velocities[i].abs() <= speed[i] + 1e-9,
-                        "J{} at {} rad/s",
-                        i + 1,
-                        w.velocities[i]
-                    );
+                for (i, (v, limit)) in w.velocities.iter().zip(&speed).enumerate() {
+                    assert!(v.abs() <= limit + 1e-9, "J{} at {v} rad/s", i + 1);
                 }
             }
             assert!((motion.duration_s() - waypoints.last().unwrap().time_s).abs() < 1e-9);

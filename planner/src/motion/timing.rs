@@ -213,7 +213,8 @@ fn point_at(path: &[Joints], pieces: &[f64], knots_s: &[f64], s: f64) -> (Joints
 mod tests {
     use super::*;
 
-    const SPEED: Joints = [3.49, 3.49, 4.54, 6.28, 6.28, 7.85];
+    // The IRB140's speed limits (200, 200, 260, 360, 360, 450 °/s), rounded.
+    const SPEED: Joints = [3.49, 3.49, 4.54, 6.3, 6.3, 7.85];
     const ACCEL: Joints = [6.98, 6.98, 9.08, 12.57, 12.57, 15.71];
 
     #[test]

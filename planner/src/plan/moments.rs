@@ -66,12 +66,8 @@ pub fn moment(
 
     let open = grasp.width_m + 2.0 * GRASP_CLEARANCE_M;
     let lifted = Translation3::from(Vector3::z() * cell.params.lift_distance_m) * part_world;
-    let checks: [(
-        &'static str,
-        &Joints,
-        Option<Isometry3<f64>>,
-        Option<Isometry3<f64>>,
-    ); 3] = [
+    // (moment, joints, part resting at, part carried at)
+    let checks = [
         ("retreat", &q_retreat, Some(*part_world), None),
         ("grasp", &q_grasp, None, Some(*part_world)),
         ("lift", &q_lift, None, Some(lifted)),

@@ -315,10 +315,10 @@ pub fn build_graph(
     if matches!(request.support, SupportMode::Planar | SupportMode::Mixed) {
         add(PlacementKind::Planar, part.planar.len(), planar_spot);
     }
-    if matches!(request.support, SupportMode::Pin | SupportMode::Mixed) {
-        if let Some(pin) = pin_spot {
-            add(PlacementKind::Pin, part.pin.len(), pin);
-        }
+    if matches!(request.support, SupportMode::Pin | SupportMode::Mixed)
+        && let Some(pin) = pin_spot
+    {
+        add(PlacementKind::Pin, part.pin.len(), pin);
     }
     Ok(RegraspGraph::build(part, start, goal, intermediates))
 }
