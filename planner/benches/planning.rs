@@ -16,6 +16,8 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 const REQUESTS: usize = 60;
+/// Requests timed against the eager baseline (it is slow by design).
+const EAGER_REQUESTS: usize = 5;
 
 fn percentile(values: &mut [f64], p: f64) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -61,6 +63,7 @@ fn main() {
         "ratio",
         "ok"
     );
+    let mut failures = Vec::new();
     for name in catalogue::NAMES {
         // Precompute, best of 3 (first run also warms caches).
         let precompute = (0..3)
@@ -80,6 +83,7 @@ fn main() {
             .map(|_| random_request(&mut rng, part.planar.len()))
             .collect();
         let (mut sequence_ms, mut motion_ms, mut ok) = (Vec::new(), Vec::new(), 0);
+        let mut reasons: std::collections::BTreeMap<&str, usize> = Default::default();
         for r in &requests {
             let t = Instant::now();
             let report = planner.plan(name, settings.scale, r, false).expect("plan");
@@ -88,11 +92,14 @@ fn main() {
             let report_motion = planner.plan(name, settings.scale, r, true).expect("plan");
             motion_ms.push(t.elapsed().as_secs_f64() * 1e3);
             ok += usize::from(report.success() && report_motion.success());
+            if let Some(reason) = report_motion.reason_code() {
+                *reasons.entry(reason).or_default() += 1;
+            }
         }
 
         // Lazy search vs eager: check every (node, grasp) moment before searching.
         let (mut lazy_total, mut eager_total) = (0.0, 0.0);
-        for r in requests.iter().take(15) {
+        for r in requests.iter().take(EAGER_REQUESTS) {
             let t = Instant::now();
             let _ = cell_planner::plan::plan_sequence(&part, &planner.cell, &planner.cell.world, r);
             lazy_total += t.elapsed().as_secs_f64() * 1e3;
@@ -123,12 +130,17 @@ fn main() {
             percentile(&mut sequence_ms, 0.9),
             percentile(&mut motion_ms.clone(), 0.5),
             percentile(&mut motion_ms, 0.9),
-            lazy_total / 15.0,
-            eager_total / 15.0,
+            lazy_total / EAGER_REQUESTS as f64,
+            eager_total / EAGER_REQUESTS as f64,
             eager_total / lazy_total.max(1e-9),
             ok,
             REQUESTS
         );
+        failures.push(format!("{name}: {reasons:?}"));
+    }
+    println!("failed requests by reason:");
+    for line in failures {
+        println!("  {line}");
     }
     println!(
         "seq = sequence only (graph + lazy search + IK/collision at moments); mot = sequence + timed, collision-checked motion"

@@ -19,7 +19,7 @@ use crate::collision::{CollisionWorld, Hit};
 use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
 use crate::kinematics::Joints;
 use crate::plan::{CellModel, RegraspPlan};
-pub use path::{MoveContext, PartState};
+pub use path::{LineFailure, MoveBuilder, MoveContext, PartState};
 pub use timing::TimedWaypoint;
 
 /// What a move does.
@@ -73,8 +73,12 @@ pub struct Move {
 /// Why motion could not be produced.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MotionFailure {
-    /// A straight-line move has no continuous IK solution.
-    NoStraightLine { transfer: usize, kind: MoveKind },
+    /// A straight-line move is impossible at full resolution.
+    Line {
+        transfer: usize,
+        kind: MoveKind,
+        failure: LineFailure,
+    },
     /// A move is blocked, even through the raised via point.
     Blocked {
         transfer: usize,
@@ -86,10 +90,14 @@ pub enum MotionFailure {
 impl std::fmt::Display for MotionFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            MotionFailure::NoStraightLine { transfer, kind } => {
+            MotionFailure::Line {
+                transfer,
+                kind,
+                failure,
+            } => {
                 write!(
                     f,
-                    "transfer {transfer}: the {} line has no continuous IK solution",
+                    "transfer {transfer}: the {} line is impossible ({failure:?})",
                     kind.name()
                 )
             }
@@ -159,7 +167,7 @@ pub fn generate_motion(
     world: &CollisionWorld,
     start: &Joints,
 ) -> Result<MotionPlan, MotionFailure> {
-    let builder = path::MoveBuilder::new(part, cell, world);
+    let builder = path::MoveBuilder::new(&part.object.solid, cell, world);
     let mut moves = Vec::new();
     let mut q = *start;
     let mut opening = cell.gripper.stroke_m();
@@ -193,11 +201,19 @@ pub fn generate_motion(
             resting(from),
             Some((GripperCommand::Open, open)),
         ));
-        let approach = builder.straight(
+        let line = |from: &Joints, to: &Joints, context: &MoveContext, kind| {
+            builder
+                .straight(from, to, context)
+                .map_err(|failure| MotionFailure::Line {
+                    transfer: k,
+                    kind,
+                    failure,
+                })
+        };
+        let approach = line(
             &transfer.pick.retreat,
             &transfer.pick.grasp,
             &resting(from),
-            k,
             MoveKind::Approach,
         )?;
         moves.push(builder.timed(MoveKind::Approach, k, approach, resting(from), None));
@@ -210,11 +226,10 @@ pub fn generate_motion(
             grasp.width_m,
             open - grasp.width_m,
         ));
-        let lift = builder.straight(
+        let lift = line(
             &transfer.pick.grasp,
             &transfer.pick.lift,
             &carried,
-            k,
             MoveKind::Lift,
         )?;
         moves.push(builder.timed(MoveKind::Lift, k, lift, carried.clone(), None));
@@ -222,11 +237,10 @@ pub fn generate_motion(
             .joint_move(&transfer.pick.lift, &transfer.place.lift, &carried)
             .map_err(fail(MoveKind::Transfer))?;
         moves.push(builder.timed(MoveKind::Transfer, k, carry, carried.clone(), None));
-        let down = builder.straight(
+        let down = line(
             &transfer.place.lift,
             &transfer.place.grasp,
             &carried,
-            k,
             MoveKind::Place,
         )?;
         moves.push(builder.timed(MoveKind::Place, k, down, carried.clone(), None));
@@ -239,11 +253,10 @@ pub fn generate_motion(
             open,
             open - grasp.width_m,
         ));
-        let back = builder.straight(
+        let back = line(
             &transfer.place.grasp,
             &transfer.place.retreat,
             &resting(to),
-            k,
             MoveKind::Retreat,
         )?;
         moves.push(builder.timed(MoveKind::Retreat, k, back, resting(to), None));
@@ -269,3 +282,14 @@ pub fn generate_motion(
 
 #[cfg(test)]
 mod tests;
+
+impl MotionFailure {
+    /// The transfer whose motion failed (the transfer count for the final move home).
+    pub fn transfer(&self) -> usize {
+        match self {
+            MotionFailure::Line { transfer, .. } | MotionFailure::Blocked { transfer, .. } => {
+                *transfer
+            }
+        }
+    }
+}

@@ -5,9 +5,9 @@ use cell_ipc::GripperCommand;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::timing::{TimedWaypoint, time_path};
-use super::{MotionFailure, Move, MoveKind};
+use super::{Move, MoveKind};
+use crate::collision::SolidShape;
 use crate::collision::{CollisionWorld, Hit, Situation};
-use crate::graph::PartPlan;
 use crate::kinematics::Joints;
 use crate::plan::CellModel;
 
@@ -21,6 +21,16 @@ const VIA_LIFT_M: f64 = 0.15;
 /// Largest joint change between two IK points of a straight line before it counts as a
 /// jump to another branch (rad).
 const MAX_LINE_JUMP_RAD: f64 = 0.2;
+
+/// Why a straight-line move is impossible.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LineFailure {
+    /// A point of the line has no IK solution within the limits.
+    Unreachable,
+    /// The IK solution jumps to another branch (a singularity on the way).
+    Discontinuous,
+    Blocked(Hit),
+}
 
 /// Where the part is during a move.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,16 +50,16 @@ pub struct MoveContext {
 
 /// Builds moves for one plan.
 pub struct MoveBuilder<'a> {
-    part: &'a PartPlan,
+    solid: &'a SolidShape,
     cell: &'a CellModel,
     world: &'a CollisionWorld,
     step_m: f64,
 }
 
 impl<'a> MoveBuilder<'a> {
-    pub fn new(part: &'a PartPlan, cell: &'a CellModel, world: &'a CollisionWorld) -> Self {
+    pub fn new(solid: &'a SolidShape, cell: &'a CellModel, world: &'a CollisionWorld) -> Self {
         Self {
-            part,
+            solid,
             cell,
             world,
             step_m: cell.params.collision_step_m,
@@ -78,7 +88,7 @@ impl<'a> MoveBuilder<'a> {
         let cell = self.cell;
         let links = cell.links_in_world(q);
         let flange = *links.get(cell.robot.flange_link());
-        let solid = &self.part.object.solid;
+        let solid = self.solid;
         let (resting, carried) = match &context.part {
             PartState::Resting(at) => (Some((solid, *at)), None),
             PartState::Carried(in_flange) => (None, Some((solid, flange * in_flange))),
@@ -157,6 +167,41 @@ impl<'a> MoveBuilder<'a> {
         }
     }
 
+    /// IK points along the flange's straight line from FK(`from`) to FK(`to`), `step_m`
+    /// apart, staying on one IK branch; no collision checks.
+    pub fn straight_ik(
+        &self,
+        from: &Joints,
+        to: &Joints,
+        step_m: f64,
+    ) -> Result<Vec<Joints>, LineFailure> {
+        let robot = &self.cell.robot;
+        let (a, b) = (robot.flange(from), robot.flange(to));
+        let distance = (b.translation.vector - a.translation.vector).norm();
+        let steps = ((distance / step_m).ceil() as usize).max(1);
+        let mut path = vec![*from];
+        for k in 1..=steps {
+            let previous = *path.last().unwrap_or(from);
+            let q = if k == steps {
+                *to
+            } else {
+                let pose = a.lerp_slerp(&b, k as f64 / steps as f64);
+                self.cell
+                    .kinematics
+                    .nearest(&pose, &previous)
+                    .ok_or(LineFailure::Unreachable)?
+            };
+            let jump = (0..6)
+                .map(|i| (q[i] - previous[i]).abs())
+                .fold(0.0, f64::max);
+            if jump > MAX_LINE_JUMP_RAD * step_m / self.cell.params.collision_step_m.max(1e-6) {
+                return Err(LineFailure::Discontinuous);
+            }
+            path.push(q);
+        }
+        Ok(path)
+    }
+
     /// The flange moving in a straight line from FK(`from`) to FK(`to`), as IK points no
     /// more than one collision step apart, each checked.
     pub fn straight(
@@ -164,9 +209,7 @@ impl<'a> MoveBuilder<'a> {
         from: &Joints,
         to: &Joints,
         context: &MoveContext,
-        transfer: usize,
-        kind: MoveKind,
-    ) -> Result<Vec<Joints>, MotionFailure> {
+    ) -> Result<Vec<Joints>, LineFailure> {
         let robot = &self.cell.robot;
         let (a, b) = (robot.flange(from), robot.flange(to));
         let distance = (b.translation.vector - a.translation.vector).norm();
@@ -182,13 +225,13 @@ impl<'a> MoveBuilder<'a> {
                 self.cell
                     .kinematics
                     .nearest(&pose, &previous)
-                    .ok_or(MotionFailure::NoStraightLine { transfer, kind })?
+                    .ok_or(LineFailure::Unreachable)?
             };
             let jump = (0..6)
                 .map(|i| (q[i] - previous[i]).abs())
                 .fold(0.0, f64::max);
             if jump > MAX_LINE_JUMP_RAD {
-                return Err(MotionFailure::NoStraightLine { transfer, kind });
+                return Err(LineFailure::Discontinuous);
             }
             // IK points are one collision step apart at the flange; when nothing else on the
             // robot moves further either, checking the point itself is enough.
@@ -201,11 +244,7 @@ impl<'a> MoveBuilder<'a> {
                 self.check_segment(&previous, &q, context)
             };
             if let Some(hit) = hit {
-                return Err(MotionFailure::Blocked {
-                    transfer,
-                    kind,
-                    hit,
-                });
+                return Err(LineFailure::Blocked(hit));
             }
             path.push(q);
         }

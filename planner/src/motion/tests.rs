@@ -83,7 +83,8 @@ fn trajectories_are_collision_free_at_1mm() {
     for object in ["1t1p", "l"] {
         let (part, cell, found) = motions(object, SupportMode::Mixed);
         for motion in found {
-            let fine = path::MoveBuilder::new(&part, &cell, &cell.world).with_step(0.001);
+            let fine =
+                path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
             for m in &motion.moves {
                 for pair in m.path.windows(2) {
                     assert_eq!(

@@ -215,7 +215,7 @@ mod tests {
 
     // The IRB140's speed limits (200, 200, 260, 360, 360, 450 °/s), rounded.
     const SPEED: Joints = [3.49, 3.49, 4.54, 6.3, 6.3, 7.85];
-    const ACCEL: Joints = [6.98, 6.98, 9.08, 12.57, 12.57, 15.71];
+    const ACCEL: Joints = [6.98, 6.98, 9.08, 12.6, 12.6, 15.7];
 
     #[test]
     fn a_long_move_reaches_but_never_exceeds_the_slowest_joint_speed() {

@@ -18,8 +18,8 @@ pub use cell_model::{CellModel, MotionParameters};
 pub use moments::{Moment, MomentFailure, moment, moment_flanges};
 pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
-    PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode, TablePose, Transfer,
-    build_graph, plan_sequence,
+    MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode,
+    TablePose, Transfer, TransferKey, build_graph, plan_sequence, plan_sequence_avoiding,
 };
 
 #[cfg(test)]

@@ -8,8 +8,12 @@ use crate::collision::{CollisionWorld, Hit, Situation, SolidShape};
 use crate::graph::GRASP_CLEARANCE_M;
 use crate::grasp::Grasp;
 use crate::kinematics::Joints;
+use crate::motion::{LineFailure, MoveBuilder};
 
-/// Joint configurations of one moment.
+/// IK step of the search's straight-line continuity check (m).
+const LINE_CHECK_STEP_M: f64 = 0.01;
+
+/// Joint configurations of one moment and the straight lines between them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Moment {
     /// Hand backed off along its approach axis, open, part resting.
@@ -26,6 +30,8 @@ pub enum MomentFailure {
     /// No IK solution within the joint limits for this pose.
     Unreachable(&'static str),
     Collision(&'static str, Hit),
+    /// The straight approach or lift line is impossible.
+    Line(&'static str, LineFailure),
 }
 
 /// Flange poses (world) of a moment: retreat, grasp, lift.
@@ -89,6 +95,15 @@ pub fn moment(
             return Err(MomentFailure::Collision(what, hit));
         }
     }
+    // The straight lines between the three poses must stay on one IK branch. This coarse
+    // check is cheap; motion generation re-checks them finely, with collisions.
+    let builder = MoveBuilder::new(solid, cell, world);
+    builder
+        .straight_ik(&q_retreat, &q_grasp, LINE_CHECK_STEP_M)
+        .map_err(|e| MomentFailure::Line("approach", e))?;
+    builder
+        .straight_ik(&q_grasp, &q_lift, LINE_CHECK_STEP_M)
+        .map_err(|e| MomentFailure::Line("lift", e))?;
     Ok(Moment {
         retreat: q_retreat,
         grasp: q_grasp,

@@ -1,14 +1,19 @@
 //! The planning API the `planner` process serves: parts cached per name and settings,
 //! one call per request from table poses to timed motion.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 use std::time::Instant;
 
 use cell_config::robot::RobotModel;
 use cell_config::{ArmConfig, CellConfig};
 
-use super::{CellModel, PlanFailure, PlanRequest, RegraspPlan, plan_sequence};
+use super::{
+    CellModel, MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, plan_sequence_avoiding,
+};
+
+/// How many blocked transfers a request may ban before its motion failure is reported.
+pub const MOTION_RETRIES: usize = 8;
 use crate::graph::{PartPlan, PartSettings};
 use crate::motion::{MotionFailure, MotionPlan, generate_motion};
 use crate::object::ObjectError;
@@ -43,8 +48,8 @@ impl PlanReport {
     pub fn reason_code(&self) -> Option<&'static str> {
         match (&self.plan, &self.motion) {
             (Err(e), _) => Some(e.code()),
-            (Ok(_), Some(Err(MotionFailure::NoStraightLine { .. }))) => Some("no_straight_line"),
             (Ok(_), Some(Err(MotionFailure::Blocked { .. }))) => Some("motion_blocked"),
+            (Ok(_), Some(Err(MotionFailure::Line { .. }))) => Some("no_straight_line"),
             _ => None,
         }
     }
@@ -91,7 +96,9 @@ impl RequestPlanner {
         Ok((part, t.elapsed().as_secs_f64() * 1e3))
     }
 
-    /// Plans one request; with `with_motion`, also its timed joint motion from home.
+    /// Plans one request; with `with_motion`, also its timed joint motion from home. A
+    /// transfer whose joint moves are blocked is banned and the search repeated, up to
+    /// `MOTION_RETRIES` times.
     pub fn plan(
         &mut self,
         object: &str,
@@ -101,36 +108,66 @@ impl RequestPlanner {
     ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
         let (part, precompute_ms) = self.part(object, scale)?;
-        let plan = plan_sequence(&part, &self.cell, &self.cell.world, request);
-        let t_motion = Instant::now();
-        let motion = match (&plan, with_motion) {
-            (Ok(p), true) => Some(generate_motion(
-                p,
+        let mut banned = HashSet::new();
+        let mut moments = MomentCache::new();
+        let (mut graph_build_ms, mut search_ms, mut motion_ms) = (0.0, 0.0, 0.0);
+        loop {
+            let plan = plan_sequence_avoiding(
                 &part,
                 &self.cell,
                 &self.cell.world,
-                &self.cell.home,
-            )),
-            _ => None,
-        };
-        let motion_ms = if motion.is_some() {
-            t_motion.elapsed().as_secs_f64() * 1e3
-        } else {
-            0.0
-        };
-        let stats = plan.as_ref().map(|p| p.stats).unwrap_or_default();
-        let timings = RequestTimings {
-            precompute_ms,
-            graph_build_ms: stats.build_ms,
-            search_ms: stats.search_ms,
-            motion_ms,
-            total_ms: t.elapsed().as_secs_f64() * 1e3,
-        };
-        Ok(PlanReport {
-            part,
-            plan,
-            motion,
-            timings,
-        })
+                request,
+                &banned,
+                &mut moments,
+            );
+            if let Ok(p) = &plan {
+                graph_build_ms += p.stats.build_ms;
+                search_ms += p.stats.search_ms;
+            }
+            let t_motion = Instant::now();
+            let motion = match (&plan, with_motion) {
+                (Ok(p), true) => Some(generate_motion(
+                    p,
+                    &part,
+                    &self.cell,
+                    &self.cell.world,
+                    &self.cell.home,
+                )),
+                _ => None,
+            };
+            motion_ms += if motion.is_some() {
+                t_motion.elapsed().as_secs_f64() * 1e3
+            } else {
+                0.0
+            };
+            let retry = match (&plan, &motion) {
+                (Ok(p), Some(Err(failure)))
+                    if failure.transfer() < p.transfers.len() && banned.len() < MOTION_RETRIES =>
+                {
+                    let k = failure.transfer();
+                    banned.insert((
+                        NodeKey::of(&p.path[k]),
+                        NodeKey::of(&p.path[k + 1]),
+                        p.transfers[k].grasp,
+                    ))
+                }
+                _ => false,
+            };
+            if !retry {
+                let timings = RequestTimings {
+                    precompute_ms,
+                    graph_build_ms,
+                    search_ms,
+                    motion_ms,
+                    total_ms: t.elapsed().as_secs_f64() * 1e3,
+                };
+                return Ok(PlanReport {
+                    part,
+                    plan,
+                    motion,
+                    timings,
+                });
+            }
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! The regrasp search with lazy repair.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::time::Instant;
 
 use super::{CellModel, Moment, moment};
@@ -142,6 +142,50 @@ pub fn plan_sequence(
     world: &CollisionWorld,
     request: &PlanRequest,
 ) -> Result<RegraspPlan, PlanFailure> {
+    plan_sequence_avoiding(
+        part,
+        cell,
+        world,
+        request,
+        &HashSet::new(),
+        &mut MomentCache::new(),
+    )
+}
+
+/// Checked moments of one request, kept across searches: (node, grasp) → moment or `None`.
+pub type MomentCache = HashMap<(NodeKey, usize), Option<Moment>>;
+
+/// A node named by what it is rather than its index, stable across graph rebuilds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct NodeKey {
+    kind: PlacementKind,
+    placement: usize,
+    spot_bits: [u64; 3],
+}
+
+impl NodeKey {
+    pub fn of(node: &Node) -> Self {
+        Self {
+            kind: node.kind,
+            placement: node.placement,
+            spot_bits: node.spot.map(f64::to_bits),
+        }
+    }
+}
+
+/// A transfer (from, to, grasp) the motion stage could not connect.
+pub type TransferKey = (NodeKey, NodeKey, usize);
+
+/// [`plan_sequence`] never using the `banned` transfers (motion-stage feedback), reusing
+/// and filling `moments`.
+pub fn plan_sequence_avoiding(
+    part: &PartPlan,
+    cell: &CellModel,
+    world: &CollisionWorld,
+    request: &PlanRequest,
+    banned: &HashSet<TransferKey>,
+    moments: &mut MomentCache,
+) -> Result<RegraspPlan, PlanFailure> {
     let t = Instant::now();
     let mut graph = build_graph(part, cell, request)?;
     let mut stats = SearchStats {
@@ -151,23 +195,24 @@ pub fn plan_sequence(
         ..Default::default()
     };
     let t = Instant::now();
-    let mut moments: HashMap<(usize, usize), Option<Moment>> = HashMap::new();
     let mut feasible = |graph: &RegraspGraph,
                         node: usize,
                         grasp: usize,
                         stats: &mut SearchStats|
      -> Option<Moment> {
-        *moments.entry((node, grasp)).or_insert_with(|| {
-            stats.moments_checked += 1;
-            moment(
-                cell,
-                world,
-                &part.object.solid,
-                &graph.nodes[node].world,
-                &part.grasps[grasp],
-            )
-            .ok()
-        })
+        *moments
+            .entry((NodeKey::of(&graph.nodes[node]), grasp))
+            .or_insert_with(|| {
+                stats.moments_checked += 1;
+                moment(
+                    cell,
+                    world,
+                    &part.object.solid,
+                    &graph.nodes[node].world,
+                    &part.grasps[grasp],
+                )
+                .ok()
+            })
     };
     for (node, failure) in [
         (graph.start, PlanFailure::StartUnreachable),
@@ -196,16 +241,20 @@ pub fn plan_sequence(
         for pair in path.windows(2) {
             let (a, b) = (pair[0], pair[1]);
             let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
+            let (ka, kb) = (NodeKey::of(na), NodeKey::of(nb));
             let shared = preferred_grasps(part, na, nb);
-            let found = shared.into_iter().find_map(|g| {
-                let pick = feasible(&graph, a, g, &mut stats)?;
-                let place = feasible(&graph, b, g, &mut stats)?;
-                Some(Transfer {
-                    grasp: g,
-                    pick,
-                    place,
-                })
-            });
+            let found = shared
+                .into_iter()
+                .filter(|g| !banned.contains(&(ka, kb, *g)))
+                .find_map(|g| {
+                    let pick = feasible(&graph, a, g, &mut stats)?;
+                    let place = feasible(&graph, b, g, &mut stats)?;
+                    Some(Transfer {
+                        grasp: g,
+                        pick,
+                        place,
+                    })
+                });
             match found {
                 Some(transfer) => transfers.push(transfer),
                 None => {
