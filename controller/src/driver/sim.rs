@@ -1,0 +1,205 @@
+//! A simulated IRB140 + 2F-85: rate-limited joint servos with one tick of delay, a jaw of
+//! finite speed, and a part that attaches when the jaws close on it and stays where it is
+//! released.
+
+use cell_config::robot::{GripperModel, RobotModel};
+use nalgebra::Isometry3;
+
+use super::{DriverCommand, DriverState, GripperTarget, Joints, RobotDriver};
+
+/// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
+/// smaller than the stroke, so a grasp centre this far away misses them.
+const GRIP_REACH_M: f64 = 0.15;
+
+/// The simulated cell.
+pub struct SimDriver {
+    robot: RobotModel,
+    gripper: GripperModel,
+    base: Isometry3<f64>,
+    speed: Joints,
+    q: Joints,
+    qd: Joints,
+    /// The command received last tick, applied this tick (one-tick delay).
+    pending: Option<DriverCommand>,
+    width: f64,
+    target: GripperTarget,
+    part: Option<Isometry3<f64>>,
+    /// The part in the flange frame while held.
+    held: Option<Isometry3<f64>>,
+}
+
+impl SimDriver {
+    /// A simulated arm at `q`, jaws fully open, no part.
+    pub fn new(robot: RobotModel, gripper: GripperModel, base: Isometry3<f64>, q: Joints) -> Self {
+        let speed = robot.velocity_limits();
+        let stroke = gripper.stroke_m();
+        Self {
+            robot,
+            gripper,
+            base,
+            speed,
+            q,
+            qd: [0.0; 6],
+            pending: None,
+            width: stroke,
+            target: GripperTarget {
+                width_m: stroke,
+                close: false,
+            },
+            part: None,
+            held: None,
+        }
+    }
+
+    fn flange(&self) -> Isometry3<f64> {
+        self.base * self.robot.flange(&self.q)
+    }
+
+    fn step_jaw(&mut self, dt_s: f64) {
+        let speed = self.gripper.config.jaw_speed_m_s;
+        let tcp = self.flange() * self.gripper.tcp();
+        let within_reach = self.part.is_some_and(|p| {
+            (p.translation.vector - tcp.translation.vector).norm() <= GRIP_REACH_M
+        });
+        // Closing on a part stops at the part; closing on nothing goes all the way.
+        let goal = if self.target.close && !within_reach {
+            0.0
+        } else {
+            self.target.width_m.clamp(0.0, self.gripper.stroke_m())
+        };
+        let delta = (goal - self.width).clamp(-speed * dt_s, speed * dt_s);
+        self.width += delta;
+        let at_goal = (goal - self.width).abs() < 1e-9;
+        if self.target.close && within_reach && at_goal && self.held.is_none() {
+            if let Some(part) = self.part {
+                self.held = Some(self.flange().inverse() * part);
+            }
+        }
+        if !self.target.close && self.held.is_some() && delta > 0.0 {
+            self.held = None;
+        }
+    }
+}
+
+impl RobotDriver for SimDriver {
+    fn state(&self) -> DriverState {
+        DriverState {
+            positions_rad: self.q,
+            velocities_rad_s: self.qd,
+            gripper_width_m: self.width,
+            part_pose: self.part,
+            part_attached: self.held.is_some(),
+        }
+    }
+
+    fn cycle(&mut self, command: &DriverCommand, dt_s: f64) -> DriverState {
+        if let Some(previous) = self.pending {
+            for i in 0..6 {
+                let step = (previous.positions_rad[i] - self.q[i])
+                    .clamp(-self.speed[i] * dt_s, self.speed[i] * dt_s);
+                self.q[i] += step;
+                self.qd[i] = step / dt_s;
+            }
+            self.target = previous.gripper;
+        }
+        self.pending = Some(*command);
+        self.step_jaw(dt_s);
+        if let Some(held) = self.held {
+            self.part = Some(self.flange() * held);
+        }
+        self.state()
+    }
+
+    fn place_part(&mut self, pose: Isometry3<f64>) {
+        if self.held.is_none() {
+            self.part = Some(pose);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_config::GripperConfig;
+
+    fn sim() -> SimDriver {
+        let q = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+        SimDriver::new(
+            RobotModel::builtin().unwrap(),
+            GripperModel::new(GripperConfig::default()),
+            Isometry3::identity(),
+            q,
+        )
+    }
+
+    fn hold(q: Joints, width: f64, close: bool) -> DriverCommand {
+        DriverCommand {
+            positions_rad: q,
+            velocities_rad_s: [0.0; 6],
+            gripper: GripperTarget {
+                width_m: width,
+                close,
+            },
+        }
+    }
+
+    #[test]
+    fn joints_follow_one_tick_late_and_no_faster_than_their_limit() {
+        let mut s = sim();
+        let start = s.state().positions_rad;
+        let mut target = start;
+        target[0] += 1.0;
+        let first = s.cycle(&hold(target, 0.085, false), 0.004);
+        assert_eq!(
+            first.positions_rad, start,
+            "moved without the one-tick delay"
+        );
+        let second = s.cycle(&hold(target, 0.085, false), 0.004);
+        let moved = second.positions_rad[0] - start[0];
+        assert!(
+            (moved - 200f64.to_radians() * 0.004).abs() < 1e-12,
+            "{moved}"
+        );
+    }
+
+    #[test]
+    fn the_part_attaches_on_close_and_stays_where_released() {
+        let mut s = sim();
+        let q = s.state().positions_rad;
+        let tcp = s.flange() * s.gripper.tcp();
+        s.place_part(tcp);
+        for _ in 0..300 {
+            s.cycle(&hold(q, 0.03, true), 0.004);
+        }
+        let state = s.state();
+        assert!(state.part_attached);
+        assert!((state.gripper_width_m - 0.03).abs() < 1e-9);
+        // Move J1: the part moves with the hand.
+        let mut turned = q;
+        turned[0] = 0.3;
+        for _ in 0..300 {
+            s.cycle(&hold(turned, 0.03, true), 0.004);
+        }
+        let carried = s.state().part_pose.unwrap();
+        let tcp_now = s.flange() * s.gripper.tcp();
+        assert!((carried.translation.vector - tcp_now.translation.vector).norm() < 1e-9);
+        // Open: released where it is.
+        for _ in 0..300 {
+            s.cycle(&hold(turned, 0.085, false), 0.004);
+        }
+        assert!(!s.state().part_attached);
+        assert_eq!(s.state().part_pose.unwrap(), carried);
+    }
+
+    #[test]
+    fn closing_far_from_the_part_grips_nothing() {
+        let mut s = sim();
+        let q = s.state().positions_rad;
+        s.place_part(Isometry3::translation(0.2, -0.5, 0.0));
+        for _ in 0..400 {
+            s.cycle(&hold(q, 0.03, true), 0.004);
+        }
+        assert!(!s.state().part_attached);
+        assert!(s.state().gripper_width_m < 1e-9);
+    }
+}
