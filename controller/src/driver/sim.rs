@@ -70,10 +70,13 @@ impl SimDriver {
         let delta = (goal - self.width).clamp(-speed * dt_s, speed * dt_s);
         self.width += delta;
         let at_goal = (goal - self.width).abs() < 1e-9;
-        if self.target.close && within_reach && at_goal && self.held.is_none() {
-            if let Some(part) = self.part {
-                self.held = Some(self.flange().inverse() * part);
-            }
+        if self.target.close
+            && within_reach
+            && at_goal
+            && self.held.is_none()
+            && let Some(part) = self.part
+        {
+            self.held = Some(self.flange().inverse() * part);
         }
         if !self.target.close && self.held.is_some() && delta > 0.0 {
             self.held = None;

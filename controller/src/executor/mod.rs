@@ -8,6 +8,8 @@
 //! decelerates on its planned (collision-checked) path. Only an underrun in the middle of
 //! a motion, where no path is left, brakes along the last velocity instead.
 
+pub mod control_loop;
+
 use std::collections::VecDeque;
 
 use cell_ipc::{

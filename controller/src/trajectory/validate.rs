@@ -199,9 +199,9 @@ mod tests {
     use cell_ipc::Waypoint;
 
     const LIMITS: JointLimits = JointLimits {
-        lower_rad: [-3.14, -1.57, -4.01, -3.49, -2.0, -6.98],
-        upper_rad: [3.14, 1.92, 0.87, 3.49, 2.0, 6.98],
-        velocity_rad_s: [3.49, 3.49, 4.54, 6.28, 6.28, 7.85],
+        lower_rad: [-3.1, -1.57, -4.01, -3.49, -2.0, -6.98],
+        upper_rad: [3.1, 1.92, 0.87, 3.49, 2.0, 6.98],
+        velocity_rad_s: [3.49, 3.49, 4.54, 6.3, 6.3, 7.85],
     };
     const REST: SegmentStart = SegmentStart {
         positions_rad: [0.0; 6],
