@@ -9,6 +9,7 @@
 //! - [`plan`]: one request: search with lazy repair, IK and collision at each moment.
 //! - [`motion`]: collision-checked, timed joint motion for a sequence.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
+//! - [`service`]: the `cell/plan` service loop streaming segments to the executors.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
@@ -21,3 +22,4 @@ pub mod motion;
 pub mod object;
 pub mod placement;
 pub mod plan;
+pub mod service;

@@ -97,6 +97,12 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Serve `cell/plan` over iceoryx2 for every arm of the cell until SIGINT/SIGTERM.
+    Serve {
+        /// Service name root (tests use their own).
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+    },
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
         #[arg(long)]
@@ -122,6 +128,12 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cell = Cell::load(args.config.as_deref())?;
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {
+        Command::Serve { root } => {
+            let names = cell_ipc::ServiceNames::new(&root);
+            let node = cell_ipc::services::create_node("planner")?;
+            cell_planner::service::serve(&cell.config, &robot, &names, &node)?;
+            return Ok(ExitCode::SUCCESS);
+        }
         Command::Plan {
             object,
             scale,

@@ -124,6 +124,7 @@ pub fn joint_state() -> JointState {
         active_segment: 3,
         active_waypoint: 141,
         queued_segments: 2,
+        last_completed_plan_id: 76,
         last_abort: FailureReason::Stopped.code(),
         timing: LoopTiming {
             nominal_period_s: 0.004,

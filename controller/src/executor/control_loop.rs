@@ -206,6 +206,7 @@ fn joint_state(
         active_segment: status.segment,
         active_waypoint: status.waypoint,
         queued_segments: status.queued,
+        last_completed_plan_id: status.last_done_plan,
         last_abort: status.last_abort.code(),
         timing: *timing,
     }

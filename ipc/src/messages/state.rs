@@ -48,6 +48,8 @@ pub struct JointState {
     pub active_waypoint: u32,
     /// Accepted segments not yet started.
     pub queued_segments: u32,
+    /// The last plan whose final segment finished, 0 before any.
+    pub last_completed_plan_id: u64,
     /// `FailureReason` of the last abort (`PathTolerance`, `Stopped`), `None` otherwise.
     pub last_abort: u32,
     pub timing: LoopTiming,

@@ -106,6 +106,19 @@ impl RequestPlanner {
         request: &PlanRequest,
         with_motion: bool,
     ) -> Result<PlanReport, ObjectError> {
+        let home = self.cell.home;
+        self.plan_from(object, scale, request, with_motion, &home)
+    }
+
+    /// [`Self::plan`] with the motion starting (and ending) at `start` instead of home.
+    pub fn plan_from(
+        &mut self,
+        object: &str,
+        scale: f64,
+        request: &PlanRequest,
+        with_motion: bool,
+        start: &crate::kinematics::Joints,
+    ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
         let (part, precompute_ms) = self.part(object, scale)?;
         let mut banned = HashSet::new();
@@ -131,7 +144,7 @@ impl RequestPlanner {
                     &part,
                     &self.cell,
                     &self.cell.world,
-                    &self.cell.home,
+                    start,
                 )),
                 _ => None,
             };

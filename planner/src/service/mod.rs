@@ -1,0 +1,376 @@
+//! The planner process's service loop (DESIGN §1): serves `cell/plan`, plans each request
+//! for its arm, and streams the segments to that arm's executor with bounded look-ahead.
+//!
+//! Every request gets a stream of `PlanEvent`s: accepted → planned (or failed) →
+//! executing (progress) → done, or aborted with a reason. Requests for one arm run one
+//! after the other; arms are independent.
+
+pub mod segments;
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use cell_config::CellConfig;
+use cell_config::robot::RobotModel;
+use cell_ipc::services::{self, Active, Pending, RequestClient, RequestServer, StateSubscriber};
+use cell_ipc::{
+    AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PlacementRequest, PlanEvent,
+    PlanEventKind, SegmentAck, ServiceNames, SupportMode as WireSupport, TrajectorySegment,
+};
+use iceoryx2::node::Node;
+use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+
+use crate::graph::PartPlan;
+use crate::plan::{PlanRequest, RequestPlanner, SupportMode, TablePose};
+
+/// Segments sent ahead of the one executing.
+pub const LOOKAHEAD_SEGMENTS: usize = 3;
+/// An executor whose state has not advanced for this long is gone.
+pub const EXECUTOR_TIMEOUT: Duration = Duration::from_millis(50);
+/// Progress events at most this often.
+const PROGRESS_PERIOD: Duration = Duration::from_millis(500);
+
+type PlanServer = RequestServer<PlacementRequest, PlanEvent>;
+type Request = Active<PlacementRequest, PlanEvent>;
+
+struct Execution {
+    request: Request,
+    plan_id: u64,
+    segments: Vec<Box<TrajectorySegment>>,
+    durations: Vec<f64>,
+    sent: usize,
+    pending: Vec<Pending<TrajectorySegment, SegmentAck>>,
+    last_progress: Instant,
+}
+
+struct Arm {
+    name: String,
+    planner: RequestPlanner,
+    trajectory: RequestClient<TrajectorySegment, SegmentAck>,
+    state: StateSubscriber,
+    queue: VecDeque<Request>,
+    execution: Option<Execution>,
+    latest: Option<JointState>,
+    advanced_at: Instant,
+}
+
+fn event(request: &PlacementRequest, kind: PlanEventKind) -> PlanEvent {
+    PlanEvent::new(request.request_id, kind)
+}
+
+fn failed(
+    request: &PlacementRequest,
+    kind: PlanEventKind,
+    reason: FailureReason,
+    text: &str,
+) -> PlanEvent {
+    PlanEvent {
+        reason: reason.code(),
+        text: FixedText::truncated(text),
+        ..event(request, kind)
+    }
+}
+
+/// Serves `cell/plan` for every arm of `config` until SIGINT/SIGTERM.
+pub fn serve(
+    config: &CellConfig,
+    robot: &RobotModel,
+    names: &ServiceNames,
+    node: &Node<services::Ipc>,
+) -> anyhow::Result<()> {
+    let plans = services::plan_server(node, names)?;
+    let mut arms = Vec::new();
+    for arm in &config.arms {
+        arms.push(Arm {
+            name: arm.name.clone(),
+            planner: RequestPlanner::new(config, robot.clone(), arm),
+            trajectory: services::trajectory_client(node, names, &arm.name)?,
+            state: services::state_subscriber(node, names, &arm.name)?,
+            queue: VecDeque::new(),
+            execution: None,
+            latest: None,
+            advanced_at: Instant::now(),
+        });
+    }
+    let waitset = WaitSetBuilder::new().create::<services::Ipc>()?;
+    let _plans_guard = waitset.attach_notification(plans.listener())?;
+    let _tick = waitset.attach_interval(Duration::from_millis(5))?;
+    eprintln!(
+        "planner: serving `{}` for arms {:?}",
+        names.plan(),
+        config.arms.iter().map(|a| &a.name).collect::<Vec<_>>()
+    );
+    let mut failure = None;
+    waitset.wait_and_process(|_| {
+        plans.drain_wakeups();
+        let mut step = || -> anyhow::Result<()> {
+            accept_requests(&plans, &mut arms, config)?;
+            for arm in &mut arms {
+                arm.service(&plans)?;
+            }
+            Ok(())
+        };
+        match step() {
+            Ok(()) => CallbackProgression::Continue,
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+        }
+    })?;
+    failure.map_or(Ok(()), Err)
+}
+
+fn accept_requests(
+    plans: &PlanServer,
+    arms: &mut [Arm],
+    config: &CellConfig,
+) -> anyhow::Result<()> {
+    while let Some(request) = plans.receive()? {
+        let r = *request.payload();
+        if let Err(e) = r.validate() {
+            let _ = plans.respond(
+                &request,
+                &failed(
+                    &r,
+                    PlanEventKind::Failed,
+                    FailureReason::InvalidRequest,
+                    &e.to_string(),
+                ),
+            );
+            continue;
+        }
+        let name = r.arm.to_display();
+        let Some(arm) = arms.iter_mut().find(|a| a.name == name) else {
+            let known: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
+            let text = format!("no arm `{name}`; arms: {}", known.join(", "));
+            let _ = plans.respond(
+                &request,
+                &failed(&r, PlanEventKind::Failed, FailureReason::UnknownArm, &text),
+            );
+            continue;
+        };
+        let _ = plans.respond(&request, &event(&r, PlanEventKind::Accepted));
+        arm.queue.push_back(request);
+    }
+    Ok(())
+}
+
+impl Arm {
+    fn service(&mut self, plans: &PlanServer) -> anyhow::Result<()> {
+        if let Some(sample) = self.state.latest()? {
+            let state = *sample.payload();
+            if state.validate().is_ok() {
+                if self.latest.is_none_or(|s| s.tick != state.tick) {
+                    self.advanced_at = Instant::now();
+                }
+                self.latest = Some(state);
+            }
+        }
+        let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
+        if self.execution.is_some() {
+            if !alive {
+                self.abort(
+                    plans,
+                    FailureReason::ExecutorGone,
+                    "the executor stopped publishing its state",
+                );
+                return Ok(());
+            }
+            return self.stream(plans);
+        }
+        if !alive
+            || self
+                .latest
+                .is_some_and(|s| s.mode != ExecutorMode::Idle.code())
+        {
+            return Ok(());
+        }
+        if let Some(request) = self.queue.pop_front() {
+            self.start(plans, request);
+        }
+        Ok(())
+    }
+
+    fn start(&mut self, plans: &PlanServer, request: Request) {
+        let r = *request.payload();
+        let support = match WireSupport::try_from(r.support) {
+            Ok(WireSupport::Planar) => SupportMode::Planar,
+            Ok(WireSupport::Pin) => SupportMode::Pin,
+            _ => SupportMode::Mixed,
+        };
+        let pose = |p: &cell_ipc::TablePose| TablePose {
+            x_m: p.x_m,
+            y_m: p.y_m,
+            yaw_rad: p.yaw_rad,
+            placement: p.placement_id as usize,
+        };
+        let plan_request = PlanRequest {
+            start: pose(&r.start),
+            goal: pose(&r.goal),
+            support,
+            planar_spot_xy: None,
+        };
+        let start_q = self
+            .latest
+            .map(|s| s.commanded_positions_rad)
+            .unwrap_or(self.planner.cell.home);
+        let object = r.object.to_display().to_string();
+        let report =
+            match self
+                .planner
+                .plan_from(&object, r.object_scale, &plan_request, true, &start_q)
+            {
+                Ok(report) => report,
+                Err(e) => {
+                    let _ = plans.respond(
+                        &request,
+                        &failed(
+                            &r,
+                            PlanEventKind::Failed,
+                            FailureReason::UnknownObject,
+                            &e.to_string(),
+                        ),
+                    );
+                    return;
+                }
+            };
+        let (plan, motion) = match (&report.plan, &report.motion) {
+            (Ok(plan), Some(Ok(motion))) => (plan, motion),
+            _ => {
+                let reason = match report.reason_code() {
+                    Some("start_unreachable") => FailureReason::StartUnreachable,
+                    Some("goal_unreachable") => FailureReason::GoalUnreachable,
+                    Some("no_common_grasp") => FailureReason::NoCommonGrasp,
+                    Some("invalid_request") => FailureReason::InvalidRequest,
+                    _ => FailureReason::GraphDisconnected,
+                };
+                let text = report.reason().unwrap_or_default();
+                let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
+                return;
+            }
+        };
+        let part_start = PartPlan::world_pose(
+            &report.part.planar[plan_request.start.placement],
+            r.start.x_m,
+            r.start.y_m,
+            r.start.yaw_rad,
+            self.planner.cell.fixtures.table_surface_z_m,
+        );
+        let segments = segments::to_segments(r.request_id, motion, &part_start);
+        let durations = segments::durations(&segments);
+        let planned = PlanEvent {
+            regrasps: plan.regrasps() as u32,
+            segments: segments.len() as u32,
+            plan_time_s: report.timings.total_ms / 1e3,
+            duration_s: motion.duration_s(),
+            text: FixedText::truncated(&format!("{} transfers", plan.transfers.len())),
+            ..event(&r, PlanEventKind::Planned)
+        };
+        let _ = plans.respond(&request, &planned);
+        self.execution = Some(Execution {
+            request,
+            plan_id: r.request_id,
+            segments,
+            durations,
+            sent: 0,
+            pending: Vec::new(),
+            last_progress: Instant::now(),
+        });
+    }
+
+    fn stream(&mut self, plans: &PlanServer) -> anyhow::Result<()> {
+        let Some(state) = self.latest else {
+            return Ok(());
+        };
+        let Some(exe) = self.execution.as_mut() else {
+            return Ok(());
+        };
+        let r = *exe.request.payload();
+        // Acks: a rejection ends the plan.
+        let mut rejected = None;
+        exe.pending.retain(|pending| match pending.receive() {
+            Ok(Some(ack)) => {
+                let ack = *ack.payload();
+                if !matches!(ack.validate(), Ok((AckStatus::Accepted, _))) {
+                    rejected = Some(format!(
+                        "segment {} rejected: {}",
+                        ack.segment_index,
+                        ack.text.to_display()
+                    ));
+                }
+                false
+            }
+            _ => true,
+        });
+        if let Some(text) = rejected {
+            self.abort(plans, FailureReason::ExecutorRejected, &text);
+            return Ok(());
+        }
+        if state.last_completed_plan_id == exe.plan_id {
+            let done = PlanEvent {
+                progress: 1.0,
+                ..event(&r, PlanEventKind::Done)
+            };
+            let _ = plans.respond(&exe.request, &done);
+            self.execution = None;
+            return Ok(());
+        }
+        let mode = ExecutorMode::try_from(state.mode).unwrap_or(ExecutorMode::Fault);
+        if mode == ExecutorMode::Fault
+            || (mode == ExecutorMode::Holding && state.last_abort == FailureReason::Stopped.code())
+        {
+            let reason =
+                FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
+            self.abort(plans, reason, &format!("executor {}", mode.name()));
+            return Ok(());
+        }
+        let executing = if state.active_plan_id == exe.plan_id {
+            state.active_segment as usize
+        } else {
+            0
+        };
+        while exe.sent < exe.segments.len()
+            && exe.sent < executing + LOOKAHEAD_SEGMENTS
+            && exe.pending.len() < 2
+        {
+            let pending = self
+                .trajectory
+                .send(&exe.segments[exe.sent])
+                .context("sending a segment")?;
+            exe.pending.push(pending);
+            exe.sent += 1;
+        }
+        if exe.last_progress.elapsed() >= PROGRESS_PERIOD {
+            exe.last_progress = Instant::now();
+            let total: f64 = exe.durations.iter().sum();
+            let done: f64 = exe.durations[..executing.min(exe.durations.len())]
+                .iter()
+                .sum();
+            let progress = if total > 0.0 {
+                (done / total).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let _ = plans.respond(
+                &exe.request,
+                &PlanEvent {
+                    progress,
+                    ..event(&r, PlanEventKind::Executing)
+                },
+            );
+        }
+        Ok(())
+    }
+
+    fn abort(&mut self, plans: &PlanServer, reason: FailureReason, text: &str) {
+        if let Some(exe) = self.execution.take() {
+            let r = *exe.request.payload();
+            let _ = plans.respond(
+                &exe.request,
+                &failed(&r, PlanEventKind::Aborted, reason, text),
+            );
+        }
+    }
+}

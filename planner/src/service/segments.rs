@@ -1,0 +1,68 @@
+//! A motion plan as the executor's trajectory segments.
+
+use cell_ipc::{Pose, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment, Waypoint};
+use nalgebra::Isometry3;
+
+use crate::motion::MotionPlan;
+
+/// One segment per move (moves longer than a segment's capacity are split, the next
+/// chunk starting at the previous one's last waypoint). The first segment tells the
+/// executor where the part rests.
+pub fn to_segments(
+    plan_id: u64,
+    motion: &MotionPlan,
+    part_start: &Isometry3<f64>,
+) -> Vec<Box<TrajectorySegment>> {
+    let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
+    for m in &motion.moves {
+        let mut start = 0;
+        while start + 1 < m.waypoints.len() || (start == 0 && !m.waypoints.is_empty()) {
+            let end = (start + SEGMENT_CAPACITY).min(m.waypoints.len());
+            let chunk = &m.waypoints[start..end];
+            let t0 = chunk[0].time_s;
+            let mut segment = Box::new(TrajectorySegment {
+                plan_id,
+                segment_index: out.len() as u32,
+                ..TrajectorySegment::default()
+            });
+            for (k, w) in chunk.iter().enumerate() {
+                segment.waypoints[k] = Waypoint {
+                    time_from_start_s: w.time_s - t0,
+                    positions_rad: w.positions,
+                    velocities_rad_s: w.velocities,
+                    gripper: w.gripper.code(),
+                    _reserved: 0,
+                    gripper_width_m: w.gripper_width_m,
+                };
+            }
+            segment.waypoint_count = chunk.len() as u32;
+            out.push(segment);
+            if end == m.waypoints.len() {
+                break;
+            }
+            start = end - 1;
+        }
+    }
+    let count = out.len() as u32;
+    for s in &mut out {
+        s.segment_count = count;
+    }
+    if let Some(first) = out.first_mut() {
+        first.flags |= SEGMENT_SETS_PART_POSE_FLAG;
+        let t = part_start.translation.vector;
+        let q = part_start.rotation.quaternion();
+        first.part_pose = Pose {
+            translation_m: [t.x, t.y, t.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        };
+    }
+    out
+}
+
+/// Duration of each segment (s).
+pub fn durations(segments: &[Box<TrajectorySegment>]) -> Vec<f64> {
+    segments
+        .iter()
+        .map(|s| s.waypoints().last().map_or(0.0, |w| w.time_from_start_s))
+        .collect()
+}
