@@ -12,9 +12,11 @@ mod defaults;
 mod error;
 mod load;
 pub mod robot;
+mod tasks;
 mod validate;
 
 pub use cell::*;
 pub use error::{ConfigError, Problem};
 pub use load::{Cell, CellSource, DEFAULT_CELL_TOML, parse_str};
+pub use tasks::{DEFAULT_TASKS_TOML, TaskConfig, parse_tasks};
 pub use validate::{MAX_ARM_NAME_LEN, validate};

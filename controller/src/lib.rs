@@ -3,9 +3,11 @@
 //! - [`driver`]: the `RobotDriver` trait and the simulated IRB140 + 2F-85.
 //! - [`executor`]: the control logic: queue, interpolation, stop/hold/resume/reset, faults.
 //! - [`trajectory`]: segment validation and cubic Hermite interpolation.
+//! - [`launcher`]: `cell run`: children, tasks, supervision, summary.
 //! - [`cli`]: what the `cell` subcommands compute (`cell config check`, `cell config default`).
 
 pub mod cli;
 pub mod driver;
 pub mod executor;
+pub mod launcher;
 pub mod trajectory;

@@ -49,6 +49,7 @@ pub fn plan_events() -> Vec<PlanEvent> {
     planned.segments = 7;
     planned.plan_time_s = 0.0042;
     planned.duration_s = 31.5;
+    planned.part_goal = pose();
     planned.text = FixedText::new("via pin placement 5 then planar 2").unwrap();
     let mut executing = planned;
     executing.kind = PlanEventKind::Executing.code();

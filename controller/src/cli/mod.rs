@@ -1,3 +1,4 @@
 //! The `cell` command's subcommands as library functions, so tests can call them directly.
 
 pub mod config;
+pub mod status;

@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{MessageError, REASON_CAPACITY, decode, finite, text};
+use super::{MessageError, Pose, REASON_CAPACITY, decode, finite, text};
 use crate::{FailureReason, FixedText, PlanEventKind};
 
 /// One step in the life of a placement request.
@@ -26,6 +26,8 @@ pub struct PlanEvent {
     pub duration_s: f64,
     /// Fraction of the motion executed, 0 … 1.
     pub progress: f64,
+    /// Where the part will rest at the goal (world), set from `Planned` on.
+    pub part_goal: Pose,
     /// Human-readable detail (failure reason, what was executing).
     pub text: FixedText<REASON_CAPACITY>,
 }
@@ -42,6 +44,7 @@ impl PlanEvent {
             plan_time_s: 0.0,
             duration_s: 0.0,
             progress: 0.0,
+            part_goal: Pose::IDENTITY,
             text: FixedText::empty(),
         }
     }
@@ -61,6 +64,13 @@ impl PlanEvent {
                 M,
                 "progress",
                 format!("{} is outside [0, 1]", self.progress),
+            ));
+        }
+        if !self.part_goal.is_valid() {
+            return Err(MessageError::new(
+                M,
+                "part_goal",
+                "not a finite pose with a unit quaternion",
             ));
         }
         text(M, "text", &self.text)?;

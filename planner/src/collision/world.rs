@@ -166,7 +166,9 @@ impl CollisionWorld {
             table: slab(0.0),
             table_for_part: slab(PLACE_CONTACT_M),
             pin: pin(0.0),
-            pin_for_part: pin(PLACE_CONTACT_M),
+            // The part leans on the pin's tip at up to the friction angle, so the flat top's rim
+            // may sit up to a radius (μ ≤ 1) above the contact point.
+            pin_for_part: pin(PLACE_CONTACT_M + fixtures.pin_radius_m),
         }
     }
 

@@ -36,6 +36,7 @@ type Request = Active<PlacementRequest, PlanEvent>;
 
 struct Execution {
     request: Request,
+    part_goal: cell_ipc::Pose,
     plan_id: u64,
     segments: Vec<Box<TrajectorySegment>>,
     durations: Vec<f64>,
@@ -258,6 +259,13 @@ impl Arm {
             r.start.yaw_rad,
             self.planner.cell.fixtures.table_surface_z_m,
         );
+        let goal = plan.path.last().map_or(part_start, |n| n.world);
+        let t = goal.translation.vector;
+        let q = goal.rotation.quaternion();
+        let part_goal = cell_ipc::Pose {
+            translation_m: [t.x, t.y, t.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        };
         let segments = segments::to_segments(r.request_id, motion, &part_start);
         let durations = segments::durations(&segments);
         let planned = PlanEvent {
@@ -265,12 +273,14 @@ impl Arm {
             segments: segments.len() as u32,
             plan_time_s: report.timings.total_ms / 1e3,
             duration_s: motion.duration_s(),
+            part_goal,
             text: FixedText::truncated(&format!("{} transfers", plan.transfers.len())),
             ..event(&r, PlanEventKind::Planned)
         };
         let _ = plans.respond(&request, &planned);
         self.execution = Some(Execution {
             request,
+            part_goal,
             plan_id: r.request_id,
             segments,
             durations,
@@ -311,6 +321,7 @@ impl Arm {
         if state.last_completed_plan_id == exe.plan_id {
             let done = PlanEvent {
                 progress: 1.0,
+                part_goal: exe.part_goal,
                 ..event(&r, PlanEventKind::Done)
             };
             let _ = plans.respond(&exe.request, &done);

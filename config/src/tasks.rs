@@ -1,0 +1,142 @@
+//! Task lists for `cell run`: placement requests, one `[[task]]` each.
+
+use serde::Deserialize;
+
+use crate::error::{ConfigError, Problem, SpanIndex, line_column};
+
+/// The embedded default task list (`config/tasks.toml`).
+pub const DEFAULT_TASKS_TOML: &str = include_str!("../tasks.toml");
+
+/// One placement request.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    pub name: String,
+    /// Arm to run it on; the cell's first arm when omitted.
+    #[serde(default)]
+    pub arm: Option<String>,
+    /// Built-in object name or a mesh path.
+    pub object: String,
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// [x (m), y (m), yaw (rad), planar placement index].
+    pub from: [f64; 4],
+    pub to: [f64; 4],
+    /// "planar", "pin" or "mixed".
+    #[serde(default = "mixed")]
+    pub support: String,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn mixed() -> String {
+    "mixed".into()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    task: Vec<TaskConfig>,
+}
+
+/// Parses and checks a task list; `file` names it in errors.
+pub fn parse_tasks(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigError> {
+    let spans = SpanIndex::new(text);
+    let parsed: TaskFile = toml::from_str(text).map_err(|e| {
+        let offset = e.span().map_or(0, |s| s.start);
+        let (line, column) = line_column(text, offset);
+        ConfigError::Parse {
+            file: file.to_string(),
+            line,
+            column,
+            key: e.span().and_then(|s| spans.key_at(s.start)),
+            message: e.message().trim().to_string(),
+        }
+    })?;
+    let mut problems = Vec::new();
+    let mut fail = |key: String, value: String, allowed: &str| {
+        let line = spans.line_of(&key);
+        problems.push(Problem {
+            key,
+            line,
+            value,
+            allowed: allowed.to_string(),
+        });
+    };
+    if parsed.task.is_empty() {
+        fail(
+            "task".into(),
+            "[]".into(),
+            "must list at least one [[task]]",
+        );
+    }
+    for (i, t) in parsed.task.iter().enumerate() {
+        if !["planar", "pin", "mixed"].contains(&t.support.as_str()) {
+            fail(
+                format!("task[{i}].support"),
+                format!("\"{}\"", t.support),
+                "must be \"planar\", \"pin\" or \"mixed\"",
+            );
+        }
+        for (key, pose) in [("from", &t.from), ("to", &t.to)] {
+            let id = pose[3];
+            if !pose.iter().all(|v| v.is_finite()) || id < 0.0 || id.fract() != 0.0 {
+                fail(
+                    format!("task[{i}].{key}"),
+                    format!("{pose:?}"),
+                    "must be [x, y, yaw, placement index] with finite numbers and a whole index ≥ 0",
+                );
+            }
+        }
+        if !(t.scale.is_finite() && (0.1..=10.0).contains(&t.scale)) {
+            fail(
+                format!("task[{i}].scale"),
+                t.scale.to_string(),
+                "must be in [0.1, 10]",
+            );
+        }
+    }
+    if problems.is_empty() {
+        Ok(parsed.task)
+    } else {
+        Err(ConfigError::Invalid {
+            file: file.to_string(),
+            problems,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_tasks_parse_and_include_a_pin_task() {
+        let tasks = parse_tasks(DEFAULT_TASKS_TOML, "tasks.toml").unwrap();
+        assert!(tasks.len() >= 3);
+        assert!(
+            tasks
+                .iter()
+                .any(|t| t.object == "1t1p" && t.support == "pin")
+        );
+    }
+
+    #[test]
+    fn bad_tasks_name_their_line() {
+        let e = parse_tasks("[[task]]\nname = \"x\"\nobject = \"l\"\nfrom = [0.4, 0.0, 0.0, 0.5]\nto = [0.5, 0.0, 0.0, 1]\nsupport = \"tabletop\"\n", "t.toml").unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("t.toml:6: `task[0].support` = \"tabletop\""),
+            "{text}"
+        );
+        assert!(text.contains("t.toml:4: `task[0].from`"), "{text}");
+        let e = parse_tasks(
+            "[[task]]\nname = \"x\"\nobject = \"l\"\nfrom = [0.4, 0.0, 0.0, 0]\n",
+            "t.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("missing field `to`"), "{e}");
+    }
+}

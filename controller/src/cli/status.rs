@@ -1,0 +1,56 @@
+//! `cell status`: the live state of each arm.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use cell_config::Cell;
+use cell_ipc::services::{self, create_node};
+use cell_ipc::{ExecutorMode, ServiceNames};
+
+/// One line per arm: mode, joints, gripper, plan, loop timing; "no state" for an arm whose
+/// executor is not running.
+pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
+    let cell = Cell::load(config)?;
+    let names = ServiceNames::new(root);
+    let node = create_node("cell-status")?;
+    let mut out = Vec::new();
+    for arm in &cell.config.arms {
+        let state = services::state_subscriber(&node, &names, &arm.name)?;
+        let start = Instant::now();
+        let mut sample = None;
+        while sample.is_none() && start.elapsed() < Duration::from_millis(300) {
+            sample = state.latest()?.map(|s| *s.payload());
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let line = match sample {
+            None => format!("{}: no state (is its executor running?)", arm.name),
+            Some(s) => {
+                let mode = ExecutorMode::try_from(s.mode).map_or("invalid", |m| m.name());
+                let q: Vec<String> = s
+                    .positions_rad
+                    .iter()
+                    .map(|v| format!("{:.3}", v))
+                    .collect();
+                format!(
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns",
+                    arm.name,
+                    s.time_s,
+                    q.join(", "),
+                    s.gripper_width_m * 1e3,
+                    if s.part_attached == 1 {
+                        " holding the part"
+                    } else {
+                        ""
+                    },
+                    s.active_plan_id,
+                    s.active_segment,
+                    s.queued_segments,
+                    s.timing.max_jitter_s * 1e6,
+                    s.timing.overruns
+                )
+            }
+        };
+        out.push(line);
+    }
+    Ok(out.join("\n"))
+}

@@ -1,0 +1,161 @@
+//! Child processes of the launcher: spawned in their own process group (so a terminal's
+//! Ctrl-C reaches only the launcher, which stops the arms first), ready when they say so
+//! on stderr, restarted when they die.
+
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+
+/// One supervised child.
+pub struct Supervised {
+    pub label: String,
+    program: PathBuf,
+    args: Vec<String>,
+    ready_marker: &'static str,
+    child: Child,
+    lines: Receiver<String>,
+    pub restarts: u32,
+}
+
+/// The directory of the running binary, where the sibling binaries are.
+pub fn sibling(name: &str) -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe().context("locating the cell binary")?;
+    let path = exe
+        .parent()
+        .map(|d| d.join(name))
+        .unwrap_or_else(|| PathBuf::from(name));
+    if !path.exists() {
+        bail!(
+            "{} not found; build all binaries with `cargo build --release --workspace`",
+            path.display()
+        );
+    }
+    Ok(path)
+}
+
+fn start(
+    program: &Path,
+    args: &[String],
+    label: &str,
+) -> anyhow::Result<(Child, Receiver<String>)> {
+    let mut child = Command::new(program)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .process_group(0)
+        .spawn()
+        .with_context(|| format!("starting {label} ({})", program.display()))?;
+    let stderr = child.stderr.take().context("child stderr")?;
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    Ok((child, rx))
+}
+
+/// How a child ended, in words.
+pub fn describe(status: ExitStatus) -> String {
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with status {code}"),
+        (None, Some(signal)) => format!("was killed by signal {signal}"),
+        _ => "ended".to_string(),
+    }
+}
+
+impl Supervised {
+    /// Starts `program` and waits until a stderr line contains `ready_marker`.
+    pub fn spawn(
+        label: &str,
+        program: PathBuf,
+        args: Vec<String>,
+        ready_marker: &'static str,
+    ) -> anyhow::Result<Self> {
+        let (child, lines) = start(&program, &args, label)?;
+        let mut s = Self {
+            label: label.to_string(),
+            program,
+            args,
+            ready_marker,
+            child,
+            lines,
+            restarts: 0,
+        };
+        s.wait_ready()?;
+        Ok(s)
+    }
+
+    fn wait_ready(&mut self) -> anyhow::Result<()> {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < deadline {
+            match self.lines.recv_timeout(Duration::from_millis(100)) {
+                Ok(line) => {
+                    let ready = line.contains(self.ready_marker);
+                    eprintln!("[{}] {line}", self.label);
+                    if ready {
+                        return Ok(());
+                    }
+                }
+                Err(_) => {
+                    if let Some(status) = self.child.try_wait()? {
+                        bail!("{} {} before it was ready", self.label, describe(status));
+                    }
+                }
+            }
+        }
+        bail!("{} did not become ready within 30 s", self.label)
+    }
+
+    /// Forwards what the child printed.
+    pub fn pump(&self) {
+        while let Ok(line) = self.lines.try_recv() {
+            eprintln!("[{}] {line}", self.label);
+        }
+    }
+
+    /// `Some(how)` when the child has died.
+    pub fn died(&mut self) -> Option<String> {
+        match self.child.try_wait() {
+            Ok(Some(status)) => Some(describe(status)),
+            _ => None,
+        }
+    }
+
+    /// Starts the child again and waits until it is ready.
+    pub fn restart(&mut self) -> anyhow::Result<()> {
+        let (child, lines) = start(&self.program, &self.args, &self.label)?;
+        self.child = child;
+        self.lines = lines;
+        self.restarts += 1;
+        self.wait_ready()
+    }
+
+    /// Asks the child to end (SIGTERM) and waits up to 5 s before killing it.
+    pub fn terminate(&mut self) -> Option<ExitStatus> {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                self.pump();
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        self.child.wait().ok()
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+}

@@ -1,0 +1,382 @@
+//! `cell run`: start the executors and the planner, submit the tasks, watch them, print a
+//! summary, shut down cleanly. A child that dies is reported, restarted, and the task it
+//! was serving is reported aborted; the remaining tasks go on.
+
+pub mod children;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use cell_config::{Cell, TaskConfig, parse_tasks};
+use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
+use cell_ipc::{
+    CommandKind, ExecutorCommand, FixedText, PlacementRequest, PlanEvent, PlanEventKind,
+    ServiceNames, SupportMode, TablePose,
+};
+use children::{Supervised, sibling};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+
+/// Options of `cell run`.
+pub struct RunOptions {
+    pub config: Option<PathBuf>,
+    pub tasks: Option<PathBuf>,
+    pub root: String,
+    /// Give up on a task after this long.
+    pub task_timeout: Duration,
+}
+
+/// What became of one task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskResult {
+    pub name: String,
+    pub outcome: String,
+    pub success: bool,
+    pub regrasps: Option<u32>,
+    pub plan_ms: Option<f64>,
+    pub execution_s: Option<f64>,
+    /// Final part pose error against the planned goal: (m, degrees).
+    pub pose_error: Option<(f64, f64)>,
+}
+
+struct Tracked {
+    task: TaskConfig,
+    arm: String,
+    request: PlacementRequest,
+    pending: Option<Pending<PlacementRequest, PlanEvent>>,
+    result: Option<TaskResult>,
+    planned: Option<PlanEvent>,
+    started: Option<Instant>,
+    submitted: Instant,
+}
+
+fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<PlacementRequest> {
+    let pose = |p: &[f64; 4]| TablePose {
+        x_m: p[0],
+        y_m: p[1],
+        yaw_rad: p[2],
+        placement_id: p[3] as u32,
+        _reserved: 0,
+    };
+    let support = match task.support.as_str() {
+        "planar" => SupportMode::Planar,
+        "pin" => SupportMode::Pin,
+        _ => SupportMode::Mixed,
+    };
+    Ok(PlacementRequest {
+        request_id: id,
+        arm: FixedText::new(arm).context("arm name too long")?,
+        object: FixedText::new(&task.object)
+            .with_context(|| format!("task `{}`: object name or path too long", task.name))?,
+        object_scale: task.scale,
+        start: pose(&task.from),
+        goal: pose(&task.to),
+        support: support.code(),
+        _reserved: 0,
+    })
+}
+
+fn pose_of(p: &cell_ipc::Pose) -> Isometry3<f64> {
+    let [x, y, z] = p.translation_m;
+    let [qx, qy, qz, qw] = p.rotation_xyzw;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
+    )
+}
+
+/// Runs the tasks on the cell; returns one result per task.
+pub fn run(options: &RunOptions) -> anyhow::Result<Vec<TaskResult>> {
+    let cell = Cell::load(options.config.as_deref())?;
+    let tasks = match &options.tasks {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read task file {}", path.display()))?;
+            parse_tasks(&text, &path.display().to_string())?
+        }
+        None => parse_tasks(cell_config::DEFAULT_TASKS_TOML, "<embedded tasks.toml>")?,
+    };
+    let arm_names: Vec<String> = cell.config.arms.iter().map(|a| a.name.clone()).collect();
+    for t in &tasks {
+        if let Some(arm) = &t.arm
+            && !arm_names.contains(arm)
+        {
+            bail!(
+                "task `{}` names arm `{arm}`, but the cell's arms are {}",
+                t.name,
+                arm_names.join(", ")
+            );
+        }
+    }
+    let mut common = vec!["--root".to_string(), options.root.clone()];
+    if let Some(config) = &options.config {
+        common.extend(["--config".to_string(), config.display().to_string()]);
+    }
+    let mut processes = Vec::new();
+    for arm in &arm_names {
+        let mut args = vec!["--arm".to_string(), arm.clone()];
+        args.extend(common.clone());
+        processes.push(Supervised::spawn(
+            &format!("executor {arm}"),
+            sibling("executor")?,
+            args,
+            "ready",
+        )?);
+    }
+    let mut planner_args = vec!["serve".to_string()];
+    planner_args.extend(common);
+    processes.push(Supervised::spawn(
+        "planner",
+        sibling("planner")?,
+        planner_args,
+        "serving",
+    )?);
+
+    let outcome = supervise(options, &arm_names, tasks, &mut processes);
+    for p in processes.iter_mut().rev() {
+        match p.terminate() {
+            Some(status) if status.success() => {}
+            Some(status) => eprintln!(
+                "cell: {} {} at shutdown",
+                p.label,
+                children::describe(status)
+            ),
+            None => eprintln!("cell: {} could not be stopped", p.label),
+        }
+    }
+    outcome
+}
+
+fn supervise(
+    options: &RunOptions,
+    arm_names: &[String],
+    tasks: Vec<TaskConfig>,
+    processes: &mut [Supervised],
+) -> anyhow::Result<Vec<TaskResult>> {
+    let names = ServiceNames::new(&options.root);
+    let node = create_node("cell-launcher")?;
+    let client = services::plan_client(&node, &names)?;
+    let states: Vec<StateSubscriber> = arm_names
+        .iter()
+        .map(|a| services::state_subscriber(&node, &names, a))
+        .collect::<Result<_, _>>()?;
+    let commands: Vec<RequestClient<ExecutorCommand, cell_ipc::CommandAck>> = arm_names
+        .iter()
+        .map(|a| services::command_client(&node, &names, a))
+        .collect::<Result<_, _>>()?;
+    let mut latest: Vec<Option<cell_ipc::JointState>> = vec![None; arm_names.len()];
+    let mut tracked: Vec<Tracked> = tasks
+        .into_iter()
+        .enumerate()
+        .map(|(i, task)| {
+            let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
+            let request = placement_request(i as u64 + 1, &arm, &task)?;
+            Ok(Tracked {
+                task,
+                arm,
+                request,
+                pending: None,
+                result: None,
+                planned: None,
+                started: None,
+                submitted: Instant::now(),
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    for t in &mut tracked {
+        t.pending = Some(client.send(&t.request)?);
+        t.submitted = Instant::now();
+        println!("submitted  {}", t.task.name);
+    }
+    while tracked.iter().any(|t| t.result.is_none()) {
+        if node.wait(Duration::from_millis(10)).is_err() {
+            eprintln!("cell: interrupted: stopping the arms");
+            for (i, c) in commands.iter().enumerate() {
+                let _ = c.send(&ExecutorCommand::new(i as u64, CommandKind::Stop));
+            }
+            std::thread::sleep(Duration::from_millis(1500));
+            for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+                t.result = Some(aborted(t, "interrupted"));
+            }
+            break;
+        }
+        for (i, s) in states.iter().enumerate() {
+            if let Some(sample) = s.latest()? {
+                latest[i] = Some(*sample.payload());
+            }
+        }
+        for p in processes.iter_mut() {
+            p.pump();
+            if let Some(how) = p.died() {
+                handle_death(p, &how, &mut tracked, &client)?;
+            }
+        }
+        for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+            poll_task(t, arm_names, &latest, options.task_timeout)?;
+        }
+    }
+    Ok(tracked.into_iter().filter_map(|t| t.result).collect())
+}
+
+fn aborted(t: &Tracked, why: &str) -> TaskResult {
+    TaskResult {
+        name: t.task.name.clone(),
+        outcome: format!("aborted: {why}"),
+        success: false,
+        regrasps: t.planned.map(|p| p.regrasps),
+        plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
+        execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
+        pose_error: None,
+    }
+}
+
+fn handle_death(
+    p: &mut Supervised,
+    how: &str,
+    tracked: &mut [Tracked],
+    client: &RequestClient<PlacementRequest, PlanEvent>,
+) -> anyhow::Result<()> {
+    let serving: Vec<&str> = tracked
+        .iter()
+        .filter(|t| t.result.is_none() && t.planned.is_some())
+        .map(|t| t.task.name.as_str())
+        .collect();
+    eprintln!(
+        "cell: {} (pid {}) {how} while {}",
+        p.label,
+        p.pid(),
+        if serving.is_empty() {
+            "idle".to_string()
+        } else {
+            format!("serving {}", serving.join(", "))
+        }
+    );
+    p.restart()
+        .with_context(|| format!("restarting {}", p.label))?;
+    eprintln!("cell: {} restarted", p.label);
+    let planner_died = p.label == "planner";
+    for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+        let affected = planner_died || p.label == format!("executor {}", t.arm);
+        if !affected {
+            continue;
+        }
+        if t.planned.is_some() {
+            t.result = Some(aborted(t, &format!("{} {how}", p.label)));
+        } else if planner_died {
+            // Never planned: the new planner takes it.
+            t.pending = Some(client.send(&t.request)?);
+        }
+    }
+    Ok(())
+}
+
+fn poll_task(
+    t: &mut Tracked,
+    arm_names: &[String],
+    latest: &[Option<cell_ipc::JointState>],
+    timeout: Duration,
+) -> anyhow::Result<()> {
+    let Some(pending) = &t.pending else {
+        return Ok(());
+    };
+    while let Some(response) = pending.receive()? {
+        let event = *response.payload();
+        let Ok((kind, reason)) = event.validate() else {
+            continue;
+        };
+        match kind {
+            PlanEventKind::Accepted => {}
+            PlanEventKind::Planned => {
+                println!(
+                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion",
+                    t.task.name,
+                    event.regrasps,
+                    event.plan_time_s * 1e3,
+                    event.duration_s
+                );
+                t.planned = Some(event);
+                t.started = Some(Instant::now());
+            }
+            PlanEventKind::Executing => println!(
+                "executing  {}: {:.0} %",
+                t.task.name,
+                (event.progress * 100.0).max(0.0)
+            ),
+            PlanEventKind::Done => {
+                let arm = arm_names.iter().position(|a| *a == t.arm).unwrap_or(0);
+                let pose_error = latest[arm].map(|s| {
+                    let error = pose_of(&event.part_goal).inverse() * pose_of(&s.part_pose);
+                    (
+                        error.translation.vector.norm(),
+                        error.rotation.angle().to_degrees(),
+                    )
+                });
+                println!("done       {}", t.task.name);
+                t.result = Some(TaskResult {
+                    name: t.task.name.clone(),
+                    outcome: "done".into(),
+                    success: pose_error.is_some_and(|(m, deg)| m < 1e-3 && deg < 1.0),
+                    regrasps: t.planned.map(|p| p.regrasps),
+                    plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
+                    execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
+                    pose_error,
+                });
+                return Ok(());
+            }
+            PlanEventKind::Failed | PlanEventKind::Aborted => {
+                let verb = if kind == PlanEventKind::Failed {
+                    "failed"
+                } else {
+                    "aborted"
+                };
+                println!(
+                    "{verb:<10} {}: {} ({})",
+                    t.task.name,
+                    reason.name(),
+                    event.text.to_display()
+                );
+                let mut result = aborted(
+                    t,
+                    &format!("{} — {}", reason.name(), event.text.to_display()),
+                );
+                result.outcome = format!("{verb}: {}", reason.name());
+                t.result = Some(result);
+                return Ok(());
+            }
+        }
+    }
+    if t.submitted.elapsed() > timeout {
+        t.result = Some(aborted(
+            t,
+            &format!("no result within {} s", timeout.as_secs()),
+        ));
+    }
+    Ok(())
+}
+
+/// The summary table.
+pub fn summary(results: &[TaskResult]) -> String {
+    let mut out = format!(
+        "{:<24} {:>8} {:>9} {:>10} {:>14}  {}\n",
+        "task", "regrasps", "plan ms", "exec s", "pose error", "result"
+    );
+    for r in results {
+        let opt =
+            |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+        let error = r.pose_error.map_or("-".to_string(), |(m, deg)| {
+            format!("{:.2} mm {:.2}°", m * 1e3, deg)
+        });
+        out.push_str(&format!(
+            "{:<24} {:>8} {:>9} {:>10} {:>14}  {}\n",
+            r.name,
+            r.regrasps.map_or("-".to_string(), |n| n.to_string()),
+            opt(r.plan_ms, 1),
+            opt(r.execution_s, 1),
+            error,
+            r.outcome
+        ));
+    }
+    let ok = results.iter().filter(|r| r.success).count();
+    out.push_str(&format!("{ok} of {} tasks succeeded", results.len()));
+    out
+}
