@@ -182,3 +182,21 @@ fn table_contains(value: &DeValue<'_>, offset: usize) -> bool {
         _ => false,
     }
 }
+
+/// A TOML deserialisation error of `text` as a located [`ConfigError::Parse`].
+pub(crate) fn parse_error(
+    text: &str,
+    file: &str,
+    spans: &SpanIndex,
+    e: &toml::de::Error,
+) -> ConfigError {
+    let offset = e.span().map_or(0, |s| s.start);
+    let (line, column) = line_column(text, offset);
+    ConfigError::Parse {
+        file: file.to_string(),
+        line,
+        column,
+        key: e.span().and_then(|s| spans.key_at(s.start)),
+        message: e.message().trim().to_string(),
+    }
+}

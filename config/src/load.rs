@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::cell::CellConfig;
-use crate::error::{ConfigError, SpanIndex, line_column};
+use crate::error::{ConfigError, SpanIndex, parse_error};
 use crate::robot::{RobotModel, RobotModelError};
 use crate::validate::validate;
 
@@ -77,17 +77,8 @@ impl Cell {
 /// Parses and validates cell TOML; `file` names the source in errors.
 pub fn parse_str(text: &str, file: &str) -> Result<CellConfig, ConfigError> {
     let spans = SpanIndex::new(text);
-    let config: CellConfig = toml::from_str(text).map_err(|e| {
-        let offset = e.span().map_or(0, |s| s.start);
-        let (line, column) = line_column(text, offset);
-        ConfigError::Parse {
-            file: file.to_string(),
-            line,
-            column,
-            key: e.span().and_then(|s| spans.key_at(s.start)),
-            message: e.message().trim().to_string(),
-        }
-    })?;
+    let config: CellConfig =
+        toml::from_str(text).map_err(|e| parse_error(text, file, &spans, &e))?;
     let mut problems = validate(&config);
     if problems.is_empty() {
         return Ok(config);

@@ -2,7 +2,7 @@
 
 use serde::Deserialize;
 
-use crate::error::{ConfigError, Problem, SpanIndex, line_column};
+use crate::error::{ConfigError, Problem, SpanIndex, parse_error};
 
 /// The embedded default task list (`config/tasks.toml`).
 pub const DEFAULT_TASKS_TOML: &str = include_str!("../tasks.toml");
@@ -44,17 +44,7 @@ struct TaskFile {
 /// Parses and checks a task list; `file` names it in errors.
 pub fn parse_tasks(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigError> {
     let spans = SpanIndex::new(text);
-    let parsed: TaskFile = toml::from_str(text).map_err(|e| {
-        let offset = e.span().map_or(0, |s| s.start);
-        let (line, column) = line_column(text, offset);
-        ConfigError::Parse {
-            file: file.to_string(),
-            line,
-            column,
-            key: e.span().and_then(|s| spans.key_at(s.start)),
-            message: e.message().trim().to_string(),
-        }
-    })?;
+    let parsed: TaskFile = toml::from_str(text).map_err(|e| parse_error(text, file, &spans, &e))?;
     let mut problems = Vec::new();
     let mut fail = |key: String, value: String, allowed: &str| {
         let line = spans.line_of(&key);

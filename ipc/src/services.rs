@@ -25,7 +25,8 @@ use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{
-    EventId, LogLevel, NodeBuilder, NodeName, ZeroCopySend, set_log_level_from_env_or,
+    CallbackProgression, EventId, LogLevel, NodeBuilder, NodeName, WaitSet, ZeroCopySend,
+    set_log_level_from_env_or,
 };
 use iceoryx2::sample::Sample;
 use iceoryx2::service::ipc;
@@ -478,4 +479,23 @@ impl StateSubscriber {
         }
         Ok(newest)
     }
+}
+
+/// Calls `step` on every wake-up of `waitset` until `step` fails or SIGINT/SIGTERM
+/// arrives (then returns `Ok`).
+pub fn run_waitset<E: From<IpcError>>(
+    waitset: &WaitSet<Ipc>,
+    mut step: impl FnMut() -> Result<(), E>,
+) -> Result<(), E> {
+    let mut failure = None;
+    waitset
+        .wait_and_process(|_| match step() {
+            Ok(()) => CallbackProgression::Continue,
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+        })
+        .map_err(|e| E::from(IpcError::new("wait in the WaitSet", e)))?;
+    failure.map_or(Ok(()), Err)
 }

@@ -21,7 +21,7 @@ use cell_ipc::{
     TrajectorySegment,
 };
 use clap::Parser;
-use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+use iceoryx2::prelude::WaitSetBuilder;
 use nalgebra::Isometry3;
 
 #[derive(Parser)]
@@ -156,69 +156,56 @@ fn serve(trajectory: &Segments, commands: &Commands, channels: &Channels) -> any
     > = HashMap::new();
     let mut open_commands: HashMap<u64, (Active<ExecutorCommand, CommandAck>, u64)> =
         HashMap::new();
-    let mut failure = None;
-    waitset.wait_and_process(|_| {
+    services::run_waitset(&waitset, || -> anyhow::Result<()> {
         trajectory.drain_wakeups();
         commands.drain_wakeups();
-        let mut step = || -> anyhow::Result<()> {
-            while let Some(request) = trajectory.receive()? {
-                next_id += 1;
-                let segment = Box::new(*request.payload());
-                let header = *segment;
-                match channels.to_control.push(ToControl::Segment {
-                    id: next_id,
-                    segment,
-                }) {
-                    Ok(()) => {
-                        open_segments.insert(next_id, (request, header));
-                    }
-                    Err(_) => trajectory.respond(
-                        &request,
-                        &SegmentAck::rejected(
-                            &header,
-                            RejectReason::NotReady,
-                            "executor busy: too many segments in flight",
-                        ),
-                    )?,
+        while let Some(request) = trajectory.receive()? {
+            next_id += 1;
+            let segment = Box::new(*request.payload());
+            let header = *segment;
+            match channels.to_control.push(ToControl::Segment {
+                id: next_id,
+                segment,
+            }) {
+                Ok(()) => {
+                    open_segments.insert(next_id, (request, header));
                 }
-            }
-            while let Some(request) = commands.receive()? {
-                next_id += 1;
-                let command = *request.payload();
-                match command.validate() {
-                    Ok(kind) => push_command(
-                        channels,
-                        &mut open_commands,
-                        next_id,
-                        kind,
-                        request,
-                        command.sequence,
+                Err(_) => trajectory.respond(
+                    &request,
+                    &SegmentAck::rejected(
+                        &header,
+                        RejectReason::NotReady,
+                        "executor busy: too many segments in flight",
                     ),
-                    Err(e) => {
-                        commands.respond(&request, &refused(command.sequence, &e.to_string()))?
-                    }
-                }
-            }
-            while let Some(output) = channels.from_control.pop() {
-                respond(
-                    trajectory,
-                    commands,
-                    output,
-                    &mut open_segments,
-                    &mut open_commands,
-                )?;
-            }
-            Ok(())
-        };
-        match step() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
+                )?,
             }
         }
-    })?;
-    failure.map_or(Ok(()), Err)
+        while let Some(request) = commands.receive()? {
+            next_id += 1;
+            let command = *request.payload();
+            match command.validate() {
+                Ok(kind) => push_command(
+                    channels,
+                    &mut open_commands,
+                    next_id,
+                    kind,
+                    request,
+                    command.sequence,
+                ),
+                Err(e) => commands.respond(&request, &refused(command.sequence, &e.to_string()))?,
+            }
+        }
+        while let Some(output) = channels.from_control.pop() {
+            respond(
+                trajectory,
+                commands,
+                output,
+                &mut open_segments,
+                &mut open_commands,
+            )?;
+        }
+        Ok(())
+    })
 }
 
 fn refused(sequence: u64, why: &str) -> CommandAck {

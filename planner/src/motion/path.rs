@@ -210,43 +210,21 @@ impl<'a> MoveBuilder<'a> {
         to: &Joints,
         context: &MoveContext,
     ) -> Result<Vec<Joints>, LineFailure> {
-        let robot = &self.cell.robot;
-        let (a, b) = (robot.flange(from), robot.flange(to));
-        let distance = (b.translation.vector - a.translation.vector).norm();
-        let steps = ((distance / self.step_m).ceil() as usize).max(1);
-        let mut path = vec![*from];
-        for k in 1..=steps {
-            let u = k as f64 / steps as f64;
-            let previous = *path.last().unwrap_or(from);
-            let q = if k == steps {
-                *to
-            } else {
-                let pose = a.lerp_slerp(&b, u);
-                self.cell
-                    .kinematics
-                    .nearest(&pose, &previous)
-                    .ok_or(LineFailure::Unreachable)?
-            };
-            let jump = (0..6)
-                .map(|i| (q[i] - previous[i]).abs())
-                .fold(0.0, f64::max);
-            if jump > MAX_LINE_JUMP_RAD {
-                return Err(LineFailure::Discontinuous);
-            }
-            // IK points are one collision step apart at the flange; when nothing else on the
-            // robot moves further either, checking the point itself is enough.
+        let path = self.straight_ik(from, to, self.step_m)?;
+        for pair in path.windows(2) {
+            // IK points are one collision step apart at the flange; when nothing else on
+            // the robot moves further either, checking the point itself is enough.
             let sweep: f64 = (0..6)
-                .map(|i| (q[i] - previous[i]).abs() * LEVER_ARMS_M[i])
+                .map(|i| (pair[1][i] - pair[0][i]).abs() * LEVER_ARMS_M[i])
                 .sum();
             let hit = if sweep <= self.step_m {
-                self.check(&q, context)
+                self.check(&pair[1], context)
             } else {
-                self.check_segment(&previous, &q, context)
+                self.check_segment(&pair[0], &pair[1], context)
             };
             if let Some(hit) = hit {
                 return Err(LineFailure::Blocked(hit));
             }
-            path.push(q);
         }
         Ok(path)
     }

@@ -1,23 +1,10 @@
 //! Produced trajectories stay within limits and are collision-free at 1 mm.
 
-use cell_config::CellConfig;
-use cell_config::robot::{GripperModel, RobotModel};
 
 use super::*;
-use crate::graph::PartSettings;
 use crate::plan::{PlanRequest, SupportMode, TablePose, plan_sequence};
 
-fn setup(object: &str) -> (PartPlan, CellModel) {
-    let config = CellConfig::default();
-    let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
-    let part = PartPlan::compute(
-        object,
-        &PartSettings::from_config(&config),
-        &GripperModel::new(config.gripper.clone()),
-    )
-    .unwrap();
-    (part, cell)
-}
+use crate::plan::test_cell as setup;
 
 fn motions(object: &str, support: SupportMode) -> (PartPlan, CellModel, Vec<MotionPlan>) {
     let (part, cell) = setup(object);

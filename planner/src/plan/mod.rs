@@ -24,3 +24,17 @@ pub use sequence::{
 
 #[cfg(test)]
 mod tests;
+
+/// The default cell's first arm and the precomputed `object`, for tests.
+#[cfg(test)]
+pub(crate) fn test_cell(object: &str) -> (crate::graph::PartPlan, CellModel) {
+    let config = cell_config::CellConfig::default();
+    let robot = cell_config::robot::RobotModel::builtin().expect("builtin robot");
+    let cell = CellModel::new(&config, robot, &config.arms[0]);
+    let gripper = cell_config::robot::GripperModel::new(config.gripper.clone());
+    let settings = crate::graph::PartSettings::from_config(&config);
+    (
+        crate::graph::PartPlan::compute(object, &settings, &gripper).expect("part"),
+        cell,
+    )
+}

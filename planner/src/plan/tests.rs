@@ -1,23 +1,11 @@
 //! Requests on the default cell, arranged as in the paper's experiments: the intermediate
 //! spot (and, with the pin, the pin) 20 cm to the left of the part.
 
-use cell_config::robot::RobotModel;
-use cell_config::{CellConfig, robot::GripperModel};
 
 use super::*;
-use crate::graph::{PartPlan, PartSettings};
+use crate::graph::PartPlan;
 
-fn setup(object: &str) -> (PartPlan, CellModel) {
-    let config = CellConfig::default();
-    let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
-    let part = PartPlan::compute(
-        object,
-        &PartSettings::from_config(&config),
-        &GripperModel::new(config.gripper.clone()),
-    )
-    .unwrap();
-    (part, cell)
-}
+use crate::plan::test_cell as setup;
 
 fn request(start: usize, goal: usize, support: SupportMode, x: f64, y: f64) -> PlanRequest {
     PlanRequest {

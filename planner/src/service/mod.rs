@@ -19,7 +19,7 @@ use cell_ipc::{
     PlanEventKind, SegmentAck, ServiceNames, SupportMode as WireSupport, TrajectorySegment,
 };
 use iceoryx2::node::Node;
-use iceoryx2::prelude::{CallbackProgression, WaitSetBuilder};
+use iceoryx2::prelude::WaitSetBuilder;
 
 use crate::graph::PartPlan;
 use crate::plan::{PlanRequest, RequestPlanner, SupportMode, TablePose};
@@ -49,6 +49,8 @@ struct Arm {
     name: String,
     planner: RequestPlanner,
     trajectory: RequestClient<TrajectorySegment, SegmentAck>,
+    commands: RequestClient<cell_ipc::ExecutorCommand, cell_ipc::CommandAck>,
+    reset_sent: Option<Instant>,
     state: StateSubscriber,
     queue: VecDeque<Request>,
     execution: Option<Execution>,
@@ -87,6 +89,8 @@ pub fn serve(
             name: arm.name.clone(),
             planner: RequestPlanner::new(config, robot.clone(), arm),
             trajectory: services::trajectory_client(node, names, &arm.name)?,
+            commands: services::command_client(node, names, &arm.name)?,
+            reset_sent: None,
             state: services::state_subscriber(node, names, &arm.name)?,
             queue: VecDeque::new(),
             execution: None,
@@ -102,25 +106,14 @@ pub fn serve(
         names.plan(),
         config.arms.iter().map(|a| &a.name).collect::<Vec<_>>()
     );
-    let mut failure = None;
-    waitset.wait_and_process(|_| {
+    services::run_waitset(&waitset, || -> anyhow::Result<()> {
         plans.drain_wakeups();
-        let mut step = || -> anyhow::Result<()> {
-            accept_requests(&plans, &mut arms, config)?;
-            for arm in &mut arms {
-                arm.service(&plans)?;
-            }
-            Ok(())
-        };
-        match step() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
+        accept_requests(&plans, &mut arms, config)?;
+        for arm in &mut arms {
+            arm.service(&plans)?;
         }
-    })?;
-    failure.map_or(Ok(()), Err)
+        Ok(())
+    })
 }
 
 fn accept_requests(
@@ -181,15 +174,51 @@ impl Arm {
             }
             return self.stream(plans);
         }
-        if !alive
-            || self
-                .latest
-                .is_some_and(|s| s.mode != ExecutorMode::Idle.code())
-        {
+        if !alive || self.queue.is_empty() {
             return Ok(());
         }
-        if let Some(request) = self.queue.pop_front() {
-            self.start(plans, request);
+        let mode = self.latest.map_or(ExecutorMode::Fault, |s| {
+            ExecutorMode::try_from(s.mode).unwrap_or(ExecutorMode::Fault)
+        });
+        match mode {
+            ExecutorMode::Idle => {
+                if let Some(request) = self.queue.pop_front() {
+                    self.start(plans, request);
+                }
+            }
+            // Holding with no plan of ours running: a plan of an earlier planner ended
+            // (underrun or stop). Nothing of it is left to execute, so reset and go on.
+            ExecutorMode::Holding
+                if self
+                    .reset_sent
+                    .is_none_or(|t| t.elapsed() > Duration::from_secs(1)) =>
+            {
+                self.reset_sent = Some(Instant::now());
+                let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                    0,
+                    cell_ipc::CommandKind::Reset,
+                ));
+            }
+            // A path-tolerance fault needs an operator: fail what waits rather than reset.
+            ExecutorMode::Fault => {
+                while let Some(request) = self.queue.pop_front() {
+                    let r = *request.payload();
+                    let text = format!(
+                        "arm `{}` is faulted (path tolerance); reset it before sending tasks",
+                        self.name
+                    );
+                    let _ = plans.respond(
+                        &request,
+                        &failed(
+                            &r,
+                            PlanEventKind::Failed,
+                            FailureReason::ExecutorRejected,
+                            &text,
+                        ),
+                    );
+                }
+            }
+            _ => {}
         }
         Ok(())
     }
