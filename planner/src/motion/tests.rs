@@ -1,6 +1,5 @@
 //! Produced trajectories stay within limits and are collision-free at 1 mm.
 
-
 use super::*;
 use crate::plan::{PlanRequest, SupportMode, TablePose, plan_sequence};
 

@@ -1,7 +1,6 @@
 //! Requests on the default cell, arranged as in the paper's experiments: the intermediate
 //! spot (and, with the pin, the pin) 20 cm to the left of the part.
 
-
 use super::*;
 use crate::graph::PartPlan;
 
