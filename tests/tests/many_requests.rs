@@ -1,0 +1,134 @@
+//! 200 back-to-back requests against a running planner and executor: every request ends in
+//! exactly one terminal event, none lost, none duplicated.
+
+use std::collections::HashMap;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cell_ipc::services::{self, Pending, create_node};
+use cell_ipc::{
+    FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames, SupportMode, TablePose,
+};
+use cell_tests::{unique_root, workspace_binary};
+
+struct Stop(Vec<Child>);
+
+impl Drop for Stop {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = Command::new("kill")
+                .args(["-TERM", &c.id().to_string()])
+                .status();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Request `id`: most start out of reach (planned and failed at once), every tenth names
+/// an unknown object, every 50th is a real task that runs.
+fn request(id: u64) -> PlacementRequest {
+    let (object, x) = match id {
+        id if id % 50 == 0 => ("l", 0.4),
+        id if id % 10 == 0 => ("teapot", 0.4),
+        _ => ("l", 0.93),
+    };
+    let y = match id {
+        id if id % 50 == 0 || id % 10 == 0 => -0.15,
+        _ => 0.55,
+    };
+    PlacementRequest {
+        request_id: id,
+        arm: FixedText::new("arm1").unwrap(),
+        object: FixedText::new(object).unwrap(),
+        object_scale: 1.0,
+        start: TablePose {
+            x_m: x,
+            y_m: y,
+            yaw_rad: 0.3,
+            placement_id: 0,
+            _reserved: 0,
+        },
+        goal: TablePose {
+            x_m: 0.55,
+            y_m: 0.0,
+            yaw_rad: 1.2,
+            placement_id: 2,
+            _reserved: 0,
+        },
+        support: SupportMode::Mixed.code(),
+        _reserved: 0,
+    }
+}
+
+#[test]
+fn two_hundred_requests_each_end_exactly_once() {
+    let root = unique_root("many");
+    let executor = Command::new(workspace_binary("executor"))
+        .args(["--arm", "arm1", "--root", &root])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let planner = Command::new(workspace_binary("planner"))
+        .args(["serve", "--root", &root])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _stop = Stop(vec![planner, executor]);
+    std::thread::sleep(Duration::from_millis(800));
+    let names = ServiceNames::new(&root);
+    let node = create_node("many-requests-test").unwrap();
+    let client = services::plan_client(&node, &names).unwrap();
+
+    let total = 200u64;
+    let window = services::MAX_OPEN_PLAN_REQUESTS - 4;
+    let mut next = 1u64;
+    let mut open: HashMap<u64, Pending<PlacementRequest, PlanEvent>> = HashMap::new();
+    let mut terminal: HashMap<u64, Vec<PlanEventKind>> = HashMap::new();
+    let start = Instant::now();
+    while (terminal.len() as u64) < total {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "{} of {total} ended",
+            terminal.len()
+        );
+        while next <= total && open.len() < window {
+            open.insert(next, client.send(&request(next)).unwrap());
+            next += 1;
+        }
+        let mut finished = Vec::new();
+        for (id, pending) in &open {
+            while let Some(r) = pending.receive().unwrap() {
+                let e = *r.payload();
+                assert_eq!(e.request_id, *id, "an event for another request");
+                let kind = e.validate().unwrap().0;
+                if kind.is_terminal() {
+                    terminal.entry(*id).or_default().push(kind);
+                    finished.push(*id);
+                }
+            }
+        }
+        for id in finished {
+            open.remove(&id);
+        }
+        client.wait(Duration::from_millis(5));
+    }
+    // Late duplicates would arrive after the last one ended.
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(terminal.len() as u64, total);
+    assert!(
+        terminal.values().all(|kinds| kinds.len() == 1),
+        "duplicates"
+    );
+    let done = terminal
+        .values()
+        .filter(|k| k[0] == PlanEventKind::Done)
+        .count();
+    assert_eq!(done, 4, "the four reachable requests complete");
+    assert_eq!(
+        terminal
+            .values()
+            .filter(|k| k[0] == PlanEventKind::Failed)
+            .count(),
+        196
+    );
+}
