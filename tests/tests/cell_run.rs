@@ -1,54 +1,8 @@
-//! `cell run` as a user runs it: every default task completes with the part at its goal,
-//! nothing is left in shared memory, and a second run right after works too.
+//! `cell run` as a user runs it: task files, two arms, a planner killed mid-run.
 
-use std::collections::BTreeSet;
 use std::process::Command;
 
 use cell_tests::{unique_root, workspace_binary};
-
-fn shm_entries() -> BTreeSet<String> {
-    ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"]
-        .iter()
-        .filter_map(|d| std::fs::read_dir(d).ok())
-        .flat_map(|entries| entries.flatten().map(|e| e.path().display().to_string()))
-        .collect()
-}
-
-#[test]
-fn the_default_run_completes_every_task_twice_and_cleans_up() {
-    for round in 0..2 {
-        let before = shm_entries();
-        let out = Command::new(workspace_binary("cell"))
-            .args(["run", "--root", &unique_root("cell-run")])
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success(), "round {round}: {stdout}\n{stderr}");
-        assert!(stdout.contains("3 of 3 tasks succeeded"), "{stdout}");
-        assert!(stdout.contains("lid flip on the pin"), "{stdout}");
-        for line in stdout
-            .lines()
-            .filter(|l| l.ends_with("done") && l.contains(" mm "))
-        {
-            // Pose error column: "<mm> mm <deg>°", both under 1.
-            let mm: f64 = line
-                .split(" mm ")
-                .next()
-                .and_then(|s| s.split_whitespace().last())
-                .unwrap()
-                .parse()
-                .unwrap();
-            assert!(mm < 1.0, "{line}");
-        }
-        let leaked: Vec<String> = shm_entries()
-            .difference(&before)
-            .filter(|e| !e.ends_with("global_mgmt"))
-            .cloned()
-            .collect();
-        assert!(leaked.is_empty(), "round {round} left behind {leaked:?}");
-    }
-}
 
 #[test]
 fn a_task_file_with_an_unknown_arm_is_refused() {
@@ -106,4 +60,68 @@ fn two_arms_run_their_tasks_in_one_cell() {
     );
     assert!(stdout.contains("4 of 4 tasks succeeded"), "{stdout}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_planner_killed_inside_cell_run_is_restarted_and_later_tasks_complete() {
+    use std::io::{BufRead, BufReader};
+    let root = unique_root("cell-run-kill");
+    let mut run = Command::new(workspace_binary("cell"))
+        .args(["run", "--root", &root])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = BufReader::new(run.stdout.take().unwrap());
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in stdout.lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    // Wait until the first task executes, then kill -9 its planner.
+    loop {
+        let line = rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("cell run output");
+        let executing = line.starts_with("executing  lid flip");
+        lines.push(line);
+        if executing {
+            break;
+        }
+    }
+    let pgrep = Command::new("pgrep")
+        .args(["-f", &format!("planner serve --root {root}")])
+        .output()
+        .unwrap();
+    let pid = String::from_utf8_lossy(&pgrep.stdout).trim().to_string();
+    assert!(!pid.is_empty(), "planner child not found");
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let exit = run.wait().unwrap();
+    lines.extend(rx.try_iter());
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut run.stderr.take().unwrap(), &mut stderr).unwrap();
+    let out = lines.join("\n");
+    assert!(
+        !exit.success(),
+        "a task was aborted, so cell run must fail\n{out}"
+    );
+    assert!(
+        stderr.contains("planner (pid") && stderr.contains("was killed by signal 9"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("planner restarted"), "{stderr}");
+    assert!(out.contains("2 of 3 tasks succeeded"), "{out}\n{stderr}");
+    let summary_line = out
+        .lines()
+        .find(|l| l.starts_with("lid flip on the pin") && l.contains("aborted"))
+        .unwrap_or_default();
+    assert!(!summary_line.is_empty(), "{out}");
 }

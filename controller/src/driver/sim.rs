@@ -113,10 +113,11 @@ impl RobotDriver for SimDriver {
         self.state()
     }
 
+    /// The scene now has the part resting at `pose` (a new task's part): whatever the jaws
+    /// held before is let go.
     fn place_part(&mut self, pose: Isometry3<f64>) {
-        if self.held.is_none() {
-            self.part = Some(pose);
-        }
+        self.held = None;
+        self.part = Some(pose);
     }
 }
 
