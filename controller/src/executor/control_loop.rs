@@ -58,12 +58,61 @@ pub struct LoopSettings {
 }
 
 /// Timing statistics of a finished loop.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct LoopReport {
     pub ticks: u64,
     pub overruns: u64,
     pub max_jitter_s: f64,
     pub realtime: bool,
+    /// Wake-up lateness (time past each deadline), for percentiles.
+    pub lateness: LatenessHistogram,
+}
+
+/// Wake-up lateness in 1 µs bins up to 50 ms (the last bin collects the rest). Allocated
+/// once, before the loop starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatenessHistogram {
+    bins: Vec<u32>,
+}
+
+impl Default for LatenessHistogram {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; 50_000],
+        }
+    }
+}
+
+impl LatenessHistogram {
+    fn record(&mut self, lateness_s: f64) {
+        let bin = ((lateness_s.max(0.0) * 1e6) as usize).min(self.bins.len() - 1);
+        self.bins[bin] = self.bins[bin].saturating_add(1);
+    }
+
+    /// The `p`-quantile (0 … 1) in seconds, `None` without samples.
+    pub fn quantile(&self, p: f64) -> Option<f64> {
+        let total: u64 = self.bins.iter().map(|&c| c as u64).sum();
+        if total == 0 {
+            return None;
+        }
+        let target = ((total as f64) * p).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (bin, &count) in self.bins.iter().enumerate() {
+            seen += count as u64;
+            if seen >= target {
+                return Some(bin as f64 * 1e-6);
+            }
+        }
+        None
+    }
+
+    /// The largest recorded lateness (s).
+    pub fn max(&self) -> Option<f64> {
+        self.bins
+            .iter()
+            .rposition(|&c| c > 0)
+            .map(|bin| bin as f64 * 1e-6)
+    }
 }
 
 /// The queues between the threads.
@@ -116,6 +165,7 @@ pub fn spawn(
                 let wake = now();
                 let measured_period = elapsed_s(last_wake, wake);
                 last_wake = wake;
+                report.lateness.record(elapsed_s(deadline, wake));
                 if report.ticks > 0 {
                     timing.last_period_s = measured_period;
                     timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
