@@ -30,3 +30,26 @@ pub fn workspace_binary(name: &str) -> std::path::PathBuf {
     );
     path
 }
+
+/// A request on `arm1` for `object` from (x, y, 0.3 rad, placement 0) to
+/// (0.55, 0.0, 1.2 rad, placement 2), mixed support: the L task the process tests share.
+pub fn l_request(id: u64, object: &str, x: f64, y: f64) -> cell_ipc::PlacementRequest {
+    use cell_ipc::{FixedText, SupportMode, TablePose};
+    let pose = |x_m, y_m, yaw_rad, placement_id| TablePose {
+        x_m,
+        y_m,
+        yaw_rad,
+        placement_id,
+        _reserved: 0,
+    };
+    cell_ipc::PlacementRequest {
+        request_id: id,
+        arm: FixedText::new("arm1").expect("short name"),
+        object: FixedText::new(object).expect("short name"),
+        object_scale: 1.0,
+        start: pose(x, y, 0.3, 0),
+        goal: pose(0.55, 0.0, 1.2, 2),
+        support: SupportMode::Mixed.code(),
+        _reserved: 0,
+    }
+}

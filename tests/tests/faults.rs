@@ -6,8 +6,7 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
-    ExecutorMode, FailureReason, FixedText, PlacementRequest, PlanEvent, PlanEventKind,
-    ServiceNames, SupportMode, TablePose,
+    ExecutorMode, FailureReason, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
 };
 use cell_tests::{unique_root, workspace_binary};
 
@@ -36,28 +35,7 @@ fn kill(child: &mut Child, signal: &str) {
 }
 
 fn request(id: u64) -> PlacementRequest {
-    PlacementRequest {
-        request_id: id,
-        arm: FixedText::new("arm1").unwrap(),
-        object: FixedText::new("l").unwrap(),
-        object_scale: 1.0,
-        start: TablePose {
-            x_m: 0.4,
-            y_m: -0.15,
-            yaw_rad: 0.3,
-            placement_id: 0,
-            _reserved: 0,
-        },
-        goal: TablePose {
-            x_m: 0.55,
-            y_m: 0.0,
-            yaw_rad: 1.2,
-            placement_id: 2,
-            _reserved: 0,
-        },
-        support: SupportMode::Mixed.code(),
-        _reserved: 0,
-    }
+    cell_tests::l_request(id, "l", 0.4, -0.15)
 }
 
 /// Events of `pending` until `stop` says so or 60 s pass.

@@ -6,9 +6,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, create_node};
-use cell_ipc::{
-    FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames, SupportMode, TablePose,
-};
+use cell_ipc::{PlacementRequest, PlanEvent, PlanEventKind, ServiceNames};
 use cell_tests::{unique_root, workspace_binary};
 
 struct Stop(Vec<Child>);
@@ -36,28 +34,7 @@ fn request(id: u64) -> PlacementRequest {
         id if id % 50 == 0 || id % 10 == 0 => -0.15,
         _ => 0.55,
     };
-    PlacementRequest {
-        request_id: id,
-        arm: FixedText::new("arm1").unwrap(),
-        object: FixedText::new(object).unwrap(),
-        object_scale: 1.0,
-        start: TablePose {
-            x_m: x,
-            y_m: y,
-            yaw_rad: 0.3,
-            placement_id: 0,
-            _reserved: 0,
-        },
-        goal: TablePose {
-            x_m: 0.55,
-            y_m: 0.0,
-            yaw_rad: 1.2,
-            placement_id: 2,
-            _reserved: 0,
-        },
-        support: SupportMode::Mixed.code(),
-        _reserved: 0,
-    }
+    cell_tests::l_request(id, object, x, y)
 }
 
 #[test]
