@@ -191,6 +191,17 @@ impl CollisionWorld {
     pub fn clearance(&self, robot: &RobotModel, situation: &Situation) -> f64 {
         let mut nearest = f64::INFINITY;
         self.visit_pairs(robot, situation, &mut |_, a, b| {
+            // The gap between the two bounding boxes never exceeds the true distance: a
+            // pair whose boxes are farther apart than the nearest pair so far cannot be
+            // the nearest, so its exact (GJK) distance is skipped.
+            let (ba, bb) = (a.shape.compute_aabb(&a.pose), b.shape.compute_aabb(&b.pose));
+            let gap = (ba.mins - bb.maxs)
+                .max(bb.mins - ba.maxs)
+                .max(parry3d::math::Vec3::ZERO)
+                .length();
+            if f64::from(gap) >= nearest {
+                return false;
+            }
             let d = parry3d::query::distance(&a.pose, a.shape, &b.pose, b.shape)
                 .map_or(0.0, |d| f64::from(d.distance));
             nearest = nearest.min(d);
