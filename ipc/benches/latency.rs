@@ -77,7 +77,6 @@ impl Message for JointState {
         self.tick
     }
     fn to_wire(&self) -> JointStateWire {
-        let p = &self.part_pose;
         JointStateWire {
             tick: self.tick,
             time_s: self.time_s,
@@ -86,15 +85,7 @@ impl Message for JointState {
             commanded_positions: self.commanded_positions_rad,
             commanded_velocities: self.commanded_velocities_rad_s,
             gripper_width_m: self.gripper_width_m,
-            part_pose: [
-                p.translation_m[0],
-                p.translation_m[1],
-                p.translation_m[2],
-                p.rotation_xyzw[0],
-                p.rotation_xyzw[1],
-                p.rotation_xyzw[2],
-                p.rotation_xyzw[3],
-            ],
+            part_pose: pose_array(&self.part_pose),
             part_attached: self.part_attached,
             mode: self.mode,
             active_plan_id: self.active_plan_id,
@@ -143,21 +134,12 @@ impl Message for TrajectorySegment {
         self.plan_id
     }
     fn to_wire(&self) -> SegmentWire {
-        let p = &self.part_pose;
         SegmentWire {
             plan_id: self.plan_id,
             index: self.segment_index,
             count: self.segment_count,
             flags: self.flags,
-            part_pose: [
-                p.translation_m[0],
-                p.translation_m[1],
-                p.translation_m[2],
-                p.rotation_xyzw[0],
-                p.rotation_xyzw[1],
-                p.rotation_xyzw[2],
-                p.rotation_xyzw[3],
-            ],
+            part_pose: pose_array(&self.part_pose),
             waypoints: self
                 .waypoints()
                 .iter()
@@ -192,6 +174,12 @@ impl Message for TrajectorySegment {
         s.waypoint_count = w.waypoints.len() as u32;
         s
     }
+}
+
+fn pose_array(p: &cell_ipc::Pose) -> [f64; 7] {
+    let [x, y, z] = p.translation_m;
+    let [qx, qy, qz, qw] = p.rotation_xyzw;
+    [x, y, z, qx, qy, qz, qw]
 }
 
 fn percentiles(mut one_way_us: Vec<f64>) -> (f64, f64) {
