@@ -12,7 +12,6 @@ use cell_ipc::{
 };
 use cell_planner::graph::{PartPlan, PartSettings};
 use cell_tests::{unique_root, workspace_binary};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 struct Processes(Vec<Child>);
 
@@ -112,13 +111,7 @@ fn a_request_is_planned_streamed_and_executed_to_its_goal() {
     std::thread::sleep(Duration::from_millis(50));
     let sample = state.latest().unwrap().expect("state");
     let s = *sample.payload();
-    let [x, y, z] = s.part_pose.translation_m;
-    let [qx, qy, qz, qw] = s.part_pose.rotation_xyzw;
-    let actual = Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
-    );
-    let error = goal.inverse() * actual;
+    let error = goal.inverse() * s.part_pose.to_isometry();
     assert!(
         error.translation.vector.norm() < 1e-3,
         "position error {} m",

@@ -55,9 +55,10 @@ impl SimDriver {
         self.base * self.robot.flange(&self.q)
     }
 
-    fn step_jaw(&mut self, dt_s: f64) {
+    /// Moves the jaw for `dt_s`, with the flange at `flange` (world) this tick.
+    fn step_jaw(&mut self, dt_s: f64, flange: &Isometry3<f64>) {
         let speed = self.gripper.config.jaw_speed_m_s;
-        let tcp = self.flange() * self.gripper.tcp();
+        let tcp = flange * self.gripper.tcp();
         let within_reach = self.part.is_some_and(|p| {
             (p.translation.vector - tcp.translation.vector).norm() <= GRIP_REACH_M
         });
@@ -76,7 +77,7 @@ impl SimDriver {
             && self.held.is_none()
             && let Some(part) = self.part
         {
-            self.held = Some(self.flange().inverse() * part);
+            self.held = Some(flange.inverse() * part);
         }
         if !self.target.close && self.held.is_some() && delta > 0.0 {
             self.held = None;
@@ -106,9 +107,11 @@ impl RobotDriver for SimDriver {
             self.target = previous.gripper;
         }
         self.pending = Some(*command);
-        self.step_jaw(dt_s);
+        // One forward-kinematics evaluation per tick serves the jaw and the held part.
+        let flange = self.flange();
+        self.step_jaw(dt_s, &flange);
         if let Some(held) = self.held {
-            self.part = Some(self.flange() * held);
+            self.part = Some(flange * held);
         }
         self.state()
     }

@@ -15,7 +15,6 @@ use cell_ipc::{
     CommandKind, ExecutorMode, JointState, LoopTiming, Pose, ServiceNames, TrajectorySegment,
 };
 use crossbeam::queue::ArrayQueue;
-use nalgebra::Isometry3;
 
 use super::Executor;
 use crate::driver::RobotDriver;
@@ -249,7 +248,9 @@ fn joint_state(
         commanded_positions_rad: command.positions_rad,
         commanded_velocities_rad_s: command.velocities_rad_s,
         gripper_width_m: measured.gripper_width_m,
-        part_pose: measured.part_pose.map_or(Pose::IDENTITY, |p| pose(&p)),
+        part_pose: measured
+            .part_pose
+            .map_or(Pose::IDENTITY, |p| Pose::from_isometry(&p)),
         part_attached: u32::from(measured.part_attached),
         mode: status.mode.code(),
         active_plan_id: status.plan_id,
@@ -259,15 +260,6 @@ fn joint_state(
         last_completed_plan_id: status.last_done_plan,
         last_abort: status.last_abort.code(),
         timing: *timing,
-    }
-}
-
-fn pose(iso: &Isometry3<f64>) -> Pose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.quaternion();
-    Pose {
-        translation_m: [t.x, t.y, t.z],
-        rotation_xyzw: [q.i, q.j, q.k, q.w],
     }
 }
 

@@ -16,7 +16,7 @@ use cell_ipc::{
     CommandKind, ExecutorMode, FailureReason, GripperCommand, SEGMENT_SETS_PART_POSE_FLAG,
     TrajectorySegment,
 };
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 
 use crate::driver::{DriverCommand, DriverState, GripperTarget, Joints};
 use crate::trajectory::{JointLimits, Rejection, SegmentStart, sample, validate_segment};
@@ -320,7 +320,7 @@ impl Executor {
             match self.queue.pop_front() {
                 Some(segment) => {
                     if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
-                        self.part_to_place = Some(isometry(&segment.part_pose));
+                        self.part_to_place = Some(segment.part_pose.to_isometry());
                     }
                     self.active = Some(Active {
                         segment,
@@ -428,15 +428,6 @@ impl Executor {
         }
         true
     }
-}
-
-fn isometry(pose: &cell_ipc::Pose) -> Isometry3<f64> {
-    let [x, y, z] = pose.translation_m;
-    let [qx, qy, qz, qw] = pose.rotation_xyzw;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
-    )
 }
 
 #[cfg(test)]

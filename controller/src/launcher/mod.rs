@@ -15,7 +15,6 @@ use cell_ipc::{
     ServiceNames, SupportMode, TablePose,
 };
 use children::{Supervised, sibling};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 /// Options of `cell run`.
 pub struct RunOptions {
@@ -74,15 +73,6 @@ fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<Pl
         support: support.code(),
         _reserved: 0,
     })
-}
-
-fn pose_of(p: &cell_ipc::Pose) -> Isometry3<f64> {
-    let [x, y, z] = p.translation_m;
-    let [qx, qy, qz, qw] = p.rotation_xyzw;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
-    )
 }
 
 /// Runs the tasks on the cell; returns one result per task.
@@ -305,7 +295,7 @@ fn poll_task(
             PlanEventKind::Done => {
                 let arm = arm_names.iter().position(|a| *a == t.arm).unwrap_or(0);
                 let pose_error = latest[arm].map(|s| {
-                    let error = pose_of(&event.part_goal).inverse() * pose_of(&s.part_pose);
+                    let error = event.part_goal.to_isometry().inverse() * s.part_pose.to_isometry();
                     (
                         error.translation.vector.norm(),
                         error.rotation.angle().to_degrees(),

@@ -41,6 +41,26 @@ impl Pose {
         rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
     };
 
+    /// The pose of a rigid transform.
+    pub fn from_isometry(iso: &nalgebra::Isometry3<f64>) -> Self {
+        let t = iso.translation.vector;
+        let q = iso.rotation.quaternion();
+        Self {
+            translation_m: [t.x, t.y, t.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        }
+    }
+
+    /// The rigid transform of this pose (the quaternion renormalised).
+    pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
+        let [x, y, z] = self.translation_m;
+        let [qx, qy, qz, qw] = self.rotation_xyzw;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(x, y, z),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz)),
+        )
+    }
+
     /// Finite with a unit quaternion (within 1e-6).
     pub fn is_valid(&self) -> bool {
         let finite = self

@@ -22,7 +22,7 @@ use iceoryx2::node::Node;
 use iceoryx2::prelude::WaitSetBuilder;
 
 use crate::graph::PartPlan;
-use crate::plan::{PlanRequest, RequestPlanner, SupportMode, TablePose};
+use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, SupportMode, TablePose};
 
 /// Segments sent ahead of the one executing.
 pub const LOOKAHEAD_SEGMENTS: usize = 3;
@@ -269,12 +269,16 @@ impl Arm {
         let (plan, motion) = match (&report.plan, &report.motion) {
             (Ok(plan), Some(Ok(motion))) => (plan, motion),
             _ => {
-                let reason = match report.reason_code() {
-                    Some("start_unreachable") => FailureReason::StartUnreachable,
-                    Some("goal_unreachable") => FailureReason::GoalUnreachable,
-                    Some("no_common_grasp") => FailureReason::NoCommonGrasp,
-                    Some("invalid_request") => FailureReason::InvalidRequest,
-                    _ => FailureReason::GraphDisconnected,
+                // The wire has no motion-failure code: blocked motion reads as a graph with
+                // no feasible path left, which is what it amounts to after the retries.
+                let reason = match &report.plan {
+                    Err(PlanFailure::StartUnreachable) => FailureReason::StartUnreachable,
+                    Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
+                    Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
+                    Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
+                    Err(PlanFailure::GraphDisconnected { .. }) | Ok(_) => {
+                        FailureReason::GraphDisconnected
+                    }
                 };
                 let text = report.reason().unwrap_or_default();
                 let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
@@ -289,12 +293,7 @@ impl Arm {
             self.planner.cell.fixtures.table_surface_z_m,
         );
         let goal = plan.path.last().map_or(part_start, |n| n.world);
-        let t = goal.translation.vector;
-        let q = goal.rotation.quaternion();
-        let part_goal = cell_ipc::Pose {
-            translation_m: [t.x, t.y, t.z],
-            rotation_xyzw: [q.i, q.j, q.k, q.w],
-        };
+        let part_goal = cell_ipc::Pose::from_isometry(&goal);
         let segments = segments::to_segments(r.request_id, motion, &part_start);
         let durations = segments::durations(&segments);
         let planned = PlanEvent {

@@ -49,12 +49,7 @@ pub fn to_segments(
     }
     if let Some(first) = out.first_mut() {
         first.flags |= SEGMENT_SETS_PART_POSE_FLAG;
-        let t = part_start.translation.vector;
-        let q = part_start.rotation.quaternion();
-        first.part_pose = Pose {
-            translation_m: [t.x, t.y, t.z],
-            rotation_xyzw: [q.i, q.j, q.k, q.w],
-        };
+        first.part_pose = Pose::from_isometry(part_start);
     }
     out
 }
