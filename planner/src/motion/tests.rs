@@ -68,6 +68,10 @@ fn trajectories_stay_within_joint_and_speed_limits() {
 fn trajectories_are_collision_free_at_1mm() {
     for object in ["1t1p", "l"] {
         let (part, cell, found) = motions(object, SupportMode::Mixed);
+        assert!(
+            !found.is_empty(),
+            "no motion for {object}: nothing re-checked"
+        );
         for motion in found {
             let fine =
                 path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
@@ -87,7 +91,9 @@ fn trajectories_are_collision_free_at_1mm() {
 
 #[test]
 fn the_gripper_closes_once_and_opens_per_transfer() {
-    for motion in motions("l", SupportMode::Mixed).2 {
+    let found = motions("l", SupportMode::Mixed).2;
+    assert!(!found.is_empty(), "no motion to inspect");
+    for motion in found {
         let transfers = motion
             .moves
             .iter()

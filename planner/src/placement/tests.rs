@@ -185,6 +185,9 @@ fn a_longer_pin_changes_the_placements() {
         },
     );
     assert!(long.iter().all(|p| (p.pin.unwrap().1.z - 0.06).abs() < TOL));
-    assert_ne!(short.len() + long.len(), 0);
+    assert!(
+        !long.is_empty(),
+        "no placement on a 6 cm pin: the check above would be vacuous"
+    );
     assert_ne!(short, long);
 }

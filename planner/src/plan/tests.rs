@@ -103,10 +103,12 @@ fn the_pin_serves_requests_the_table_alone_cannot() {
 #[test]
 fn a_found_sequence_is_consistent() {
     let (part, cell) = setup("1t1p");
+    let mut checked = 0;
     for r in yaw_grid(&part, SupportMode::Mixed).iter().step_by(7) {
         let Ok(plan) = outcome(&part, &cell, r) else {
             continue;
         };
+        checked += 1;
         assert_eq!(plan.transfers.len(), plan.path.len() - 1);
         assert_eq!(plan.path[0].role, crate::graph::NodeRole::Start);
         assert_eq!(plan.path.last().unwrap().role, crate::graph::NodeRole::Goal);
@@ -128,6 +130,7 @@ fn a_found_sequence_is_consistent() {
             }
         }
     }
+    assert!(checked > 10, "only {checked} plans found to check")
 }
 
 #[test]
