@@ -162,6 +162,12 @@ pub struct LoggingConfig {
     pub path: String,
     /// Viewer address for the connect sink.
     pub url: String,
+    /// Robot, part and joint-series samples per second the executor logs (a rate limit).
+    pub state_rate_hz: f64,
+    /// Samples the control thread may queue for its logger before it drops (and counts).
+    pub queue_capacity: u32,
+    /// Logged data rerun may hold before the logger waits for the sink (MiB).
+    pub memory_limit_mib: u32,
 }
 
 /// One arm of the cell.

@@ -125,6 +125,9 @@ impl Default for LoggingConfig {
             sink: "file".into(),
             path: "out/cell.rrd".into(),
             url: "rerun+http://127.0.0.1:9876/proxy".into(),
+            state_rate_hz: 50.0,
+            queue_capacity: 1024,
+            memory_limit_mib: 64,
         }
     }
 }

@@ -11,6 +11,7 @@ mod cell;
 mod defaults;
 mod error;
 mod load;
+pub mod recording;
 pub mod robot;
 mod tasks;
 mod validate;

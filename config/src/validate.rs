@@ -292,6 +292,9 @@ fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
             "must name an .rrd file when logging.sink = \"file\"",
         );
     }
+    c.positive("logging.state_rate_hz", l.state_rate_hz, 1000.0, "Hz");
+    c.count("logging.queue_capacity", l.queue_capacity, 16, 1 << 20);
+    c.count("logging.memory_limit_mib", l.memory_limit_mib, 1, 4096);
     if l.sink == "connect" && l.url.trim().is_empty() {
         c.fail("logging.url", "\"\"", "must be a viewer address such as rerun+http://127.0.0.1:9876/proxy when logging.sink = \"connect\"");
     }

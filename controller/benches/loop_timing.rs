@@ -54,8 +54,14 @@ fn run_loop(rate_hz: f64, seconds: u64) -> Figures {
         names: ServiceNames::new(&format!("bench-{}", std::process::id())),
         arm: "bench".into(),
     };
-    let handle = control_loop::spawn(executor, Box::new(driver), loop_settings, channels.clone())
-        .expect("spawn");
+    let handle = control_loop::spawn(
+        executor,
+        Box::new(driver),
+        loop_settings,
+        channels.clone(),
+        None,
+    )
+    .expect("spawn");
     std::thread::sleep(Duration::from_secs(seconds));
     channels
         .stop

@@ -4,10 +4,12 @@
 //! - [`executor`]: the control logic: queue, interpolation, stop/hold/resume/reset, faults.
 //! - [`trajectory`]: segment validation and cubic Hermite interpolation.
 //! - [`launcher`]: `cell run`: children, tasks, supervision, summary.
+//! - [`logging`]: the control thread's non-blocking tap and the rerun logger thread.
 //! - [`cli`]: what the `cell` subcommands compute (`cell config check`, `cell config default`).
 
 pub mod cli;
 pub mod driver;
 pub mod executor;
 pub mod launcher;
+pub mod logging;
 pub mod trajectory;

@@ -10,6 +10,7 @@
 //! - [`motion`]: collision-checked, timed joint motion for a sequence.
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`service`]: the `cell/plan` service loop streaming segments to the executors.
+//! - [`viz`]: what the planner logs to rerun, and `planner inspect`.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
@@ -23,3 +24,4 @@ pub mod object;
 pub mod placement;
 pub mod plan;
 pub mod service;
+pub mod viz;

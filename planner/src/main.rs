@@ -5,9 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use cell_config::Cell;
+use cell_config::recording::{LogOverrides, LogSettings, LogSink};
 use cell_planner::cli::{
     self, PlacementsCommand, PlanCommand, PoseCommand, SupportArg, SupportModeArg,
 };
+use cell_planner::viz::PlanLog;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -102,6 +104,24 @@ enum Command {
         /// Service name root (tests use their own).
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
+        #[command(flatten)]
+        log: LogOverrides,
+    },
+    /// Log one object's placements, their grasps and its placement graph to rerun, without
+    /// the robot (like the paper's placement figures).
+    Inspect {
+        #[arg(long)]
+        object: String,
+        #[arg(long)]
+        scale: Option<f64>,
+        #[arg(long, value_enum, default_value = "mixed")]
+        support: SupportModeArg,
+        /// The .rrd file to write.
+        #[arg(long, default_value = "out/inspect.rrd", conflicts_with = "spawn")]
+        out: PathBuf,
+        /// Open a viewer instead of writing a file.
+        #[arg(long)]
+        spawn: bool,
     },
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
@@ -128,11 +148,34 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cell = Cell::load(args.config.as_deref())?;
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {
-        Command::Serve { root } => {
+        Command::Serve { root, log } => {
+            let settings =
+                LogSettings::resolve(&cell.config.logging, &log).map_err(anyhow::Error::msg)?;
+            let mut log = PlanLog::open(&settings)?;
             let names = cell_ipc::ServiceNames::new(&root);
             let node = cell_ipc::services::create_node("planner")?;
-            cell_planner::service::serve(&cell.config, &robot, &names, &node)?;
+            cell_planner::service::serve(&cell.config, &robot, &names, &node, &mut log)?;
             return Ok(ExitCode::SUCCESS);
+        }
+        Command::Inspect {
+            object,
+            scale,
+            support,
+            out,
+            spawn,
+        } => {
+            let mut settings = LogSettings::resolve(&cell.config.logging, &LogOverrides::default())
+                .map_err(anyhow::Error::msg)?;
+            settings.sink = if spawn {
+                LogSink::Spawn
+            } else {
+                LogSink::File(out)
+            };
+            let mut log = PlanLog::open(&settings)?;
+            if !log.is_enabled() {
+                anyhow::bail!("planner inspect needs the `rerun` feature (this build has none)");
+            }
+            cli::inspect(&cell.config, robot, &object, scale, support, &mut log)?
         }
         Command::Plan {
             object,

@@ -132,6 +132,8 @@ pub fn joint_state() -> JointState {
             last_period_s: 0.00401,
             max_jitter_s: 0.00031,
             overruns: 5,
+            log_samples: 1234,
+            log_dropped: 17,
         },
     }
 }

@@ -34,6 +34,19 @@ enum Command {
         /// Give up on a task after this many seconds.
         #[arg(long, default_value_t = 300)]
         task_timeout_s: u64,
+        /// Start the rerun viewer and stream the run to it.
+        #[arg(long, conflicts_with_all = ["connect", "rrd", "no_log"])]
+        spawn: bool,
+        /// Stream the run to a running rerun viewer at URL
+        /// (e.g. rerun+http://127.0.0.1:9876/proxy).
+        #[arg(long, value_name = "URL", conflicts_with_all = ["rrd", "no_log"])]
+        connect: Option<String>,
+        /// Write the recording to this .rrd file (default from the cell file: out/cell.rrd).
+        #[arg(long, value_name = "FILE.rrd", conflicts_with = "no_log")]
+        rrd: Option<PathBuf>,
+        /// Log nothing.
+        #[arg(long)]
+        no_log: bool,
     },
     /// Print the live state of each arm of a running cell.
     Status {
@@ -64,17 +77,36 @@ fn main() -> ExitCode {
             tasks,
             root,
             task_timeout_s,
+            spawn,
+            connect,
+            rrd,
+            no_log,
         } => {
+            let sink = if no_log {
+                Some("none")
+            } else if spawn {
+                Some("spawn")
+            } else if connect.is_some() {
+                Some("connect")
+            } else {
+                None
+            };
             let options = launcher::RunOptions {
                 config,
                 tasks,
                 root,
                 task_timeout: std::time::Duration::from_secs(task_timeout_s),
+                log: cell_config::recording::LogOverrides {
+                    sink: sink.map(str::to_string),
+                    file: rrd,
+                    url: connect,
+                    recording_id: None,
+                },
             };
             return match launcher::run(&options) {
-                Ok(results) => {
-                    println!("{}", launcher::summary(&results));
-                    if results.iter().all(|r| r.success) {
+                Ok(report) => {
+                    println!("{}", launcher::summary(&report));
+                    if report.tasks.iter().all(|r| r.success) {
                         ExitCode::SUCCESS
                     } else {
                         ExitCode::FAILURE

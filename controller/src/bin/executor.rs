@@ -8,12 +8,14 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use cell_config::Cell;
+use cell_config::recording::{LogOverrides, LogSettings};
 use cell_config::robot::GripperModel;
 use cell_controller::driver::SimDriver;
 use cell_controller::executor::control_loop::{
     self, Channels, FromControl, LoopSettings, ToControl,
 };
 use cell_controller::executor::{Executor, ExecutorSettings};
+use cell_controller::logging::LogTap;
 use cell_controller::trajectory::JointLimits;
 use cell_ipc::services::{self, Active, RequestServer, create_node};
 use cell_ipc::{
@@ -43,6 +45,8 @@ struct Args {
     /// Service name root (tests use their own).
     #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
     root: String,
+    #[command(flatten)]
+    log: LogOverrides,
 }
 
 fn main() -> ExitCode {
@@ -81,12 +85,11 @@ fn run(args: Args) -> anyhow::Result<()> {
     };
     let gripper = GripperModel::new(config.gripper.clone());
     let [x, y, z] = arm.base_position_m;
-    let driver = SimDriver::new(
-        robot,
-        gripper.clone(),
-        Isometry3::translation(x, y, z),
-        HOME,
-    );
+    let base = Isometry3::translation(x, y, z);
+    let log_settings =
+        LogSettings::resolve(&config.logging, &args.log).map_err(anyhow::Error::msg)?;
+    let (tap, logger) = start_logger(&log_settings, &args.arm, &robot, &gripper, base, rate_hz)?;
+    let driver = SimDriver::new(robot, gripper.clone(), base, HOME);
     let stop = config.executor.stop_deceleration_fraction;
     let settings = ExecutorSettings {
         path_tolerance_rad: config.executor.path_tolerance_rad,
@@ -114,7 +117,13 @@ fn run(args: Args) -> anyhow::Result<()> {
         names: names.clone(),
         arm: args.arm.clone(),
     };
-    let control = control_loop::spawn(executor, Box::new(driver), loop_settings, channels.clone())?;
+    let control = control_loop::spawn(
+        executor,
+        Box::new(driver),
+        loop_settings,
+        channels.clone(),
+        tap,
+    )?;
     eprintln!(
         "executor: arm `{}` ready at {rate_hz} Hz on `{}`",
         args.arm,
@@ -126,8 +135,10 @@ fn run(args: Args) -> anyhow::Result<()> {
         .stop
         .store(true, std::sync::atomic::Ordering::Relaxed);
     let report = control_loop::join(control)?;
+    // The control thread dropped its tap: the logger drains what is queued, then ends.
+    let logged = logger.map(|l| l.join());
     eprintln!(
-        "executor: stopped after {} ticks, {} overruns, max jitter {:.1} µs{}",
+        "executor: stopped after {} ticks, {} overruns, max jitter {:.1} µs{}; logged {} samples, dropped {}",
         report.ticks,
         report.overruns,
         report.max_jitter_s * 1e6,
@@ -135,9 +146,56 @@ fn run(args: Args) -> anyhow::Result<()> {
             ""
         } else {
             " (no real-time priority)"
-        }
+        },
+        report.log_samples,
+        report.log_dropped,
     );
+    if let Some(Err(_)) = logged {
+        eprintln!("executor: warning: the logger thread panicked; the recording may be cut short");
+    }
     result
+}
+
+type LoggerHandle = std::thread::JoinHandle<cell_controller::logging::LoggerReport>;
+
+/// The control thread's log tap and the logger thread, when logging is on.
+#[cfg(feature = "rerun")]
+fn start_logger(
+    settings: &LogSettings,
+    arm: &str,
+    robot: &cell_config::robot::RobotModel,
+    gripper: &GripperModel,
+    base: Isometry3<f64>,
+    rate_hz: f64,
+) -> anyhow::Result<(Option<LogTap>, Option<LoggerHandle>)> {
+    use cell_controller::logging::rerun_logger::{self, ArmScene};
+    let Some(stream) = cell_config::recording::open(settings)? else {
+        return Ok((None, None));
+    };
+    let (tap, samples) = LogTap::new(settings.queue_capacity, settings.state_rate_hz.min(rate_hz));
+    let scene = ArmScene {
+        arm: arm.to_string(),
+        robot: robot.clone(),
+        gripper: gripper.clone(),
+        base,
+    };
+    let handle = rerun_logger::spawn(stream, scene, samples)?;
+    Ok((Some(tap), Some(handle)))
+}
+
+#[cfg(not(feature = "rerun"))]
+fn start_logger(
+    settings: &LogSettings,
+    _arm: &str,
+    _robot: &cell_config::robot::RobotModel,
+    _gripper: &GripperModel,
+    _base: Isometry3<f64>,
+    _rate_hz: f64,
+) -> anyhow::Result<(Option<LogTap>, Option<LoggerHandle>)> {
+    if settings.is_enabled() {
+        eprintln!("executor: warning: built without the `rerun` feature; nothing is logged");
+    }
+    Ok((None, None))
 }
 
 type Segments = RequestServer<TrajectorySegment, SegmentAck>;

@@ -18,6 +18,7 @@ use crossbeam::queue::ArrayQueue;
 
 use super::Executor;
 use crate::driver::RobotDriver;
+use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
 /// From the IPC thread to the control thread.
@@ -63,6 +64,9 @@ pub struct LoopReport {
     pub overruns: u64,
     pub max_jitter_s: f64,
     pub realtime: bool,
+    /// Samples handed to the logger, and dropped because it had fallen behind.
+    pub log_samples: u64,
+    pub log_dropped: u64,
     /// Wake-up lateness (time past each deadline), for percentiles.
     pub lateness: LatenessHistogram,
 }
@@ -137,6 +141,7 @@ pub fn spawn(
     mut driver: Box<dyn RobotDriver>,
     settings: LoopSettings,
     channels: Arc<Channels>,
+    mut log: Option<LogTap>,
 ) -> std::io::Result<JoinHandle<anyhow::Result<LoopReport>>> {
     std::thread::Builder::new()
         .name(format!("control-{}", settings.arm))
@@ -183,7 +188,7 @@ pub fn spawn(
                 }
                 clock_s += period;
                 report.ticks += 1;
-                let message = joint_state(
+                let mut message = joint_state(
                     &executor,
                     &measured,
                     &command,
@@ -191,6 +196,10 @@ pub fn spawn(
                     report.ticks,
                     &timing,
                 );
+                if let Some(tap) = log.as_mut() {
+                    tap.offer(&message, &mut timing);
+                    message.timing = timing;
+                }
                 // A failed publish (no memory left) is counted as an overrun, never blocks.
                 if state.publish(&message, false).is_err() {
                     timing.overruns += 1;
@@ -200,6 +209,8 @@ pub fn spawn(
                 }
             }
             report.overruns = timing.overruns;
+            report.log_samples = timing.log_samples;
+            report.log_dropped = timing.log_dropped;
             report.max_jitter_s = timing.max_jitter_s;
             Ok(report)
         })

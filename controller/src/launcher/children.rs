@@ -11,11 +11,15 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 
+/// Arguments that change with each run of a child: given the number of restarts so far.
+pub type RunArgs = Box<dyn Fn(u32) -> Vec<String>>;
+
 /// One supervised child.
 pub struct Supervised {
     pub label: String,
     program: PathBuf,
     args: Vec<String>,
+    run_args: RunArgs,
     ready_marker: &'static str,
     child: Child,
     lines: Receiver<String>,
@@ -73,18 +77,22 @@ pub fn describe(status: ExitStatus) -> String {
 }
 
 impl Supervised {
-    /// Starts `program` and waits until a stderr line contains `ready_marker`.
+    /// Starts `program` with `args` and `run_args(0)`, and waits until a stderr line
+    /// contains `ready_marker`.
     pub fn spawn(
         label: &str,
         program: PathBuf,
         args: Vec<String>,
+        run_args: RunArgs,
         ready_marker: &'static str,
     ) -> anyhow::Result<Self> {
-        let (child, lines) = start(&program, &args, label)?;
+        let all: Vec<String> = args.iter().cloned().chain(run_args(0)).collect();
+        let (child, lines) = start(&program, &all, label)?;
         let mut s = Self {
             label: label.to_string(),
             program,
             args,
+            run_args,
             ready_marker,
             child,
             lines,
@@ -130,9 +138,15 @@ impl Supervised {
         }
     }
 
-    /// Starts the child again and waits until it is ready.
+    /// Starts the child again (with `run_args` of the next run) and waits until it is ready.
     pub fn restart(&mut self) -> anyhow::Result<()> {
-        let (child, lines) = start(&self.program, &self.args, &self.label)?;
+        let all: Vec<String> = self
+            .args
+            .iter()
+            .cloned()
+            .chain((self.run_args)(self.restarts + 1))
+            .collect();
+        let (child, lines) = start(&self.program, &all, &self.label)?;
         self.child = child;
         self.lines = lines;
         self.restarts += 1;

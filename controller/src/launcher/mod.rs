@@ -3,6 +3,7 @@
 //! was serving is reported aborted; the remaining tasks go on.
 
 pub mod children;
+pub mod recording;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -14,7 +15,9 @@ use cell_ipc::{
     CommandKind, ExecutorCommand, FixedText, PlacementRequest, PlanEvent, PlanEventKind,
     ServiceNames, SupportMode, TablePose,
 };
+use cell_config::recording::LogOverrides;
 use children::{Supervised, sibling};
+use recording::LaunchRecording;
 
 /// Options of `cell run`.
 pub struct RunOptions {
@@ -23,6 +26,14 @@ pub struct RunOptions {
     pub root: String,
     /// Give up on a task after this long.
     pub task_timeout: Duration,
+    /// Sink flags over the cell file's [logging].
+    pub log: LogOverrides,
+}
+
+/// What `cell run` did: one result per task, and lines about the recording.
+pub struct RunReport {
+    pub tasks: Vec<TaskResult>,
+    pub logging: Vec<String>,
 }
 
 /// What became of one task.
@@ -75,8 +86,8 @@ fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<Pl
     })
 }
 
-/// Runs the tasks on the cell; returns one result per task.
-pub fn run(options: &RunOptions) -> anyhow::Result<Vec<TaskResult>> {
+/// Runs the tasks on the cell.
+pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     let cell = Cell::load(options.config.as_deref())?;
     let tasks = match &options.tasks {
         Some(path) => {
@@ -102,23 +113,34 @@ pub fn run(options: &RunOptions) -> anyhow::Result<Vec<TaskResult>> {
     if let Some(config) = &options.config {
         common.extend(["--config".to_string(), config.display().to_string()]);
     }
+    let recording = LaunchRecording::start(&cell.config.logging, &options.log)?;
+    let run_args = |role: String| -> children::RunArgs {
+        let recording = recording.clone();
+        Box::new(move |restart| recording.child_args(&role, restart))
+    };
     let mut processes = Vec::new();
+    let mut roles = Vec::new();
     for arm in &arm_names {
         let mut args = vec!["--arm".to_string(), arm.clone()];
         args.extend(common.clone());
+        let role = format!("executor-{arm}");
+        roles.push(role.clone());
         processes.push(Supervised::spawn(
             &format!("executor {arm}"),
             sibling("executor")?,
             args,
+            run_args(role),
             "ready",
         )?);
     }
     let mut planner_args = vec!["serve".to_string()];
     planner_args.extend(common);
+    roles.push("planner".to_string());
     processes.push(Supervised::spawn(
         "planner",
         sibling("planner")?,
         planner_args,
+        run_args("planner".to_string()),
         "serving",
     )?);
 
@@ -134,15 +156,27 @@ pub fn run(options: &RunOptions) -> anyhow::Result<Vec<TaskResult>> {
             None => eprintln!("cell: {} could not be stopped", p.label),
         }
     }
-    outcome
+    let (tasks, latest) = outcome?;
+    let runs: Vec<(String, u32)> = roles
+        .into_iter()
+        .zip(processes.iter().map(|p| p.restarts))
+        .collect();
+    let arms: Vec<(String, Option<cell_ipc::JointState>)> =
+        arm_names.into_iter().zip(latest).collect();
+    Ok(RunReport {
+        tasks,
+        logging: recording.finish(&runs, &arms),
+    })
 }
+
+type Supervision = (Vec<TaskResult>, Vec<Option<cell_ipc::JointState>>);
 
 fn supervise(
     options: &RunOptions,
     arm_names: &[String],
     tasks: Vec<TaskConfig>,
     processes: &mut [Supervised],
-) -> anyhow::Result<Vec<TaskResult>> {
+) -> anyhow::Result<Supervision> {
     let names = ServiceNames::new(&options.root);
     let node = create_node("cell-launcher")?;
     let client = services::plan_client(&node, &names)?;
@@ -205,7 +239,7 @@ fn supervise(
             poll_task(t, arm_names, &latest, options.task_timeout)?;
         }
     }
-    Ok(tracked.into_iter().filter_map(|t| t.result).collect())
+    Ok((tracked.into_iter().filter_map(|t| t.result).collect(), latest))
 }
 
 fn aborted(t: &Tracked, why: &str) -> TaskResult {
@@ -344,8 +378,9 @@ fn poll_task(
     Ok(())
 }
 
-/// The summary table.
-pub fn summary(results: &[TaskResult]) -> String {
+/// The summary table, then the recording lines.
+pub fn summary(report: &RunReport) -> String {
+    let results = &report.tasks;
     let mut out = format!(
         "{:<24} {:>8} {:>9} {:>10} {:>14}  {}\n",
         "task", "regrasps", "plan ms", "exec s", "pose error", "result"
@@ -368,5 +403,9 @@ pub fn summary(results: &[TaskResult]) -> String {
     }
     let ok = results.iter().filter(|r| r.success).count();
     out.push_str(&format!("{ok} of {} tasks succeeded", results.len()));
+    for line in &report.logging {
+        out.push('\n');
+        out.push_str(line);
+    }
     out
 }

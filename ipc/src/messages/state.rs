@@ -17,12 +17,16 @@ pub struct LoopTiming {
     pub max_jitter_s: f64,
     /// Ticks whose work finished after their deadline.
     pub overruns: u64,
+    /// Samples handed to the rerun logger (after its rate limit).
+    pub log_samples: u64,
+    /// Samples and events dropped because the logger had fallen behind.
+    pub log_dropped: u64,
 }
 
 /// The executor's state at one tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("cell::JointState.v1")]
+#[type_name("cell::JointState.v2")]
 pub struct JointState {
     /// Control tick number since the executor started.
     pub tick: u64,

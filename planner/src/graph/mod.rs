@@ -84,6 +84,14 @@ impl RegraspGraph {
         self.adjacency.iter().map(Vec::len).sum::<usize>() / 2
     }
 
+    /// Every edge (a < b), removed ones included.
+    pub fn edges(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.adjacency
+            .iter()
+            .enumerate()
+            .flat_map(|(a, next)| next.iter().filter(move |&&b| a < b).map(move |&b| (a, b)))
+    }
+
     /// Forbids the edge a–b (both directions) for later searches.
     pub fn remove_edge(&mut self, a: usize, b: usize) {
         self.removed.insert((a.min(b), a.max(b)));

@@ -23,6 +23,7 @@ use iceoryx2::prelude::WaitSetBuilder;
 
 use crate::graph::PartPlan;
 use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, SupportMode, TablePose};
+use crate::viz::{Level, PlanLog, PlanView};
 
 /// Segments sent ahead of the one executing.
 pub const LOOKAHEAD_SEGMENTS: usize = 3;
@@ -81,8 +82,10 @@ pub fn serve(
     robot: &RobotModel,
     names: &ServiceNames,
     node: &Node<services::Ipc>,
+    log: &mut PlanLog,
 ) -> anyhow::Result<()> {
     let plans = services::plan_server(node, names)?;
+    log.scene(config);
     let mut arms = Vec::new();
     for arm in &config.arms {
         arms.push(Arm {
@@ -108,22 +111,30 @@ pub fn serve(
     );
     services::run_waitset(&waitset, || -> anyhow::Result<()> {
         plans.drain_wakeups();
-        accept_requests(&plans, &mut arms, config)?;
+        accept_requests(&plans, &mut arms, config, log)?;
         for arm in &mut arms {
-            arm.service(&plans)?;
+            arm.service(&plans, log)?;
         }
         Ok(())
-    })
+    })?;
+    log.flush();
+    Ok(())
 }
 
 fn accept_requests(
     plans: &PlanServer,
     arms: &mut [Arm],
     config: &CellConfig,
+    log: &mut PlanLog,
 ) -> anyhow::Result<()> {
     while let Some(request) = plans.receive()? {
         let r = *request.payload();
         if let Err(e) = r.validate() {
+            log.event(
+                None,
+                &format!("request {} refused: {e}", r.request_id),
+                Level::Error,
+            );
             let _ = plans.respond(
                 &request,
                 &failed(
@@ -139,6 +150,11 @@ fn accept_requests(
         let Some(arm) = arms.iter_mut().find(|a| a.name == name) else {
             let known: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
             let text = format!("no arm `{name}`; arms: {}", known.join(", "));
+            log.event(
+                None,
+                &format!("request {} refused: {text}", r.request_id),
+                Level::Error,
+            );
             let _ = plans.respond(
                 &request,
                 &failed(&r, PlanEventKind::Failed, FailureReason::UnknownArm, &text),
@@ -146,13 +162,30 @@ fn accept_requests(
             continue;
         };
         let _ = plans.respond(&request, &event(&r, PlanEventKind::Accepted));
+        log.event(
+            Some(&arm.name),
+            &format!(
+                "request {} accepted: {} from ({:.3}, {:.3}, {:.0}°, P{}) to ({:.3}, {:.3}, {:.0}°, P{})",
+                r.request_id,
+                r.object.to_display(),
+                r.start.x_m,
+                r.start.y_m,
+                r.start.yaw_rad.to_degrees(),
+                r.start.placement_id,
+                r.goal.x_m,
+                r.goal.y_m,
+                r.goal.yaw_rad.to_degrees(),
+                r.goal.placement_id
+            ),
+            Level::Info,
+        );
         arm.queue.push_back(request);
     }
     Ok(())
 }
 
 impl Arm {
-    fn service(&mut self, plans: &PlanServer) -> anyhow::Result<()> {
+    fn service(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
         if let Some(sample) = self.state.latest()? {
             let state = *sample.payload();
             if state.validate().is_ok() {
@@ -167,12 +200,13 @@ impl Arm {
             if !alive {
                 self.abort(
                     plans,
+                    log,
                     FailureReason::ExecutorGone,
                     "the executor stopped publishing its state",
                 );
                 return Ok(());
             }
-            return self.stream(plans);
+            return self.stream(plans, log);
         }
         if !alive || self.queue.is_empty() {
             return Ok(());
@@ -183,7 +217,7 @@ impl Arm {
         match mode {
             ExecutorMode::Idle => {
                 if let Some(request) = self.queue.pop_front() {
-                    self.start(plans, request);
+                    self.start(plans, request, log);
                 }
             }
             // Holding with no plan of ours running: a plan of an earlier planner ended
@@ -207,6 +241,11 @@ impl Arm {
                         "arm `{}` is faulted (path tolerance); reset it before sending tasks",
                         self.name
                     );
+                    log.event(
+                        Some(&self.name),
+                        &format!("request {} failed: {text}", r.request_id),
+                        Level::Error,
+                    );
                     let _ = plans.respond(
                         &request,
                         &failed(
@@ -223,7 +262,7 @@ impl Arm {
         Ok(())
     }
 
-    fn start(&mut self, plans: &PlanServer, request: Request) {
+    fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
         let r = *request.payload();
         let support = match WireSupport::try_from(r.support) {
             Ok(WireSupport::Planar) => SupportMode::Planar,
@@ -254,6 +293,11 @@ impl Arm {
             {
                 Ok(report) => report,
                 Err(e) => {
+                    log.event(
+                        Some(&self.name),
+                        &format!("request {} failed: {e}", r.request_id),
+                        Level::Error,
+                    );
                     let _ = plans.respond(
                         &request,
                         &failed(
@@ -266,8 +310,31 @@ impl Arm {
                     return;
                 }
             };
-        let (plan, motion) = match (&report.plan, &report.motion) {
-            (Ok(plan), Some(Ok(motion))) => (plan, motion),
+        // `None` only for a start placement that does not exist (the plan failed then).
+        let part_start = report
+            .part
+            .planar
+            .get(plan_request.start.placement)
+            .map(|p| {
+                PartPlan::world_pose(
+                    p,
+                    r.start.x_m,
+                    r.start.y_m,
+                    r.start.yaw_rad,
+                    self.planner.cell.fixtures.table_surface_z_m,
+                )
+            });
+        log.plan(&PlanView {
+            arm: &self.name,
+            request_id: r.request_id,
+            executor_time_s: self.latest.map(|s| s.time_s),
+            request: &plan_request,
+            report: &report,
+            cell: &self.planner.cell,
+            part_start,
+        });
+        let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
+            (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
             _ => {
                 // The wire has no motion-failure code: blocked motion reads as a graph with
                 // no feasible path left, which is what it amounts to after the retries.
@@ -285,13 +352,6 @@ impl Arm {
                 return;
             }
         };
-        let part_start = PartPlan::world_pose(
-            &report.part.planar[plan_request.start.placement],
-            r.start.x_m,
-            r.start.y_m,
-            r.start.yaw_rad,
-            self.planner.cell.fixtures.table_surface_z_m,
-        );
         let goal = plan.path.last().map_or(part_start, |n| n.world);
         let part_goal = cell_ipc::Pose::from_isometry(&goal);
         let segments = segments::to_segments(r.request_id, motion, &part_start);
@@ -318,7 +378,7 @@ impl Arm {
         });
     }
 
-    fn stream(&mut self, plans: &PlanServer) -> anyhow::Result<()> {
+    fn stream(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
         let Some(state) = self.latest else {
             return Ok(());
         };
@@ -343,7 +403,7 @@ impl Arm {
             _ => true,
         });
         if let Some(text) = rejected {
-            self.abort(plans, FailureReason::ExecutorRejected, &text);
+            self.abort(plans, log, FailureReason::ExecutorRejected, &text);
             return Ok(());
         }
         if state.last_completed_plan_id == exe.plan_id {
@@ -353,6 +413,11 @@ impl Arm {
                 ..event(&r, PlanEventKind::Done)
             };
             let _ = plans.respond(&exe.request, &done);
+            log.event(
+                Some(&self.name),
+                &format!("request {} done", r.request_id),
+                Level::Info,
+            );
             self.execution = None;
             return Ok(());
         }
@@ -362,7 +427,7 @@ impl Arm {
         {
             let reason =
                 FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
-            self.abort(plans, reason, &format!("executor {}", mode.name()));
+            self.abort(plans, log, reason, &format!("executor {}", mode.name()));
             return Ok(());
         }
         let executing = if state.active_plan_id == exe.plan_id {
@@ -403,9 +468,14 @@ impl Arm {
         Ok(())
     }
 
-    fn abort(&mut self, plans: &PlanServer, reason: FailureReason, text: &str) {
+    fn abort(&mut self, plans: &PlanServer, log: &mut PlanLog, reason: FailureReason, text: &str) {
         if let Some(exe) = self.execution.take() {
             let r = *exe.request.payload();
+            log.event(
+                Some(&self.name),
+                &format!("request {} aborted: {text}", r.request_id),
+                Level::Error,
+            );
             let _ = plans.respond(
                 &exe.request,
                 &failed(&r, PlanEventKind::Aborted, reason, text),

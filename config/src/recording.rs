@@ -1,0 +1,210 @@
+//! Where a process's rerun data goes, and the one recording all processes of a cell share.
+//!
+//! The launcher picks a recording id and hands it to every child with `--recording-id`;
+//! each child opens a stream with that id under [`APPLICATION_ID`], so the viewer shows one
+//! recording. With the file sink each child writes its own file and the launcher merges them
+//! into the configured path when the children have stopped ([`merge_files`]).
+
+use std::path::{Path, PathBuf};
+
+use crate::LoggingConfig;
+
+/// The rerun application every process of the cell logs under.
+pub const APPLICATION_ID: &str = "regrasp_cell";
+
+/// Where logged data goes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LogSink {
+    None,
+    /// An `.rrd` file (parent folders are created).
+    File(PathBuf),
+    /// Start a viewer and stream to it.
+    Spawn,
+    /// Stream to a running viewer at this address.
+    Connect(String),
+}
+
+/// Command-line overrides of the `[logging]` section, shared by the cell's binaries.
+#[derive(Debug, Clone, Default, PartialEq, clap::Args)]
+pub struct LogOverrides {
+    /// Where rerun data goes: file, spawn (start a viewer), connect or none; default from
+    /// the cell file's [logging] section.
+    #[arg(long = "log-sink", value_name = "SINK")]
+    pub sink: Option<String>,
+    /// The .rrd file of the file sink (implies --log-sink file).
+    #[arg(long = "log-file", value_name = "FILE.rrd")]
+    pub file: Option<PathBuf>,
+    /// The viewer address of the connect sink.
+    #[arg(long = "log-url", value_name = "URL")]
+    pub url: Option<String>,
+    /// Log into this recording (the launcher gives all its children one).
+    #[arg(long = "recording-id", value_name = "ID")]
+    pub recording_id: Option<String>,
+}
+
+/// A process's logging, resolved from the cell file and its flags.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogSettings {
+    pub sink: LogSink,
+    /// `None`: a fresh recording of this process alone.
+    pub recording_id: Option<String>,
+    pub state_rate_hz: f64,
+    pub queue_capacity: usize,
+    pub memory_limit_bytes: u64,
+}
+
+impl LogSettings {
+    /// The `[logging]` section with `overrides` applied. A `--log-file` alone selects the
+    /// file sink.
+    pub fn resolve(config: &LoggingConfig, overrides: &LogOverrides) -> Result<Self, String> {
+        let sink_name = match (&overrides.sink, &overrides.file) {
+            (Some(sink), _) => sink.as_str(),
+            (None, Some(_)) => "file",
+            (None, None) => config.sink.as_str(),
+        };
+        let sink = match sink_name {
+            "none" => LogSink::None,
+            "file" => LogSink::File(
+                overrides
+                    .file
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from(&config.path)),
+            ),
+            "spawn" => LogSink::Spawn,
+            "connect" => LogSink::Connect(overrides.url.clone().unwrap_or(config.url.clone())),
+            other => {
+                return Err(format!(
+                    "log sink `{other}` is not one of file, spawn, connect, none"
+                ));
+            }
+        };
+        Ok(Self {
+            sink,
+            recording_id: overrides.recording_id.clone(),
+            state_rate_hz: config.state_rate_hz,
+            queue_capacity: config.queue_capacity as usize,
+            memory_limit_bytes: u64::from(config.memory_limit_mib) << 20,
+        })
+    }
+
+    pub fn is_enabled(&self) -> bool {
+        self.sink != LogSink::None
+    }
+}
+
+/// A recording id unique to this launch: time and process id.
+pub fn new_recording_id() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    format!("cell-{nanos:x}-{}", std::process::id())
+}
+
+/// Where one process of a launch writes with the file sink: `out/cell.rrd` becomes
+/// `out/cell.<role>.rrd`.
+pub fn part_file(merged: &Path, role: &str) -> PathBuf {
+    let stem = merged
+        .file_stem()
+        .map_or("cell".into(), |s| s.to_string_lossy().into_owned());
+    merged.with_file_name(format!("{stem}.{role}.rrd"))
+}
+
+#[cfg(feature = "rerun")]
+pub use with_rerun::{MergeReport, merge_files, open, transform};
+
+#[cfg(feature = "rerun")]
+mod with_rerun {
+    use std::io::BufReader;
+    use std::path::{Path, PathBuf};
+
+    use anyhow::Context;
+    use re_log_encoding::{DecoderApp, Encoder, EncodingOptions};
+    use rerun::RecordingStream;
+    use rerun::external::re_build_info::CrateVersion;
+    use rerun::log::ChunkBatcherConfig;
+
+    use super::{APPLICATION_ID, LogSettings, LogSink};
+
+    /// Opens the stream `settings` asks for; `None` with the `none` sink.
+    pub fn open(settings: &LogSettings) -> anyhow::Result<Option<RecordingStream>> {
+        let batcher = ChunkBatcherConfig {
+            max_bytes_in_flight: settings.memory_limit_bytes,
+            ..ChunkBatcherConfig::DEFAULT
+        };
+        let mut builder = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
+            .batcher_config(batcher)
+            .default_enabled(true);
+        if let Some(id) = &settings.recording_id {
+            builder = builder.recording_id(id.clone());
+        }
+        let stream = match &settings.sink {
+            LogSink::None => return Ok(None),
+            LogSink::File(path) => {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir).with_context(|| {
+                        format!("cannot create the folder {} for the .rrd file", dir.display())
+                    })?;
+                }
+                builder
+                    .save(path)
+                    .with_context(|| format!("cannot write the recording to {}", path.display()))?
+            }
+            LogSink::Spawn => builder
+                .spawn()
+                .context("cannot start the rerun viewer; is `rerun` on PATH (pip install rerun-sdk==0.36.3)?")?,
+            LogSink::Connect(url) => builder
+                .connect_grpc_opts(url.clone())
+                .with_context(|| format!("cannot stream to the rerun viewer at {url}"))?,
+        };
+        Ok(Some(stream))
+    }
+
+    /// A rigid transform as rerun's `Transform3D` (parent-from-child).
+    pub fn transform(pose: &nalgebra::Isometry3<f64>) -> rerun::Transform3D {
+        let t = pose.translation.vector.cast::<f32>();
+        let q = pose.rotation.coords.cast::<f32>();
+        rerun::Transform3D::from_translation_rotation(
+            [t.x, t.y, t.z],
+            rerun::Quaternion::from_xyzw([q.x, q.y, q.z, q.w]),
+        )
+    }
+
+    /// What [`merge_files`] did.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct MergeReport {
+        pub messages: u64,
+        /// Inputs that were missing (a process that never started logging).
+        pub missing: Vec<PathBuf>,
+    }
+
+    /// Writes every message of `inputs`, in order, into one `.rrd` at `output`. The inputs
+    /// stay; a missing input is reported, a damaged one is an error.
+    pub fn merge_files(inputs: &[PathBuf], output: &Path) -> anyhow::Result<MergeReport> {
+        let file = std::fs::File::create(output)
+            .with_context(|| format!("cannot create {}", output.display()))?;
+        let mut encoder = Encoder::new_eager(
+            CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_COMPRESSED,
+            std::io::BufWriter::new(file),
+        )?;
+        let mut report = MergeReport {
+            messages: 0,
+            missing: Vec::new(),
+        };
+        for input in inputs {
+            let Ok(file) = std::fs::File::open(input) else {
+                report.missing.push(input.clone());
+                continue;
+            };
+            for message in DecoderApp::decode_lazy(BufReader::new(file)) {
+                let message =
+                    message.with_context(|| format!("cannot decode {}", input.display()))?;
+                encoder.append(&message)?;
+                report.messages += 1;
+            }
+        }
+        encoder.finish()?;
+        encoder.flush_blocking()?;
+        Ok(report)
+    }
+}

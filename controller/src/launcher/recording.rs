@@ -1,0 +1,140 @@
+//! The launch's one rerun recording: an id for all children, their sink flags, a viewer
+//! started once for `--spawn`, and the per-child files merged into one at the end.
+
+use std::path::{Path, PathBuf};
+
+use cell_config::LoggingConfig;
+use cell_config::recording::{LogOverrides, LogSettings, LogSink, new_recording_id, part_file};
+use cell_ipc::JointState;
+
+/// How the children of one launch log.
+#[derive(Debug, Clone)]
+pub struct LaunchRecording {
+    settings: LogSettings,
+    recording_id: String,
+    /// Where children stream (spawn and connect).
+    url: Option<String>,
+}
+
+impl LaunchRecording {
+    /// Resolves the sink; with `spawn`, starts the viewer now so every child can connect.
+    pub fn start(config: &LoggingConfig, overrides: &LogOverrides) -> anyhow::Result<Self> {
+        let settings = LogSettings::resolve(config, overrides).map_err(anyhow::Error::msg)?;
+        let url = match &settings.sink {
+            LogSink::Spawn => Some(spawn_viewer()?),
+            LogSink::Connect(url) => Some(url.clone()),
+            LogSink::None | LogSink::File(_) => None,
+        };
+        Ok(Self {
+            recording_id: overrides.recording_id.clone().unwrap_or_else(new_recording_id),
+            settings,
+            url,
+        })
+    }
+
+    /// The file of `role`'s `restart`-th run (0 = the first) with the file sink.
+    fn part(&self, merged: &Path, role: &str, restart: u32) -> PathBuf {
+        if restart == 0 {
+            part_file(merged, role)
+        } else {
+            part_file(merged, &format!("{role}.restart{restart}"))
+        }
+    }
+
+    /// The logging flags of child `role` for its `restart`-th run.
+    pub fn child_args(&self, role: &str, restart: u32) -> Vec<String> {
+        let mut args = vec!["--recording-id".to_string(), self.recording_id.clone()];
+        match (&self.settings.sink, &self.url) {
+            (LogSink::File(merged), _) => {
+                args.push("--log-file".into());
+                args.push(self.part(merged, role, restart).display().to_string());
+            }
+            (_, Some(url)) => args.extend(["--log-sink".into(), "connect".into(), "--log-url".into(), url.clone()]),
+            _ => args.extend(["--log-sink".into(), "none".into()]),
+        }
+        args
+    }
+
+    /// After the children stopped: merges their files (file sink) and describes the
+    /// recording and each arm's logger drops, for the summary.
+    pub fn finish(&self, roles: &[(String, u32)], arms: &[(String, Option<JointState>)]) -> Vec<String> {
+        let mut lines = Vec::new();
+        match &self.settings.sink {
+            LogSink::File(merged) => {
+                let parts: Vec<PathBuf> = roles
+                    .iter()
+                    .flat_map(|(role, restarts)| {
+                        (0..=*restarts).map(move |r| self.part(merged, role, r))
+                    })
+                    .collect();
+                lines.push(merge(&parts, merged));
+            }
+            LogSink::Spawn | LogSink::Connect(_) => lines.push(format!(
+                "recording {} streamed to {}",
+                self.recording_id,
+                self.url.as_deref().unwrap_or("?")
+            )),
+            LogSink::None => lines.push("logging off".into()),
+        }
+        if self.settings.is_enabled() {
+            for (arm, state) in arms {
+                lines.push(match state {
+                    Some(s) => format!(
+                        "logging {arm}: {} samples logged, {} dropped (logger behind)",
+                        s.timing.log_samples, s.timing.log_dropped
+                    ),
+                    None => format!("logging {arm}: no state received"),
+                });
+            }
+        }
+        lines
+    }
+}
+
+#[cfg(feature = "rerun")]
+fn spawn_viewer() -> anyhow::Result<String> {
+    let options = rerun::SpawnOptions::default();
+    rerun::spawn(&options).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot start the rerun viewer ({e}); install it with `pip install rerun-sdk==0.36.3`"
+        )
+    })?;
+    Ok(format!("rerun+http://{}/proxy", options.connect_addr()))
+}
+
+#[cfg(not(feature = "rerun"))]
+fn spawn_viewer() -> anyhow::Result<String> {
+    anyhow::bail!("--spawn needs the `rerun` feature; this build has none")
+}
+
+#[cfg(feature = "rerun")]
+fn merge(parts: &[PathBuf], merged: &Path) -> String {
+    match cell_config::recording::merge_files(parts, merged) {
+        Ok(report) => {
+            for part in parts.iter().filter(|p| !report.missing.contains(p)) {
+                let _ = std::fs::remove_file(part);
+            }
+            format!(
+                "recording written to {} ({} messages from {} processes); open it with `rerun {}`",
+                merged.display(),
+                report.messages,
+                parts.len() - report.missing.len(),
+                merged.display()
+            )
+        }
+        Err(e) => format!(
+            "the recording could not be merged into {} ({e:#}); the per-process files stay: {}",
+            merged.display(),
+            parts
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+#[cfg(not(feature = "rerun"))]
+fn merge(_parts: &[PathBuf], _merged: &Path) -> String {
+    "built without the `rerun` feature: nothing was logged".into()
+}

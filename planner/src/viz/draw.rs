@@ -1,0 +1,443 @@
+//! The rerun side of [`super::PlanLog`].
+//!
+//! Entities:
+//! - `world/table`, `world/pin`, `world/workspace`: the fixed scene (static);
+//! - `world/parts/<arm>`: the part's mesh and start pose (the executor moves it from there);
+//! - `world/plans/<arm>/step_<k>`: the placements of the chosen sequence, where they will
+//!   rest, each with the grasp used there drawn as hand segments; `…/tcp_path` the planned
+//!   path of the grasp centre;
+//! - `graph/<arm>`: the request's regrasp graph, the chosen path in colour;
+//! - `log/<arm>`, `log/planner`: events;
+//! - `inspect/…` and `graph/object` for `planner inspect`.
+
+use cell_config::CellConfig;
+use cell_config::recording::transform;
+use nalgebra::{Isometry3, Point3, Translation3};
+use rerun::RecordingStream;
+
+use super::{EXECUTOR_TIMELINE, Level, PLAN_TIMELINE, PlanView};
+use crate::graph::{NodeRole, PartPlan};
+use crate::grasp::Grasp;
+use crate::object::ObjectModel;
+use crate::placement::{Placement, PlacementKind};
+use crate::plan::{NodeKey, SupportMode, build_graph};
+
+type LogResult = Result<(), rerun::RecordingStreamError>;
+
+const TABLE: [u8; 4] = [200, 200, 190, 255];
+const PIN: [u8; 4] = [60, 60, 70, 255];
+const GRID: [u8; 4] = [150, 150, 150, 255];
+const PART: [u8; 4] = [90, 140, 220, 255];
+const GHOST: [u8; 4] = [90, 140, 220, 90];
+const PLANAR: [u8; 4] = [80, 170, 80, 255];
+const PIN_NODE: [u8; 4] = [60, 110, 220, 255];
+const GRASP: [u8; 4] = [40, 170, 60, 255];
+const CHOSEN: [u8; 4] = [230, 60, 40, 255];
+/// Length of the approach segment of a drawn hand (m).
+const HAND_M: f32 = 0.04;
+
+pub struct Drawer {
+    stream: RecordingStream,
+    sequence: i64,
+    warned: bool,
+}
+
+fn point(p: &Point3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+fn node_name(kind: PlacementKind, index: usize) -> String {
+    match kind {
+        PlacementKind::Planar => format!("P{index}"),
+        PlacementKind::Pin => format!("Q{index}"),
+    }
+}
+
+impl Drawer {
+    pub fn new(stream: RecordingStream) -> Self {
+        Self {
+            stream,
+            sequence: 0,
+            warned: false,
+        }
+    }
+
+    /// Warns once about a logging error; planning goes on.
+    pub fn report(&mut self, result: LogResult) {
+        if let Err(e) = result
+            && !self.warned
+        {
+            self.warned = true;
+            eprintln!("planner: warning: logging failed: {e}");
+        }
+    }
+
+    pub fn flush(&mut self) {
+        let result = self.stream.flush_blocking();
+        if let Err(e) = result {
+            eprintln!("planner: warning: the recording was not flushed: {e}");
+        }
+    }
+
+    pub fn scene(&self, config: &CellConfig) -> LogResult {
+        let s = &self.stream;
+        let t = &config.table;
+        let [x0, x1] = t.x_range_m;
+        let [y0, y1] = t.y_range_m;
+        s.log_static(
+            "world/table",
+            &rerun::Boxes3D::from_centers_and_half_sizes(
+                [[
+                    ((x0 + x1) / 2.0) as f32,
+                    ((y0 + y1) / 2.0) as f32,
+                    (t.surface_z_m - t.thickness_m / 2.0) as f32,
+                ]],
+                [[
+                    ((x1 - x0) / 2.0) as f32,
+                    ((y1 - y0) / 2.0) as f32,
+                    (t.thickness_m / 2.0) as f32,
+                ]],
+            )
+            .with_colors([TABLE])
+            .with_fill_mode(rerun::FillMode::Solid),
+        )?;
+        let p = &config.pin;
+        s.log_static(
+            "world/pin",
+            &rerun::Cylinders3D::from_lengths_and_radii([p.length_m as f32], [p.radius_m as f32])
+                .with_centers([[
+                    p.position_m[0] as f32,
+                    p.position_m[1] as f32,
+                    (t.surface_z_m + p.length_m / 2.0) as f32,
+                ]])
+                .with_colors([PIN])
+                .with_fill_mode(rerun::FillMode::Solid),
+        )?;
+        let w = &config.workspace;
+        let z = (t.surface_z_m + 0.0005) as f32;
+        let steps = |range: [f64; 2]| {
+            let n = ((range[1] - range[0]) / w.cell_size_m).round() as usize;
+            (0..=n).map(move |i| (range[0] + i as f64 * w.cell_size_m) as f32)
+        };
+        let [wx0, wx1] = w.x_range_m.map(|v| v as f32);
+        let [wy0, wy1] = w.y_range_m.map(|v| v as f32);
+        let mut lines: Vec<[[f32; 3]; 2]> = steps(w.x_range_m)
+            .map(|x| [[x, wy0, z], [x, wy1, z]])
+            .collect();
+        lines.extend(steps(w.y_range_m).map(|y| [[wx0, y, z], [wx1, y, z]]));
+        s.log_static(
+            "world/workspace",
+            &rerun::LineStrips3D::new(lines)
+                .with_colors([GRID])
+                .with_radii([0.0008]),
+        )
+    }
+
+    pub fn event(&self, arm: Option<&str>, text: &str, level: Level) -> LogResult {
+        let level = match level {
+            Level::Info => rerun::TextLogLevel::INFO,
+            Level::Warn => rerun::TextLogLevel::WARN,
+            Level::Error => rerun::TextLogLevel::ERROR,
+        };
+        self.stream.log(
+            format!("log/{}", arm.unwrap_or("planner")),
+            &rerun::TextLog::new(text).with_level(level),
+        )
+    }
+
+    fn mesh(object: &ObjectModel, color: [u8; 4]) -> rerun::Mesh3D {
+        rerun::Mesh3D::new(object.mesh.vertices.iter().map(point))
+            .with_triangle_indices(object.mesh.triangles.iter().copied())
+            .with_albedo_factor(color)
+    }
+
+    /// Grasps as the paper draws them: the jaw line between the contacts and the approach
+    /// segment ending at the grasp centre (object frame).
+    fn hands<'a>(grasps: impl Iterator<Item = &'a Grasp>, color: [u8; 4]) -> rerun::LineStrips3D {
+        let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
+        for g in grasps {
+            strips.push(vec![point(&g.contacts[0]), point(&g.contacts[1])]);
+            let back = g.center - g.approach * f64::from(HAND_M);
+            strips.push(vec![point(&back), point(&g.center)]);
+        }
+        rerun::LineStrips3D::new(strips)
+            .with_colors([color])
+            .with_radii([0.0006])
+    }
+
+    pub fn plan(&mut self, view: &PlanView<'_>) -> LogResult {
+        self.sequence += 1;
+        let s = &self.stream;
+        s.set_time_sequence(PLAN_TIMELINE, self.sequence);
+        match view.executor_time_s {
+            Some(t) => s.set_duration_secs(EXECUTOR_TIMELINE, t),
+            None => s.disable_timeline(EXECUTOR_TIMELINE),
+        }
+        let arm = view.arm;
+        let part = &view.report.part;
+        let part_entity = format!("world/parts/{arm}");
+        s.log(part_entity.as_str(), &Self::mesh(&part.object, PART))?;
+        if let Some(start) = &view.part_start {
+            s.log(part_entity.as_str(), &transform(start))?;
+        }
+        let plans = format!("world/plans/{arm}");
+        s.log(plans.as_str(), &rerun::Clear::recursive())?;
+        let text = match (&view.report.plan, view.report.reason()) {
+            (Ok(plan), None) => format!(
+                "plan {}: {} regrasps, {:.1} ms",
+                view.request_id,
+                plan.regrasps(),
+                view.report.timings.total_ms
+            ),
+            (_, reason) => format!(
+                "plan {} failed: {}",
+                view.request_id,
+                reason.unwrap_or_default()
+            ),
+        };
+        let level = if view.report.success() {
+            Level::Info
+        } else {
+            Level::Warn
+        };
+        self.event(Some(arm), &text, level)?;
+        self.graph(view)?;
+        let Ok(plan) = &view.report.plan else {
+            return Ok(());
+        };
+        for (k, node) in plan.path.iter().enumerate() {
+            let entity = format!("{plans}/step_{k}");
+            s.log(entity.as_str(), &transform(&node.world))?;
+            s.log(format!("{entity}/part"), &Self::mesh(&part.object, GHOST))?;
+            let used: Vec<&Grasp> = [k.checked_sub(1), Some(k)]
+                .into_iter()
+                .flatten()
+                .filter_map(|t| plan.transfers.get(t))
+                .map(|t| &part.grasps[t.grasp])
+                .collect();
+            s.log(
+                format!("{entity}/grasps"),
+                &Self::hands(used.into_iter(), CHOSEN),
+            )?;
+        }
+        if let Some(Ok(motion)) = &view.report.motion {
+            let tcp = view.cell.gripper.tcp();
+            let path: Vec<[f32; 3]> = motion
+                .waypoints()
+                .iter()
+                .map(|w| {
+                    let pose = view.cell.base * view.cell.robot.flange(&w.positions) * tcp;
+                    point(&Point3::from(pose.translation.vector))
+                })
+                .collect();
+            s.log(
+                format!("{plans}/tcp_path"),
+                &rerun::LineStrips3D::new([path])
+                    .with_colors([CHOSEN])
+                    .with_radii([0.001]),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The request's graph as the search saw it before any repair; the chosen path's nodes
+    /// and edges in colour.
+    fn graph(&self, view: &PlanView<'_>) -> LogResult {
+        let part = &view.report.part;
+        let Ok(graph) = build_graph(part, view.cell, view.request) else {
+            return Ok(());
+        };
+        let path: Vec<NodeKey> = view
+            .report
+            .plan
+            .as_ref()
+            .map(|p| p.path.iter().map(NodeKey::of).collect())
+            .unwrap_or_default();
+        let on_path = |i: usize| path.iter().position(|k| *k == NodeKey::of(&graph.nodes[i]));
+        let ids: Vec<String> = (0..graph.nodes.len()).map(|i| format!("n{i}")).collect();
+        let labels: Vec<String> = graph
+            .nodes
+            .iter()
+            .map(|n| {
+                let name = node_name(n.kind, n.placement);
+                match n.role {
+                    NodeRole::Start => format!("start {name}"),
+                    NodeRole::Goal => format!("goal {name}"),
+                    NodeRole::Intermediate => format!(
+                        "{name} @ {:.2},{:.2} {:.0}°",
+                        n.spot[0],
+                        n.spot[1],
+                        n.spot[2].to_degrees()
+                    ),
+                }
+            })
+            .collect();
+        let colors: Vec<[u8; 4]> = (0..graph.nodes.len())
+            .map(|i| {
+                if on_path(i).is_some() {
+                    CHOSEN
+                } else if graph.nodes[i].kind == PlacementKind::Pin {
+                    PIN_NODE
+                } else {
+                    PLANAR
+                }
+            })
+            .collect();
+        let radii: Vec<f32> = (0..graph.nodes.len())
+            .map(|i| if on_path(i).is_some() { 9.0 } else { 5.0 })
+            .collect();
+        let entity = format!("graph/{}", view.arm);
+        self.stream.log(
+            entity.as_str(),
+            &rerun::GraphNodes::new(ids.clone())
+                .with_labels(labels)
+                .with_colors(colors)
+                .with_radii(radii),
+        )?;
+        let edges: Vec<(String, String)> = graph
+            .edges()
+            .map(|(a, b)| (ids[a].clone(), ids[b].clone()))
+            .collect();
+        self.stream.log(
+            entity.as_str(),
+            &rerun::GraphEdges::new(edges).with_undirected_edges(),
+        )?;
+        // The chosen path on its own, start to goal.
+        let chosen: Vec<usize> = (0..graph.nodes.len())
+            .filter_map(|i| on_path(i).map(|k| (k, i)))
+            .collect::<std::collections::BTreeMap<_, _>>()
+            .into_values()
+            .collect();
+        let path_edges: Vec<(String, String)> = chosen
+            .windows(2)
+            .map(|w| (ids[w[0]].clone(), ids[w[1]].clone()))
+            .collect();
+        self.stream.log(
+            format!("{entity}/path"),
+            &rerun::GraphEdges::new(path_edges).with_directed_edges(),
+        )
+    }
+
+    pub fn object(&mut self, part: &PartPlan, support: SupportMode) -> LogResult {
+        let s = &self.stream;
+        let kinds: &[PlacementKind] = match support {
+            SupportMode::Planar => &[PlacementKind::Planar],
+            SupportMode::Pin => &[PlacementKind::Pin],
+            SupportMode::Mixed => &[PlacementKind::Planar, PlacementKind::Pin],
+        };
+        let size = part
+            .object
+            .mesh
+            .vertices
+            .iter()
+            .fold(0.0f64, |m, v| m.max((v - part.object.com).norm()));
+        let spacing = (3.0 * size).max(0.1);
+        for (row, &kind) in kinds.iter().enumerate() {
+            let placements: &[Placement] = match kind {
+                PlacementKind::Planar => &part.planar,
+                PlacementKind::Pin => &part.pin,
+            };
+            for (i, p) in placements.iter().enumerate() {
+                let entity = format!("inspect/{}", node_name(kind, i));
+                let offset = Isometry3::from_parts(
+                    Translation3::new(i as f64 * spacing, row as f64 * spacing * 1.5, 0.0),
+                    nalgebra::UnitQuaternion::identity(),
+                );
+                s.log_static(entity.as_str(), &transform(&offset))?;
+                s.log_static(format!("{entity}/part"), &transform(&p.pose))?;
+                s.log_static(format!("{entity}/part"), &Self::mesh(&part.object, PART))?;
+                let grasps = part.grasp_set(kind, i).iter().map(|g| &part.grasps[g]);
+                s.log_static(format!("{entity}/part/grasps"), &Self::hands(grasps, GRASP))?;
+                let half = (spacing * 0.45) as f32;
+                s.log_static(
+                    format!("{entity}/table"),
+                    &rerun::Boxes3D::from_centers_and_half_sizes(
+                        [[0.0, 0.0, -0.001]],
+                        [[half, half, 0.001]],
+                    )
+                    .with_colors([TABLE]),
+                )?;
+                if let Some((base, tip)) = &p.pin {
+                    s.log_static(
+                        format!("{entity}/pin"),
+                        &rerun::LineStrips3D::new([[point(base), point(tip)]])
+                            .with_colors([PIN])
+                            .with_radii([part.settings.pin_radius_m as f32]),
+                    )?;
+                }
+                s.log_static(
+                    format!("{entity}/label"),
+                    &rerun::Points3D::new([[0.0, -half, 0.0]]).with_labels([format!(
+                        "{} ({} grasps, margin {:.2})",
+                        node_name(kind, i),
+                        part.grasp_set(kind, i).len(),
+                        p.stability_margin
+                    )]),
+                )?;
+            }
+        }
+        self.object_graph(part, kinds)
+    }
+
+    /// Placements of `kinds` as nodes (planar top row, pin bottom row), an edge where two
+    /// placements share a usable grasp.
+    fn object_graph(&self, part: &PartPlan, kinds: &[PlacementKind]) -> LogResult {
+        let mut nodes: Vec<(PlacementKind, usize)> = Vec::new();
+        for &kind in kinds {
+            let count = match kind {
+                PlacementKind::Planar => part.planar.len(),
+                PlacementKind::Pin => part.pin.len(),
+            };
+            nodes.extend((0..count).map(|i| (kind, i)));
+        }
+        let ids: Vec<String> = nodes.iter().map(|&(k, i)| node_name(k, i)).collect();
+        let positions: Vec<[f32; 2]> = nodes
+            .iter()
+            .map(|&(k, i)| {
+                let row = if k == PlacementKind::Pin { 120.0 } else { 0.0 };
+                [i as f32 * 60.0, row]
+            })
+            .collect();
+        let colors: Vec<[u8; 4]> = nodes
+            .iter()
+            .map(|&(k, _)| {
+                if k == PlacementKind::Pin {
+                    PIN_NODE
+                } else {
+                    PLANAR
+                }
+            })
+            .collect();
+        self.stream.log_static(
+            "graph/object",
+            &rerun::GraphNodes::new(ids.clone())
+                .with_positions(positions)
+                .with_labels(ids.clone())
+                .with_colors(colors),
+        )?;
+        let mut edges = Vec::new();
+        for a in 0..nodes.len() {
+            for b in a + 1..nodes.len() {
+                let (ka, ia) = nodes[a];
+                let (kb, ib) = nodes[b];
+                if part.grasp_set(ka, ia).intersects(part.grasp_set(kb, ib)) {
+                    edges.push((ids[a].clone(), ids[b].clone()));
+                }
+            }
+        }
+        self.stream.log_static(
+            "graph/object",
+            &rerun::GraphEdges::new(edges).with_undirected_edges(),
+        )?;
+        self.stream.log_static(
+            "graph/object/legend",
+            &rerun::TextDocument::new(format!(
+                "{}: {} planar and {} pin placements, {} grasps. P = planar, Q = pin; an edge joins two placements that share a usable grasp.",
+                part.object.name,
+                part.planar.len(),
+                part.pin.len(),
+                part.grasps.len(),
+            )),
+        )
+    }
+}
