@@ -54,9 +54,15 @@ pub struct LogSettings {
 }
 
 impl LogSettings {
-    /// The `[logging]` section with `overrides` applied. A `--log-file` alone selects the
-    /// file sink.
-    pub fn resolve(config: &LoggingConfig, overrides: &LogOverrides) -> Result<Self, String> {
+    /// The `[logging]` section with `overrides` applied, for a process in `role`. A
+    /// `--log-file` alone selects the file sink. Without one, the file is the configured
+    /// path with the role in its name ([`part_file`]), so two processes started by hand
+    /// never write the same file.
+    pub fn resolve(
+        config: &LoggingConfig,
+        overrides: &LogOverrides,
+        role: &str,
+    ) -> Result<Self, String> {
         let sink_name = match (&overrides.sink, &overrides.file) {
             (Some(sink), _) => sink.as_str(),
             (None, Some(_)) => "file",
@@ -68,7 +74,7 @@ impl LogSettings {
                 overrides
                     .file
                     .clone()
-                    .unwrap_or_else(|| PathBuf::from(&config.path)),
+                    .unwrap_or_else(|| part_file(Path::new(&config.path), role)),
             ),
             "spawn" => LogSink::Spawn,
             "connect" => LogSink::Connect(overrides.url.clone().unwrap_or(config.url.clone())),

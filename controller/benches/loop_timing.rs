@@ -1,17 +1,19 @@
 //! Control loop timing: wake-up lateness of the executor's loop at 250 Hz and 1 kHz,
-//! against cyclictest (Debian rt-tests) measuring the platform at the same rate in the
-//! same run. Run with `cargo bench -p cell-controller --bench loop_timing`;
+//! without and with rerun logging (the real logger thread writing an .rrd file at the
+//! default state rate), against cyclictest (Debian rt-tests) measuring the platform at the
+//! same rate in the same run. Run with `cargo bench -p cell-controller --bench loop_timing`;
 //! LOOP_BENCH_SECONDS sets the duration per rate (default 30).
 
 use std::process::Command;
 use std::time::Duration;
 
 use cell_config::CellConfig;
+use cell_config::recording::{LogOverrides, LogSettings, LogSink};
 use cell_config::robot::{GripperModel, RobotModel};
-use cell_controller::driver::{RobotDriver, SimDriver};
 use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
-use cell_controller::executor::{Executor, ExecutorSettings};
-use cell_controller::trajectory::JointLimits;
+use cell_controller::executor::setup::simulated_arm;
+use cell_controller::logging::LogTap;
+use cell_controller::logging::rerun_logger::{self, ArmScene};
 use cell_ipc::ServiceNames;
 use nalgebra::Isometry3;
 
@@ -22,30 +24,46 @@ struct Figures {
     extra: String,
 }
 
-fn run_loop(rate_hz: f64, seconds: u64) -> Figures {
+/// The tap and the logger thread writing to a scratch .rrd, like the executor binary's.
+fn start_logging(
+    config: &CellConfig,
+    robot: &RobotModel,
+    rate_hz: f64,
+) -> (
+    LogTap,
+    std::thread::JoinHandle<cell_controller::logging::LoggerReport>,
+) {
+    let path = std::env::temp_dir().join(format!("loop-bench-{}.rrd", std::process::id()));
+    let mut settings =
+        LogSettings::resolve(&config.logging, &LogOverrides::default(), "bench").expect("logging");
+    settings.sink = LogSink::File(path);
+    let stream = cell_config::recording::open(&settings)
+        .expect("recording")
+        .expect("file sink");
+    let (tap, samples) = LogTap::new(settings.queue_capacity, settings.state_rate_hz.min(rate_hz));
+    let scene = ArmScene {
+        arm: "bench".into(),
+        robot: robot.clone(),
+        gripper: GripperModel::new(config.gripper.clone()),
+        base: Isometry3::identity(),
+    };
+    (
+        tap,
+        rerun_logger::spawn(stream, scene, samples).expect("logger"),
+    )
+}
+
+fn run_loop(rate_hz: f64, seconds: u64, logging: bool) -> Figures {
     let config = CellConfig::default();
     let robot = RobotModel::builtin().expect("robot");
-    let limits = JointLimits {
-        lower_rad: robot.lower_limits(),
-        upper_rad: robot.upper_limits(),
-        velocity_rad_s: robot.velocity_limits(),
+    let (tap, logger) = match logging {
+        true => {
+            let (tap, logger) = start_logging(&config, &robot, rate_hz);
+            (Some(tap), Some(logger))
+        }
+        false => (None, None),
     };
-    let home = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
-    let driver = SimDriver::new(
-        robot,
-        GripperModel::new(config.gripper.clone()),
-        Isometry3::identity(),
-        home,
-    );
-    let settings = ExecutorSettings {
-        path_tolerance_rad: 0.05,
-        continuity_tolerance_rad: 0.01,
-        stop_deceleration_rad_s2: config.robot.acceleration_limits_rad_s2,
-        time_scale_rate: 1.0,
-        stroke_m: 0.085,
-        queue_capacity: 8,
-    };
-    let executor = Executor::new(settings, limits, &driver.state());
+    let (executor, driver) = simulated_arm(&config, robot, Isometry3::identity());
     let channels = Channels::new(16);
     let loop_settings = LoopSettings {
         rate_hz,
@@ -59,7 +77,7 @@ fn run_loop(rate_hz: f64, seconds: u64) -> Figures {
         Box::new(driver),
         loop_settings,
         channels.clone(),
-        None,
+        tap,
     )
     .expect("spawn");
     std::thread::sleep(Duration::from_secs(seconds));
@@ -67,16 +85,21 @@ fn run_loop(rate_hz: f64, seconds: u64) -> Figures {
         .stop
         .store(true, std::sync::atomic::Ordering::Relaxed);
     let report = control_loop::join(handle).expect("loop");
+    if let Some(logger) = logger {
+        logger.join().expect("logger");
+    }
     let us = |v: Option<f64>| v.unwrap_or(f64::NAN) * 1e6;
     Figures {
         p50_us: us(report.lateness.quantile(0.5)),
         p99_us: us(report.lateness.quantile(0.99)),
         max_us: us(report.lateness.max()),
         extra: format!(
-            "{} ticks, {} overruns, max period deviation {:.0} µs, {}",
+            "{} ticks, {} overruns, max period deviation {:.0} µs, {} logged, {} dropped, {}",
             report.ticks,
             report.overruns,
             report.max_jitter_s * 1e6,
+            report.log_samples,
+            report.log_dropped,
             if report.realtime {
                 "SCHED_FIFO"
             } else {
@@ -150,22 +173,38 @@ fn main() {
         .unwrap_or(30);
     let priority = CellConfig::default().executor.realtime_priority;
     println!(
-        "control loop wake-up lateness, {seconds} s per rate, no rerun logging (not built yet)"
+        "control loop wake-up lateness, {seconds} s per rate and variant; logging = rerun logger thread writing an .rrd at {} Hz",
+        CellConfig::default().logging.state_rate_hz
     );
     println!(
         "{:<10} {:<12} {:>9} {:>9} {:>10}  details",
         "rate", "who", "p50 µs", "p99 µs", "max µs"
     );
     for rate in [250.0, 1000.0] {
-        let ours = run_loop(rate, seconds);
+        let ours = run_loop(rate, seconds, false);
+        let logged = run_loop(rate, seconds, true);
+        for (who, f) in [("executor", &ours), ("+ logging", &logged)] {
+            println!(
+                "{:<10} {:<12} {:>9.0} {:>9.0} {:>10.0}  {}",
+                if who == "executor" {
+                    format!("{rate} Hz")
+                } else {
+                    String::new()
+                },
+                who,
+                f.p50_us,
+                f.p99_us,
+                f.max_us,
+                f.extra
+            );
+        }
         println!(
-            "{:<10} {:<12} {:>9.0} {:>9.0} {:>10.0}  {}",
-            format!("{rate} Hz"),
-            "executor",
-            ours.p50_us,
-            ours.p99_us,
-            ours.max_us,
-            ours.extra
+            "{:<10} {:<12} {:>9.2} {:>9.2} {:>10.2}  with logging / without",
+            "",
+            "ratio",
+            logged.p50_us / ours.p50_us.max(1.0),
+            logged.p99_us / ours.p99_us.max(1.0),
+            logged.max_us / ours.max_us.max(1.0)
         );
         match run_cyclictest(rate, seconds, priority) {
             Some(c) => {

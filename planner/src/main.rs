@@ -149,8 +149,8 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {
         Command::Serve { root, log } => {
-            let settings =
-                LogSettings::resolve(&cell.config.logging, &log).map_err(anyhow::Error::msg)?;
+            let settings = LogSettings::resolve(&cell.config.logging, &log, "planner")
+                .map_err(anyhow::Error::msg)?;
             let mut log = PlanLog::open(&settings)?;
             let names = cell_ipc::ServiceNames::new(&root);
             let node = cell_ipc::services::create_node("planner")?;
@@ -164,8 +164,9 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             out,
             spawn,
         } => {
-            let mut settings = LogSettings::resolve(&cell.config.logging, &LogOverrides::default())
-                .map_err(anyhow::Error::msg)?;
+            let mut settings =
+                LogSettings::resolve(&cell.config.logging, &LogOverrides::default(), "inspect")
+                    .map_err(anyhow::Error::msg)?;
             settings.sink = if spawn {
                 LogSink::Spawn
             } else {

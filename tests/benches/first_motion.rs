@@ -8,18 +8,18 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, create_node};
 use cell_ipc::{PlanEventKind, ServiceNames};
-use cell_tests::{l_request, unique_root, workspace_binary};
+use cell_tests::{l_request, unique_root};
 
 const RUNS: u64 = 10;
 
 fn main() {
     let root = unique_root("first-motion");
-    let mut executor = Command::new(workspace_binary("executor"))
+    let mut executor = cell_tests::cell_command("executor")
         .args(["--arm", "arm1", "--root", &root])
         .stderr(Stdio::null())
         .spawn()
         .expect("executor");
-    let mut planner = Command::new(workspace_binary("planner"))
+    let mut planner = cell_tests::cell_command("planner")
         .args(["serve", "--root", &root])
         .stderr(Stdio::null())
         .spawn()

@@ -31,6 +31,23 @@ pub fn workspace_binary(name: &str) -> std::path::PathBuf {
     path
 }
 
+/// A fresh scratch folder for one process (its `out/` recording lands there).
+pub fn scratch_dir(test: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir()
+        .join("cell-tests")
+        .join(unique_root(test));
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+/// `name` from the workspace, run in its own scratch folder so the recordings of parallel
+/// tests never meet.
+pub fn cell_command(name: &str) -> std::process::Command {
+    let mut command = std::process::Command::new(workspace_binary(name));
+    command.current_dir(scratch_dir(name));
+    command
+}
+
 /// A request on `arm1` for `object` from (x, y, 0.3 rad, placement 0) to
 /// (0.55, 0.0, 1.2 rad, placement 2), mixed support: the L task the process tests share.
 pub fn l_request(id: u64, object: &str, x: f64, y: f64) -> cell_ipc::PlacementRequest {

@@ -11,7 +11,7 @@ use cell_ipc::{
     FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames, SupportMode, TablePose,
 };
 use cell_planner::graph::{PartPlan, PartSettings};
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 struct Processes(Vec<Child>);
 
@@ -27,12 +27,12 @@ impl Drop for Processes {
 }
 
 fn spawn(root: &str) -> Processes {
-    let executor = Command::new(workspace_binary("executor"))
+    let executor = cell_tests::cell_command("executor")
         .args(["--arm", "arm1", "--root", root])
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let planner = Command::new(workspace_binary("planner"))
+    let planner = cell_tests::cell_command("planner")
         .args(["serve", "--root", root])
         .stderr(Stdio::null())
         .spawn()

@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 #[test]
 fn a_task_file_with_an_unknown_arm_is_refused() {
@@ -10,7 +10,7 @@ fn a_task_file_with_an_unknown_arm_is_refused() {
     std::fs::create_dir_all(&dir).unwrap();
     let tasks = dir.join("tasks.toml");
     std::fs::write(&tasks, "[[task]]\nname = \"x\"\narm = \"left\"\nobject = \"l\"\nfrom = [0.4, 0.0, 0.0, 0]\nto = [0.5, 0.0, 0.0, 1]\n").unwrap();
-    let out = Command::new(workspace_binary("cell"))
+    let out = cell_tests::cell_command("cell")
         .args(["run", "--tasks", tasks.to_str().unwrap()])
         .output()
         .unwrap();
@@ -40,7 +40,7 @@ fn two_arms_run_their_tasks_in_one_cell() {
          [[task]]\nname = \"left cross\"\narm = \"left\"\nobject = \"cross\"\nfrom = [0.5, 0.8, 0.0, 0]\nto = [0.4, 1.1, 0.8, 3]\n",
     )
     .unwrap();
-    let out = Command::new(workspace_binary("cell"))
+    let out = cell_tests::cell_command("cell")
         .args([
             "run",
             "--config",
@@ -66,7 +66,7 @@ fn two_arms_run_their_tasks_in_one_cell() {
 fn a_planner_killed_inside_cell_run_is_restarted_and_later_tasks_complete() {
     use std::io::{BufRead, BufReader};
     let root = unique_root("cell-run-kill");
-    let mut run = Command::new(workspace_binary("cell"))
+    let mut run = cell_tests::cell_command("cell")
         .args(["run", "--root", &root])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -3,9 +3,8 @@
 //! binary, so no other test's processes touch shared memory meanwhile.
 
 use std::collections::BTreeSet;
-use std::process::Command;
 
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 fn shm_entries() -> BTreeSet<String> {
     ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"]
@@ -19,7 +18,7 @@ fn shm_entries() -> BTreeSet<String> {
 fn the_default_run_completes_every_task_twice_and_cleans_up() {
     for round in 0..2 {
         let before = shm_entries();
-        let out = Command::new(workspace_binary("cell"))
+        let out = cell_tests::cell_command("cell")
             .args(["run", "--root", &unique_root("cell-run")])
             .output()
             .unwrap();

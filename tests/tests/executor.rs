@@ -11,7 +11,7 @@ use cell_ipc::{
     AckStatus, ExecutorMode, JointState, RejectReason, SEGMENT_CAPACITY, SegmentAck, ServiceNames,
     TrajectorySegment, Waypoint,
 };
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 const TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -94,7 +94,7 @@ fn move_j1(plan: u64, q0: [f64; 6], delta: f64, duration: f64) -> TrajectorySegm
 }
 
 fn spawn_executor(root: &str) -> Child {
-    Command::new(workspace_binary("executor"))
+    cell_tests::cell_command("executor")
         .args(["--arm", "arm1", "--root", root])
         .stderr(Stdio::piped())
         .spawn()
@@ -195,7 +195,7 @@ fn executes_valid_segments_rejects_malformed_ones_and_cleans_up() {
 
 #[test]
 fn an_unknown_arm_is_refused_with_the_arms_listed() {
-    let out = Command::new(workspace_binary("executor"))
+    let out = cell_tests::cell_command("executor")
         .args(["--arm", "left"])
         .output()
         .unwrap();

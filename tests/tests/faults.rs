@@ -8,10 +8,10 @@ use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_n
 use cell_ipc::{
     ExecutorMode, FailureReason, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
 };
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 fn executor(root: &str) -> Child {
-    Command::new(workspace_binary("executor"))
+    cell_tests::cell_command("executor")
         .args(["--arm", "arm1", "--root", root])
         .stderr(Stdio::null())
         .spawn()
@@ -19,7 +19,7 @@ fn executor(root: &str) -> Child {
 }
 
 fn planner(root: &str) -> Child {
-    Command::new(workspace_binary("planner"))
+    cell_tests::cell_command("planner")
         .args(["serve", "--root", root])
         .stderr(Stdio::null())
         .spawn()

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, create_node};
 use cell_ipc::{PlacementRequest, PlanEvent, PlanEventKind, ServiceNames};
-use cell_tests::{unique_root, workspace_binary};
+use cell_tests::unique_root;
 
 struct Stop(Vec<Child>);
 
@@ -40,12 +40,12 @@ fn request(id: u64) -> PlacementRequest {
 #[test]
 fn two_hundred_requests_each_end_exactly_once() {
     let root = unique_root("many");
-    let executor = Command::new(workspace_binary("executor"))
+    let executor = cell_tests::cell_command("executor")
         .args(["--arm", "arm1", "--root", &root])
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let planner = Command::new(workspace_binary("planner"))
+    let planner = cell_tests::cell_command("planner")
         .args(["serve", "--root", &root])
         .stderr(Stdio::null())
         .spawn()

@@ -1,12 +1,9 @@
 //! The `planner` binary as a user runs it: JSON shapes and exit statuses.
 
-use std::process::Command;
-
-use cell_tests::workspace_binary;
 use serde_json::Value;
 
 fn planner(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(workspace_binary("planner"))
+    let out = cell_tests::cell_command("planner")
         .args(args)
         .output()
         .expect("run planner");

@@ -10,13 +10,11 @@ use anyhow::{Context, bail};
 use cell_config::Cell;
 use cell_config::recording::{LogOverrides, LogSettings};
 use cell_config::robot::GripperModel;
-use cell_controller::driver::SimDriver;
 use cell_controller::executor::control_loop::{
     self, Channels, FromControl, LoopSettings, ToControl,
 };
-use cell_controller::executor::{Executor, ExecutorSettings};
+use cell_controller::executor::setup::simulated_arm;
 use cell_controller::logging::LogTap;
-use cell_controller::trajectory::JointLimits;
 use cell_ipc::services::{self, Active, RequestServer, create_node};
 use cell_ipc::{
     CommandAck, CommandKind, ExecutorCommand, FixedText, RejectReason, SegmentAck, ServiceNames,
@@ -59,9 +57,6 @@ fn main() -> ExitCode {
     }
 }
 
-/// The arm's rest pose: flange pointing down above the workspace.
-const HOME: [f64; 6] = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
-
 fn run(args: Args) -> anyhow::Result<()> {
     let cell = Cell::load(args.config.as_deref())?;
     let config = &cell.config;
@@ -78,32 +73,17 @@ fn run(args: Args) -> anyhow::Result<()> {
         bail!("--rate {rate_hz} is outside 10 … 2000 Hz");
     }
     let robot = cell.robot_model().context("loading the robot model")?;
-    let limits = JointLimits {
-        lower_rad: robot.lower_limits(),
-        upper_rad: robot.upper_limits(),
-        velocity_rad_s: robot.velocity_limits(),
-    };
     let gripper = GripperModel::new(config.gripper.clone());
     let [x, y, z] = arm.base_position_m;
     let base = Isometry3::translation(x, y, z);
-    let log_settings =
-        LogSettings::resolve(&config.logging, &args.log).map_err(anyhow::Error::msg)?;
+    let log_settings = LogSettings::resolve(
+        &config.logging,
+        &args.log,
+        &format!("executor-{}", args.arm),
+    )
+    .map_err(anyhow::Error::msg)?;
     let (tap, logger) = start_logger(&log_settings, &args.arm, &robot, &gripper, base, rate_hz)?;
-    let driver = SimDriver::new(robot, gripper.clone(), base, HOME);
-    let stop = config.executor.stop_deceleration_fraction;
-    let settings = ExecutorSettings {
-        path_tolerance_rad: config.executor.path_tolerance_rad,
-        continuity_tolerance_rad: config.executor.continuity_tolerance_rad,
-        stop_deceleration_rad_s2: config.robot.acceleration_limits_rad_s2.map(|a| a * stop),
-        time_scale_rate: stop,
-        stroke_m: gripper.stroke_m(),
-        queue_capacity: services::MAX_SEGMENTS_IN_FLIGHT,
-    };
-    let executor = Executor::new(
-        settings,
-        limits,
-        &cell_controller::driver::RobotDriver::state(&driver),
-    );
+    let (executor, driver) = simulated_arm(config, robot, base);
     let names = ServiceNames::new(&args.root);
     let node = create_node(&format!("executor-{}", args.arm))?;
     let trajectory = services::trajectory_server(&node, &names, &args.arm)?;

@@ -9,6 +9,7 @@
 //! a motion, where no path is left, brakes along the last velocity instead.
 
 pub mod control_loop;
+pub mod setup;
 
 use std::collections::VecDeque;
 

@@ -9,13 +9,13 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use cell_config::recording::LogOverrides;
 use cell_config::{Cell, TaskConfig, parse_tasks};
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     CommandKind, ExecutorCommand, FixedText, PlacementRequest, PlanEvent, PlanEventKind,
     ServiceNames, SupportMode, TablePose,
 };
-use cell_config::recording::LogOverrides;
 use children::{Supervised, sibling};
 use recording::LaunchRecording;
 
@@ -239,7 +239,10 @@ fn supervise(
             poll_task(t, arm_names, &latest, options.task_timeout)?;
         }
     }
-    Ok((tracked.into_iter().filter_map(|t| t.result).collect(), latest))
+    Ok((
+        tracked.into_iter().filter_map(|t| t.result).collect(),
+        latest,
+    ))
 }
 
 fn aborted(t: &Tracked, why: &str) -> TaskResult {

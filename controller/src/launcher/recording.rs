@@ -19,14 +19,22 @@ pub struct LaunchRecording {
 impl LaunchRecording {
     /// Resolves the sink; with `spawn`, starts the viewer now so every child can connect.
     pub fn start(config: &LoggingConfig, overrides: &LogOverrides) -> anyhow::Result<Self> {
-        let settings = LogSettings::resolve(config, overrides).map_err(anyhow::Error::msg)?;
+        let mut settings =
+            LogSettings::resolve(config, overrides, "cell").map_err(anyhow::Error::msg)?;
+        // The merged file is the configured path itself; the children's files carry roles.
+        if matches!(settings.sink, LogSink::File(_)) && overrides.file.is_none() {
+            settings.sink = LogSink::File(PathBuf::from(&config.path));
+        }
         let url = match &settings.sink {
             LogSink::Spawn => Some(spawn_viewer()?),
             LogSink::Connect(url) => Some(url.clone()),
             LogSink::None | LogSink::File(_) => None,
         };
         Ok(Self {
-            recording_id: overrides.recording_id.clone().unwrap_or_else(new_recording_id),
+            recording_id: overrides
+                .recording_id
+                .clone()
+                .unwrap_or_else(new_recording_id),
             settings,
             url,
         })
@@ -49,7 +57,12 @@ impl LaunchRecording {
                 args.push("--log-file".into());
                 args.push(self.part(merged, role, restart).display().to_string());
             }
-            (_, Some(url)) => args.extend(["--log-sink".into(), "connect".into(), "--log-url".into(), url.clone()]),
+            (_, Some(url)) => args.extend([
+                "--log-sink".into(),
+                "connect".into(),
+                "--log-url".into(),
+                url.clone(),
+            ]),
             _ => args.extend(["--log-sink".into(), "none".into()]),
         }
         args
@@ -57,7 +70,11 @@ impl LaunchRecording {
 
     /// After the children stopped: merges their files (file sink) and describes the
     /// recording and each arm's logger drops, for the summary.
-    pub fn finish(&self, roles: &[(String, u32)], arms: &[(String, Option<JointState>)]) -> Vec<String> {
+    pub fn finish(
+        &self,
+        roles: &[(String, u32)],
+        arms: &[(String, Option<JointState>)],
+    ) -> Vec<String> {
         let mut lines = Vec::new();
         match &self.settings.sink {
             LogSink::File(merged) => {

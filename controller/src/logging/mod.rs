@@ -9,7 +9,7 @@
 
 #[cfg(feature = "rerun")]
 pub mod rerun_logger;
-#[cfg(all(test, feature = "rerun"))]
+#[cfg(test)]
 mod tests;
 
 use cell_ipc::{JointState, LoopTiming};

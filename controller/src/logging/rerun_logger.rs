@@ -99,7 +99,10 @@ impl Logger {
     /// The arm's base and every link's shapes, once.
     fn log_static(&self) -> LogResult {
         let s = &self.stream;
-        s.log_static(format!("world/{}", self.arm()), &transform(&self.scene.base))?;
+        s.log_static(
+            format!("world/{}", self.arm()),
+            &transform(&self.scene.base),
+        )?;
         for (link, path) in self.scene.robot.links.iter().zip(&self.links) {
             for (j, shape) in link.shapes.iter().enumerate() {
                 let entity = format!("{path}/shape_{j}");
@@ -137,7 +140,8 @@ impl Logger {
         for which in ["measured", "commanded"] {
             s.log_static(
                 format!("series/{arm}/joints_{which}_rad"),
-                &rerun::SeriesLines::new().with_names(joints.iter().map(|j| format!("{j} {which}"))),
+                &rerun::SeriesLines::new()
+                    .with_names(joints.iter().map(|j| format!("{j} {which}"))),
             )?;
         }
         s.log_static(

@@ -324,15 +324,6 @@ impl Arm {
                     self.planner.cell.fixtures.table_surface_z_m,
                 )
             });
-        log.plan(&PlanView {
-            arm: &self.name,
-            request_id: r.request_id,
-            executor_time_s: self.latest.map(|s| s.time_s),
-            request: &plan_request,
-            report: &report,
-            cell: &self.planner.cell,
-            part_start,
-        });
         let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
             (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
             _ => {
@@ -349,6 +340,15 @@ impl Arm {
                 };
                 let text = report.reason().unwrap_or_default();
                 let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
+                log.plan(&PlanView {
+                    arm: &self.name,
+                    request_id: r.request_id,
+                    executor_time_s: self.latest.map(|s| s.time_s),
+                    request: &plan_request,
+                    report: &report,
+                    cell: &self.planner.cell,
+                    part_start,
+                });
                 return;
             }
         };
@@ -375,6 +375,20 @@ impl Arm {
             sent: 0,
             pending: Vec::new(),
             last_progress: Instant::now(),
+        });
+        // The first segments go out before the plan is drawn, so logging adds nothing to
+        // the time to first motion.
+        if let Err(e) = self.stream(plans, log) {
+            eprintln!("planner: warning: {e:#}");
+        }
+        log.plan(&PlanView {
+            arm: &self.name,
+            request_id: r.request_id,
+            executor_time_s: self.latest.map(|s| s.time_s),
+            request: &plan_request,
+            report: &report,
+            cell: &self.planner.cell,
+            part_start: Some(part_start),
         });
     }
 

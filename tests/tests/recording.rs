@@ -1,0 +1,234 @@
+//! The recording of a default `cell run`, read back with rerun's own decoder: the robot
+//! moves, the part ends at the last task's goal, the plan's placements, grasps and graph are
+//! there, the joint series has as many samples as the rate limit allows, and the rerun CLI
+//! (`pip install rerun-sdk==0.36.3`) verifies the file.
+
+use std::collections::HashMap;
+use std::io::BufReader;
+use std::path::Path;
+use std::process::Command;
+
+use cell_config::robot::RobotModel;
+use cell_config::{CellConfig, parse_tasks};
+use cell_planner::graph::PartPlan;
+use cell_planner::plan::RequestPlanner;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use re_log_encoding::DecoderApp;
+use rerun::components::{RotationQuat, Translation3D};
+use rerun::log::{Chunk, LogMsg};
+use rerun::{ComponentIdentifier, TimelineName};
+
+const TIMELINE: &str = "executor_time";
+
+/// Every chunk of the file, by entity path.
+fn chunks_by_entity(path: &Path) -> HashMap<String, Vec<Chunk>> {
+    let file = std::fs::File::open(path).expect("recording file");
+    let mut by_entity: HashMap<String, Vec<Chunk>> = HashMap::new();
+    for message in DecoderApp::decode_lazy(BufReader::new(file)) {
+        if let LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
+            let chunk = Chunk::from_arrow_msg(&arrow).expect("chunk");
+            by_entity
+                .entry(chunk.entity_path().to_string())
+                .or_default()
+                .push(chunk);
+        }
+    }
+    by_entity
+}
+
+fn has_component(chunks: &HashMap<String, Vec<Chunk>>, entity: &str, component: &str) -> bool {
+    chunks.get(entity).is_some_and(|list| {
+        list.iter().any(|c| {
+            c.component_descriptors()
+                .any(|d| d.component.as_str() == component)
+        })
+    })
+}
+
+/// (executor time in ns, pose) of every transform logged at `entity` on the executor clock,
+/// in time order.
+fn poses(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> Vec<(i64, Isometry3<f64>)> {
+    let timeline = TimelineName::from(TIMELINE);
+    let translation: ComponentIdentifier = rerun::Transform3D::descriptor_translation().component;
+    let rotation: ComponentIdentifier = rerun::Transform3D::descriptor_quaternion().component;
+    let mut out = Vec::new();
+    for chunk in chunks.get(entity).into_iter().flatten() {
+        if chunk.is_static() || !chunk.timelines().contains_key(&timeline) {
+            continue;
+        }
+        let times = chunk.iter_component_indices(timeline, translation);
+        let translations = chunk.iter_component::<Translation3D>(translation);
+        let rotations = chunk.iter_component::<RotationQuat>(rotation);
+        for (((time, _), t), q) in times.zip(translations).zip(rotations) {
+            let [x, y, z] = t[0].0.0;
+            let [qx, qy, qz, qw] = q[0].0.0;
+            let pose = Isometry3::from_parts(
+                Translation3::new(x.into(), y.into(), z.into()),
+                UnitQuaternion::from_quaternion(Quaternion::new(
+                    qw.into(),
+                    qx.into(),
+                    qy.into(),
+                    qz.into(),
+                )),
+            );
+            out.push((time.as_i64(), pose));
+        }
+    }
+    out.sort_by_key(|(t, _)| *t);
+    out
+}
+
+/// Rows (one per sample) of `entity` on the executor clock, and their time span (s).
+fn series(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> (usize, f64) {
+    let timeline = TimelineName::from(TIMELINE);
+    let mut times: Vec<i64> = chunks
+        .get(entity)
+        .into_iter()
+        .flatten()
+        .filter_map(|c| c.timelines().get(&timeline))
+        .flat_map(|column| column.times_raw().iter().copied())
+        .collect();
+    times.sort_unstable();
+    let span = match (times.first(), times.last()) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    (times.len(), span)
+}
+
+/// The world pose of the last default task's goal, as the planner defines it.
+fn last_goal() -> Isometry3<f64> {
+    let config = CellConfig::default();
+    let tasks = parse_tasks(cell_config::DEFAULT_TASKS_TOML, "tasks").expect("tasks");
+    let task = tasks.last().expect("a task");
+    let robot = RobotModel::builtin().expect("robot");
+    let mut planner = RequestPlanner::new(&config, robot, &config.arms[0]);
+    let (part, _) = planner.part(&task.object, task.scale).expect("part");
+    let [x, y, yaw, placement] = task.to;
+    PartPlan::world_pose(
+        &part.planar[placement as usize],
+        x,
+        y,
+        yaw,
+        config.table.surface_z_m,
+    )
+}
+
+/// "logging arm1: N samples logged, D dropped" → (N, D).
+fn logged_and_dropped(summary: &str) -> (u64, u64) {
+    let line = summary
+        .lines()
+        .find(|l| l.starts_with("logging arm1:"))
+        .unwrap_or_else(|| panic!("no logging line in {summary}"));
+    let numbers: Vec<u64> = line
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    // The arm's name carries a digit: "1", then N, then D.
+    (numbers[1], numbers[2])
+}
+
+#[test]
+fn the_recording_of_a_default_run_holds_the_whole_cell() {
+    let mut command = cell_tests::cell_command("cell");
+    let out = command
+        .args(["run", "--root", &cell_tests::unique_root("recording")])
+        .output()
+        .expect("cell run");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = command.get_current_dir().expect("scratch folder");
+    let file = dir.join("out/cell.rrd");
+    assert!(
+        stdout.contains("recording written to out/cell.rrd"),
+        "{stdout}"
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "cell.rrd")
+        .collect();
+    assert!(
+        leftovers.is_empty(),
+        "per-process files not merged: {leftovers:?}"
+    );
+    let chunks = chunks_by_entity(&file);
+
+    // The robot moves: a link's pose takes many different values over the executor clock.
+    let link = poses(&chunks, "/world/arm1/robot/link_3");
+    assert!(link.len() > 100, "{} link_3 poses", link.len());
+    let moved = link.iter().any(|(_, p)| {
+        (p.translation.vector - link[0].1.translation.vector).norm() > 0.05
+            || p.rotation.angle_to(&link[0].1.rotation) > 0.1
+    });
+    assert!(moved, "link_3 never moved");
+
+    // The part's last logged pose is the last task's goal.
+    let part = poses(&chunks, "/world/parts/arm1");
+    let (_, last) = part.last().expect("part poses");
+    let goal = last_goal();
+    let error = goal.inverse() * last;
+    assert!(
+        error.translation.vector.norm() < 1e-3 && error.rotation.angle() < 1f64.to_radians(),
+        "part ends at {last:?}, goal {goal:?}"
+    );
+
+    // The plans' placements, grasps and the regrasp graph.
+    assert!(has_component(
+        &chunks,
+        "/world/plans/arm1/step_0/part",
+        "Mesh3D:vertex_positions"
+    ));
+    assert!(has_component(
+        &chunks,
+        "/world/plans/arm1/step_0/grasps",
+        "LineStrips3D:strips"
+    ));
+    assert!(has_component(&chunks, "/graph/arm1", "GraphNodes:node_ids"));
+    assert!(has_component(&chunks, "/graph/arm1", "GraphEdges:edges"));
+    assert!(has_component(
+        &chunks,
+        "/world/parts/arm1",
+        "Mesh3D:vertex_positions"
+    ));
+    assert!(has_component(&chunks, "/world/pin", "Cylinders3D:lengths"));
+    assert!(has_component(&chunks, "/log/arm1", "TextLog:text"));
+
+    // The joint series: the rate limit (50 Hz) over the run, plus the samples sent at once
+    // for mode, plan and grip changes, less what was dropped.
+    let rate = CellConfig::default().logging.state_rate_hz;
+    let (samples, span_s) = series(&chunks, "/series/arm1/joints_measured_rad");
+    let (logged, dropped) = logged_and_dropped(&stdout);
+    let (transitions, _) = series(&chunks, "/log/arm1");
+    let regular = rate * span_s;
+    assert!(
+        samples as u64 >= logged,
+        "{samples} samples in the file, {logged} logged by the time of the summary"
+    );
+    assert!(
+        samples as f64 >= 0.95 * regular - dropped as f64,
+        "{samples} samples over {span_s:.1} s at {rate} Hz ({dropped} dropped)"
+    );
+    assert!(
+        samples as f64 <= regular + 2.0 * transitions as f64 + 2.0,
+        "{samples} samples over {span_s:.1} s at {rate} Hz with {transitions} transitions"
+    );
+
+    // The rerun CLI accepts the file.
+    let verify = Command::new("rerun")
+        .args(["rrd", "verify"])
+        .arg(&file)
+        .output()
+        .expect("the rerun CLI is not on PATH: pip install rerun-sdk==0.36.3");
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify: {}{}",
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
