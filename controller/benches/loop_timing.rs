@@ -12,8 +12,7 @@ use cell_config::recording::{LogOverrides, LogSettings, LogSink};
 use cell_config::robot::{GripperModel, RobotModel};
 use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
 use cell_controller::executor::setup::simulated_arm;
-use cell_controller::logging::LogTap;
-use cell_controller::logging::rerun_logger::{self, ArmScene};
+use cell_controller::logging;
 use cell_ipc::ServiceNames;
 use nalgebra::Isometry3;
 
@@ -24,33 +23,23 @@ struct Figures {
     extra: String,
 }
 
-/// The tap and the logger thread writing to a scratch .rrd, like the executor binary's.
-fn start_logging(
-    config: &CellConfig,
-    robot: &RobotModel,
-    rate_hz: f64,
-) -> (
-    LogTap,
-    std::thread::JoinHandle<cell_controller::logging::LoggerReport>,
-) {
+/// The tap and the logger thread writing to a scratch .rrd, as in the executor binary.
+fn start_logging(config: &CellConfig, robot: &RobotModel, rate_hz: f64) -> logging::Logging {
     let path = std::env::temp_dir().join(format!("loop-bench-{}.rrd", std::process::id()));
     let mut settings =
         LogSettings::resolve(&config.logging, &LogOverrides::default(), "bench").expect("logging");
     settings.sink = LogSink::File(path);
-    let stream = cell_config::recording::open(&settings)
-        .expect("recording")
-        .expect("file sink");
-    let (tap, samples) = LogTap::new(settings.queue_capacity, settings.state_rate_hz.min(rate_hz));
-    let scene = ArmScene {
-        arm: "bench".into(),
-        robot: robot.clone(),
-        gripper: GripperModel::new(config.gripper.clone()),
-        base: Isometry3::identity(),
-    };
-    (
-        tap,
-        rerun_logger::spawn(stream, scene, samples).expect("logger"),
+    let gripper = GripperModel::new(config.gripper.clone());
+    logging::start(
+        &settings,
+        "bench",
+        robot,
+        &gripper,
+        Isometry3::identity(),
+        rate_hz,
     )
+    .expect("logger")
+    .expect("file sink")
 }
 
 fn run_loop(rate_hz: f64, seconds: u64, logging: bool) -> Figures {
@@ -58,8 +47,8 @@ fn run_loop(rate_hz: f64, seconds: u64, logging: bool) -> Figures {
     let robot = RobotModel::builtin().expect("robot");
     let (tap, logger) = match logging {
         true => {
-            let (tap, logger) = start_logging(&config, &robot, rate_hz);
-            (Some(tap), Some(logger))
+            let l = start_logging(&config, &robot, rate_hz);
+            (Some(l.tap), Some(l.thread))
         }
         false => (None, None),
     };
@@ -166,6 +155,17 @@ fn run_cyclictest(rate_hz: f64, seconds: u64, priority: u32) -> Option<Figures> 
     })
 }
 
+fn print_ratio(a: &Figures, b: &Figures, what: &str) {
+    println!(
+        "{:<10} {:<12} {:>9.2} {:>9.2} {:>10.2}  {what}",
+        "",
+        "ratio",
+        a.p50_us / b.p50_us.max(1.0),
+        a.p99_us / b.p99_us.max(1.0),
+        a.max_us / b.max_us.max(1.0)
+    );
+}
+
 fn main() {
     let seconds: u64 = std::env::var("LOOP_BENCH_SECONDS")
         .ok()
@@ -198,28 +198,14 @@ fn main() {
                 f.extra
             );
         }
-        println!(
-            "{:<10} {:<12} {:>9.2} {:>9.2} {:>10.2}  with logging / without",
-            "",
-            "ratio",
-            logged.p50_us / ours.p50_us.max(1.0),
-            logged.p99_us / ours.p99_us.max(1.0),
-            logged.max_us / ours.max_us.max(1.0)
-        );
+        print_ratio(&logged, &ours, "with logging / without");
         match run_cyclictest(rate, seconds, priority) {
             Some(c) => {
                 println!(
                     "{:<10} {:<12} {:>9.0} {:>9.0} {:>10.0}  {}",
                     "", "cyclictest", c.p50_us, c.p99_us, c.max_us, c.extra
                 );
-                println!(
-                    "{:<10} {:<12} {:>9.2} {:>9.2} {:>10.2}  executor / cyclictest",
-                    "",
-                    "ratio",
-                    ours.p50_us / c.p50_us.max(1.0),
-                    ours.p99_us / c.p99_us.max(1.0),
-                    ours.max_us / c.max_us.max(1.0)
-                );
+                print_ratio(&ours, &c, "executor / cyclictest");
             }
             None => println!(
                 "{:<10} cyclictest not available (apt-get install rt-tests): no baseline",

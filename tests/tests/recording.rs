@@ -232,3 +232,75 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         String::from_utf8_lossy(&verify.stderr)
     );
 }
+
+#[test]
+fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
+    let mut command = cell_tests::cell_command("planner");
+    let out = command
+        .args([
+            "inspect",
+            "--object",
+            "1t1p",
+            "--support",
+            "mixed",
+            "--out",
+            "lid.rrd",
+        ])
+        .output()
+        .expect("planner inspect");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let file = command.get_current_dir().expect("scratch").join("lid.rrd");
+    let chunks = chunks_by_entity(&file);
+
+    let config = CellConfig::default();
+    let robot = RobotModel::builtin().expect("robot");
+    let mut planner = RequestPlanner::new(&config, robot, &config.arms[0]);
+    let (part, _) = planner.part("1t1p", 1.0).expect("part");
+    let count = |prefix: &str| {
+        chunks
+            .keys()
+            .filter(|e| {
+                e.strip_prefix(prefix)
+                    .and_then(|rest| rest.strip_suffix("/part"))
+                    .is_some_and(|n| n.parse::<usize>().is_ok())
+            })
+            .count()
+    };
+    assert_eq!(count("/inspect/P"), part.planar.len());
+    assert_eq!(count("/inspect/Q"), part.pin.len());
+    for (i, _) in part.pin.iter().enumerate() {
+        let entity = format!("/inspect/Q{i}");
+        assert!(has_component(
+            &chunks,
+            &format!("{entity}/part"),
+            "Mesh3D:vertex_positions"
+        ));
+        assert!(has_component(
+            &chunks,
+            &format!("{entity}/part/grasps"),
+            "LineStrips3D:strips"
+        ));
+        assert!(has_component(
+            &chunks,
+            &format!("{entity}/pin"),
+            "LineStrips3D:strips"
+        ));
+    }
+    // One graph node per placement.
+    let nodes: usize = chunks["/graph/object"]
+        .iter()
+        .flat_map(|c| {
+            c.iter_component::<rerun::components::GraphNode>(
+                rerun::GraphNodes::descriptor_node_ids().component,
+            )
+        })
+        .map(|batch| batch.len())
+        .sum();
+    assert_eq!(nodes, part.planar.len() + part.pin.len());
+    assert!(has_component(&chunks, "/graph/object", "GraphEdges:edges"));
+}

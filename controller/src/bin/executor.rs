@@ -14,7 +14,7 @@ use cell_controller::executor::control_loop::{
     self, Channels, FromControl, LoopSettings, ToControl,
 };
 use cell_controller::executor::setup::simulated_arm;
-use cell_controller::logging::LogTap;
+use cell_controller::logging;
 use cell_ipc::services::{self, Active, RequestServer, create_node};
 use cell_ipc::{
     CommandAck, CommandKind, ExecutorCommand, FixedText, RejectReason, SegmentAck, ServiceNames,
@@ -82,7 +82,11 @@ fn run(args: Args) -> anyhow::Result<()> {
         &format!("executor-{}", args.arm),
     )
     .map_err(anyhow::Error::msg)?;
-    let (tap, logger) = start_logger(&log_settings, &args.arm, &robot, &gripper, base, rate_hz)?;
+    let logging = logging::start(&log_settings, &args.arm, &robot, &gripper, base, rate_hz)?;
+    let (tap, logger) = match logging {
+        Some(l) => (Some(l.tap), Some(l.thread)),
+        None => (None, None),
+    };
     let (executor, driver) = simulated_arm(config, robot, base);
     let names = ServiceNames::new(&args.root);
     let node = create_node(&format!("executor-{}", args.arm))?;
@@ -134,48 +138,6 @@ fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("executor: warning: the logger thread panicked; the recording may be cut short");
     }
     result
-}
-
-type LoggerHandle = std::thread::JoinHandle<cell_controller::logging::LoggerReport>;
-
-/// The control thread's log tap and the logger thread, when logging is on.
-#[cfg(feature = "rerun")]
-fn start_logger(
-    settings: &LogSettings,
-    arm: &str,
-    robot: &cell_config::robot::RobotModel,
-    gripper: &GripperModel,
-    base: Isometry3<f64>,
-    rate_hz: f64,
-) -> anyhow::Result<(Option<LogTap>, Option<LoggerHandle>)> {
-    use cell_controller::logging::rerun_logger::{self, ArmScene};
-    let Some(stream) = cell_config::recording::open(settings)? else {
-        return Ok((None, None));
-    };
-    let (tap, samples) = LogTap::new(settings.queue_capacity, settings.state_rate_hz.min(rate_hz));
-    let scene = ArmScene {
-        arm: arm.to_string(),
-        robot: robot.clone(),
-        gripper: gripper.clone(),
-        base,
-    };
-    let handle = rerun_logger::spawn(stream, scene, samples)?;
-    Ok((Some(tap), Some(handle)))
-}
-
-#[cfg(not(feature = "rerun"))]
-fn start_logger(
-    settings: &LogSettings,
-    _arm: &str,
-    _robot: &cell_config::robot::RobotModel,
-    _gripper: &GripperModel,
-    _base: Isometry3<f64>,
-    _rate_hz: f64,
-) -> anyhow::Result<(Option<LogTap>, Option<LoggerHandle>)> {
-    if settings.is_enabled() {
-        eprintln!("executor: warning: built without the `rerun` feature; nothing is logged");
-    }
-    Ok((None, None))
 }
 
 type Segments = RequestServer<TrajectorySegment, SegmentAck>;

@@ -12,8 +12,13 @@ pub mod rerun_logger;
 #[cfg(test)]
 mod tests;
 
+use std::thread::JoinHandle;
+
+use cell_config::recording::LogSettings;
+use cell_config::robot::{GripperModel, RobotModel};
 use cell_ipc::{JointState, LoopTiming};
 use crossbeam::channel::{Receiver, Sender, TrySendError, bounded};
+use nalgebra::Isometry3;
 
 /// What the logger thread did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -21,6 +26,50 @@ pub struct LoggerReport {
     pub samples: u64,
     /// Whether the sink failed (logging stopped early).
     pub failed: bool,
+}
+
+/// A running logger: the tap for the control thread and the logger thread's handle.
+pub struct Logging {
+    pub tap: LogTap,
+    pub thread: JoinHandle<LoggerReport>,
+}
+
+/// Opens the sink of `settings` and starts the logger thread of arm `arm` for a loop at
+/// `loop_rate_hz`; `None` with the `none` sink (or a build without rerun, with a warning).
+pub fn start(
+    settings: &LogSettings,
+    arm: &str,
+    robot: &RobotModel,
+    gripper: &GripperModel,
+    base: Isometry3<f64>,
+    loop_rate_hz: f64,
+) -> anyhow::Result<Option<Logging>> {
+    #[cfg(feature = "rerun")]
+    {
+        let Some(stream) = cell_config::recording::open(settings)? else {
+            return Ok(None);
+        };
+        let (tap, samples) = LogTap::new(
+            settings.queue_capacity,
+            settings.state_rate_hz.min(loop_rate_hz),
+        );
+        let scene = rerun_logger::ArmScene {
+            arm: arm.to_string(),
+            robot: robot.clone(),
+            gripper: gripper.clone(),
+            base,
+        };
+        let thread = rerun_logger::spawn(stream, scene, samples)?;
+        Ok(Some(Logging { tap, thread }))
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = (arm, robot, gripper, base, loop_rate_hz);
+        if settings.is_enabled() {
+            eprintln!("warning: built without the `rerun` feature; nothing is logged");
+        }
+        Ok(None)
+    }
 }
 
 /// The control thread's end of the logger channel.

@@ -340,15 +340,7 @@ impl Arm {
                 };
                 let text = report.reason().unwrap_or_default();
                 let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
-                log.plan(&PlanView {
-                    arm: &self.name,
-                    request_id: r.request_id,
-                    executor_time_s: self.latest.map(|s| s.time_s),
-                    request: &plan_request,
-                    report: &report,
-                    cell: &self.planner.cell,
-                    part_start,
-                });
+                log.plan(&self.view(r.request_id, &plan_request, &report, part_start));
                 return;
             }
         };
@@ -381,15 +373,26 @@ impl Arm {
         if let Err(e) = self.stream(plans, log) {
             eprintln!("planner: warning: {e:#}");
         }
-        log.plan(&PlanView {
+        log.plan(&self.view(r.request_id, &plan_request, &report, Some(part_start)));
+    }
+
+    /// What the log draws of a finished plan.
+    fn view<'a>(
+        &'a self,
+        request_id: u64,
+        request: &'a PlanRequest,
+        report: &'a crate::plan::PlanReport,
+        part_start: Option<nalgebra::Isometry3<f64>>,
+    ) -> PlanView<'a> {
+        PlanView {
             arm: &self.name,
-            request_id: r.request_id,
+            request_id,
             executor_time_s: self.latest.map(|s| s.time_s),
-            request: &plan_request,
-            report: &report,
+            request,
+            report,
             cell: &self.planner.cell,
-            part_start: Some(part_start),
-        });
+            part_start,
+        }
     }
 
     fn stream(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
