@@ -12,6 +12,34 @@ use crate::LoggingConfig;
 /// The rerun application every process of the cell logs under.
 pub const APPLICATION_ID: &str = "regrasp_cell";
 
+/// How long a process waits at exit for its logged data to reach the sink; a viewer that
+/// went away must not hold up a shutdown.
+pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Checks that something listens at a viewer address such as
+/// `rerun+http://127.0.0.1:9876/proxy`, so a wrong or closed address is an error at
+/// start instead of data silently going nowhere.
+pub fn check_viewer_reachable(url: &str) -> Result<(), String> {
+    use std::net::ToSocketAddrs;
+    let rest = url.split_once("://").map_or(url, |(_, rest)| rest);
+    let host_port = rest.split('/').next().unwrap_or(rest);
+    let addresses: Vec<_> = host_port
+        .to_socket_addrs()
+        .map_err(|e| {
+            format!("`{url}` is not a viewer address like rerun+http://127.0.0.1:9876/proxy ({e})")
+        })?
+        .collect();
+    for address in &addresses {
+        if std::net::TcpStream::connect_timeout(address, std::time::Duration::from_secs(1)).is_ok()
+        {
+            return Ok(());
+        }
+    }
+    Err(format!(
+        "no rerun viewer is listening at {url}; start one with `rerun` (pip install rerun-sdk==0.36.3), or choose another sink (--spawn, a file)"
+    ))
+}
+
 /// Where logged data goes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LogSink {
@@ -127,7 +155,7 @@ mod with_rerun {
     use re_log_encoding::{DecoderApp, Encoder, EncodingOptions};
     use rerun::RecordingStream;
     use rerun::external::re_build_info::CrateVersion;
-    use rerun::log::ChunkBatcherConfig;
+    use rerun::log::{ChunkBatcherConfig, LogMsg};
 
     use super::{APPLICATION_ID, LogSettings, LogSink};
 
@@ -158,9 +186,12 @@ mod with_rerun {
             LogSink::Spawn => builder
                 .spawn()
                 .context("cannot start the rerun viewer; is `rerun` on PATH (pip install rerun-sdk==0.36.3)?")?,
-            LogSink::Connect(url) => builder
-                .connect_grpc_opts(url.clone())
-                .with_context(|| format!("cannot stream to the rerun viewer at {url}"))?,
+            LogSink::Connect(url) => {
+                super::check_viewer_reachable(url).map_err(anyhow::Error::msg)?;
+                builder
+                    .connect_grpc_opts(url.clone())
+                    .with_context(|| format!("cannot stream to the rerun viewer at {url}"))?
+            }
         };
         Ok(Some(stream))
     }
@@ -197,6 +228,7 @@ mod with_rerun {
             messages: 0,
             missing: Vec::new(),
         };
+        let mut announced = std::collections::HashSet::new();
         for input in inputs {
             let Ok(file) = std::fs::File::open(input) else {
                 report.missing.push(input.clone());
@@ -205,6 +237,13 @@ mod with_rerun {
             for message in DecoderApp::decode_lazy(BufReader::new(file)) {
                 let message =
                     message.with_context(|| format!("cannot decode {}", input.display()))?;
+                // Every process announces the shared recording; one announcement per
+                // recording keeps the file's index (its footer) covering all processes.
+                if let LogMsg::SetStoreInfo(info) = &message
+                    && !announced.insert(info.info.store_id.clone())
+                {
+                    continue;
+                }
                 encoder.append(&message)?;
                 report.messages += 1;
             }

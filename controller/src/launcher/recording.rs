@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use cell_config::LoggingConfig;
-use cell_config::recording::{LogOverrides, LogSettings, LogSink, new_recording_id, part_file};
+use cell_config::recording::{
+    LogOverrides, LogSettings, LogSink, check_viewer_reachable, new_recording_id, part_file,
+};
 use cell_ipc::JointState;
 
 /// How the children of one launch log.
@@ -27,7 +29,10 @@ impl LaunchRecording {
         }
         let url = match &settings.sink {
             LogSink::Spawn => Some(spawn_viewer()?),
-            LogSink::Connect(url) => Some(url.clone()),
+            LogSink::Connect(url) => {
+                check_viewer_reachable(url).map_err(anyhow::Error::msg)?;
+                Some(url.clone())
+            }
             LogSink::None | LogSink::File(_) => None,
         };
         Ok(Self {
@@ -78,8 +83,10 @@ impl LaunchRecording {
         let mut lines = Vec::new();
         match &self.settings.sink {
             LogSink::File(merged) => {
+                // Last started first: the planner's scene and plans lead the file.
                 let parts: Vec<PathBuf> = roles
                     .iter()
+                    .rev()
                     .flat_map(|(role, restarts)| {
                         (0..=*restarts).map(move |r| self.part(merged, role, r))
                     })

@@ -12,7 +12,7 @@
 
 use std::thread::JoinHandle;
 
-use cell_config::recording::transform;
+use cell_config::recording::{FLUSH_TIMEOUT, transform};
 use cell_config::robot::{GripperModel, Primitive, RobotModel};
 use cell_ipc::{ExecutorMode, FailureReason, JointState, Pose};
 use crossbeam::channel::Receiver;
@@ -59,7 +59,7 @@ pub fn spawn(
                 }
                 report.samples += 1;
             }
-            if let Err(e) = logger.stream.flush_blocking() {
+            if let Err(e) = logger.stream.flush_with_timeout(FLUSH_TIMEOUT) {
                 eprintln!("executor: warning: the recording was not flushed: {e}");
                 report.failed = true;
             }

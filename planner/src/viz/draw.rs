@@ -11,7 +11,7 @@
 //! - `inspect/…` and `graph/object` for `planner inspect`.
 
 use cell_config::CellConfig;
-use cell_config::recording::transform;
+use cell_config::recording::{FLUSH_TIMEOUT, transform};
 use nalgebra::{Isometry3, Point3, Translation3};
 use rerun::RecordingStream;
 
@@ -73,7 +73,7 @@ impl Drawer {
     }
 
     pub fn flush(&mut self) {
-        let result = self.stream.flush_blocking();
+        let result = self.stream.flush_with_timeout(FLUSH_TIMEOUT);
         if let Err(e) = result {
             eprintln!("planner: warning: the recording was not flushed: {e}");
         }
@@ -255,20 +255,23 @@ impl Drawer {
             .unwrap_or_default();
         let on_path = |i: usize| path.iter().position(|k| *k == NodeKey::of(&graph.nodes[i]));
         let ids: Vec<String> = (0..graph.nodes.len()).map(|i| format!("n{i}")).collect();
+        // Full labels on the path only: a request's graph has hundreds of nodes.
         let labels: Vec<String> = graph
             .nodes
             .iter()
-            .map(|n| {
+            .enumerate()
+            .map(|(i, n)| {
                 let name = node_name(n.kind, n.placement);
-                match n.role {
-                    NodeRole::Start => format!("start {name}"),
-                    NodeRole::Goal => format!("goal {name}"),
-                    NodeRole::Intermediate => format!(
+                match (n.role, on_path(i)) {
+                    (NodeRole::Start, _) => format!("start {name}"),
+                    (NodeRole::Goal, _) => format!("goal {name}"),
+                    (NodeRole::Intermediate, Some(_)) => format!(
                         "{name} @ {:.2},{:.2} {:.0}°",
                         n.spot[0],
                         n.spot[1],
                         n.spot[2].to_degrees()
                     ),
+                    (NodeRole::Intermediate, None) => name,
                 }
             })
             .collect();
