@@ -130,6 +130,7 @@ fn accept_requests(
     while let Some(request) = plans.receive()? {
         let r = *request.payload();
         if let Err(e) = r.validate() {
+            log.at_executor_time(None);
             log.event(
                 None,
                 &format!("request {} refused: {e}", r.request_id),
@@ -150,6 +151,7 @@ fn accept_requests(
         let Some(arm) = arms.iter_mut().find(|a| a.name == name) else {
             let known: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
             let text = format!("no arm `{name}`; arms: {}", known.join(", "));
+            log.at_executor_time(None);
             log.event(
                 None,
                 &format!("request {} refused: {text}", r.request_id),
@@ -162,6 +164,7 @@ fn accept_requests(
             continue;
         };
         let _ = plans.respond(&request, &event(&r, PlanEventKind::Accepted));
+        log.at_executor_time(arm.latest.map(|s| s.time_s));
         log.event(
             Some(&arm.name),
             &format!(
@@ -195,6 +198,7 @@ impl Arm {
                 self.latest = Some(state);
             }
         }
+        log.at_executor_time(self.latest.map(|s| s.time_s));
         let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
         if self.execution.is_some() {
             if !alive {

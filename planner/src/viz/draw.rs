@@ -133,6 +133,14 @@ impl Drawer {
         )
     }
 
+    /// Puts what follows at `time_s` on the executor clock, or off that timeline.
+    pub fn at(&self, time_s: Option<f64>) {
+        match time_s {
+            Some(t) => self.stream.set_duration_secs(EXECUTOR_TIMELINE, t),
+            None => self.stream.disable_timeline(EXECUTOR_TIMELINE),
+        }
+    }
+
     pub fn event(&self, arm: Option<&str>, text: &str, level: Level) -> LogResult {
         let level = match level {
             Level::Info => rerun::TextLogLevel::INFO,
@@ -169,10 +177,7 @@ impl Drawer {
         self.sequence += 1;
         let s = &self.stream;
         s.set_time_sequence(PLAN_TIMELINE, self.sequence);
-        match view.executor_time_s {
-            Some(t) => s.set_duration_secs(EXECUTOR_TIMELINE, t),
-            None => s.disable_timeline(EXECUTOR_TIMELINE),
-        }
+        self.at(view.executor_time_s);
         let arm = view.arm;
         let part = &view.report.part;
         let part_entity = format!("world/parts/{arm}");
@@ -286,6 +291,29 @@ impl Drawer {
                 }
             })
             .collect();
+        // Start left, goal right; intermediate placements in columns by placement, rows by
+        // yaw, planar above and pin below, like the paper's layered graph.
+        let columns = part.planar.len().max(part.pin.len()).max(1) as f32;
+        let positions: Vec<[f32; 2]> = graph
+            .nodes
+            .iter()
+            .map(|n| match n.role {
+                NodeRole::Start => [0.0, 0.0],
+                NodeRole::Goal => [80.0 * (columns + 1.0), 0.0],
+                NodeRole::Intermediate => {
+                    let row = (n.spot[2].to_degrees().rem_euclid(360.0) / 45.0).round() as f32;
+                    let side = if n.kind == PlacementKind::Pin {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    [
+                        80.0 * (n.placement as f32 + 1.0),
+                        side * (60.0 + 30.0 * row),
+                    ]
+                }
+            })
+            .collect();
         let radii: Vec<f32> = (0..graph.nodes.len())
             .map(|i| if on_path(i).is_some() { 9.0 } else { 5.0 })
             .collect();
@@ -293,6 +321,7 @@ impl Drawer {
         self.stream.log(
             entity.as_str(),
             &rerun::GraphNodes::new(ids.clone())
+                .with_positions(positions)
                 .with_labels(labels)
                 .with_colors(colors)
                 .with_radii(radii),

@@ -93,6 +93,17 @@ impl PlanLog {
         let _ = config;
     }
 
+    /// Puts what is logged next at `time_s` on the executor clock (the arm's latest state),
+    /// or off that timeline when unknown.
+    pub fn at_executor_time(&mut self, time_s: Option<f64>) {
+        #[cfg(feature = "rerun")]
+        if let Some(d) = &self.drawer {
+            d.at(time_s);
+        }
+        #[cfg(not(feature = "rerun"))]
+        let _ = time_s;
+    }
+
     /// A text line on `log/<arm>` (or `log/planner` without an arm).
     pub fn event(&mut self, arm: Option<&str>, text: &str, level: Level) {
         #[cfg(feature = "rerun")]
