@@ -212,10 +212,13 @@ mod with_rerun {
         pub messages: u64,
         /// Inputs that were missing (a process that never started logging).
         pub missing: Vec<PathBuf>,
+        /// Inputs that end in the middle of a message (their process was killed); what
+        /// came before is merged.
+        pub cut_short: Vec<PathBuf>,
     }
 
     /// Writes every message of `inputs`, in order, into one `.rrd` at `output`. The inputs
-    /// stay; a missing input is reported, a damaged one is an error.
+    /// stay; a missing input is reported, and so is one cut short (up to where it breaks).
     pub fn merge_files(inputs: &[PathBuf], output: &Path) -> anyhow::Result<MergeReport> {
         let file = std::fs::File::create(output)
             .with_context(|| format!("cannot create {}", output.display()))?;
@@ -227,6 +230,7 @@ mod with_rerun {
         let mut report = MergeReport {
             messages: 0,
             missing: Vec::new(),
+            cut_short: Vec::new(),
         };
         let mut announced = std::collections::HashSet::new();
         for input in inputs {
@@ -234,9 +238,15 @@ mod with_rerun {
                 report.missing.push(input.clone());
                 continue;
             };
-            for message in DecoderApp::decode_lazy(BufReader::new(file)) {
-                let message =
-                    message.with_context(|| format!("cannot decode {}", input.display()))?;
+            let length = file.metadata().map_or(0, |m| m.len());
+            let mut messages = DecoderApp::decode_lazy(BufReader::new(file));
+            let mut broken = false;
+            for message in messages.by_ref() {
+                // A process killed while writing leaves a file cut short: keep what it holds.
+                let Ok(message) = message else {
+                    broken = true;
+                    break;
+                };
                 // Every process announces the shared recording; one announcement per
                 // recording keeps the file's index (its footer) covering all processes.
                 if let LogMsg::SetStoreInfo(info) = &message
@@ -246,6 +256,11 @@ mod with_rerun {
                 }
                 encoder.append(&message)?;
                 report.messages += 1;
+            }
+            // The decoder stops quietly at a partial last message; the bytes it did not
+            // take tell.
+            if broken || messages.num_bytes_processed() < length {
+                report.cut_short.push(input.clone());
             }
         }
         encoder.finish()?;

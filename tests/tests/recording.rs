@@ -80,7 +80,16 @@ fn poses(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> Vec<(i64, Isomet
 
 /// Rows (one per sample) of `entity` on the executor clock, and their time span (s).
 fn series(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> (usize, f64) {
-    let timeline = TimelineName::from(TIMELINE);
+    series_on(chunks, entity, TIMELINE)
+}
+
+/// Rows of `entity` on `timeline`, and their span in the timeline's raw units × 1e-9.
+fn series_on(
+    chunks: &HashMap<String, Vec<Chunk>>,
+    entity: &str,
+    timeline: &'static str,
+) -> (usize, f64) {
+    let timeline = TimelineName::from(timeline);
     let mut times: Vec<i64> = chunks
         .get(entity)
         .into_iter()
@@ -147,6 +156,7 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         stdout.contains("recording written to out/cell.rrd"),
         "{stdout}"
     );
+    assert!(!stdout.contains("cut short"), "{stdout}");
     let leftovers: Vec<_> = std::fs::read_dir(dir.join("out"))
         .unwrap()
         .flatten()
@@ -303,4 +313,53 @@ fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
         .sum();
     assert_eq!(nodes, part.planar.len() + part.pin.len());
     assert!(has_component(&chunks, "/graph/object", "GraphEdges:edges"));
+}
+
+/// Two processes' files of one recording, the second cut short as a killed process
+/// leaves it: the merge keeps both up to the break and announces the recording once.
+#[test]
+fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
+    let dir = cell_tests::scratch_dir("merge");
+    let write = |name: &str, entity: &str, rows: usize| {
+        let path = dir.join(name);
+        let stream = rerun::RecordingStreamBuilder::new(cell_config::recording::APPLICATION_ID)
+            .recording_id("merge-test")
+            .save(&path)
+            .expect("file sink");
+        for i in 0..rows {
+            stream.set_time_sequence("step", i as i64);
+            stream
+                .log(entity, &rerun::Scalars::single(i as f64))
+                .expect("log");
+            // One chunk per row, so the file holds many messages.
+            stream.flush_blocking().expect("flush");
+        }
+        drop(stream);
+        path
+    };
+    let first = write("a.rrd", "a", 20);
+    let second = write("b.rrd", "b", 20);
+    let bytes = std::fs::read(&second).unwrap();
+    std::fs::write(&second, &bytes[..bytes.len() * 2 / 3]).unwrap();
+
+    let merged = dir.join("merged.rrd");
+    let missing = dir.join("never-written.rrd");
+    let report = cell_config::recording::merge_files(
+        &[first.clone(), second.clone(), missing.clone()],
+        &merged,
+    )
+    .expect("merge");
+    assert_eq!(report.missing, [missing]);
+    assert_eq!(report.cut_short, [second]);
+
+    let chunks = chunks_by_entity(&merged);
+    let (a_rows, _) = series_on(&chunks, "/a", "step");
+    let (b_rows, _) = series_on(&chunks, "/b", "step");
+    assert_eq!(a_rows, 20);
+    assert!((1..20).contains(&b_rows), "{b_rows} rows of the cut file");
+    let file = std::fs::File::open(&merged).unwrap();
+    let announcements = DecoderApp::decode_lazy(BufReader::new(file))
+        .filter(|m| matches!(m, Ok(LogMsg::SetStoreInfo(_))))
+        .count();
+    assert_eq!(announcements, 1);
 }

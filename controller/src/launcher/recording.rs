@@ -138,13 +138,20 @@ fn merge(parts: &[PathBuf], merged: &Path) -> String {
             for part in parts.iter().filter(|p| !report.missing.contains(p)) {
                 let _ = std::fs::remove_file(part);
             }
-            format!(
+            let mut line = format!(
                 "recording written to {} ({} messages from {} processes); open it with `rerun {}`",
                 merged.display(),
                 report.messages,
                 parts.len() - report.missing.len(),
                 merged.display()
-            )
+            );
+            for cut in &report.cut_short {
+                line.push_str(&format!(
+                    "\n{} was cut short (its process was killed); it is merged up to the break",
+                    cut.display()
+                ));
+            }
+            line
         }
         Err(e) => format!(
             "the recording could not be merged into {} ({e:#}); the per-process files stay: {}",
