@@ -137,20 +137,28 @@ fn logged_and_dropped(summary: &str) -> (u64, u64) {
     (numbers[1], numbers[2])
 }
 
-#[test]
-fn the_recording_of_a_default_run_holds_the_whole_cell() {
-    let mut command = cell_tests::cell_command("cell");
-    let out = command
-        .args(["run", "--root", &cell_tests::unique_root("recording")])
-        .output()
-        .expect("cell run");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+/// Runs workspace binary `name` in a scratch folder; its stdout and the folder, after
+/// checking it succeeded.
+fn run_in_scratch(name: &str, args: &[&str]) -> (String, std::path::PathBuf) {
+    let mut command = cell_tests::cell_command(name);
+    let out = command.args(args).output().expect("run the binary");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
-        "{stdout}\n{}",
+        "{name} {args:?}: {stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let dir = command.get_current_dir().expect("scratch folder");
+    let dir = command
+        .get_current_dir()
+        .expect("scratch folder")
+        .to_path_buf();
+    (stdout, dir)
+}
+
+#[test]
+fn the_recording_of_a_default_run_holds_the_whole_cell() {
+    let root = cell_tests::unique_root("recording");
+    let (stdout, dir) = run_in_scratch("cell", &["run", "--root", &root]);
     let file = dir.join("out/cell.rrd");
     assert!(
         stdout.contains("recording written to out/cell.rrd"),
@@ -245,9 +253,9 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
 
 #[test]
 fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
-    let mut command = cell_tests::cell_command("planner");
-    let out = command
-        .args([
+    let (_, dir) = run_in_scratch(
+        "planner",
+        &[
             "inspect",
             "--object",
             "1t1p",
@@ -255,16 +263,9 @@ fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
             "mixed",
             "--out",
             "lid.rrd",
-        ])
-        .output()
-        .expect("planner inspect");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
-    let file = command.get_current_dir().expect("scratch").join("lid.rrd");
+    let file = dir.join("lid.rrd");
     let chunks = chunks_by_entity(&file);
 
     let config = CellConfig::default();
