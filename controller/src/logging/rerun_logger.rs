@@ -71,6 +71,8 @@ struct Logger {
     stream: RecordingStream,
     scene: ArmScene,
     previous: Option<JointState>,
+    /// The last plan announced as executing (the active plan reads 0 between segments).
+    announced_plan: u64,
     links: Vec<String>,
 }
 
@@ -88,6 +90,7 @@ impl Logger {
             stream,
             scene,
             previous: None,
+            announced_plan: 0,
             links,
         }
     }
@@ -207,7 +210,7 @@ impl Logger {
         Ok(())
     }
 
-    fn log_transitions(&self, state: &JointState) -> LogResult {
+    fn log_transitions(&mut self, state: &JointState) -> LogResult {
         let mode = |code| ExecutorMode::try_from(code).map_or("unknown", |m| m.name());
         let mut lines = Vec::new();
         let previous = self.previous;
@@ -215,9 +218,8 @@ impl Logger {
             let from = previous.map_or("start", |p| mode(p.mode));
             lines.push(format!("mode {from} → {}", mode(state.mode)));
         }
-        if previous.is_none_or(|p| p.active_plan_id != state.active_plan_id)
-            && state.active_plan_id != 0
-        {
+        if state.active_plan_id != 0 && state.active_plan_id != self.announced_plan {
+            self.announced_plan = state.active_plan_id;
             lines.push(format!("executing plan {}", state.active_plan_id));
         }
         if let Some(p) = previous {
