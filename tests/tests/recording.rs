@@ -78,17 +78,13 @@ fn poses(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> Vec<(i64, Isomet
     out
 }
 
-/// Rows (one per sample) of `entity` on the executor clock, and their time span (s).
-fn series(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> (usize, f64) {
-    series_on(chunks, entity, TIMELINE)
-}
-
-/// Rows of `entity` on `timeline`, and their span in the timeline's raw units × 1e-9.
-fn series_on(
+/// The times (raw: ns for the executor clock) of every row of `entity` on `timeline`,
+/// sorted.
+fn sample_times(
     chunks: &HashMap<String, Vec<Chunk>>,
     entity: &str,
     timeline: &'static str,
-) -> (usize, f64) {
+) -> Vec<i64> {
     let timeline = TimelineName::from(timeline);
     let mut times: Vec<i64> = chunks
         .get(entity)
@@ -98,11 +94,7 @@ fn series_on(
         .flat_map(|column| column.times_raw().iter().copied())
         .collect();
     times.sort_unstable();
-    let span = match (times.first(), times.last()) {
-        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
-        _ => 0.0,
-    };
-    (times.len(), span)
+    times
 }
 
 /// The world pose of the last default task's goal, as the planner defines it.
@@ -218,23 +210,37 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
     assert!(has_component(&chunks, "/log/arm1", "TextLog:text"));
 
     // The joint series: the rate limit (50 Hz) over the run, plus the samples sent at once
-    // for mode, plan and grip changes, less what was dropped.
+    // for mode, plan and grip changes (those follow another sample closer than the
+    // period), less what was dropped.
     let rate = CellConfig::default().logging.state_rate_hz;
-    let (samples, span_s) = series(&chunks, "/series/arm1/joints_measured_rad");
+    let times = sample_times(&chunks, "/series/arm1/joints_measured_rad", TIMELINE);
     let (logged, dropped) = logged_and_dropped(&stdout);
-    let (transitions, _) = series(&chunks, "/log/arm1");
-    let regular = rate * span_s;
+    let span_s = (times[times.len() - 1] - times[0]) as f64 * 1e-9;
+    // As the tap decides: a sample at least a period after the last regular one is regular.
+    let period_ns = (1e9 / rate) as i64;
+    let mut last_regular = i64::MIN / 2;
+    let mut extra = 0;
+    for &t in &times {
+        if t - last_regular >= period_ns - 1_000_000 {
+            last_regular = t;
+        } else {
+            extra += 1;
+        }
+    }
+    let regular = (times.len() - extra) as f64;
     assert!(
-        samples as u64 >= logged,
-        "{samples} samples in the file, {logged} logged by the time of the summary"
+        times.len() as u64 >= logged,
+        "{} samples in the file, {logged} logged by the time of the summary",
+        times.len()
     );
     assert!(
-        samples as f64 >= 0.95 * regular - dropped as f64,
-        "{samples} samples over {span_s:.1} s at {rate} Hz ({dropped} dropped)"
+        regular >= 0.95 * rate * span_s - dropped as f64 && regular <= rate * span_s + 2.0,
+        "{regular} regular samples (and {extra} at transitions) over {span_s:.1} s at {rate} Hz, {dropped} dropped"
     );
     assert!(
-        samples as f64 <= regular + 2.0 * transitions as f64 + 2.0,
-        "{samples} samples over {span_s:.1} s at {rate} Hz with {transitions} transitions"
+        extra < times.len() / 4,
+        "{extra} of {} samples at transitions",
+        times.len()
     );
 
     // The rerun CLI accepts the file.
@@ -354,8 +360,8 @@ fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
     assert_eq!(report.cut_short, [second]);
 
     let chunks = chunks_by_entity(&merged);
-    let (a_rows, _) = series_on(&chunks, "/a", "step");
-    let (b_rows, _) = series_on(&chunks, "/b", "step");
+    let a_rows = sample_times(&chunks, "/a", "step").len();
+    let b_rows = sample_times(&chunks, "/b", "step").len();
     assert_eq!(a_rows, 20);
     assert!((1..20).contains(&b_rows), "{b_rows} rows of the cut file");
     let file = std::fs::File::open(&merged).unwrap();
