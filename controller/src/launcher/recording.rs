@@ -123,7 +123,16 @@ fn spawn_viewer() -> anyhow::Result<String> {
             "cannot start the rerun viewer ({e}); install it with `pip install rerun-sdk==0.36.3`"
         )
     })?;
-    Ok(format!("rerun+http://{}/proxy", options.connect_addr()))
+    let url = format!("rerun+http://{}/proxy", options.connect_addr());
+    // The viewer binds its port a moment after it starts; the children connect at once.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while let Err(e) = check_viewer_reachable(&url) {
+        if std::time::Instant::now() > deadline {
+            anyhow::bail!("the rerun viewer started but is not listening after 20 s: {e}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    Ok(url)
 }
 
 #[cfg(not(feature = "rerun"))]
