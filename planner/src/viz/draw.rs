@@ -141,6 +141,45 @@ impl Drawer {
         }
     }
 
+    /// The viewer layout for a cell run: the 3D cell and the events on the left, the
+    /// regrasp graph and the time series on the right.
+    pub fn layout(&self, config: &CellConfig) -> LogResult {
+        use rerun::blueprint::{
+            Blueprint, BlueprintActivation, ContainerLike, GraphView, Horizontal, Spatial3DView,
+            Tabs, TextLogView, TimeSeriesView, Vertical,
+        };
+        let mut graphs: Vec<ContainerLike> = Vec::new();
+        let mut series: Vec<ContainerLike> = Vec::new();
+        for arm in config.arms.iter().map(|a| a.name.as_str()) {
+            graphs.push(
+                GraphView::new(format!("regrasp graph {arm}"))
+                    .with_origin(format!("/graph/{arm}"))
+                    .into(),
+            );
+            for (name, entity) in [
+                ("joints measured", "joints_measured_rad"),
+                ("joints commanded", "joints_commanded_rad"),
+                ("jaw opening", "gripper_width_m"),
+                ("loop period", "loop_ms"),
+                ("logger drops", "log_dropped"),
+            ] {
+                series.push(
+                    TimeSeriesView::new(format!("{arm}: {name}"))
+                        .with_origin(format!("/series/{arm}/{entity}"))
+                        .into(),
+                );
+            }
+        }
+        let left = Vertical::new([
+            Spatial3DView::new("cell").with_origin("/world").into(),
+            TextLogView::new("events").with_origin("/log").into(),
+        ])
+        .with_row_shares([3.0, 1.0]);
+        let right = Vertical::new([Tabs::new(graphs).into(), Tabs::new(series).into()]);
+        Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
+            .send(&self.stream, BlueprintActivation::default())
+    }
+
     pub fn event(&self, arm: Option<&str>, text: &str, level: Level) -> LogResult {
         let level = match level {
             Level::Info => rerun::TextLogLevel::INFO,

@@ -82,11 +82,11 @@ impl PlanLog {
         false
     }
 
-    /// Table, pin and the workspace grid, once.
+    /// Table, pin and the workspace grid, and the viewer layout, once.
     pub fn scene(&mut self, config: &CellConfig) {
         #[cfg(feature = "rerun")]
         if let Some(d) = &mut self.drawer {
-            let result = d.scene(config);
+            let result = d.scene(config).and_then(|()| d.layout(config));
             d.report(result);
         }
         #[cfg(not(feature = "rerun"))]
