@@ -7,7 +7,7 @@ use cell_config::Cell;
 use cell_ipc::services::{self, create_node};
 use cell_ipc::{ExecutorMode, ServiceNames};
 
-/// One line per arm: mode, joints, gripper, plan, loop timing; "no state" for an arm whose
+/// One line per arm: mode, joints, gripper, plan, loop timing, logger counts; "no state" for an arm whose
 /// executor is not running.
 pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
     let cell = Cell::load(config)?;
@@ -32,7 +32,7 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     .map(|v| format!("{:.3}", v))
                     .collect();
                 format!(
-                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns",
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped",
                     arm.name,
                     s.time_s,
                     q.join(", "),
@@ -46,7 +46,9 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     s.active_segment,
                     s.queued_segments,
                     s.timing.max_jitter_s * 1e6,
-                    s.timing.overruns
+                    s.timing.overruns,
+                    s.timing.log_samples,
+                    s.timing.log_dropped
                 )
             }
         };
