@@ -31,13 +31,32 @@ pub fn workspace_binary(name: &str) -> std::path::PathBuf {
     path
 }
 
-/// A fresh scratch folder for one process (its `out/` recording lands there).
+/// A fresh scratch folder for one process (its `out/` recording lands there). The first
+/// call of a test binary removes the folders of earlier test runs whose process is gone,
+/// so recordings do not pile up in the temp folder.
 pub fn scratch_dir(test: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir()
-        .join("cell-tests")
-        .join(unique_root(test));
+    static CLEAN: std::sync::Once = std::sync::Once::new();
+    let parent = std::env::temp_dir().join("cell-tests");
+    CLEAN.call_once(|| remove_stale_scratch(&parent));
+    let dir = parent.join(unique_root(test));
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir
+}
+
+/// Removes `test-<name>-<pid>-<nanos>` folders whose pid is no longer running.
+fn remove_stale_scratch(parent: &std::path::Path) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let pid = name.rsplit('-').nth(1).and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid
+            && !std::path::Path::new(&format!("/proc/{pid}")).exists()
+        {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// `name` from the workspace, run in its own scratch folder so the recordings of parallel
