@@ -33,7 +33,8 @@ struct JointStateWire {
     last_completed_plan_id: u64,
     last_abort: u32,
     timing: [f64; 3],
-    overruns: u64,
+    /// Overruns, samples logged, samples dropped.
+    counters: [u64; 3],
 }
 
 #[derive(Serialize, Deserialize)]
@@ -99,7 +100,11 @@ impl Message for JointState {
                 self.timing.last_period_s,
                 self.timing.max_jitter_s,
             ],
-            overruns: self.timing.overruns,
+            counters: [
+                self.timing.overruns,
+                self.timing.log_samples,
+                self.timing.log_dropped,
+            ],
         }
     }
     fn from_wire(w: JointStateWire) -> Self {

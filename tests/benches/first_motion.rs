@@ -3,7 +3,6 @@
 //! `cargo bench -p cell-tests --bench first_motion` (after `cargo build --release
 //! --workspace`, which builds the binaries it spawns).
 
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, create_node};
@@ -14,16 +13,10 @@ const RUNS: u64 = 10;
 
 fn main() {
     let root = unique_root("first-motion");
-    let mut executor = cell_tests::cell_command("executor")
-        .args(["--arm", "arm1", "--root", &root])
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("executor");
-    let mut planner = cell_tests::cell_command("planner")
-        .args(["serve", "--root", &root])
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("planner");
+    let processes = cell_tests::Terminated(vec![
+        cell_tests::spawn_executor(&root),
+        cell_tests::spawn_planner(&root),
+    ]);
     std::thread::sleep(Duration::from_millis(800));
     let names = ServiceNames::new(&root);
     let node = create_node("first-motion-bench").expect("node");
@@ -63,12 +56,7 @@ fn main() {
             to_motion.push(m.as_secs_f64() * 1e3);
         }
     }
-    for child in [&mut planner, &mut executor] {
-        let _ = Command::new("kill")
-            .args(["-TERM", &child.id().to_string()])
-            .status();
-        let _ = child.wait();
-    }
+    drop(processes);
     let summary = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         if v.is_empty() {

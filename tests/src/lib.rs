@@ -67,6 +67,48 @@ pub fn cell_command(name: &str) -> std::process::Command {
     command
 }
 
+/// `executor --arm arm1` on service root `root`, its stderr silenced.
+pub fn spawn_executor(root: &str) -> std::process::Child {
+    cell_command("executor")
+        .args(["--arm", "arm1", "--root", root])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn executor")
+}
+
+/// `planner serve` on service root `root`, its stderr silenced.
+pub fn spawn_planner(root: &str) -> std::process::Child {
+    cell_command("planner")
+        .args(["serve", "--root", root])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn planner")
+}
+
+/// Sends `signal` ("-TERM", "-KILL") to `child` and reaps it.
+pub fn signal(child: &mut std::process::Child, signal: &str) {
+    std::process::Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .expect("kill");
+    child.wait().expect("reap the child");
+}
+
+/// Children that get SIGTERM and are reaped when this is dropped (also when a test fails).
+pub struct Terminated(pub Vec<std::process::Child>);
+
+impl Drop for Terminated {
+    fn drop(&mut self) {
+        // Never panics: this may run while a failed test unwinds.
+        for child in &mut self.0 {
+            let _ = std::process::Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status();
+            let _ = child.wait();
+        }
+    }
+}
+
 /// A request on `arm1` for `object` from (x, y, 0.3 rad, placement 0) to
 /// (0.55, 0.0, 1.2 rad, placement 2), mixed support: the L task the process tests share.
 pub fn l_request(id: u64, object: &str, x: f64, y: f64) -> cell_ipc::PlacementRequest {

@@ -1,7 +1,6 @@
 //! Planner and executor as separate processes: a placement request is planned, streamed
 //! and executed, and the part ends at its goal.
 
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cell_config::CellConfig;
@@ -12,33 +11,6 @@ use cell_ipc::{
 };
 use cell_planner::graph::{PartPlan, PartSettings};
 use cell_tests::unique_root;
-
-struct Processes(Vec<Child>);
-
-impl Drop for Processes {
-    fn drop(&mut self) {
-        for child in &mut self.0 {
-            let _ = Command::new("kill")
-                .args(["-TERM", &child.id().to_string()])
-                .status();
-            let _ = child.wait();
-        }
-    }
-}
-
-fn spawn(root: &str) -> Processes {
-    let executor = cell_tests::cell_command("executor")
-        .args(["--arm", "arm1", "--root", root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let planner = cell_tests::cell_command("planner")
-        .args(["serve", "--root", root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    Processes(vec![executor, planner])
-}
 
 fn request(id: u64) -> PlacementRequest {
     PlacementRequest {
@@ -68,7 +40,10 @@ fn request(id: u64) -> PlacementRequest {
 #[test]
 fn a_request_is_planned_streamed_and_executed_to_its_goal() {
     let root = unique_root("cell-loop");
-    let _processes = spawn(&root);
+    let _processes = cell_tests::Terminated(vec![
+        cell_tests::spawn_executor(&root),
+        cell_tests::spawn_planner(&root),
+    ]);
     let names = ServiceNames::new(&root);
     let node = create_node("cell-loop-test").unwrap();
     let client = services::plan_client(&node, &names).unwrap();

@@ -1,38 +1,14 @@
 //! Killing processes mid-task (kill -9): the survivors notice, report, and the restarted
 //! process serves new requests without manual cleanup.
 
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     ExecutorMode, FailureReason, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
 };
-use cell_tests::unique_root;
-
-fn executor(root: &str) -> Child {
-    cell_tests::cell_command("executor")
-        .args(["--arm", "arm1", "--root", root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
-}
-
-fn planner(root: &str) -> Child {
-    cell_tests::cell_command("planner")
-        .args(["serve", "--root", root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap()
-}
-
-fn kill(child: &mut Child, signal: &str) {
-    Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    child.wait().unwrap();
-}
+use cell_tests::{signal, spawn_executor, spawn_planner, unique_root};
 
 fn request(id: u64) -> PlacementRequest {
     cell_tests::l_request(id, "l", 0.4, -0.15)
@@ -74,8 +50,8 @@ fn next_task_completes(
         PlanEventKind::Done,
         "{events:?}"
     );
-    kill(&mut exec, "-TERM");
-    kill(&mut plan, "-TERM");
+    signal(&mut exec, "-TERM");
+    signal(&mut plan, "-TERM");
 }
 
 fn kind(e: &PlanEvent) -> PlanEventKind {
@@ -90,8 +66,8 @@ fn state_now(state: &StateSubscriber) -> cell_ipc::JointState {
 #[test]
 fn a_killed_executor_aborts_its_task_and_a_restarted_one_serves_the_next() {
     let root = unique_root("kill-executor");
-    let mut exec = executor(&root);
-    let plan = planner(&root);
+    let mut exec = spawn_executor(&root);
+    let plan = spawn_planner(&root);
     std::thread::sleep(Duration::from_millis(800));
     let names = ServiceNames::new(&root);
     let node = create_node("kill-executor-test").unwrap();
@@ -104,7 +80,7 @@ fn a_killed_executor_aborts_its_task_and_a_restarted_one_serves_the_next() {
     })
     .expect("executing");
     let killed = Instant::now();
-    kill(&mut exec, "-KILL");
+    signal(&mut exec, "-KILL");
     let reported = events_until(&client, &pending, &mut events, |e| kind(e).is_terminal())
         .expect("terminal event");
     let last = events.last().unwrap();
@@ -116,15 +92,15 @@ fn a_killed_executor_aborts_its_task_and_a_restarted_one_serves_the_next() {
     eprintln!("executor death reported after {latency:?}");
     assert!(latency < Duration::from_millis(500), "{latency:?}");
 
-    exec = executor(&root);
+    exec = spawn_executor(&root);
     next_task_completes(&client, exec, plan);
 }
 
 #[test]
 fn a_killed_planner_leaves_the_arm_holding_and_a_restarted_one_serves_the_next() {
     let root = unique_root("kill-planner");
-    let exec = executor(&root);
-    let mut plan = planner(&root);
+    let exec = spawn_executor(&root);
+    let mut plan = spawn_planner(&root);
     std::thread::sleep(Duration::from_millis(800));
     let names = ServiceNames::new(&root);
     let node = create_node("kill-planner-test").unwrap();
@@ -137,7 +113,7 @@ fn a_killed_planner_leaves_the_arm_holding_and_a_restarted_one_serves_the_next()
         kind(e) == PlanEventKind::Executing
     })
     .expect("executing");
-    kill(&mut plan, "-KILL");
+    signal(&mut plan, "-KILL");
     // What was accepted runs to its end, then the underrun stop holds the arm.
     let start = Instant::now();
     let held = loop {
@@ -158,6 +134,6 @@ fn a_killed_planner_leaves_the_arm_holding_and_a_restarted_one_serves_the_next()
         "moved while holding"
     );
 
-    plan = planner(&root);
+    plan = spawn_planner(&root);
     next_task_completes(&client, exec, plan);
 }

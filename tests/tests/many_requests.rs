@@ -2,25 +2,11 @@
 //! exactly one terminal event, none lost, none duplicated.
 
 use std::collections::HashMap;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, create_node};
 use cell_ipc::{PlacementRequest, PlanEvent, PlanEventKind, ServiceNames};
 use cell_tests::unique_root;
-
-struct Stop(Vec<Child>);
-
-impl Drop for Stop {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = Command::new("kill")
-                .args(["-TERM", &c.id().to_string()])
-                .status();
-            let _ = c.wait();
-        }
-    }
-}
 
 /// Request `id`: most start out of reach (planned and failed at once), every tenth names
 /// an unknown object, every 50th is a real task that runs.
@@ -40,17 +26,9 @@ fn request(id: u64) -> PlacementRequest {
 #[test]
 fn two_hundred_requests_each_end_exactly_once() {
     let root = unique_root("many");
-    let executor = cell_tests::cell_command("executor")
-        .args(["--arm", "arm1", "--root", &root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let planner = cell_tests::cell_command("planner")
-        .args(["serve", "--root", &root])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let _stop = Stop(vec![planner, executor]);
+    let executor = cell_tests::spawn_executor(&root);
+    let planner = cell_tests::spawn_planner(&root);
+    let _stop = cell_tests::Terminated(vec![planner, executor]);
     std::thread::sleep(Duration::from_millis(800));
     let names = ServiceNames::new(&root);
     let node = create_node("many-requests-test").unwrap();

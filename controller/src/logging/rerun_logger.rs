@@ -17,7 +17,7 @@ use cell_config::robot::{GripperModel, Primitive, RobotModel};
 use cell_ipc::{ExecutorMode, FailureReason, JointState, Pose};
 use crossbeam::channel::Receiver;
 use nalgebra::Isometry3;
-use rerun::RecordingStream;
+use rerun::{EntityPath, RecordingStream};
 
 use super::LoggerReport;
 
@@ -73,7 +73,19 @@ struct Logger {
     previous: Option<JointState>,
     /// The last plan announced as executing (the active plan reads 0 between segments).
     announced_plan: u64,
-    links: Vec<String>,
+    links: Vec<EntityPath>,
+    paths: Paths,
+}
+
+/// The per-sample entities, parsed once.
+struct Paths {
+    gripper: EntityPath,
+    part: EntityPath,
+    measured: EntityPath,
+    commanded: EntityPath,
+    width: EntityPath,
+    loop_ms: EntityPath,
+    dropped: EntityPath,
 }
 
 type LogResult = Result<(), rerun::RecordingStreamError>;
@@ -84,14 +96,26 @@ impl Logger {
             .robot
             .links
             .iter()
-            .map(|l| format!("world/{}/robot/{}", scene.arm, l.name))
+            .map(|l| EntityPath::from(format!("world/{}/robot/{}", scene.arm, l.name)))
             .collect();
+        let arm = &scene.arm;
+        let series = |name: &str| EntityPath::from(format!("series/{arm}/{name}"));
+        let paths = Paths {
+            gripper: EntityPath::from(format!("world/{arm}/gripper")),
+            part: EntityPath::from(format!("world/parts/{arm}")),
+            measured: series("joints_measured_rad"),
+            commanded: series("joints_commanded_rad"),
+            width: series("gripper_width_m"),
+            loop_ms: series("loop_ms"),
+            dropped: series("log_dropped"),
+        };
         Self {
             stream,
             scene,
             previous: None,
             announced_plan: 0,
             links,
+            paths,
         }
     }
 
@@ -156,17 +180,17 @@ impl Logger {
 
     fn log_sample(&mut self, state: &JointState) -> LogResult {
         let s = &self.stream;
-        let arm = self.scene.arm.as_str();
+        let p = &self.paths;
         s.set_duration_secs(EXECUTOR_TIMELINE, state.time_s);
         let poses = self.scene.robot.forward(&state.positions_rad);
         for (path, pose) in self.links.iter().zip(&poses.0) {
-            s.log(path.as_str(), &transform(pose))?;
+            s.log(path.clone(), &transform(pose))?;
         }
         let flange = poses.get(self.scene.robot.flange_link());
-        s.log(format!("world/{arm}/gripper"), &transform(flange))?;
+        s.log(p.gripper.clone(), &transform(flange))?;
         let boxes = self.scene.gripper.boxes(state.gripper_width_m);
         s.log(
-            format!("world/{arm}/gripper"),
+            p.gripper.clone(),
             &rerun::Boxes3D::from_centers_and_half_sizes(
                 boxes
                     .iter()
@@ -179,30 +203,27 @@ impl Logger {
             .with_fill_mode(rerun::FillMode::Solid),
         )?;
         if state.part_pose != Pose::IDENTITY {
-            s.log(
-                format!("world/parts/{arm}"),
-                &transform(&state.part_pose.to_isometry()),
-            )?;
+            s.log(p.part.clone(), &transform(&state.part_pose.to_isometry()))?;
         }
         s.log(
-            format!("series/{arm}/joints_measured_rad"),
+            p.measured.clone(),
             &rerun::Scalars::new(state.positions_rad),
         )?;
         s.log(
-            format!("series/{arm}/joints_commanded_rad"),
+            p.commanded.clone(),
             &rerun::Scalars::new(state.commanded_positions_rad),
         )?;
         s.log(
-            format!("series/{arm}/gripper_width_m"),
+            p.width.clone(),
             &rerun::Scalars::single(state.gripper_width_m),
         )?;
         let t = &state.timing;
         s.log(
-            format!("series/{arm}/loop_ms"),
+            p.loop_ms.clone(),
             &rerun::Scalars::new([t.last_period_s * 1e3, t.max_jitter_s * 1e3]),
         )?;
         s.log(
-            format!("series/{arm}/log_dropped"),
+            p.dropped.clone(),
             &rerun::Scalars::single(t.log_dropped as f64),
         )?;
         self.log_transitions(state)?;

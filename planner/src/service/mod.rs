@@ -76,6 +76,30 @@ fn failed(
     }
 }
 
+/// Ends `request` with a failed or aborted event, and logs why: "refused" for a request
+/// no arm took (`arm` is `None`), "failed" or "aborted" for an arm's.
+fn end_with_failure(
+    plans: &PlanServer,
+    log: &mut PlanLog,
+    arm: Option<&str>,
+    request: &Request,
+    (kind, reason): (PlanEventKind, FailureReason),
+    text: &str,
+) {
+    let r = *request.payload();
+    let verb = match (kind, arm) {
+        (PlanEventKind::Aborted, _) => "aborted",
+        (_, None) => "refused",
+        _ => "failed",
+    };
+    log.event(
+        arm,
+        &format!("request {} {verb}: {text}", r.request_id),
+        Level::Error,
+    );
+    let _ = plans.respond(request, &failed(&r, kind, reason, text));
+}
+
 /// Serves `cell/plan` for every arm of `config` until SIGINT/SIGTERM.
 pub fn serve(
     config: &CellConfig,
@@ -131,19 +155,13 @@ fn accept_requests(
         let r = *request.payload();
         if let Err(e) = r.validate() {
             log.at_executor_time(None);
-            log.event(
+            end_with_failure(
+                plans,
+                log,
                 None,
-                &format!("request {} refused: {e}", r.request_id),
-                Level::Error,
-            );
-            let _ = plans.respond(
                 &request,
-                &failed(
-                    &r,
-                    PlanEventKind::Failed,
-                    FailureReason::InvalidRequest,
-                    &e.to_string(),
-                ),
+                (PlanEventKind::Failed, FailureReason::InvalidRequest),
+                &e.to_string(),
             );
             continue;
         }
@@ -152,14 +170,13 @@ fn accept_requests(
             let known: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
             let text = format!("no arm `{name}`; arms: {}", known.join(", "));
             log.at_executor_time(None);
-            log.event(
+            end_with_failure(
+                plans,
+                log,
                 None,
-                &format!("request {} refused: {text}", r.request_id),
-                Level::Error,
-            );
-            let _ = plans.respond(
                 &request,
-                &failed(&r, PlanEventKind::Failed, FailureReason::UnknownArm, &text),
+                (PlanEventKind::Failed, FailureReason::UnknownArm),
+                &text,
             );
             continue;
         };
@@ -239,25 +256,18 @@ impl Arm {
             }
             // A path-tolerance fault needs an operator: fail what waits rather than reset.
             ExecutorMode::Fault => {
+                let text = format!(
+                    "arm `{}` is faulted (path tolerance); reset it before sending tasks",
+                    self.name
+                );
                 while let Some(request) = self.queue.pop_front() {
-                    let r = *request.payload();
-                    let text = format!(
-                        "arm `{}` is faulted (path tolerance); reset it before sending tasks",
-                        self.name
-                    );
-                    log.event(
+                    end_with_failure(
+                        plans,
+                        log,
                         Some(&self.name),
-                        &format!("request {} failed: {text}", r.request_id),
-                        Level::Error,
-                    );
-                    let _ = plans.respond(
                         &request,
-                        &failed(
-                            &r,
-                            PlanEventKind::Failed,
-                            FailureReason::ExecutorRejected,
-                            &text,
-                        ),
+                        (PlanEventKind::Failed, FailureReason::ExecutorRejected),
+                        &text,
                     );
                 }
             }
@@ -297,19 +307,13 @@ impl Arm {
             {
                 Ok(report) => report,
                 Err(e) => {
-                    log.event(
+                    end_with_failure(
+                        plans,
+                        log,
                         Some(&self.name),
-                        &format!("request {} failed: {e}", r.request_id),
-                        Level::Error,
-                    );
-                    let _ = plans.respond(
                         &request,
-                        &failed(
-                            &r,
-                            PlanEventKind::Failed,
-                            FailureReason::UnknownObject,
-                            &e.to_string(),
-                        ),
+                        (PlanEventKind::Failed, FailureReason::UnknownObject),
+                        &e.to_string(),
                     );
                     return;
                 }
@@ -491,15 +495,13 @@ impl Arm {
 
     fn abort(&mut self, plans: &PlanServer, log: &mut PlanLog, reason: FailureReason, text: &str) {
         if let Some(exe) = self.execution.take() {
-            let r = *exe.request.payload();
-            log.event(
+            end_with_failure(
+                plans,
+                log,
                 Some(&self.name),
-                &format!("request {} aborted: {text}", r.request_id),
-                Level::Error,
-            );
-            let _ = plans.respond(
                 &exe.request,
-                &failed(&r, PlanEventKind::Aborted, reason, text),
+                (PlanEventKind::Aborted, reason),
+                text,
             );
         }
     }
