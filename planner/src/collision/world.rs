@@ -66,6 +66,8 @@ pub struct CollisionWorld {
     table_for_part: Placed,
     pin: Option<Placed>,
     pin_for_part: Option<Placed>,
+    /// Where the pin stands on the table, if there is one.
+    pin_xy_m: Option<[f64; 2]>,
 }
 
 /// What is where for one check.
@@ -169,7 +171,13 @@ impl CollisionWorld {
             // The part leans on the pin's tip at up to the friction angle, so the flat top's rim
             // may sit up to a radius (μ ≤ 1) above the contact point.
             pin_for_part: pin(PLACE_CONTACT_M + fixtures.pin_radius_m),
+            pin_xy_m: fixtures.pin_xy_m,
         }
+    }
+
+    /// Where the pin stands on the table, if this world has one.
+    pub fn pin_xy_m(&self) -> Option<[f64; 2]> {
+        self.pin_xy_m
     }
 
     /// The first collision in `situation`, or `None` when everything is clear.

@@ -187,7 +187,7 @@ pub fn plan_sequence_avoiding(
     moments: &mut MomentCache,
 ) -> Result<RegraspPlan, PlanFailure> {
     let t = Instant::now();
-    let mut graph = build_graph(part, cell, request)?;
+    let mut graph = build_graph(part, cell, world, request)?;
     let mut stats = SearchStats {
         nodes: graph.nodes.len(),
         edges: graph.edge_count(),
@@ -297,10 +297,12 @@ fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
 
-/// The regrasp graph of `request`: start, goal and intermediate nodes with their edges.
+/// The regrasp graph of `request`: start, goal and intermediate nodes with their edges. Pin
+/// placements stand on the pin of `world`, the world their moments are checked in.
 pub fn build_graph(
     part: &PartPlan,
     cell: &CellModel,
+    world: &CollisionWorld,
     request: &PlanRequest,
 ) -> Result<RegraspGraph, PlanFailure> {
     let surface = cell.fixtures.table_surface_z_m;
@@ -337,7 +339,7 @@ pub fn build_graph(
     let planar_spot = request
         .planar_spot_xy
         .unwrap_or([request.start.x_m + offset[0], request.start.y_m + offset[1]]);
-    let pin_spot = cell.fixtures.pin_xy_m;
+    let pin_spot = world.pin_xy_m();
     let yaws = cell.params.yaw_samples.max(1);
     let mut intermediates = Vec::new();
     let mut add = |kind: PlacementKind, count: usize, spot: [f64; 2]| {

@@ -156,3 +156,26 @@ fn an_out_of_reach_start_is_reported_as_such() {
         PlanFailure::StartUnreachable
     );
 }
+
+#[test]
+fn pin_placements_stand_on_the_pin_of_the_world_they_are_checked_in() {
+    // The experiments move the pin beside each trial; the graph must follow the world.
+    let (part, cell) = setup("l");
+    let world = cell.with_pin_at(Some([0.3, -0.2]));
+    let r = request(0, 1, SupportMode::Pin, 0.3, -0.4);
+    let graph = build_graph(&part, &cell, &world, &r).unwrap();
+    let pins: Vec<_> = graph
+        .nodes
+        .iter()
+        .filter(|n| n.kind == crate::placement::PlacementKind::Pin)
+        .collect();
+    assert_eq!(
+        pins.len(),
+        part.pin.len() * cell.params.yaw_samples as usize
+    );
+    for n in pins {
+        assert_eq!([n.spot[0], n.spot[1]], [0.3, -0.2]);
+    }
+    let none = build_graph(&part, &cell, &cell.with_pin_at(None), &r).unwrap();
+    assert_eq!(none.nodes.len(), 2, "no pin, no pin nodes");
+}

@@ -288,7 +288,7 @@ impl Drawer {
     /// and edges in colour.
     fn graph(&self, view: &PlanView<'_>) -> LogResult {
         let part = &view.report.part;
-        let Ok(graph) = build_graph(part, view.cell, view.request) else {
+        let Ok(graph) = build_graph(part, view.cell, &view.cell.world, view.request) else {
             return Ok(());
         };
         let path: Vec<NodeKey> = view
