@@ -1,6 +1,6 @@
 //! Closed triangle meshes with solid mass properties.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::{Point3, Vector3};
 
@@ -169,7 +169,8 @@ impl TriMesh {
                 return Err(MeshError::Degenerate { index, area });
             }
         }
-        let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
+        // Sorted, so a mesh with several open edges always reports the same one.
+        let mut directed: BTreeMap<(u32, u32), usize> = BTreeMap::new();
         for tri in &self.triangles {
             for k in 0..3 {
                 *directed.entry((tri[k], tri[(k + 1) % 3])).or_default() += 1;

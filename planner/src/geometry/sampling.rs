@@ -1,7 +1,7 @@
 //! Pin-contact candidates on a part's surface (paper §III-A.1): per face, a grid along the
 //! face's two principal axes, without samples near the face's border.
 
-use std::collections::HashSet;
+use std::collections::BTreeSet;
 
 use nalgebra::{Matrix3, Point2, Point3, SymmetricEigen, Vector3};
 
@@ -52,8 +52,9 @@ struct FaceFrame {
 impl FaceFrame {
     fn new(mesh: &TriMesh, face: &Face) -> Self {
         let origin = face.centroid;
-        // Border: edges of the face's triangles whose reverse is not in the face.
-        let edges: HashSet<(u32, u32)> = face
+        // Border: edges of the face's triangles whose reverse is not in the face. A sorted
+        // set keeps their order, and so the sums over them, the same in every process.
+        let edges: BTreeSet<(u32, u32)> = face
             .triangles
             .iter()
             .flat_map(|&t| {

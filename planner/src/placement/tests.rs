@@ -191,3 +191,21 @@ fn a_longer_pin_changes_the_placements() {
     );
     assert_ne!(short, long);
 }
+
+#[test]
+fn placements_come_out_bit_for_bit_the_same_every_time() {
+    // Seeded experiments need it: hash-set order once leaked into the surface samples.
+    for name in ["l", "1t1p"] {
+        let (_, planar_a, pin_a) = all_placements(name);
+        let (_, planar_b, pin_b) = all_placements(name);
+        let key = |p: &Placement| (p.pose.to_homogeneous(), p.contacts.clone());
+        assert_eq!(
+            planar_a.iter().map(key).collect::<Vec<_>>(),
+            planar_b.iter().map(key).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            pin_a.iter().map(key).collect::<Vec<_>>(),
+            pin_b.iter().map(key).collect::<Vec<_>>()
+        );
+    }
+}
