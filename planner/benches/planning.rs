@@ -104,7 +104,7 @@ fn main() {
             let _ = cell_planner::plan::plan_sequence(&part, &planner.cell, &planner.cell.world, r);
             lazy_total += t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
-            if let Ok(graph) = build_graph(&part, &planner.cell, r) {
+            if let Ok(graph) = build_graph(&part, &planner.cell, &planner.cell.world, r) {
                 for node in &graph.nodes {
                     for g in part.grasp_set(node.kind, node.placement).iter() {
                         let _ = moment(

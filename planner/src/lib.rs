@@ -11,10 +11,12 @@
 //! - [`kinematics`]: IRB140 inverse kinematics within the URDF's limits.
 //! - [`service`]: the `cell/plan` service loop streaming segments to the executors.
 //! - [`viz`]: what the planner logs to rerun, and `planner inspect`.
+//! - [`experiment`]: the paper's experiments: trials over the workspace grid, sweeps, plots.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
 pub mod cli;
 pub mod collision;
+pub mod experiment;
 pub mod geometry;
 pub mod graph;
 pub mod grasp;

@@ -123,6 +123,42 @@ enum Command {
         #[arg(long)]
         spawn: bool,
     },
+    /// The paper's experiments (§IV): trials at every workspace grid corner, planar vs pin,
+    /// optionally sweeping pin length, grasp density or object scale. Writes trials.csv,
+    /// summary.csv, grid.csv and PNG plots into --out.
+    Experiment {
+        /// "all" or a comma list of built-in names and .stl/.obj paths.
+        #[arg(long, default_value = "all")]
+        objects: String,
+        /// Comma list of intermediate supports to compare: planar, pin, mixed.
+        #[arg(long, default_value = "planar,pin")]
+        supports: String,
+        /// Trials per grid corner; default from the cell file (10, as in the paper).
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Seed of the random start and goal placements and yaws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Use every N-th grid corner along each axis (1 = all 336).
+        #[arg(long, default_value_t = 1)]
+        stride: usize,
+        /// Setting to sweep; without it the cell file's settings are used.
+        #[arg(long, value_enum)]
+        sweep: Option<cli::SweepArg>,
+        /// Comma list of sweep values (pin length in m, density as a count, scale as a
+        /// factor); default: the paper's.
+        #[arg(long)]
+        values: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/experiments")]
+        out: PathBuf,
+        /// Worker threads; default: one per core.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Write the CSV tables only.
+        #[arg(long)]
+        no_plots: bool,
+    },
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
         #[arg(long)]
@@ -232,6 +268,34 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             density,
             json,
         } => cli::grasps(&cell.config, &object, scale, density, json)?,
+        Command::Experiment {
+            objects,
+            supports,
+            trials,
+            seed,
+            stride,
+            sweep,
+            values,
+            out,
+            jobs,
+            no_plots,
+        } => cli::run_experiment(
+            &cell.config,
+            robot,
+            &cli::ExperimentCommand {
+                objects: &objects,
+                supports: &supports,
+                trials,
+                seed,
+                stride,
+                sweep,
+                values: values.as_deref(),
+                out: &out,
+                jobs,
+                plots: !no_plots,
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            },
+        )?,
         Command::ExportMesh { object, scale, out } => {
             cli::export_mesh(&cell.config, &object, scale, &out)?
         }

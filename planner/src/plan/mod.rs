@@ -20,6 +20,7 @@ pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
     MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode,
     TablePose, Transfer, TransferKey, build_graph, plan_sequence, plan_sequence_avoiding,
+    plan_sequence_with_stats,
 };
 
 #[cfg(test)]

@@ -186,9 +186,54 @@ pub fn plan_sequence_avoiding(
     banned: &HashSet<TransferKey>,
     moments: &mut MomentCache,
 ) -> Result<RegraspPlan, PlanFailure> {
+    search(
+        part,
+        cell,
+        world,
+        request,
+        banned,
+        moments,
+        &mut SearchStats::default(),
+    )
+}
+
+/// [`plan_sequence`] that also reports the search's counters when no sequence is found
+/// (the experiments time failed trials too).
+pub fn plan_sequence_with_stats(
+    part: &PartPlan,
+    cell: &CellModel,
+    world: &CollisionWorld,
+    request: &PlanRequest,
+) -> (Result<RegraspPlan, PlanFailure>, SearchStats) {
+    let mut stats = SearchStats::default();
+    let started = Instant::now();
+    let result = search(
+        part,
+        cell,
+        world,
+        request,
+        &HashSet::new(),
+        &mut MomentCache::new(),
+        &mut stats,
+    );
+    if result.is_err() {
+        stats.search_ms = ms(started) - stats.build_ms;
+    }
+    (result, stats)
+}
+
+fn search(
+    part: &PartPlan,
+    cell: &CellModel,
+    world: &CollisionWorld,
+    request: &PlanRequest,
+    banned: &HashSet<TransferKey>,
+    moments: &mut MomentCache,
+    stats: &mut SearchStats,
+) -> Result<RegraspPlan, PlanFailure> {
     let t = Instant::now();
     let mut graph = build_graph(part, cell, world, request)?;
-    let mut stats = SearchStats {
+    *stats = SearchStats {
         nodes: graph.nodes.len(),
         edges: graph.edge_count(),
         build_ms: ms(t),
@@ -222,7 +267,7 @@ pub fn plan_sequence_avoiding(
         let any = part
             .grasp_set(n.kind, n.placement)
             .iter()
-            .any(|g| feasible(&graph, node, g, &mut stats).is_some());
+            .any(|g| feasible(&graph, node, g, stats).is_some());
         if !any {
             return Err(failure);
         }
@@ -233,6 +278,7 @@ pub fn plan_sequence_avoiding(
     loop {
         stats.searches += 1;
         let Some(path) = graph.shortest_path() else {
+            stats.removed_edges = graph.removed_edges();
             return Err(PlanFailure::GraphDisconnected {
                 removed_edges: graph.removed_edges(),
             });
@@ -247,8 +293,8 @@ pub fn plan_sequence_avoiding(
                 .into_iter()
                 .filter(|g| !banned.contains(&(ka, kb, *g)))
                 .find_map(|g| {
-                    let pick = feasible(&graph, a, g, &mut stats)?;
-                    let place = feasible(&graph, b, g, &mut stats)?;
+                    let pick = feasible(&graph, a, g, stats)?;
+                    let place = feasible(&graph, b, g, stats)?;
                     Some(Transfer {
                         grasp: g,
                         pick,
@@ -270,7 +316,7 @@ pub fn plan_sequence_avoiding(
             return Ok(RegraspPlan {
                 path,
                 transfers,
-                stats,
+                stats: *stats,
             });
         }
     }

@@ -1,0 +1,180 @@
+//! `planner experiment` as a user runs it: the files it writes, what they contain, that a
+//! seed repeats at any thread count, and its errors.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+fn planner_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(cell_tests::workspace_binary("planner"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("run planner");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Rows of a CSV file as header → value maps.
+fn rows(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+/// Width and height of a PNG file, after checking its signature.
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let word = |k: usize| u32::from_be_bytes(bytes[k..k + 4].try_into().unwrap());
+    (word(16), word(20))
+}
+
+const SMALL: [&str; 9] = [
+    "experiment",
+    "--objects",
+    "l,1t1p",
+    "--stride",
+    "5",
+    "--trials",
+    "2",
+    "--seed",
+    "5",
+];
+
+#[test]
+fn a_comparison_writes_tables_that_agree_and_plots() {
+    let dir = cell_tests::scratch_dir("experiment");
+    let (code, stdout, stderr) = planner_in(&dir, &[&SMALL[..], &["--out", "exp"]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("160 trials"), "{stdout}");
+    let out = dir.join("exp");
+    let trials = rows(&out.join("trials.csv"));
+    // 2 objects × 2 supports × 20 corners (stride 5) × 2 trials.
+    assert_eq!(trials.len(), 160);
+    let summary = rows(&out.join("summary.csv"));
+    assert_eq!(summary.len(), 4);
+    for s in &summary {
+        let mine: Vec<_> = trials
+            .iter()
+            .filter(|t| t["object"] == s["object"] && t["support"] == s["support"])
+            .collect();
+        let ok = mine.iter().filter(|t| t["success"] == "true").count();
+        assert_eq!(s["trials"], mine.len().to_string());
+        assert_eq!(s["successes"], ok.to_string());
+        let regrasps: Vec<f64> = mine
+            .iter()
+            .filter(|t| t["success"] == "true")
+            .map(|t| t["regrasps"].parse().unwrap())
+            .collect();
+        let mean = regrasps.iter().sum::<f64>() / regrasps.len() as f64;
+        let reported: f64 = s["mean_regrasps"].parse().unwrap();
+        assert!((mean - reported).abs() < 1e-3, "{mean} vs {reported}");
+        // Failed trials name their reason; successful ones do not.
+        for t in &mine {
+            assert_eq!(t["success"] == "true", t["reason"].is_empty(), "{t:?}");
+        }
+    }
+    let grid = rows(&out.join("grid.csv"));
+    assert_eq!(grid.len(), 2 * 2 * 20);
+    for name in ["success_rate", "regrasp_length", "map_l", "map_1t1p"] {
+        let (w, h) = png_size(&out.join(format!("{name}.png")));
+        assert!(w >= 600 && h >= 400, "{name}: {w}×{h}");
+    }
+}
+
+#[test]
+fn a_seed_gives_the_same_trials_on_one_thread_or_two() {
+    let dir = cell_tests::scratch_dir("experiment-seed");
+    let mut tables = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = format!("exp{jobs}");
+        let args = [&SMALL[..], &["--out", &out, "--jobs", jobs, "--no-plots"]].concat();
+        let (code, _, stderr) = planner_in(&dir, &args);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(!dir.join(&out).join("success_rate.png").exists());
+        let mut t = rows(&dir.join(&out).join("trials.csv"));
+        for row in &mut t {
+            row.remove("build_ms");
+            row.remove("search_ms");
+        }
+        tables.push(t);
+    }
+    assert_eq!(tables[0], tables[1]);
+}
+
+#[test]
+fn a_density_sweep_reports_each_value_and_plots_the_sweep() {
+    let dir = cell_tests::scratch_dir("experiment-sweep");
+    let args = [
+        "experiment",
+        "--objects",
+        "l",
+        "--stride",
+        "10",
+        "--trials",
+        "1",
+        "--sweep",
+        "density",
+        "--values",
+        "3,8",
+        "--out",
+        "sweep",
+    ];
+    let (code, stdout, stderr) = planner_in(&dir, &args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("grasp_density"), "{stdout}");
+    let summary = rows(&dir.join("sweep/summary.csv"));
+    assert_eq!(summary.len(), 4, "{summary:?}");
+    let grasps = |v: &str| -> usize {
+        summary.iter().find(|s| s["value"] == v).unwrap()["grasps"]
+            .parse()
+            .unwrap()
+    };
+    assert!(grasps("8") > grasps("3"));
+    for metric in ["success", "build_ms", "search_ms"] {
+        png_size(&dir.join(format!("sweep/sweep_grasp_density_{metric}.png")));
+    }
+}
+
+#[test]
+fn bad_options_are_refused_with_what_to_do() {
+    let dir = cell_tests::scratch_dir("experiment-errors");
+    let cases: [(&[&str], &str); 5] = [
+        (&["--supports", "planar,table"], "`table` is not a support"),
+        (&["--values", "0.02"], "--values needs --sweep"),
+        (
+            &["--sweep", "pin-length", "--values", "0.02,x"],
+            "`x` is not a number",
+        ),
+        (&["--sweep", "density", "--values", "0"], "whole number"),
+        (&["--objects", "teapot"], "teapot"),
+    ];
+    for (extra, needle) in cases {
+        let args = [
+            &["experiment", "--stride", "10", "--trials", "1"][..],
+            extra,
+        ]
+        .concat();
+        let (code, _, stderr) = planner_in(&dir, &args);
+        assert_eq!(code, 1, "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
+}
