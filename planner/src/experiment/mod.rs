@@ -126,6 +126,11 @@ impl ExperimentSpec {
         if self.objects.is_empty() {
             bail!("no objects given: name at least one (or `all`)");
         }
+        for (k, object) in self.objects.iter().enumerate() {
+            if self.objects[..k].contains(object) {
+                bail!("`{object}` is listed twice: name each object once");
+            }
+        }
         if self.supports.is_empty() {
             bail!("no supports given: use planar, pin and/or mixed");
         }

@@ -122,7 +122,12 @@ pub fn write_summary(path: &Path, results: &Results, rows: &[Summary]) -> anyhow
             value_text(s.value),
             s.support.name().to_string(),
             setting.part.planar.len().to_string(),
-            setting.part.pin.len().to_string(),
+            // Planar rows of a pin sweep stand for no pin length.
+            if results.spec.parameter == Parameter::PinLength && s.value.is_none() {
+                String::new()
+            } else {
+                setting.part.pin.len().to_string()
+            },
             setting.part.grasps.len().to_string(),
             format!("{:.2}", setting.precompute_ms),
             s.trials.to_string(),

@@ -196,6 +196,10 @@ fn bad_specs_are_refused_with_the_reason() {
         ),
         (small(&["l"], Parameter::Scale, vec![-1.0]), "out of range"),
         (small(&["nosuch"], Parameter::None, vec![]), "nosuch"),
+        (
+            small(&["l", "t", "l"], Parameter::None, vec![]),
+            "listed twice",
+        ),
     ];
     for (spec, needle) in cases {
         let e = run(&config, robot(), &spec, &Silent)

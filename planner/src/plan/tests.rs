@@ -179,3 +179,76 @@ fn pin_placements_stand_on_the_pin_of_the_world_they_are_checked_in() {
     let none = build_graph(&part, &cell, &cell.with_pin_at(None), &r).unwrap();
     assert_eq!(none.nodes.len(), 2, "no pin, no pin nodes");
 }
+
+/// The lid at grasp density `density`.
+fn lid_at_density(density: u32) -> (PartPlan, CellModel) {
+    let (_, cell) = setup("l");
+    let config = cell_config::CellConfig::default();
+    let mut settings = crate::graph::PartSettings::from_config(&config);
+    settings.grasp.density = density;
+    let part = PartPlan::compute("1t1p", &settings, &cell.gripper).unwrap();
+    (part, cell)
+}
+
+#[test]
+fn at_low_grasp_density_the_pin_rescues_the_lid_lying_body_down() {
+    // The paper's Fig. 8: body-down, the lid can only be taken by its handle, and on the
+    // table alone that placement shares no grasp with any other. With 4 rotations per jaw
+    // axis (the paper sweeps 3 to 8) the handle grasps approach vertically or sideways only.
+    let (part, cell) = lid_at_density(4);
+    let body_down = 0;
+    let up = part.planar[body_down].pose.rotation * nalgebra::Vector3::z();
+    assert!(up.z > 1.0 - 1e-9, "placement 0 lies body-down: {up:?}");
+    for other in 1..part.planar.len() {
+        assert!(
+            !part.planar_grasps[body_down].intersects(&part.planar_grasps[other]),
+            "body-down shares a grasp with planar placement {other}"
+        );
+    }
+    let mut rescued = 0;
+    for other in 1..part.planar.len() {
+        for (start, goal) in [(body_down, other), (other, body_down)] {
+            for yaw in [0.0, 1.3, 2.9, 4.4] {
+                let mut r = request(start, goal, SupportMode::Planar, 0.5, 0.0);
+                r.start.yaw_rad = yaw;
+                r.goal.yaw_rad = 0.7 * yaw;
+                assert_eq!(
+                    outcome(&part, &cell, &r).unwrap_err(),
+                    PlanFailure::NoCommonGrasp,
+                    "{start} -> {goal} at yaw {yaw} on the table alone"
+                );
+                let pin = PlanRequest {
+                    support: SupportMode::Pin,
+                    ..r
+                };
+                let plan = outcome(&part, &cell, &pin).expect("the pin connects body-down");
+                assert!(plan.regrasps() >= 1);
+                rescued += 1;
+            }
+        }
+    }
+    assert_eq!(rescued, 40);
+}
+
+#[test]
+fn at_the_default_density_tilted_handle_grasps_connect_the_lid_on_the_table() {
+    // Why the pin does not rescue the lid at density 8 in this model: grasps whose approach
+    // leans 45° take the 20 mm bar both body-down and in the two tilted placements that
+    // rest on the rim and the bar's end, so the table alone connects body-down.
+    let (part, _) = lid_at_density(8);
+    let mut shared = Vec::new();
+    for other in 1..part.planar.len() {
+        shared.extend(part.planar_grasps[0].intersection(&part.planar_grasps[other]));
+    }
+    assert!(!shared.is_empty());
+    for g in shared {
+        let grasp = &part.grasps[g];
+        assert!(
+            (grasp.width_m - 0.02).abs() < 1e-9,
+            "across the bar: {grasp:?}"
+        );
+        assert!(grasp.center.z > 0.04, "on the bar: {grasp:?}");
+        let tilt = grasp.approach.angle(&-nalgebra::Vector3::z()).to_degrees();
+        assert!((tilt - 45.0).abs() < 1e-6, "approach tilted {tilt}°");
+    }
+}
