@@ -74,9 +74,18 @@ impl ConvexHull {
             if facets.iter().any(on) {
                 continue;
             }
+            // parry builds the hull in f32; a sliver of nearly collinear points can carry a
+            // plane that cuts through the part. A facet has every point on its inner side.
+            let offset = normal.dot(&points[t[0]].coords);
+            if points
+                .iter()
+                .any(|p| normal.dot(&p.coords) - offset > ON_PLANE_M)
+            {
+                continue;
+            }
             facets.push(HullFacet {
                 normal,
-                offset: normal.dot(&points[t[0]].coords),
+                offset,
                 polygon: Vec::new(),
             });
         }
@@ -116,6 +125,31 @@ impl ConvexHull {
 mod tests {
     use super::*;
     use crate::geometry::BoxUnion;
+
+    #[test]
+    fn every_facet_has_the_whole_part_behind_it_at_every_scale() {
+        // Scaling is a similarity: the facet count must not change with it. At 150 %, f32
+        // slivers of parry's hull once added facets through the part's interior.
+        for name in crate::object::catalogue::NAMES {
+            let count = |scale: f64| {
+                let object = crate::object::ObjectModel::load(name, scale).unwrap();
+                for f in &object.hull.facets {
+                    for v in &object.mesh.vertices {
+                        let out = f.normal.dot(&v.coords) - f.offset;
+                        assert!(
+                            out <= ON_PLANE_M,
+                            "{name} at {scale}: a vertex {out} m outside"
+                        );
+                    }
+                }
+                object.hull.facets.len()
+            };
+            let reference = count(1.0);
+            for scale in [0.8, 1.2, 1.5, 1.8, 2.5] {
+                assert_eq!(count(scale), reference, "{name} at {scale}");
+            }
+        }
+    }
 
     #[test]
     fn a_cube_hull_has_six_square_facets_and_twelve_edges() {
