@@ -129,6 +129,16 @@ pub fn draw_all(
     Ok(files)
 }
 
+/// A tick label: whole numbers without decimals, others with at most three.
+fn tick(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{v:.0}")
+    } else {
+        let text = format!("{v:.3}");
+        text.trim_end_matches('0').to_string()
+    }
+}
+
 /// An object name usable in a file name (mesh paths become their stem).
 pub(super) fn file_stem(object: &str) -> String {
     let stem = Path::new(object)
@@ -180,6 +190,7 @@ fn bars(
                     String::new()
                 }
             })
+            .y_label_formatter(&tick)
             .y_desc(label)
             .label_style((FAMILY, 16))
             .draw()?;
@@ -343,6 +354,8 @@ fn sweep(
                     .build_cartesian_2d((lo - pad)..(hi + pad), 0.0..top)?;
                 chart
                     .configure_mesh()
+                    .x_label_formatter(&tick)
+                    .y_label_formatter(&tick)
                     .x_desc(parameter.label())
                     .label_style((FAMILY, 12))
                     .draw()?;
