@@ -67,6 +67,16 @@ pub fn cell_command(name: &str) -> std::process::Command {
     command
 }
 
+/// Runs `command` to its end: exit code (-1 when killed by a signal), stdout and stderr.
+pub fn run_to_end(command: &mut std::process::Command) -> (i32, String, String) {
+    let out = command.output().expect("run the binary");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 /// `executor --arm arm1` on service root `root`, its stderr silenced.
 pub fn spawn_executor(root: &str) -> std::process::Child {
     cell_command("executor")

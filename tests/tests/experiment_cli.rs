@@ -5,16 +5,8 @@ use std::collections::HashMap;
 use std::path::Path;
 
 fn planner_in(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(cell_tests::workspace_binary("planner"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("run planner");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let mut command = std::process::Command::new(cell_tests::workspace_binary("planner"));
+    cell_tests::run_to_end(command.current_dir(dir).args(args))
 }
 
 /// Rows of a CSV file as header → value maps.

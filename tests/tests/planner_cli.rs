@@ -3,15 +3,7 @@
 use serde_json::Value;
 
 fn planner(args: &[&str]) -> (i32, String, String) {
-    let out = cell_tests::cell_command("planner")
-        .args(args)
-        .output()
-        .expect("run planner");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    cell_tests::run_to_end(cell_tests::cell_command("planner").args(args))
 }
 
 #[test]

@@ -24,44 +24,68 @@ fn writer(path: &Path) -> anyhow::Result<csv::Writer<fs::File>> {
     csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))
 }
 
+/// The columns naming a row's setting and grid corner, first in `trials.csv` and
+/// `grid.csv`.
+const CORNER_COLUMNS: [&str; 8] = [
+    "object",
+    "parameter",
+    "value",
+    "support",
+    "ix",
+    "iy",
+    "x_m",
+    "y_m",
+];
+
+fn header(first: &[&str], rest: &[&str]) -> Vec<String> {
+    first.iter().chain(rest).map(|s| s.to_string()).collect()
+}
+
+fn corner_values(
+    object: &str,
+    parameter: Parameter,
+    value: Option<f64>,
+    support: crate::plan::SupportMode,
+    point: &super::GridPoint,
+) -> Vec<String> {
+    vec![
+        object.to_string(),
+        parameter.name().to_string(),
+        value_text(value),
+        support.name().to_string(),
+        point.ix.to_string(),
+        point.iy.to_string(),
+        format!("{:.3}", point.x_m),
+        format!("{:.3}", point.y_m),
+    ]
+}
+
 /// `trials.csv`.
 pub fn write_trials(path: &Path, trials: &[Trial]) -> anyhow::Result<()> {
     let mut w = writer(path)?;
-    w.write_record([
-        "object",
-        "parameter",
-        "value",
-        "support",
-        "ix",
-        "iy",
-        "x_m",
-        "y_m",
-        "trial",
-        "start_placement",
-        "start_yaw_rad",
-        "goal_placement",
-        "goal_yaw_rad",
-        "success",
-        "reason",
-        "regrasps",
-        "graph_nodes",
-        "graph_edges",
-        "searches",
-        "removed_edges",
-        "moments_checked",
-        "build_ms",
-        "search_ms",
-    ])?;
+    w.write_record(header(
+        &CORNER_COLUMNS,
+        &[
+            "trial",
+            "start_placement",
+            "start_yaw_rad",
+            "goal_placement",
+            "goal_yaw_rad",
+            "success",
+            "reason",
+            "regrasps",
+            "graph_nodes",
+            "graph_edges",
+            "searches",
+            "removed_edges",
+            "moments_checked",
+            "build_ms",
+            "search_ms",
+        ],
+    ))?;
     for t in trials {
-        w.write_record([
-            t.object.clone(),
-            t.parameter.name().to_string(),
-            value_text(t.value),
-            t.support.name().to_string(),
-            t.point.ix.to_string(),
-            t.point.iy.to_string(),
-            format!("{:.3}", t.point.x_m),
-            format!("{:.3}", t.point.y_m),
+        let mut row = corner_values(&t.object, t.parameter, t.value, t.support, &t.point);
+        row.extend([
             t.index.to_string(),
             t.start.placement.to_string(),
             format!("{:.6}", t.start.yaw_rad),
@@ -77,7 +101,8 @@ pub fn write_trials(path: &Path, trials: &[Trial]) -> anyhow::Result<()> {
             t.moments_checked.to_string(),
             format!("{:.4}", t.build_ms),
             format!("{:.4}", t.search_ms),
-        ])?;
+        ]);
+        w.write_record(&row)?;
     }
     w.flush()?;
     Ok(())
@@ -152,35 +177,19 @@ pub fn write_summary(path: &Path, results: &Results, rows: &[Summary]) -> anyhow
 /// `grid.csv`.
 pub fn write_grid(path: &Path, parameter: Parameter, cells: &[GridCell]) -> anyhow::Result<()> {
     let mut w = writer(path)?;
-    w.write_record([
-        "object",
-        "parameter",
-        "value",
-        "support",
-        "ix",
-        "iy",
-        "x_m",
-        "y_m",
-        "trials",
-        "successes",
-        "success_rate",
-        "mean_regrasps",
-    ])?;
+    w.write_record(header(
+        &CORNER_COLUMNS,
+        &["trials", "successes", "success_rate", "mean_regrasps"],
+    ))?;
     for c in cells {
-        w.write_record([
-            c.object.clone(),
-            parameter.name().to_string(),
-            value_text(c.value),
-            c.support.name().to_string(),
-            c.point.ix.to_string(),
-            c.point.iy.to_string(),
-            format!("{:.3}", c.point.x_m),
-            format!("{:.3}", c.point.y_m),
+        let mut row = corner_values(&c.object, parameter, c.value, c.support, &c.point);
+        row.extend([
             c.trials.to_string(),
             c.successes.to_string(),
             format!("{:.4}", c.successes as f64 / c.trials.max(1) as f64),
             optional(c.mean_regrasps),
-        ])?;
+        ]);
+        w.write_record(&row)?;
     }
     w.flush()?;
     Ok(())

@@ -142,14 +142,7 @@ pub fn plan_sequence(
     world: &CollisionWorld,
     request: &PlanRequest,
 ) -> Result<RegraspPlan, PlanFailure> {
-    plan_sequence_avoiding(
-        part,
-        cell,
-        world,
-        request,
-        &HashSet::new(),
-        &mut MomentCache::new(),
-    )
+    plan_sequence_with_stats(part, cell, world, request).0
 }
 
 /// Checked moments of one request, kept across searches: (node, grasp) → moment or `None`.
