@@ -181,6 +181,7 @@ fn bars(
         chart
             .configure_mesh()
             .disable_x_mesh()
+            .max_light_lines(0)
             .x_labels(objects.len() * 2 + 1)
             .x_label_formatter(&|x| {
                 let k = x.floor() as usize;
@@ -354,6 +355,8 @@ fn sweep(
                     .build_cartesian_2d((lo - pad)..(hi + pad), 0.0..top)?;
                 chart
                     .configure_mesh()
+                    // Fine grid lines add nothing to read and triple the file size.
+                    .max_light_lines(0)
                     .x_label_formatter(&tick)
                     .y_label_formatter(&tick)
                     .x_desc(parameter.label())
