@@ -134,11 +134,12 @@ pub fn run_experiment(
     let files =
         experiment::output::write_all(command.out, &results, &config.workspace, command.plots)?;
     let mut text = experiment::output::summary_table(&results);
+    let threads = pool.current_num_threads();
     text.push_str(&format!(
-        "\n{} trials in {:.1} s on {} threads (seed {}); wrote:\n",
+        "\n{} trials in {:.1} s on {threads} thread{} (seed {}); wrote:\n",
         results.trials.len(),
         results.wall_s,
-        pool.current_num_threads(),
+        if threads == 1 { "" } else { "s" },
         spec.seed
     ));
     for f in files {
