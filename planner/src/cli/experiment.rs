@@ -131,9 +131,15 @@ pub fn run_experiment(
     let progress = Bar(bar);
     let results = pool.install(|| experiment::run(config, robot, &spec, &progress))?;
     progress.0.finish_and_clear();
-    let files =
-        experiment::output::write_all(command.out, &results, &config.workspace, command.plots)?;
-    let mut text = experiment::output::summary_table(&results);
+    let summary = experiment::summarize(&results.trials);
+    let files = experiment::output::write_all(
+        command.out,
+        &results,
+        &summary,
+        &config.workspace,
+        command.plots,
+    )?;
+    let mut text = experiment::output::summary_table(spec.parameter, &summary);
     let threads = pool.current_num_threads();
     text.push_str(&format!(
         "\n{} trials in {:.1} s on {threads} thread{} (seed {}); wrote:\n",

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::{GridCell, Parameter, Results, Summary, Trial, grid_cells, plots, summarize};
+use super::{GridCell, Parameter, Results, Summary, Trial, grid_cells, plots};
 
 fn value_text(value: Option<f64>) -> String {
     value.map(|v| v.to_string()).unwrap_or_default()
@@ -196,9 +196,11 @@ pub fn write_grid(path: &Path, parameter: Parameter, cells: &[GridCell]) -> anyh
 }
 
 /// Writes the tables (and, with `plots`, the PNGs) into `dir`; returns the files written.
+/// `summary` is [`summarize`] of the results' trials.
 pub fn write_all(
     dir: &Path,
     results: &Results,
+    summary: &[Summary],
     workspace: &cell_config::WorkspaceConfig,
     with_plots: bool,
 ) -> anyhow::Result<Vec<PathBuf>> {
@@ -208,7 +210,6 @@ pub fn write_all(
             dir.display()
         )
     })?;
-    let summary = summarize(&results.trials);
     let cells = grid_cells(&results.trials);
     let mut files = vec![
         dir.join("trials.csv"),
@@ -216,18 +217,16 @@ pub fn write_all(
         dir.join("grid.csv"),
     ];
     write_trials(&files[0], &results.trials)?;
-    write_summary(&files[1], results, &summary)?;
+    write_summary(&files[1], results, summary)?;
     write_grid(&files[2], results.spec.parameter, &cells)?;
     if with_plots {
-        files.extend(plots::draw_all(dir, results, &summary, &cells, workspace)?);
+        files.extend(plots::draw_all(dir, results, summary, &cells, workspace)?);
     }
     Ok(files)
 }
 
-/// The summary as a text table for the terminal.
-pub fn summary_table(results: &Results) -> String {
-    let rows = summarize(&results.trials);
-    let parameter = results.spec.parameter;
+/// The summary rows as a text table for the terminal.
+pub fn summary_table(parameter: Parameter, rows: &[Summary]) -> String {
     let mut out = String::new();
     let value_head = if parameter == Parameter::None {
         String::new()
@@ -238,7 +237,7 @@ pub fn summary_table(results: &Results) -> String {
         "{:<8} {value_head}{:<7} {:>7} {:>8} {:>9} {:>10} {:>10}\n",
         "object", "support", "trials", "success", "regrasps", "build ms", "search ms"
     ));
-    for s in &rows {
+    for s in rows {
         let value = match (parameter, s.value) {
             (Parameter::None, _) => String::new(),
             (_, Some(v)) => format!("{v:>10} "),

@@ -9,7 +9,7 @@
 //!   support against the swept value (paper Fig. 10–13).
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
+use std::sync::OnceLock;
 
 use anyhow::{Context, anyhow};
 use plotters::coord::Shift;
@@ -21,14 +21,13 @@ use crate::plan::SupportMode;
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
+/// Registers the embedded font once; every call reports whether that worked.
 fn register_font() -> anyhow::Result<()> {
-    static ONCE: Once = Once::new();
-    let mut result = Ok(());
-    ONCE.call_once(|| {
-        result = plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
-            .map_err(|_| anyhow!("the embedded plot font does not load"));
-    });
-    result
+    static LOADED: OnceLock<bool> = OnceLock::new();
+    let loaded = *LOADED
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    anyhow::ensure!(loaded, "the embedded plot font does not load");
+    Ok(())
 }
 
 fn support_color(support: SupportMode) -> RGBColor {
