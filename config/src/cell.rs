@@ -132,6 +132,9 @@ pub struct PlannerConfig {
     pub collision_step_m: f64,
     /// Scale of built-in objects (1.0 = 100 %).
     pub object_scale: f64,
+    /// `planner serve` aborts a plan with `executor_stalled` when its executor's state
+    /// shows no progress on it for this long (s).
+    pub stall_timeout_s: f64,
 }
 
 /// Motion executor parameters (DESIGN §7).
@@ -150,6 +153,16 @@ pub struct ExecutorConfig {
     pub realtime_priority: u32,
     /// CPU to pin the control thread to; -1 leaves it unpinned.
     pub cpu: i32,
+    /// A segment's first waypoint velocity must be within this of the motion it
+    /// continues (rad/s; at rest: of zero).
+    pub velocity_continuity_tolerance_rad_s: f64,
+    /// Longest segment the executor accepts (s).
+    pub max_segment_duration_s: f64,
+    /// Shortest time between two waypoints of a segment (s).
+    pub min_waypoint_interval_s: f64,
+    /// After a stream underrun the arm holds on the path this long for the plan's next
+    /// segment; then the plan is aborted with `underrun` (s).
+    pub underrun_timeout_s: f64,
 }
 
 /// Where rerun data goes.

@@ -102,6 +102,7 @@ impl Default for PlannerConfig {
             lift_distance_m: 0.05,
             collision_step_m: 0.002,
             object_scale: 1.0,
+            stall_timeout_s: 10.0,
         }
     }
 }
@@ -115,6 +116,10 @@ impl Default for ExecutorConfig {
             stop_deceleration_fraction: 1.0,
             realtime_priority: 80,
             cpu: -1,
+            velocity_continuity_tolerance_rad_s: 0.01,
+            max_segment_duration_s: 120.0,
+            min_waypoint_interval_s: 0.001,
+            underrun_timeout_s: 5.0,
         }
     }
 }

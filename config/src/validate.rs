@@ -244,6 +244,14 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
         false,
         "(1.0 = 100 %)",
     );
+    c.range(
+        "planner.stall_timeout_s",
+        p.stall_timeout_s,
+        0.5,
+        3600.0,
+        false,
+        "s",
+    );
 }
 
 fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
@@ -266,6 +274,36 @@ fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
         e.stop_deceleration_fraction,
         1.0,
         "(fraction of the acceleration limits)",
+    );
+    c.positive(
+        "executor.velocity_continuity_tolerance_rad_s",
+        e.velocity_continuity_tolerance_rad_s,
+        0.5,
+        "rad/s",
+    );
+    c.range(
+        "executor.max_segment_duration_s",
+        e.max_segment_duration_s,
+        0.1,
+        3600.0,
+        false,
+        "s",
+    );
+    c.range(
+        "executor.min_waypoint_interval_s",
+        e.min_waypoint_interval_s,
+        0.0,
+        0.01,
+        true,
+        "s",
+    );
+    c.range(
+        "executor.underrun_timeout_s",
+        e.underrun_timeout_s,
+        0.1,
+        600.0,
+        false,
+        "s",
     );
     c.count("executor.realtime_priority", e.realtime_priority, 0, 99);
     if e.cpu < -1 {

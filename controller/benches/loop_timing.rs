@@ -11,7 +11,7 @@ use cell_config::CellConfig;
 use cell_config::recording::{LogOverrides, LogSettings, LogSink};
 use cell_config::robot::{GripperModel, RobotModel};
 use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
-use cell_controller::executor::setup::simulated_arm;
+use cell_controller::executor::setup::{self, simulated_arm};
 use cell_controller::logging;
 use cell_ipc::ServiceNames;
 use nalgebra::Isometry3;
@@ -53,13 +53,14 @@ fn run_loop(rate_hz: f64, seconds: u64, logging: bool) -> Figures {
         false => (None, None),
     };
     let (executor, driver) = simulated_arm(&config, robot, Isometry3::identity());
-    let channels = Channels::new(16);
+    let channels = Channels::new(setup::channel_sizes());
     let loop_settings = LoopSettings {
         rate_hz,
         realtime_priority: config.executor.realtime_priority,
         cpu: -1,
         names: ServiceNames::new(&format!("bench-{}", std::process::id())),
         arm: "bench".into(),
+        realtime_section: None,
     };
     let handle = control_loop::spawn(
         executor,

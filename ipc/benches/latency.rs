@@ -32,9 +32,10 @@ struct JointStateWire {
     queued_segments: u32,
     last_completed_plan_id: u64,
     last_abort: u32,
+    last_aborted_plan_id: u64,
     timing: [f64; 3],
-    /// Overruns, samples logged, samples dropped.
-    counters: [u64; 3],
+    /// Overruns, samples logged, samples dropped, failed publishes.
+    counters: [u64; 4],
 }
 
 #[derive(Serialize, Deserialize)]
@@ -95,6 +96,7 @@ impl Message for JointState {
             queued_segments: self.queued_segments,
             last_completed_plan_id: self.last_completed_plan_id,
             last_abort: self.last_abort,
+            last_aborted_plan_id: self.last_aborted_plan_id,
             timing: [
                 self.timing.nominal_period_s,
                 self.timing.last_period_s,
@@ -104,6 +106,7 @@ impl Message for JointState {
                 self.timing.overruns,
                 self.timing.log_samples,
                 self.timing.log_dropped,
+                self.timing.publish_failures,
             ],
         }
     }

@@ -107,6 +107,12 @@ wire_enum! {
         Stopped = 11,
         QueueFull = 12,
         Internal = 13,
+        /// The plan's next segment did not arrive within the executor's underrun timeout.
+        Underrun = 14,
+        /// The executor showed no progress on the plan for the planner's stall timeout.
+        ExecutorStalled = 15,
+        /// The driver measured a NaN or infinite joint value.
+        InvalidMeasurement = 16,
     }
 }
 
@@ -147,6 +153,16 @@ wire_enum! {
         NotReady = 9,
         /// Segment index does not follow the previous one of the plan.
         OutOfSequence = 10,
+        /// The motion between waypoints accelerates faster than a joint's limit.
+        AccelerationLimit = 11,
+        /// The segment lasts too long or two waypoints are too close in time.
+        Timing = 12,
+        /// A gripper width outside 0 … stroke.
+        GripperWidth = 13,
+        /// Flag bits this executor does not know.
+        UnknownFlags = 14,
+        /// A part pose outside the cell (beyond the robot's reach).
+        PartPose = 15,
     }
 }
 
@@ -161,7 +177,7 @@ wire_enum! {
         Stopping = 2,
         /// Stopped and holding position; `resume` or `reset` leaves it.
         Holding = 3,
-        /// Path tolerance violated; holding until `reset`.
+        /// Path tolerance violated or an invalid measurement; holding until `reset`.
         Fault = 4,
     }
 }

@@ -7,9 +7,11 @@
 //! - [`services`]: names (`cell/plan`, `cell/<arm>/trajectory`, `cell/<arm>/state`,
 //!   `cell/<arm>/command`) and endpoint constructors with the QoS each needs, each paired
 //!   with an event service so a process can block in a WaitSet instead of spinning.
+//! - [`hermite`]: what waypoints mean between the knots (the cubic both sides use).
 //! - [`FixedText`]: bounded UTF-8 text for names and reasons.
 
 pub mod codes;
+pub mod hermite;
 pub mod messages;
 pub mod services;
 mod text;

@@ -14,6 +14,8 @@
 //! `<root>` is `cell` in production; tests pick their own root so they never meet a
 //! running cell.
 
+use std::time::Duration;
+
 use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::Node;
 use iceoryx2::pending_response::PendingResponse;
@@ -30,6 +32,7 @@ use iceoryx2::prelude::{
 };
 use iceoryx2::sample::Sample;
 use iceoryx2::service::ipc;
+use iceoryx2::waitset::WaitSetRunResult;
 
 use crate::messages::{
     CommandAck, ExecutorCommand, JointState, PlacementRequest, PlanEvent, SegmentAck,
@@ -465,6 +468,17 @@ impl StatePublisher {
     }
 }
 
+impl StatePublisher {
+    /// Publishes `state` without waking anyone; false when no sample could be loaned or
+    /// sent. Builds no error value, so the control loop can call it every tick.
+    pub fn try_publish(&self, state: &JointState) -> bool {
+        match self.port.loan_uninit() {
+            Ok(sample) => sample.write_payload(*state).send().is_ok(),
+            Err(_) => false,
+        }
+    }
+}
+
 impl StateSubscriber {
     /// The newest state, if one arrived since the last call. Validate before use.
     pub fn latest(&self) -> Result<Option<Sample<Ipc, JointState, ()>>, IpcError> {
@@ -487,15 +501,29 @@ pub fn run_waitset<E: From<IpcError>>(
     waitset: &WaitSet<Ipc>,
     mut step: impl FnMut() -> Result<(), E>,
 ) -> Result<(), E> {
-    let mut failure = None;
-    waitset
-        .wait_and_process(|_| match step() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
-        })
-        .map_err(|e| E::from(IpcError::new("wait in the WaitSet", e)))?;
-    failure.map_or(Ok(()), Err)
+    run_waitset_timed(waitset, || step().map(|()| Duration::MAX))
+}
+
+/// As [`run_waitset`], but `step` also says how long the next wait may last at most, and
+/// runs again when that time passes without a wake-up.
+///
+/// Only SIGINT and SIGTERM end the loop. Any other signal that interrupts the wait
+/// (SIGCONT after a SIGSTOP, SIGWINCH, a debugger attaching) makes the WaitSet return
+/// `Interrupt`; that is no reason to stop, so the loop waits again. A real SIGINT is seen
+/// as a termination request by the next wait, which checks for it first.
+pub fn run_waitset_timed<E: From<IpcError>>(
+    waitset: &WaitSet<Ipc>,
+    mut step: impl FnMut() -> Result<Duration, E>,
+) -> Result<(), E> {
+    let mut timeout = step()?;
+    loop {
+        let result = waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout)
+            .map_err(|e| E::from(IpcError::new("wait in the WaitSet", e)))?;
+        match result {
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::StopRequest => return Ok(()),
+            WaitSetRunResult::Interrupt => continue,
+            WaitSetRunResult::AllEventsHandled => timeout = step()?,
+        }
+    }
 }

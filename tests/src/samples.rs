@@ -127,6 +127,8 @@ pub fn joint_state() -> JointState {
         queued_segments: 2,
         last_completed_plan_id: 76,
         last_abort: FailureReason::Stopped.code(),
+        _reserved: 0,
+        last_aborted_plan_id: 75,
         timing: LoopTiming {
             nominal_period_s: 0.004,
             last_period_s: 0.00401,
@@ -134,6 +136,7 @@ pub fn joint_state() -> JointState {
             overruns: 5,
             log_samples: 1234,
             log_dropped: 17,
+            publish_failures: 3,
         },
     }
 }

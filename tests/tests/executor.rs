@@ -143,6 +143,25 @@ fn executes_valid_segments_rejects_malformed_ones_and_cleans_up() {
         }
         let mut over_capacity = move_j1(7, here, 0.2, 1.0);
         over_capacity.waypoint_count = SEGMENT_CAPACITY as u32 + 1;
+        // All knots at one position, the middle one moving at 3.4 rad/s: a swing of J1
+        // between accepted knots.
+        let mut swing = move_j1(8, here, 0.0, 2.0);
+        swing.waypoints[20].velocities_rad_s[0] = 3.4;
+        // 0 → 3.4 rad/s within 4 ms.
+        let mut kick = move_j1(9, here, 0.0, 1.0);
+        kick.segment_count = 2;
+        kick.waypoint_count = 2;
+        kick.waypoints[1].time_from_start_s = 0.004;
+        kick.waypoints[1].velocities_rad_s[0] = 3.4;
+        let mut endless = move_j1(10, here, 0.0, 1.0);
+        endless.waypoints[40].time_from_start_s = 1e300;
+        let mut squeeze = move_j1(11, here, 0.2, 1.0);
+        squeeze.waypoints[5].gripper_width_m = -5.0;
+        let mut flagged = move_j1(12, here, 0.2, 1.0);
+        flagged.flags = 0x80;
+        let mut far_part = move_j1(13, here, 0.2, 1.0);
+        far_part.flags = cell_ipc::SEGMENT_SETS_PART_POSE_FLAG;
+        far_part.part_pose.translation_m = [1e300, 0.0, 0.0];
         for (segment, expected) in [
             (nan, RejectReason::NonFinite),
             (over_limit, RejectReason::JointLimit),
@@ -150,6 +169,12 @@ fn executes_valid_segments_rejects_malformed_ones_and_cleans_up() {
             (backwards, RejectReason::TimeNotMonotonic),
             (jump, RejectReason::Discontinuous),
             (over_capacity, RejectReason::Capacity),
+            (swing, RejectReason::AccelerationLimit),
+            (kick, RejectReason::AccelerationLimit),
+            (endless, RejectReason::Timing),
+            (squeeze, RejectReason::GripperWidth),
+            (flagged, RejectReason::UnknownFlags),
+            (far_part, RejectReason::PartPose),
         ] {
             let ack = send(&client, &segment);
             assert_eq!(

@@ -158,6 +158,15 @@ impl RobotModel {
         std::array::from_fn(|i| self.joints[i].velocity_limit_rad_s)
     }
 
+    /// An upper bound on how far the flange can be from the base (m): the sum of the
+    /// joint offsets along the chain (no pose can stretch the arm further).
+    pub fn flange_reach_bound_m(&self) -> f64 {
+        self.flange_chain
+            .iter()
+            .map(|&s| self.steps[s].origin.translation.vector.norm())
+            .sum()
+    }
+
     /// True when every joint value is finite and within its limits (inclusive, with `slack`).
     pub fn within_limits(&self, q: &[f64; JOINT_COUNT], slack_rad: f64) -> bool {
         q.iter().zip(&self.joints).all(|(v, j)| {

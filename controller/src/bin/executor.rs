@@ -1,27 +1,21 @@
 //! `executor`: one arm's motion executor. A fixed-rate control thread drives the simulated
-//! IRB140; this thread serves `cell/<arm>/trajectory` and `cell/<arm>/command`.
+//! IRB140; this thread serves `cell/<arm>/trajectory` and `cell/<arm>/command`: node,
+//! services, control thread, serve until SIGINT/SIGTERM.
 
-use std::collections::HashMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
 
 use anyhow::{Context, bail};
 use cell_config::Cell;
 use cell_config::recording::{LogOverrides, LogSettings};
 use cell_config::robot::GripperModel;
-use cell_controller::executor::control_loop::{
-    self, Channels, FromControl, LoopSettings, ToControl,
-};
-use cell_controller::executor::setup::simulated_arm;
+use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
+use cell_controller::executor::server::ExecutorServer;
+use cell_controller::executor::setup;
 use cell_controller::logging;
-use cell_ipc::services::{self, Active, RequestServer, create_node};
-use cell_ipc::{
-    CommandAck, CommandKind, ExecutorCommand, FixedText, RejectReason, SegmentAck, ServiceNames,
-    TrajectorySegment,
-};
+use cell_ipc::ServiceNames;
+use cell_ipc::services::create_node;
 use clap::Parser;
-use iceoryx2::prelude::WaitSetBuilder;
 use nalgebra::Isometry3;
 
 #[derive(Parser)]
@@ -87,19 +81,20 @@ fn run(args: Args) -> anyhow::Result<()> {
         Some(l) => (Some(l.tap), Some(l.thread)),
         None => (None, None),
     };
-    let (executor, driver) = simulated_arm(config, robot, base);
+    let limits = setup::motion_limits(config, &robot, &gripper, &base);
+    let (executor, driver) = setup::simulated_arm(config, robot, base);
     let names = ServiceNames::new(&args.root);
     let node = create_node(&format!("executor-{}", args.arm))?;
-    let trajectory = services::trajectory_server(&node, &names, &args.arm)?;
-    let commands = services::command_server(&node, &names, &args.arm)?;
+    let channels = Channels::new(setup::channel_sizes());
+    let mut server = ExecutorServer::new(&node, &names, &args.arm, channels.clone(), limits)?;
 
-    let channels = Channels::new(2 * services::MAX_SEGMENTS_IN_FLIGHT);
     let loop_settings = LoopSettings {
         rate_hz,
         realtime_priority: config.executor.realtime_priority,
         cpu: config.executor.cpu,
         names: names.clone(),
         arm: args.arm.clone(),
+        realtime_section: None,
     };
     let control = control_loop::spawn(
         executor,
@@ -114,7 +109,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         names.trajectory(&args.arm)
     );
 
-    let result = serve(&trajectory, &commands, &channels);
+    let result = server.serve();
     channels
         .stop
         .store(true, std::sync::atomic::Ordering::Relaxed);
@@ -137,140 +132,11 @@ fn run(args: Args) -> anyhow::Result<()> {
     if let Some(Err(_)) = logged {
         eprintln!("executor: warning: the logger thread panicked; the recording may be cut short");
     }
-    result
-}
-
-type Segments = RequestServer<TrajectorySegment, SegmentAck>;
-type Commands = RequestServer<ExecutorCommand, CommandAck>;
-
-/// Serves requests until SIGINT/SIGTERM.
-fn serve(trajectory: &Segments, commands: &Commands, channels: &Channels) -> anyhow::Result<()> {
-    let waitset = WaitSetBuilder::new().create::<services::Ipc>()?;
-    let _segments_guard = waitset.attach_notification(trajectory.listener())?;
-    let _commands_guard = waitset.attach_notification(commands.listener())?;
-    let _tick = waitset.attach_interval(Duration::from_millis(2))?;
-    let mut next_id = 0u64;
-    let mut open_segments: HashMap<
-        u64,
-        (Active<TrajectorySegment, SegmentAck>, TrajectorySegment),
-    > = HashMap::new();
-    let mut open_commands: HashMap<u64, (Active<ExecutorCommand, CommandAck>, u64)> =
-        HashMap::new();
-    services::run_waitset(&waitset, || -> anyhow::Result<()> {
-        trajectory.drain_wakeups();
-        commands.drain_wakeups();
-        while let Some(request) = trajectory.receive()? {
-            next_id += 1;
-            let segment = Box::new(*request.payload());
-            let header = *segment;
-            match channels.to_control.push(ToControl::Segment {
-                id: next_id,
-                segment,
-            }) {
-                Ok(()) => {
-                    open_segments.insert(next_id, (request, header));
-                }
-                Err(_) => trajectory.respond(
-                    &request,
-                    &SegmentAck::rejected(
-                        &header,
-                        RejectReason::NotReady,
-                        "executor busy: too many segments in flight",
-                    ),
-                )?,
-            }
-        }
-        while let Some(request) = commands.receive()? {
-            next_id += 1;
-            let command = *request.payload();
-            match command.validate() {
-                Ok(kind) => push_command(
-                    channels,
-                    &mut open_commands,
-                    next_id,
-                    kind,
-                    request,
-                    command.sequence,
-                ),
-                Err(e) => commands.respond(&request, &refused(command.sequence, &e.to_string()))?,
-            }
-        }
-        while let Some(output) = channels.from_control.pop() {
-            respond(
-                trajectory,
-                commands,
-                output,
-                &mut open_segments,
-                &mut open_commands,
-            )?;
-        }
-        Ok(())
-    })
-}
-
-fn refused(sequence: u64, why: &str) -> CommandAck {
-    CommandAck {
-        sequence,
-        accepted: 0,
-        mode: cell_ipc::ExecutorMode::Idle.code(),
-        text: FixedText::truncated(why),
+    if report.lost_results > 0 {
+        eprintln!(
+            "executor: error: {} answers of the control thread were lost",
+            report.lost_results
+        );
     }
-}
-
-fn push_command(
-    channels: &Channels,
-    open: &mut HashMap<u64, (Active<ExecutorCommand, CommandAck>, u64)>,
-    id: u64,
-    kind: CommandKind,
-    request: Active<ExecutorCommand, CommandAck>,
-    sequence: u64,
-) {
-    if channels
-        .to_control
-        .push(ToControl::Command { id, kind })
-        .is_ok()
-    {
-        open.insert(id, (request, sequence));
-    }
-}
-
-fn respond(
-    trajectory: &Segments,
-    commands: &Commands,
-    output: FromControl,
-    open_segments: &mut HashMap<u64, (Active<TrajectorySegment, SegmentAck>, TrajectorySegment)>,
-    open_commands: &mut HashMap<u64, (Active<ExecutorCommand, CommandAck>, u64)>,
-) -> anyhow::Result<()> {
-    match output {
-        FromControl::Spent(segment) => drop(segment),
-        FromControl::Segment { id, result } => {
-            if let Some((request, header)) = open_segments.remove(&id) {
-                let ack = match result {
-                    Ok(()) => SegmentAck::accepted(&header),
-                    Err(why) => {
-                        let mut ack = SegmentAck::rejected(&header, why.reason, &why.text);
-                        ack.waypoint_index = why.waypoint.map_or(u32::MAX, |w| w as u32);
-                        ack.joint_index = why.joint.map_or(u32::MAX, |j| j as u32);
-                        ack
-                    }
-                };
-                trajectory.respond(&request, &ack)?;
-            }
-        }
-        FromControl::Command { id, result } => {
-            if let Some((request, sequence)) = open_commands.remove(&id) {
-                let ack = match result {
-                    Ok(mode) => CommandAck {
-                        sequence,
-                        accepted: 1,
-                        mode: mode.code(),
-                        text: FixedText::truncated(mode.name()),
-                    },
-                    Err(why) => refused(sequence, &why),
-                };
-                commands.respond(&request, &ack)?;
-            }
-        }
-    }
-    Ok(())
+    Ok(result?)
 }

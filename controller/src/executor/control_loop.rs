@@ -1,8 +1,10 @@
 //! The fixed-rate control thread: absolute-deadline sleeping, real-time scheduling when
 //! permitted, one driver cycle and one `JointState` per tick.
 //!
-//! It talks to the IPC thread only through two bounded lock-free queues; segments arrive
-//! boxed (allocated by the IPC thread) and go back the same way to be freed there.
+//! It talks to the IPC thread only through bounded lock-free queues ([`Channels`]);
+//! segments arrive in boxes from a pool allocated at start-up and go back to it, and the
+//! state goes out through a queue to a publisher thread, so the loop neither allocates,
+//! frees, locks nor makes a syscall other than its clock and its sleep.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,35 +18,23 @@ use cell_ipc::{
 };
 use crossbeam::queue::ArrayQueue;
 
-use super::Executor;
+use super::{CommandRefusal, Executor};
 use crate::driver::RobotDriver;
 use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
-/// From the IPC thread to the control thread.
-pub enum ToControl {
-    Segment {
-        id: u64,
-        segment: Box<TrajectorySegment>,
-    },
-    Command {
-        id: u64,
-        kind: CommandKind,
-    },
-}
-
-/// From the control thread back.
-pub enum FromControl {
+/// From the control thread back to the IPC thread: the answer to each input, as values
+/// (the IPC thread makes the texts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlResult {
     Segment {
         id: u64,
         result: Result<(), Rejection>,
     },
     Command {
         id: u64,
-        result: Result<ExecutorMode, String>,
+        result: Result<ExecutorMode, CommandRefusal>,
     },
-    /// A segment to free.
-    Spent(Box<TrajectorySegment>),
 }
 
 /// How the control thread runs.
@@ -55,6 +45,9 @@ pub struct LoopSettings {
     pub cpu: i32,
     pub names: ServiceNames,
     pub arm: String,
+    /// Called on the control thread with `true` once it is set up, just before the first
+    /// tick, and with `false` after the last (tests count allocations in between).
+    pub realtime_section: Option<fn(bool)>,
 }
 
 /// Timing statistics of a finished loop.
@@ -67,6 +60,10 @@ pub struct LoopReport {
     /// Samples handed to the logger, and dropped because it had fallen behind.
     pub log_samples: u64,
     pub log_dropped: u64,
+    /// Results that found the result queue full (never, by construction; counted to prove it).
+    pub lost_results: u64,
+    /// State samples that could not be published.
+    pub publish_failures: u64,
     /// Wake-up lateness (time past each deadline), for percentiles.
     pub lateness: LatenessHistogram,
 }
@@ -118,127 +115,263 @@ impl LatenessHistogram {
     }
 }
 
-/// The queues between the threads.
+/// How many inputs may be in flight between the threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ChannelSizes {
+    /// Segments handed over and not yet answered.
+    pub segments: usize,
+    /// Commands handed over and not yet answered.
+    pub commands: usize,
+    /// The executor's own queue ([`ExecutorSettings::queue_capacity`](super::ExecutorSettings)).
+    pub executor_queue: usize,
+}
+
+/// The queues between the IPC thread and the control thread, all lock-free and bounded so
+/// that nothing is ever lost: segment boxes come from a pool of fixed size whose free list
+/// holds them all (returning one cannot fail), and the IPC thread hands over no more
+/// inputs than the result queue has room for answers.
 pub struct Channels {
-    pub to_control: ArrayQueue<ToControl>,
-    pub from_control: ArrayQueue<FromControl>,
+    pub sizes: ChannelSizes,
+    pub segments: ArrayQueue<(u64, Box<TrajectorySegment>)>,
+    /// Commands travel apart from segments, so a flood of segments never delays a stop.
+    pub commands: ArrayQueue<(u64, CommandKind)>,
+    pub results: ArrayQueue<ControlResult>,
+    /// Segment boxes not in use, allocated once.
+    pub free: ArrayQueue<Box<TrajectorySegment>>,
+    /// Each tick's state, for the publisher thread (the newest replaces the oldest).
+    pub states: ArrayQueue<JointState>,
+    /// A stop the IPC thread could not queue: the control thread stops at its next tick.
+    pub urgent_stop: AtomicBool,
+    /// Ends the control thread.
     pub stop: AtomicBool,
 }
 
 impl Channels {
-    pub fn new(capacity: usize) -> Arc<Self> {
+    pub fn new(sizes: ChannelSizes) -> Arc<Self> {
+        // Boxes can be waiting to be taken, queued in the executor, active, or spent and
+        // on their way back.
+        let pool = sizes.segments + 2 * (sizes.executor_queue + 1);
+        let free = ArrayQueue::new(pool);
+        for _ in 0..pool {
+            let _ = free.push(Box::new(TrajectorySegment::default()));
+        }
         Arc::new(Self {
-            to_control: ArrayQueue::new(capacity),
-            from_control: ArrayQueue::new(4 * capacity),
+            sizes,
+            segments: ArrayQueue::new(sizes.segments.max(1)),
+            commands: ArrayQueue::new(sizes.commands.max(1)),
+            results: ArrayQueue::new((sizes.segments + sizes.commands).max(1)),
+            free,
+            states: ArrayQueue::new(4),
+            urgent_stop: AtomicBool::new(false),
             stop: AtomicBool::new(false),
         })
     }
+
+    /// Returns a box to the pool (the free list has room for every box).
+    pub fn recycle(&self, segment: Box<TrajectorySegment>) {
+        let _ = self.free.push(segment);
+    }
 }
 
-/// Starts the control thread.
+/// The running loop: the control thread and the thread that publishes its state.
+pub struct RunningLoop {
+    control: JoinHandle<LoopReport>,
+    publisher: JoinHandle<u64>,
+}
+
+/// Starts the state publisher and the control thread. The publisher is ready (its node
+/// and port exist) before the first tick.
 pub fn spawn(
-    mut executor: Executor,
-    mut driver: Box<dyn RobotDriver>,
+    executor: Executor,
+    driver: Box<dyn RobotDriver>,
     settings: LoopSettings,
     channels: Arc<Channels>,
-    mut log: Option<LogTap>,
-) -> std::io::Result<JoinHandle<anyhow::Result<LoopReport>>> {
-    std::thread::Builder::new()
+    log: Option<LogTap>,
+) -> anyhow::Result<RunningLoop> {
+    let publisher = spawn_state_publisher(&settings, channels.clone())?;
+    let control = std::thread::Builder::new()
         .name(format!("control-{}", settings.arm))
-        .spawn(move || {
-            let realtime = make_realtime(&settings);
-            let node = create_node(&format!("executor-{}-control", settings.arm))?;
-            let state = services::state_publisher(&node, &settings.names, &settings.arm)
-                .context("state publisher")?;
-            let period = 1.0 / settings.rate_hz;
-            let period_ns = (period * 1e9).round() as i64;
-            let mut report = LoopReport {
-                realtime,
-                ..Default::default()
-            };
-            let mut timing = LoopTiming {
-                nominal_period_s: period,
-                ..Default::default()
-            };
-            let mut deadline = now();
-            let mut last_wake = deadline;
-            let mut clock_s = 0.0;
-            while !channels.stop.load(Ordering::Relaxed) {
-                deadline = add_ns(deadline, period_ns);
-                sleep_until(deadline);
-                let wake = now();
-                let measured_period = elapsed_s(last_wake, wake);
-                last_wake = wake;
-                report.lateness.record(elapsed_s(deadline, wake));
-                if report.ticks > 0 {
-                    timing.last_period_s = measured_period;
-                    timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
-                }
-
-                serve_inputs(&mut executor, driver.as_ref(), &channels);
-                let measured = driver.state();
-                let command = executor.tick(period, &measured);
-                if let Some(part) = executor.take_part_to_place() {
-                    driver.place_part(part);
-                }
-                let measured = driver.cycle(&command, period);
-                while let Some(spent) = executor.take_spent() {
-                    // Freed on the IPC thread; if its queue is full, freed here (rare).
-                    let _ = channels.from_control.push(FromControl::Spent(spent));
-                }
-                clock_s += period;
-                report.ticks += 1;
-                let mut message = joint_state(
-                    &executor,
-                    &measured,
-                    &command,
-                    clock_s,
-                    report.ticks,
-                    &timing,
-                );
-                if let Some(tap) = log.as_mut() {
-                    tap.offer(&message, &mut timing);
-                    message.timing = timing;
-                }
-                // A failed publish (no memory left) is counted as an overrun, never blocks.
-                if state.publish(&message, false).is_err() {
-                    timing.overruns += 1;
-                }
-                if elapsed_s(deadline, now()) > period {
-                    timing.overruns += 1;
-                }
-            }
-            report.overruns = timing.overruns;
-            report.log_samples = timing.log_samples;
-            report.log_dropped = timing.log_dropped;
-            report.max_jitter_s = timing.max_jitter_s;
-            Ok(report)
-        })
+        .spawn(move || run_control(executor, driver, &settings, &channels, log))?;
+    Ok(RunningLoop { control, publisher })
 }
 
-fn serve_inputs(executor: &mut Executor, driver: &dyn RobotDriver, channels: &Channels) {
-    // A few per tick keeps the tick's work bounded.
-    for _ in 0..4 {
-        let Some(input) = channels.to_control.pop() else {
-            return;
-        };
-        let output = match input {
-            ToControl::Segment { id, segment } => match executor.submit(segment) {
-                Ok(()) => FromControl::Segment { id, result: Ok(()) },
-                Err((why, segment)) => {
-                    let _ = channels.from_control.push(FromControl::Spent(segment));
-                    FromControl::Segment {
-                        id,
-                        result: Err(why),
+/// Publishes the control thread's newest `JointState` on `<root>/<arm>/state`, half a
+/// period after each tick. iceoryx2 allocates a little shared state for every loaned sample
+/// (and more when subscribers come and go), so publishing lives here rather than on the
+/// control thread, which only hands states over through a lock-free queue.
+fn spawn_state_publisher(
+    settings: &LoopSettings,
+    channels: Arc<Channels>,
+) -> anyhow::Result<JoinHandle<u64>> {
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let (names, arm, rate_hz) = (
+        settings.names.clone(),
+        settings.arm.clone(),
+        settings.rate_hz,
+    );
+    let handle = std::thread::Builder::new()
+        .name(format!("state-{arm}"))
+        .spawn(move || {
+            let port = create_node(&format!("executor-{arm}-state"))
+                .map_err(anyhow::Error::from)
+                .and_then(|node| {
+                    let state = services::state_publisher(&node, &names, &arm)
+                        .context("state publisher")?;
+                    Ok((node, state))
+                });
+            let (_node, state) = match port {
+                Ok(p) => {
+                    let _ = ready_tx.send(Ok(()));
+                    p
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return 0;
+                }
+            };
+            let period_ns = (1e9 / rate_hz).round() as i64;
+            let mut deadline = add_ns(now(), period_ns / 2);
+            let mut failures = 0u64;
+            while !channels.stop.load(Ordering::Relaxed) {
+                sleep_until(deadline);
+                deadline = add_ns(deadline, period_ns);
+                let mut newest = None;
+                while let Some(s) = channels.states.pop() {
+                    newest = Some(s);
+                }
+                if let Some(mut message) = newest {
+                    message.timing.publish_failures = failures;
+                    if !state.try_publish(&message) {
+                        failures += 1;
                     }
                 }
-            },
-            ToControl::Command { id, kind } => FromControl::Command {
-                id,
-                result: executor.apply(kind, &driver.state()),
-            },
+            }
+            failures
+        })?;
+    ready_rx
+        .recv()
+        .map_err(|_| anyhow::anyhow!("the state publisher thread ended during start-up"))??;
+    Ok(handle)
+}
+
+fn run_control(
+    mut executor: Executor,
+    mut driver: Box<dyn RobotDriver>,
+    settings: &LoopSettings,
+    channels: &Channels,
+    mut log: Option<LogTap>,
+) -> LoopReport {
+    let realtime = make_realtime(settings);
+    let period = 1.0 / settings.rate_hz;
+    let period_ns = (period * 1e9).round() as i64;
+    let mut report = LoopReport {
+        realtime,
+        ..Default::default()
+    };
+    let mut timing = LoopTiming {
+        nominal_period_s: period,
+        ..Default::default()
+    };
+    let mut deadline = now();
+    let mut last_wake = deadline;
+    let mut clock_s = 0.0;
+    let mut lost = 0;
+    if let Some(hook) = settings.realtime_section {
+        hook(true);
+    }
+    while !channels.stop.load(Ordering::Relaxed) {
+        deadline = add_ns(deadline, period_ns);
+        sleep_until(deadline);
+        let wake = now();
+        let measured_period = elapsed_s(last_wake, wake);
+        last_wake = wake;
+        report.lateness.record(elapsed_s(deadline, wake));
+        if report.ticks > 0 {
+            timing.last_period_s = measured_period;
+            timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
+        }
+
+        serve_inputs(&mut executor, driver.as_ref(), channels, &mut lost);
+        let measured = driver.state();
+        let command = executor.tick(period, &measured);
+        if let Some(part) = executor.take_part_to_place() {
+            driver.place_part(part);
+        }
+        let measured = driver.cycle(&command, period);
+        while let Some(spent) = executor.take_spent() {
+            channels.recycle(spent);
+        }
+        clock_s += period;
+        report.ticks += 1;
+        let mut message = joint_state(
+            &executor,
+            &measured,
+            &command,
+            clock_s,
+            report.ticks,
+            &timing,
+        );
+        if let Some(tap) = log.as_mut() {
+            tap.offer(&message, &mut timing);
+            message.timing = timing;
+        }
+        // The newest state replaces the oldest when the publisher lags: lock-free either way.
+        channels.states.force_push(message);
+        if elapsed_s(deadline, now()) > period {
+            timing.overruns += 1;
+        }
+    }
+    if let Some(hook) = settings.realtime_section {
+        hook(false);
+    }
+    report.lost_results = lost;
+    report.overruns = timing.overruns;
+    report.log_samples = timing.log_samples;
+    report.log_dropped = timing.log_dropped;
+    report.max_jitter_s = timing.max_jitter_s;
+    report
+}
+
+/// Takes this tick's inputs: an urgent stop first, then every queued command, then a few
+/// segments (each only checked for continuity here; the IPC thread checked the rest).
+fn serve_inputs(
+    executor: &mut Executor,
+    driver: &dyn RobotDriver,
+    channels: &Channels,
+    lost: &mut u64,
+) {
+    if channels.urgent_stop.swap(false, Ordering::AcqRel) {
+        let _ = executor.apply(CommandKind::Stop, &driver.state());
+    }
+    while let Some((id, kind)) = channels.commands.pop() {
+        let result = executor.apply(kind, &driver.state());
+        if channels
+            .results
+            .push(ControlResult::Command { id, result })
+            .is_err()
+        {
+            *lost += 1;
+        }
+    }
+    // A few segments per tick keeps the tick's work bounded.
+    for _ in 0..4 {
+        let Some((id, segment)) = channels.segments.pop() else {
+            break;
         };
-        let _ = channels.from_control.push(output);
+        let result = match executor.submit(segment) {
+            Ok(()) => Ok(()),
+            Err((why, segment)) => {
+                channels.recycle(segment);
+                Err(why)
+            }
+        };
+        if channels
+            .results
+            .push(ControlResult::Segment { id, result })
+            .is_err()
+        {
+            *lost += 1;
+        }
     }
 }
 
@@ -270,6 +403,8 @@ fn joint_state(
         queued_segments: status.queued,
         last_completed_plan_id: status.last_done_plan,
         last_abort: status.last_abort.code(),
+        _reserved: 0,
+        last_aborted_plan_id: status.last_aborted_plan,
         timing: *timing,
     }
 }
@@ -355,13 +490,97 @@ fn sleep_until(deadline: libc::timespec) {
     }
 }
 
-/// Waits for the control thread to end after `stop` was set.
-pub fn join(handle: JoinHandle<anyhow::Result<LoopReport>>) -> anyhow::Result<LoopReport> {
+/// Waits for the control and publisher threads to end after `stop` was set.
+pub fn join(running: RunningLoop) -> anyhow::Result<LoopReport> {
     let deadline = std::time::Instant::now() + Duration::from_secs(5);
-    while !handle.is_finished() && std::time::Instant::now() < deadline {
+    while !running.control.is_finished() && std::time::Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(5));
     }
-    handle
+    let mut report = running
+        .control
         .join()
-        .map_err(|_| anyhow::anyhow!("the control thread panicked"))?
+        .map_err(|_| anyhow::anyhow!("the control thread panicked"))?;
+    report.publish_failures = running
+        .publisher
+        .join()
+        .map_err(|_| anyhow::anyhow!("the state publisher thread panicked"))?;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use cell_config::CellConfig;
+    use cell_config::robot::RobotModel;
+    use nalgebra::Isometry3;
+
+    use super::*;
+    use crate::executor::setup;
+
+    /// A segment that starts where the simulated arm rests and moves J1 a little.
+    fn small_move(plan: u64) -> Box<TrajectorySegment> {
+        let mut s = Box::new(TrajectorySegment {
+            plan_id: plan,
+            waypoint_count: 2,
+            ..TrajectorySegment::default()
+        });
+        s.waypoints[0].positions_rad = setup::HOME;
+        s.waypoints[1].positions_rad = setup::HOME;
+        s.waypoints[1].positions_rad[0] += 0.01;
+        s.waypoints[1].time_from_start_s = 1.0;
+        s
+    }
+
+    #[test]
+    fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
+        let config = CellConfig::default();
+        let robot = RobotModel::builtin().unwrap();
+        let (mut executor, driver) = setup::simulated_arm(&config, robot, Isometry3::identity());
+        let channels = Channels::new(setup::channel_sizes());
+        let mut lost = 0;
+        // A segment runs; the segment queue is then filled to the brim.
+        executor.submit(small_move(1)).unwrap();
+        executor.tick(0.004, &driver.state());
+        let mut id = 0;
+        while let Some(mut slot) = channels.free.pop() {
+            *slot = *small_move(2);
+            id += 1;
+            if channels.segments.push((id, slot)).is_err() {
+                break;
+            }
+        }
+        assert!(channels.segments.is_full());
+        id += 1;
+        channels.commands.push((id, CommandKind::Stop)).unwrap();
+        serve_inputs(&mut executor, &driver, &channels, &mut lost);
+        assert_eq!(executor.mode(), ExecutorMode::Stopping);
+        let answered_stop = std::iter::from_fn(|| channels.results.pop()).any(|r| {
+            matches!(r, ControlResult::Command { id: i, result: Ok(ExecutorMode::Stopping) } if i == id)
+        });
+        assert!(answered_stop);
+        assert_eq!(lost, 0);
+
+        // The urgent flag, for a stop the IPC thread could not queue, works alike.
+        let (mut executor, driver) = setup::simulated_arm(
+            &config,
+            RobotModel::builtin().unwrap(),
+            Isometry3::identity(),
+        );
+        executor.submit(small_move(3)).unwrap();
+        executor.tick(0.004, &driver.state());
+        channels.urgent_stop.store(true, Ordering::Release);
+        serve_inputs(&mut executor, &driver, &channels, &mut lost);
+        assert_eq!(executor.mode(), ExecutorMode::Stopping);
+        assert!(!channels.urgent_stop.load(Ordering::Acquire));
+    }
+
+    #[test]
+    fn every_segment_box_has_room_in_the_free_list() {
+        let channels = Channels::new(setup::channel_sizes());
+        let boxes: Vec<_> = std::iter::from_fn(|| channels.free.pop()).collect();
+        assert!(boxes.len() > setup::channel_sizes().segments + setup::QUEUE_CAPACITY);
+        for b in boxes {
+            assert!(channels.free.push(b).is_ok());
+        }
+        assert!(channels.free.is_full());
+    }
 }

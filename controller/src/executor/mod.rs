@@ -1,14 +1,24 @@
 //! The executor's control logic, free of threads and IPC so it can be tested tick by tick.
 //!
-//! [`Executor::submit`] validates and queues segments; [`Executor::tick`] runs one control
-//! period: interpolate the active segment, apply gripper commands as their waypoints pass,
-//! watch the path tolerance, and handle stop/hold/resume/reset and stream underrun.
+//! [`Executor::submit`] queues segments that [`check_segment`](crate::trajectory::check_segment)
+//! already passed (on the IPC thread), after checking their sequence and continuity against
+//! the live state; [`Executor::tick`] runs one control period: interpolate the active
+//! segment, hand over to the next one at a segment boundary, apply gripper commands as
+//! their waypoints pass, watch the measurement and the path tolerance, and handle
+//! stop/hold/resume/reset and stream underrun. Nothing here allocates after
+//! [`Executor::new`] or formats text: refusals are values ([`Rejection`], [`CommandRefusal`]).
 //!
 //! Stops along the path use time scaling: the trajectory clock slows to zero, so the arm
-//! decelerates on its planned (collision-checked) path. Only an underrun in the middle of
-//! a motion, where no path is left, brakes along the last velocity instead.
+//! decelerates on its planned (collision-checked) path. A segment whose successor of the
+//! same plan is queued hands over on the tick it ends, carrying the clock on, so a plan
+//! split into segments runs exactly as if it were one. When the successor is missing
+//! (underrun), the clock ramps down in time to stop at the segment's end, the arm holds
+//! there, and the plan resumes when the segment arrives or is aborted (`underrun`) after
+//! the timeout. Only a segment too short to stop on ends moving; then the arm brakes along
+//! its last velocity and the plan is aborted, since no path is left to follow.
 
 pub mod control_loop;
+pub mod server;
 pub mod setup;
 
 use std::collections::VecDeque;
@@ -20,21 +30,30 @@ use cell_ipc::{
 use nalgebra::Isometry3;
 
 use crate::driver::{DriverCommand, DriverState, GripperTarget, Joints};
-use crate::trajectory::{JointLimits, Rejection, SegmentStart, sample, validate_segment};
+use crate::trajectory::{Continuity, Problem, Rejection, SegmentStart, check_continuation, sample};
 
 /// Settings of the control logic.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExecutorSettings {
     pub path_tolerance_rad: f64,
-    pub continuity_tolerance_rad: f64,
-    /// Braking deceleration per joint (rad/s²).
+    /// How closely a segment must continue the motion before it.
+    pub continuity: Continuity,
+    /// Braking deceleration per joint (rad/s²), when no path is left to stop on.
     pub stop_deceleration_rad_s2: Joints,
     /// How fast the trajectory clock ramps to a stop or back (1/s).
     pub time_scale_rate: f64,
     pub stroke_m: f64,
+    /// Position limits, for clamping the braking fallback.
+    pub lower_rad: Joints,
+    pub upper_rad: Joints,
     /// Most segments queued (accepted, not started).
     pub queue_capacity: usize,
+    /// How long the arm holds at an underrun for the plan's next segment (s).
+    pub underrun_timeout_s: f64,
 }
+
+/// A joint this slow is standing (rad/s): stopping from it takes no measurable deceleration.
+const REST_RAD_S: f64 = 1e-9;
 
 struct Active {
     segment: Box<TrajectorySegment>,
@@ -42,6 +61,62 @@ struct Active {
     /// Next waypoint whose gripper command has not been applied.
     next_gripper: usize,
     waypoint: usize,
+}
+
+impl Active {
+    fn new(segment: Box<TrajectorySegment>, t: f64) -> Self {
+        Self {
+            segment,
+            t,
+            next_gripper: 0,
+            waypoint: 0,
+        }
+    }
+
+    fn end_s(&self) -> f64 {
+        let w = self.segment.waypoints();
+        w[w.len() - 1].time_from_start_s
+    }
+
+    fn last_of_plan(&self) -> bool {
+        self.segment.segment_index + 1 == self.segment.segment_count
+    }
+
+    /// Whether the segment ends standing (to rounding: a sampled sine ends at 1e-16).
+    fn ends_at_rest(&self) -> bool {
+        let w = self.segment.waypoints();
+        w[w.len() - 1]
+            .velocities_rad_s
+            .iter()
+            .all(|v| v.abs() <= REST_RAD_S)
+    }
+}
+
+/// Why the trajectory clock is ramping to (or held at) zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pause {
+    None,
+    /// An operator's hold: queued motion waits for resume.
+    Operator,
+    /// The plan's next segment has not arrived.
+    Underrun,
+    /// A stop: everything is dropped once the arm stands.
+    Stop,
+}
+
+/// An operator command the executor does not take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandRefusal {
+    /// Resume after a fault: only a reset clears a fault.
+    ResumeInFault,
+}
+
+impl std::fmt::Display for CommandRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CommandRefusal::ResumeInFault => write!(f, "a fault needs reset, not resume"),
+        }
+    }
 }
 
 /// What the executor is doing, for the state message.
@@ -52,7 +127,9 @@ pub struct ExecutorStatus {
     pub segment: u32,
     pub waypoint: u32,
     pub queued: u32,
+    /// The last abort's reason and the plan it ended (0 before any).
     pub last_abort: FailureReason,
+    pub last_aborted_plan: u64,
     /// Plans that finished their last segment, and the id of the latest.
     pub plans_done: u64,
     pub last_done_plan: u64,
@@ -61,21 +138,21 @@ pub struct ExecutorStatus {
 /// The control logic of one arm.
 pub struct Executor {
     settings: ExecutorSettings,
-    limits: JointLimits,
     mode: ExecutorMode,
     queue: VecDeque<Box<TrajectorySegment>>,
     active: Option<Active>,
-    /// Segments finished or dropped, handed back for freeing off the control thread.
+    /// Segments finished or dropped, handed back for reuse off the control thread.
     spent: VecDeque<Box<TrajectorySegment>>,
     time_scale: f64,
     target_scale: f64,
-    /// Drop everything once the clock has stopped (a stop command, not a hold).
-    drop_when_stopped: bool,
+    pause: Pause,
+    underrun_waited_s: f64,
     command: DriverCommand,
     previous_command: DriverCommand,
     /// (plan, segment) of the last accepted segment of an open plan.
     open_plan: Option<(u64, u32)>,
     last_abort: FailureReason,
+    last_aborted_plan: u64,
     plans_done: u64,
     last_done_plan: u64,
     /// Where the part rests when the next segment starts, for the driver.
@@ -83,7 +160,7 @@ pub struct Executor {
 }
 
 impl Executor {
-    pub fn new(settings: ExecutorSettings, limits: JointLimits, measured: &DriverState) -> Self {
+    pub fn new(settings: ExecutorSettings, measured: &DriverState) -> Self {
         let command = DriverCommand {
             positions_rad: measured.positions_rad,
             velocities_rad_s: [0.0; 6],
@@ -94,18 +171,19 @@ impl Executor {
         };
         Self {
             settings,
-            limits,
             mode: ExecutorMode::Idle,
             queue: VecDeque::with_capacity(settings.queue_capacity),
             active: None,
-            spent: VecDeque::with_capacity(settings.queue_capacity + 1),
+            spent: VecDeque::with_capacity(2 * (settings.queue_capacity + 1)),
             time_scale: 1.0,
             target_scale: 1.0,
-            drop_when_stopped: false,
+            pause: Pause::None,
+            underrun_waited_s: 0.0,
             command,
             previous_command: command,
             open_plan: None,
             last_abort: FailureReason::None,
+            last_aborted_plan: 0,
             plans_done: 0,
             last_done_plan: 0,
             part_to_place: None,
@@ -137,13 +215,14 @@ impl Executor {
             waypoint,
             queued: self.queue.len() as u32,
             last_abort: self.last_abort,
+            last_aborted_plan: self.last_aborted_plan,
             plans_done: self.plans_done,
             last_done_plan: self.last_done_plan,
         }
     }
 
-    /// Where a new segment would start: the end of the last queued segment, or the
-    /// current command at rest.
+    /// Where a new segment would start: the end of the last queued (or the running)
+    /// segment, or the current command at rest.
     pub fn segment_start(&self) -> SegmentStart {
         let last = self
             .queue
@@ -166,43 +245,38 @@ impl Executor {
         }
     }
 
-    /// Validates and queues `segment`. On rejection nothing changes and the segment comes
-    /// back with the reason.
+    /// Queues a segment that passed [`check_segment`](crate::trajectory::check_segment),
+    /// when it continues what the arm will be doing. On rejection nothing changes and the
+    /// segment comes back with the reason.
     pub fn submit(
         &mut self,
         segment: Box<TrajectorySegment>,
     ) -> Result<(), (Rejection, Box<TrajectorySegment>)> {
-        let refuse = |text: String| Rejection {
-            reason: cell_ipc::RejectReason::NotReady,
+        let refuse = |problem, reason| Rejection {
+            reason,
             waypoint: None,
             joint: None,
-            text,
+            problem,
         };
-        if matches!(self.mode, ExecutorMode::Fault | ExecutorMode::Stopping) {
-            let why = refuse(format!(
-                "executor is {}; send reset (fault) or wait for the stop",
-                self.mode.name()
-            ));
+        if self.mode == ExecutorMode::Fault || self.pause == Pause::Stop {
+            let why = refuse(
+                Problem::NotReady { mode: self.mode },
+                cell_ipc::RejectReason::NotReady,
+            );
             return Err((why, segment));
         }
         if self.queue.len() >= self.settings.queue_capacity {
-            let why = Rejection {
-                reason: cell_ipc::RejectReason::Capacity,
-                waypoint: None,
-                joint: None,
-                text: format!(
-                    "{} segments are queued already; wait for one to start",
-                    self.queue.len()
-                ),
-            };
+            let why = refuse(
+                Problem::QueueFull {
+                    queued: self.queue.len() as u32,
+                },
+                cell_ipc::RejectReason::Capacity,
+            );
             return Err((why, segment));
         }
-        if let Err(why) = validate_segment(
-            &segment,
-            &self.limits,
-            &self.segment_start(),
-            self.settings.continuity_tolerance_rad,
-        ) {
+        if let Err(why) =
+            check_continuation(&segment, &self.segment_start(), &self.settings.continuity)
+        {
             return Err((why, segment));
         }
         let last = segment.segment_index + 1 == segment.segment_count;
@@ -212,6 +286,21 @@ impl Executor {
             Some((segment.plan_id, segment.segment_index))
         };
         self.queue.push_back(segment);
+        if self.pause == Pause::Underrun {
+            // The late segment arrived: the clock ramps back up along the path, or starts
+            // at full speed when the arm waits at a segment end that is at rest anyway.
+            if self
+                .active
+                .as_ref()
+                .is_some_and(|a| a.t >= a.end_s() && a.ends_at_rest())
+            {
+                self.time_scale = 1.0;
+            }
+            self.pause = Pause::None;
+            self.target_scale = 1.0;
+            self.underrun_waited_s = 0.0;
+            self.mode = ExecutorMode::Executing;
+        }
         Ok(())
     }
 
@@ -220,45 +309,57 @@ impl Executor {
         &mut self,
         kind: CommandKind,
         measured: &DriverState,
-    ) -> Result<ExecutorMode, String> {
+    ) -> Result<ExecutorMode, CommandRefusal> {
         match kind {
             CommandKind::Stop => {
-                if self.active.is_some() {
+                if self.mode == ExecutorMode::Fault {
+                    self.drop_all(FailureReason::Stopped);
+                } else if self.active.is_some() {
+                    self.pause = Pause::Stop;
                     self.target_scale = 0.0;
-                    self.drop_when_stopped = true;
                     self.mode = ExecutorMode::Stopping;
                 } else {
                     self.drop_all(FailureReason::Stopped);
+                    self.pause = Pause::None;
                     self.mode = ExecutorMode::Holding;
                 }
             }
             CommandKind::Hold => {
-                self.target_scale = 0.0;
-                if self.active.is_some() {
-                    self.mode = ExecutorMode::Stopping;
-                } else {
-                    self.mode = ExecutorMode::Holding;
+                if self.mode != ExecutorMode::Fault && self.pause != Pause::Stop {
+                    self.pause = Pause::Operator;
+                    self.target_scale = 0.0;
+                    self.mode = if self.active.is_some() && self.time_scale > 0.0 {
+                        ExecutorMode::Stopping
+                    } else {
+                        ExecutorMode::Holding
+                    };
                 }
             }
             CommandKind::Resume => {
                 if self.mode == ExecutorMode::Fault {
-                    return Err("a fault needs reset, not resume".into());
+                    return Err(CommandRefusal::ResumeInFault);
                 }
-                self.target_scale = 1.0;
-                self.drop_when_stopped = false;
-                self.mode = if self.active.is_some() || !self.queue.is_empty() {
-                    ExecutorMode::Executing
-                } else {
-                    ExecutorMode::Idle
-                };
+                if self.pause != Pause::Stop {
+                    self.pause = Pause::None;
+                    self.target_scale = 1.0;
+                    self.underrun_waited_s = 0.0;
+                    self.mode = if self.active.is_some() || !self.queue.is_empty() {
+                        ExecutorMode::Executing
+                    } else {
+                        ExecutorMode::Idle
+                    };
+                }
             }
             CommandKind::Reset => {
-                self.drop_all(self.last_abort);
-                self.command.positions_rad = measured.positions_rad;
+                self.drop_all(FailureReason::Stopped);
+                if measured.positions_rad.iter().all(|q| q.is_finite()) {
+                    self.command.positions_rad = measured.positions_rad;
+                }
                 self.command.velocities_rad_s = [0.0; 6];
+                self.previous_command = self.command;
                 self.time_scale = 1.0;
                 self.target_scale = 1.0;
-                self.drop_when_stopped = false;
+                self.pause = Pause::None;
                 self.mode = ExecutorMode::Idle;
             }
         }
@@ -270,12 +371,19 @@ impl Executor {
         self.part_to_place.take()
     }
 
-    /// A segment done with, to be freed off the control thread.
+    /// A segment done with, to be reused off the control thread.
     pub fn take_spent(&mut self) -> Option<Box<TrajectorySegment>> {
         self.spent.pop_front()
     }
 
+    /// Drops all motion; an open plan ends with `reason`.
     fn drop_all(&mut self, reason: FailureReason) {
+        let plan = self
+            .active
+            .as_ref()
+            .map(|a| a.segment.plan_id)
+            .or(self.queue.front().map(|s| s.plan_id))
+            .or(self.open_plan.map(|(plan, _)| plan));
         if let Some(a) = self.active.take() {
             self.spent.push_back(a.segment);
         }
@@ -283,25 +391,41 @@ impl Executor {
             self.spent.push_back(s);
         }
         self.open_plan = None;
-        if reason != FailureReason::None {
+        self.underrun_waited_s = 0.0;
+        if let Some(plan) = plan {
             self.last_abort = reason;
+            self.last_aborted_plan = plan;
         }
     }
 
     /// One control period of `dt_s`: returns the command to send.
     pub fn tick(&mut self, dt_s: f64, measured: &DriverState) -> DriverCommand {
-        // Path tolerance against what the driver was told last tick.
-        let tracking = (0..6)
-            .map(|j| (measured.positions_rad[j] - self.previous_command.positions_rad[j]).abs())
-            .fold(0.0, f64::max);
-        if tracking > self.settings.path_tolerance_rad && self.mode != ExecutorMode::Fault {
-            self.drop_all(FailureReason::PathTolerance);
-            self.command.positions_rad = measured.positions_rad;
-            self.command.velocities_rad_s = [0.0; 6];
-            self.mode = ExecutorMode::Fault;
+        let finite = measured
+            .positions_rad
+            .iter()
+            .chain(&measured.velocities_rad_s)
+            .all(|v| v.is_finite());
+        if !finite {
+            if self.mode != ExecutorMode::Fault {
+                self.fault(FailureReason::InvalidMeasurement, None);
+            }
+        } else {
+            // Path tolerance against what the driver was told last tick.
+            let tracking = (0..6)
+                .map(|j| (measured.positions_rad[j] - self.previous_command.positions_rad[j]).abs())
+                .fold(0.0, f64::max);
+            if tracking > self.settings.path_tolerance_rad && self.mode != ExecutorMode::Fault {
+                self.fault(FailureReason::PathTolerance, Some(measured.positions_rad));
+            }
         }
         match self.mode {
-            ExecutorMode::Fault | ExecutorMode::Holding => self.command.velocities_rad_s = [0.0; 6],
+            ExecutorMode::Fault => self.command.velocities_rad_s = [0.0; 6],
+            ExecutorMode::Holding => {
+                self.command.velocities_rad_s = [0.0; 6];
+                if self.pause == Pause::Underrun {
+                    self.wait_for_segment(dt_s);
+                }
+            }
             ExecutorMode::Idle | ExecutorMode::Executing | ExecutorMode::Stopping => {
                 self.follow(dt_s)
             }
@@ -310,45 +434,92 @@ impl Executor {
         self.command
     }
 
+    /// Drops everything and holds: at `hold_at` (the measured position), or at the last
+    /// command when the measurement cannot be trusted.
+    fn fault(&mut self, reason: FailureReason, hold_at: Option<Joints>) {
+        self.drop_all(reason);
+        self.last_abort = reason;
+        if let Some(q) = hold_at {
+            self.command.positions_rad = q;
+        }
+        self.command.velocities_rad_s = [0.0; 6];
+        self.pause = Pause::None;
+        self.mode = ExecutorMode::Fault;
+    }
+
+    fn wait_for_segment(&mut self, dt_s: f64) {
+        self.underrun_waited_s += dt_s;
+        if self.underrun_waited_s >= self.settings.underrun_timeout_s {
+            self.drop_all(FailureReason::Underrun);
+            self.pause = Pause::None;
+            self.time_scale = 1.0;
+            self.target_scale = 1.0;
+            self.mode = ExecutorMode::Idle;
+        }
+    }
+
     fn follow(&mut self, dt_s: f64) {
         // The trajectory clock's speed ramps towards its target (time scaling).
         let step = self.settings.time_scale_rate * dt_s;
         self.time_scale += (self.target_scale - self.time_scale).clamp(-step, step);
-        if self.active.is_none() {
-            if self.braking(dt_s) {
-                return;
-            }
-            match self.queue.pop_front() {
-                Some(segment) => {
-                    if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
-                        self.part_to_place = Some(segment.part_pose.to_isometry());
-                    }
-                    self.active = Some(Active {
-                        segment,
-                        t: 0.0,
-                        next_gripper: 0,
-                        waypoint: 0,
-                    });
-                    if self.mode == ExecutorMode::Idle {
-                        self.mode = ExecutorMode::Executing;
-                    }
-                }
-                None => {
-                    self.command.velocities_rad_s = [0.0; 6];
-                    if self.mode == ExecutorMode::Stopping {
-                        self.mode = ExecutorMode::Holding;
-                    }
-                    return;
-                }
-            }
+        if self.active.is_none() && !self.start_next(dt_s) {
+            return;
         }
         let Some(active) = self.active.as_mut() else {
             return;
         };
         active.t += dt_s * self.time_scale;
-        let waypoints = active.segment.waypoints();
-        let (q, qd, k) = sample(waypoints, active.t);
+        self.apply_gripper();
+        self.hand_over();
+        let Some(active) = self.active.as_mut() else {
+            return;
+        };
+        let (q, qd, k) = sample(active.segment.waypoints(), active.t);
         active.waypoint = k;
+        self.command.positions_rad = q;
+        self.command.velocities_rad_s = qd.map(|v| v * self.time_scale);
+        self.watch_underrun(dt_s);
+        if self.time_scale == 0.0 && self.target_scale == 0.0 {
+            self.clock_stopped();
+        }
+    }
+
+    /// Starts the next queued segment from rest; false when there is nothing to follow.
+    fn start_next(&mut self, dt_s: f64) -> bool {
+        if self.braking(dt_s) {
+            return false;
+        }
+        if self.pause == Pause::Operator || self.queue.is_empty() {
+            self.command.velocities_rad_s = [0.0; 6];
+            self.mode = if self.pause == Pause::Operator {
+                ExecutorMode::Holding
+            } else {
+                ExecutorMode::Idle
+            };
+            return false;
+        }
+        if let Some(segment) = self.queue.pop_front() {
+            self.begin(segment, 0.0);
+        }
+        if self.mode == ExecutorMode::Idle {
+            self.mode = ExecutorMode::Executing;
+        }
+        true
+    }
+
+    fn begin(&mut self, segment: Box<TrajectorySegment>, t: f64) {
+        if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
+            self.part_to_place = Some(segment.part_pose.to_isometry());
+        }
+        self.active = Some(Active::new(segment, t));
+    }
+
+    /// Applies the gripper commands of the waypoints the clock has passed.
+    fn apply_gripper(&mut self) {
+        let Some(active) = self.active.as_mut() else {
+            return;
+        };
+        let waypoints = active.segment.waypoints();
         while active.next_gripper < waypoints.len()
             && waypoints[active.next_gripper].time_from_start_s <= active.t
         {
@@ -370,46 +541,105 @@ impl Executor {
             }
             active.next_gripper += 1;
         }
-        self.command.positions_rad = q;
-        self.command.velocities_rad_s = qd.map(|v| v * self.time_scale);
-        let end = waypoints[waypoints.len() - 1].time_from_start_s;
-        if self.time_scale == 0.0 && self.target_scale == 0.0 {
-            self.command.velocities_rad_s = [0.0; 6];
-            if self.drop_when_stopped {
-                self.drop_all(FailureReason::Stopped);
-                self.drop_when_stopped = false;
-                self.time_scale = 1.0;
-                self.target_scale = 1.0;
+    }
+
+    /// At a segment's end: the next segment of the plan takes over with the clock's
+    /// remainder; the plan's last segment finishes it; otherwise the arm waits at the end.
+    fn hand_over(&mut self) {
+        loop {
+            let Some(active) = self.active.as_mut() else {
+                return;
+            };
+            let end = active.end_s();
+            if active.t < end {
+                return;
             }
-            self.mode = ExecutorMode::Holding;
+            let (plan, index) = (active.segment.plan_id, active.segment.segment_index);
+            let continues = self
+                .queue
+                .front()
+                .is_some_and(|s| s.plan_id == plan && s.segment_index == index + 1);
+            if continues {
+                let carry = active.t - end;
+                if let Some(done) = self.active.take() {
+                    self.spent.push_back(done.segment);
+                }
+                if let Some(next) = self.queue.pop_front() {
+                    self.begin(next, carry);
+                }
+                self.apply_gripper();
+                continue;
+            }
+            if active.last_of_plan() {
+                self.plans_done += 1;
+                self.last_done_plan = plan;
+                if let Some(done) = self.active.take() {
+                    // The command stays at the end of the plan.
+                    let w = done.segment.waypoints();
+                    self.command.positions_rad = w[w.len() - 1].positions_rad;
+                    self.command.velocities_rad_s = [0.0; 6];
+                    self.spent.push_back(done.segment);
+                }
+                if self.queue.is_empty() && self.mode == ExecutorMode::Executing {
+                    self.mode = ExecutorMode::Idle;
+                }
+                return;
+            }
+            active.t = end;
+            let standing = self.command.velocities_rad_s.iter().all(|v| *v == 0.0);
+            if active.ends_at_rest() || standing {
+                self.time_scale = 0.0;
+                if self.pause == Pause::None {
+                    self.pause = Pause::Underrun;
+                    self.target_scale = 0.0;
+                }
+            } else {
+                // Too short to stop on: no path left, so brake and end the plan.
+                self.drop_all(FailureReason::Underrun);
+                self.pause = Pause::None;
+                self.target_scale = 1.0;
+                self.mode = ExecutorMode::Stopping;
+            }
             return;
-        }
-        if active.t >= end {
-            self.finish_segment();
         }
     }
 
-    fn finish_segment(&mut self) {
-        let Some(done) = self.active.take() else {
+    /// Ramps the clock down in time to stop at the segment's end when the plan's next
+    /// segment has not arrived.
+    fn watch_underrun(&mut self, dt_s: f64) {
+        let Some(active) = self.active.as_ref() else {
             return;
         };
-        let last_of_plan = done.segment.segment_index + 1 == done.segment.segment_count;
-        if last_of_plan {
-            self.plans_done += 1;
-            self.last_done_plan = done.segment.plan_id;
+        if self.pause != Pause::None || active.last_of_plan() || !self.queue.is_empty() {
+            return;
         }
-        self.spent.push_back(done.segment);
-        if self.queue.is_empty() {
-            if self.mode == ExecutorMode::Executing && !last_of_plan {
-                // Underrun: the plan goes on but nothing more arrived.
-                self.mode = ExecutorMode::Stopping;
-            } else if self.mode == ExecutorMode::Executing {
-                self.mode = ExecutorMode::Idle;
-            }
+        // Trajectory time the clock covers while ramping from its speed to zero, plus a
+        // tick of margin.
+        let s = self.time_scale;
+        let needed = s * s / (2.0 * self.settings.time_scale_rate) + s * dt_s;
+        if active.end_s() - active.t <= needed && !active.ends_at_rest() {
+            self.pause = Pause::Underrun;
+            self.target_scale = 0.0;
+            self.mode = ExecutorMode::Stopping;
         }
     }
 
-    /// Brakes along the current velocity after an underrun; true while still moving.
+    fn clock_stopped(&mut self) {
+        self.command.velocities_rad_s = [0.0; 6];
+        match self.pause {
+            Pause::Stop => {
+                self.drop_all(FailureReason::Stopped);
+                self.time_scale = 1.0;
+                self.target_scale = 1.0;
+                self.pause = Pause::None;
+            }
+            Pause::Underrun => self.underrun_waited_s = 0.0,
+            Pause::Operator | Pause::None => {}
+        }
+        self.mode = ExecutorMode::Holding;
+    }
+
+    /// Brakes along the current velocity when no path is left; true while still moving.
     fn braking(&mut self, dt_s: f64) -> bool {
         if self.command.velocities_rad_s.iter().all(|v| *v == 0.0) {
             return false;
@@ -424,7 +654,7 @@ impl Executor {
             };
             let q = self.command.positions_rad[j] + 0.5 * (v + slower) * dt_s;
             self.command.positions_rad[j] =
-                q.clamp(self.limits.lower_rad[j], self.limits.upper_rad[j]);
+                q.clamp(self.settings.lower_rad[j], self.settings.upper_rad[j]);
             self.command.velocities_rad_s[j] = slower;
         }
         true

@@ -1,8 +1,10 @@
 //! Logging the executor to rerun without ever blocking the control thread.
 //!
-//! The control thread hands `JointState` samples to a [`LogTap`]: a bounded crossbeam
-//! channel with a rate limit. A sample is sent with `try_send`; when the logger thread has
-//! fallen behind and the channel is full, the sample is dropped and counted. Changes of
+//! The control thread hands `JointState` samples to a [`LogTap`]: a bounded lock-free
+//! queue (crossbeam's `ArrayQueue`) with a rate limit, which the logger thread polls. A
+//! channel would be simpler but its `try_send` takes a mutex and wakes the receiver with a
+//! futex: a lock the real-time thread could wait on. When the logger has fallen behind and
+//! the queue is full, the sample is dropped and counted. Changes of
 //! mode, plan or grip bypass the rate limit so the text log misses none of them (unless
 //! dropped). The logger thread (`rerun_logger`, with the `rerun` feature) turns samples into
 //! the robot's link transforms, the gripper, the part and time series.
@@ -12,12 +14,15 @@ pub mod rerun_logger;
 #[cfg(test)]
 mod tests;
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 use cell_config::recording::LogSettings;
 use cell_config::robot::{GripperModel, RobotModel};
 use cell_ipc::{JointState, LoopTiming};
-use crossbeam::channel::{Receiver, Sender, TrySendError, bounded};
+use crossbeam::queue::ArrayQueue;
 use nalgebra::Isometry3;
 
 /// What the logger thread did.
@@ -72,12 +77,55 @@ pub fn start(
     }
 }
 
-/// The control thread's end of the logger channel.
+/// The queue between the control thread and the logger thread: lock-free, polled by the
+/// logger, so handing a sample over never takes a lock or wakes a thread.
+struct TapQueue {
+    samples: ArrayQueue<JointState>,
+    /// Set when the control thread drops its tap: the logger drains and ends.
+    closed: AtomicBool,
+}
+
+/// How often the logger thread looks for samples.
+const POLL_PERIOD: Duration = Duration::from_millis(10);
+
+/// The logger thread's end of the tap.
+pub struct LogSamples {
+    queue: Arc<TapQueue>,
+}
+
+impl LogSamples {
+    /// The next sample, waiting for one; `None` once the tap is dropped and all is read.
+    pub fn next(&self) -> Option<JointState> {
+        loop {
+            if let Some(sample) = self.queue.samples.pop() {
+                return Some(sample);
+            }
+            if self.queue.closed.load(Ordering::Acquire) {
+                // A last sample may have landed between the pop and the flag.
+                return self.queue.samples.pop();
+            }
+            std::thread::sleep(POLL_PERIOD);
+        }
+    }
+
+    /// What is queued now, without waiting.
+    pub fn try_iter(&self) -> impl Iterator<Item = JointState> + '_ {
+        std::iter::from_fn(|| self.queue.samples.pop())
+    }
+}
+
+/// The control thread's end of the logger queue.
 pub struct LogTap {
-    sender: Sender<JointState>,
+    queue: Arc<TapQueue>,
     period_s: f64,
     next_due_s: f64,
     last: Option<Transitions>,
+}
+
+impl Drop for LogTap {
+    fn drop(&mut self) {
+        self.queue.closed.store(true, Ordering::Release);
+    }
 }
 
 /// What makes a sample worth sending at once.
@@ -87,6 +135,7 @@ struct Transitions {
     plan: u64,
     attached: u32,
     last_abort: u32,
+    aborted: u64,
     done: u64,
 }
 
@@ -97,26 +146,30 @@ impl Transitions {
             plan: state.active_plan_id,
             attached: state.part_attached,
             last_abort: state.last_abort,
+            aborted: state.last_aborted_plan_id,
             done: state.last_completed_plan_id,
         }
     }
 }
 
 impl LogTap {
-    /// A channel of `capacity` samples, at most `rate_hz` regular samples per second.
-    pub fn new(capacity: usize, rate_hz: f64) -> (Self, Receiver<JointState>) {
-        let (sender, receiver) = bounded(capacity);
+    /// A queue of `capacity` samples, at most `rate_hz` regular samples per second.
+    pub fn new(capacity: usize, rate_hz: f64) -> (Self, LogSamples) {
+        let queue = Arc::new(TapQueue {
+            samples: ArrayQueue::new(capacity.max(1)),
+            closed: AtomicBool::new(false),
+        });
         let tap = Self {
-            sender,
+            queue: queue.clone(),
             period_s: 1.0 / rate_hz,
             next_due_s: 0.0,
             last: None,
         };
-        (tap, receiver)
+        (tap, LogSamples { queue })
     }
 
     /// Offers this tick's state; counts what was sent and what was dropped in `timing`.
-    /// Never blocks and never allocates.
+    /// Never blocks, never locks and never allocates.
     pub fn offer(&mut self, state: &JointState, timing: &mut LoopTiming) {
         let transitions = Transitions::of(state);
         let changed = self.last != Some(transitions);
@@ -130,11 +183,10 @@ impl LogTap {
         }
         let mut sample = *state;
         sample.timing = *timing;
-        match self.sender.try_send(sample) {
+        // A full queue means the logger has fallen behind (or ended): drop and count.
+        match self.queue.samples.push(sample) {
             Ok(()) => timing.log_samples += 1,
-            Err(TrySendError::Full(_)) => timing.log_dropped += 1,
-            // The logger thread has ended (its sink failed): nothing more will be logged.
-            Err(TrySendError::Disconnected(_)) => timing.log_dropped += 1,
+            Err(_) => timing.log_dropped += 1,
         }
     }
 }

@@ -15,7 +15,6 @@ use std::thread::JoinHandle;
 use cell_config::recording::{FLUSH_TIMEOUT, transform};
 use cell_config::robot::{GripperModel, Primitive, RobotModel};
 use cell_ipc::{ExecutorMode, FailureReason, JointState, Pose};
-use crossbeam::channel::Receiver;
 use nalgebra::Isometry3;
 use rerun::{EntityPath, RecordingStream};
 
@@ -39,7 +38,7 @@ const GRIPPER_COLOR: [u8; 4] = [70, 70, 80, 255];
 pub fn spawn(
     stream: RecordingStream,
     scene: ArmScene,
-    samples: Receiver<JointState>,
+    samples: super::LogSamples,
 ) -> std::io::Result<JoinHandle<LoggerReport>> {
     std::thread::Builder::new()
         .name(format!("logger-{}", scene.arm))
@@ -51,7 +50,7 @@ pub fn spawn(
                 report.failed = true;
                 return report;
             }
-            for sample in samples.iter() {
+            while let Some(sample) = samples.next() {
                 if let Err(e) = logger.log_sample(&sample) {
                     eprintln!("executor: warning: logging stopped: {e}");
                     report.failed = true;

@@ -133,13 +133,14 @@ mod slow_sink {
         let (tap, samples) = LogTap::new(16, 4.0 * rate_hz);
         let logger = rerun_logger::spawn(stream, scene, samples).expect("logger");
         let (executor, driver) = simulated_arm(&config, robot, Isometry3::identity());
-        let channels = Channels::new(16);
+        let channels = Channels::new(crate::executor::setup::channel_sizes());
         let settings = LoopSettings {
             rate_hz,
             realtime_priority: 0,
             cpu: -1,
             names: ServiceNames::new(&format!("slow-sink-{}", std::process::id())),
             arm: "slow".into(),
+            realtime_section: None,
         };
         let seconds = 2.0;
         let handle = control_loop::spawn(

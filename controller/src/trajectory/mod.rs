@@ -1,7 +1,9 @@
 //! Trajectory segments on the executor side.
 //!
-//! - [`validate_segment`]: everything a segment must satisfy before the executor accepts
-//!   it; a rejection names the waypoint, joint and limit.
+//! - [`check_segment`]: everything a segment carries, against the arm's limits, including
+//!   the motion between its knots (IPC thread, before the segment is queued).
+//! - [`check_continuation`]: sequence and continuity with the live state (control logic,
+//!   allocation-free).
 //! - [`sample`]: cubic Hermite interpolation between waypoints (positions and
 //!   velocities), as ROS 2's joint_trajectory_controller does.
 
@@ -9,4 +11,7 @@ mod interpolate;
 mod validate;
 
 pub use interpolate::sample;
-pub use validate::{JointLimits, Rejection, SegmentStart, validate_segment};
+pub use validate::{
+    Continuity, KNOWN_SEGMENT_FLAGS, MotionLimits, Problem, Rejection, SegmentStart, WaypointField,
+    check_continuation, check_segment,
+};

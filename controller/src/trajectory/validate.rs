@@ -1,16 +1,52 @@
-//! Segment validation: finite numbers, joint and speed limits, monotonic time, continuity
-//! with where the arm will be when the segment starts, capacity, gripper codes.
+//! Segment validation, in two halves:
+//!
+//! - [`check_segment`]: everything a segment carries, against the arm's limits: counts,
+//!   flags, finite numbers, time, the part pose, the gripper, and the *motion* between the
+//!   knots (each interval's cubic: its position extrema, its peak speed and its
+//!   acceleration). It needs nothing of the executor's state, so the IPC thread runs it
+//!   before a segment is queued.
+//! - [`check_continuation`]: sequence and continuity with where the arm will be when the
+//!   segment starts. The control logic runs it against its live state; it neither
+//!   allocates nor formats.
+//!
+//! A refusal is a [`Rejection`]: the wire's reason code, the waypoint and joint, and the
+//! values that were wrong. Its text is made where it is shown (`Display`).
 
-use cell_ipc::{RejectReason, TrajectorySegment};
+use cell_ipc::hermite::HermiteCubic;
+use cell_ipc::{
+    ExecutorMode, GripperCommand, RejectReason, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG,
+    TrajectorySegment, Waypoint,
+};
 
 use crate::driver::Joints;
 
-/// The arm's limits (from the URDF).
+/// Every flag bit this executor knows.
+pub const KNOWN_SEGMENT_FLAGS: u32 = SEGMENT_SETS_PART_POSE_FLAG;
+
+/// Relative slack on speed and acceleration limits, for rounding in the sender's maths.
+const LIMIT_SLACK: f64 = 1e-6;
+/// Absolute slack on position limits (rad), for the same reason.
+const POSITION_SLACK_RAD: f64 = 1e-9;
+
+/// What a segment must stay within.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointLimits {
+pub struct MotionLimits {
     pub lower_rad: Joints,
     pub upper_rad: Joints,
     pub velocity_rad_s: Joints,
+    pub acceleration_rad_s2: Joints,
+    /// Longest segment (s).
+    pub max_duration_s: f64,
+    /// Shortest time between two waypoints (s).
+    pub min_interval_s: f64,
+    /// Gripper widths lie in 0 … this (m).
+    pub stroke_m: f64,
+    /// The robot base in the world (m), and how far from it a part pose may lie (m).
+    pub base_m: [f64; 3],
+    pub part_reach_m: f64,
+    /// A plan's last segment must end this close to rest (rad/s): nothing follows it,
+    /// and the arm cannot stop from speed within one tick.
+    pub rest_velocity_rad_s: f64,
 }
 
 /// Where the arm is when a new segment would start: the current command at rest, or the
@@ -23,260 +59,586 @@ pub struct SegmentStart {
     pub continues: Option<(u64, u32)>,
 }
 
+/// How closely a segment must continue its predecessor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Continuity {
+    pub position_rad: f64,
+    pub velocity_rad_s: f64,
+}
+
+/// Which number of a waypoint was not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaypointField {
+    Time,
+    Position,
+    Velocity,
+    GripperWidth,
+}
+
+/// What was wrong, with the values involved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Problem {
+    WaypointCount {
+        count: u32,
+    },
+    SegmentIndex {
+        index: u32,
+        count: u32,
+    },
+    UnknownFlags {
+        flags: u32,
+    },
+    PartPoseInvalid,
+    PartOutOfReach {
+        distance_m: f64,
+        reach_m: f64,
+    },
+    NotFinite {
+        field: WaypointField,
+    },
+    FirstTimeNotZero {
+        time_s: f64,
+    },
+    TimeNotIncreasing {
+        time_s: f64,
+        previous_s: f64,
+    },
+    IntervalTooShort {
+        interval_s: f64,
+        min_s: f64,
+    },
+    TooLong {
+        duration_s: f64,
+        max_s: f64,
+    },
+    UnknownGripperCode {
+        code: u32,
+    },
+    GripperWidth {
+        width_m: f64,
+        stroke_m: f64,
+    },
+    /// At a waypoint (`at_s` = its time) or at the extremum of the motion after it.
+    PositionLimit {
+        value_rad: f64,
+        lower_rad: f64,
+        upper_rad: f64,
+        at_s: f64,
+    },
+    SpeedLimit {
+        value_rad_s: f64,
+        limit_rad_s: f64,
+        at_s: f64,
+    },
+    AccelerationLimit {
+        value_rad_s2: f64,
+        limit_rad_s2: f64,
+        at_s: f64,
+    },
+    NotReady {
+        mode: ExecutorMode,
+    },
+    QueueFull {
+        queued: u32,
+    },
+    OutOfSequence {
+        plan: u64,
+        expected: u32,
+        got: u32,
+    },
+    NewPlanNotAtZero {
+        got: u32,
+    },
+    PlanOpen {
+        plan: u64,
+        expected: u32,
+    },
+    PositionGap {
+        start_rad: f64,
+        arm_rad: f64,
+        tolerance_rad: f64,
+    },
+    EndsMoving {
+        velocity_rad_s: f64,
+        tolerance_rad_s: f64,
+    },
+    VelocityGap {
+        start_rad_s: f64,
+        arm_rad_s: f64,
+        tolerance_rad_s: f64,
+    },
+}
+
 /// Why a segment is refused.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rejection {
     pub reason: RejectReason,
     pub waypoint: Option<usize>,
     pub joint: Option<usize>,
-    pub text: String,
+    pub problem: Problem,
 }
 
 impl Rejection {
-    fn new(
-        reason: RejectReason,
-        waypoint: Option<usize>,
-        joint: Option<usize>,
-        text: String,
-    ) -> Self {
+    fn new(reason: RejectReason, problem: Problem) -> Self {
         Self {
             reason,
-            waypoint,
-            joint,
-            text,
+            waypoint: None,
+            joint: None,
+            problem,
+        }
+    }
+
+    fn at(mut self, waypoint: usize, joint: Option<usize>) -> Self {
+        self.waypoint = Some(waypoint);
+        self.joint = joint;
+        self
+    }
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(k) = self.waypoint {
+            write!(f, "waypoint {k}: ")?;
+        }
+        let j = self.joint.map_or(0, |j| j + 1);
+        match self.problem {
+            Problem::WaypointCount { count } => {
+                write!(
+                    f,
+                    "waypoint_count {count} is outside 1 … {SEGMENT_CAPACITY}"
+                )
+            }
+            Problem::SegmentIndex { index, count } => {
+                write!(
+                    f,
+                    "segment_index {index} is not below segment_count {count}"
+                )
+            }
+            Problem::UnknownFlags { flags } => write!(
+                f,
+                "flags {flags:#x} carry unknown bits {:#x}",
+                flags & !KNOWN_SEGMENT_FLAGS
+            ),
+            Problem::PartPoseInvalid => {
+                write!(f, "part_pose is not a finite pose with a unit quaternion")
+            }
+            Problem::PartOutOfReach {
+                distance_m,
+                reach_m,
+            } => write!(
+                f,
+                "part_pose is {distance_m:.3e} m from the robot base, beyond the cell's {reach_m:.2} m"
+            ),
+            Problem::NotFinite { field } => {
+                let name = match field {
+                    WaypointField::Time => "time_from_start_s",
+                    WaypointField::Position => "positions_rad",
+                    WaypointField::Velocity => "velocities_rad_s",
+                    WaypointField::GripperWidth => "gripper_width_m",
+                };
+                write!(f, "{name} is not finite")
+            }
+            Problem::FirstTimeNotZero { time_s } => {
+                write!(f, "the first waypoint must be at 0 s, not {time_s} s")
+            }
+            Problem::TimeNotIncreasing { time_s, previous_s } => {
+                write!(f, "{time_s} s does not follow {previous_s} s")
+            }
+            Problem::IntervalTooShort { interval_s, min_s } => write!(
+                f,
+                "{interval_s:.3e} s after the previous waypoint, under the {min_s} s minimum"
+            ),
+            Problem::TooLong { duration_s, max_s } => write!(
+                f,
+                "the segment lasts {duration_s:.3e} s, over the {max_s} s maximum; split it"
+            ),
+            Problem::UnknownGripperCode { code } => write!(f, "unknown gripper code {code}"),
+            Problem::GripperWidth { width_m, stroke_m } => write!(
+                f,
+                "gripper width {width_m} m is outside 0 … {stroke_m} m (the stroke)"
+            ),
+            Problem::PositionLimit {
+                value_rad,
+                lower_rad,
+                upper_rad,
+                at_s,
+            } => write!(
+                f,
+                "J{j} reaches {value_rad:.4} rad at {at_s:.4} s, outside [{lower_rad:.4}, {upper_rad:.4}]"
+            ),
+            Problem::SpeedLimit {
+                value_rad_s,
+                limit_rad_s,
+                at_s,
+            } => write!(
+                f,
+                "J{j} moves at {value_rad_s:.4} rad/s at {at_s:.4} s, over its {limit_rad_s:.4} rad/s"
+            ),
+            Problem::AccelerationLimit {
+                value_rad_s2,
+                limit_rad_s2,
+                at_s,
+            } => write!(
+                f,
+                "J{j} accelerates at {value_rad_s2:.4} rad/s² at {at_s:.4} s, over its {limit_rad_s2:.4} rad/s²"
+            ),
+            Problem::NotReady { mode } => write!(
+                f,
+                "executor is {}; send reset (fault) or wait for the stop",
+                mode.name()
+            ),
+            Problem::QueueFull { queued } => write!(
+                f,
+                "{queued} segments are queued already; wait for one to start"
+            ),
+            Problem::OutOfSequence {
+                plan,
+                expected,
+                got,
+            } => write!(f, "plan {plan}: expected segment {expected}, got {got}"),
+            Problem::NewPlanNotAtZero { got } => {
+                write!(f, "a new plan must start at segment 0, got {got}")
+            }
+            Problem::PlanOpen { plan, expected } => write!(
+                f,
+                "plan {plan} is open and expects its segment {expected}; finish it, or stop or reset the executor"
+            ),
+            Problem::EndsMoving {
+                velocity_rad_s,
+                tolerance_rad_s,
+            } => write!(
+                f,
+                "the plan's last segment ends with J{j} at {velocity_rad_s:.4} rad/s; it must end at rest (within {tolerance_rad_s} rad/s)"
+            ),
+            Problem::PositionGap {
+                start_rad,
+                arm_rad,
+                tolerance_rad,
+            } => write!(
+                f,
+                "J{j} starts at {start_rad:.4} rad but the arm will be at {arm_rad:.4} rad (tolerance {tolerance_rad} rad)"
+            ),
+            Problem::VelocityGap {
+                start_rad_s,
+                arm_rad_s,
+                tolerance_rad_s,
+            } => write!(
+                f,
+                "J{j} starts at {start_rad_s:.4} rad/s but the arm will move at {arm_rad_s:.4} rad/s (tolerance {tolerance_rad_s} rad/s)"
+            ),
         }
     }
 }
 
-/// Checks `segment` against the limits and the start state; nothing about it is used
+/// Everything `segment` carries, against `limits`. Nothing about a segment is used
 /// when this fails.
-pub fn validate_segment(
-    segment: &TrajectorySegment,
-    limits: &JointLimits,
-    start: &SegmentStart,
-    continuity_tolerance_rad: f64,
-) -> Result<(), Rejection> {
-    segment
-        .validate()
-        .map_err(|d| Rejection::new(d.reason, d.waypoint_index, None, d.error.to_string()))?;
-    match start.continues {
-        Some((plan, index)) if segment.plan_id == plan && segment.segment_index != index + 1 => {
-            return Err(Rejection::new(
-                RejectReason::OutOfSequence,
-                None,
-                None,
-                format!(
-                    "plan {plan}: expected segment {}, got {}",
-                    index + 1,
-                    segment.segment_index
-                ),
-            ));
-        }
-        Some((plan, _)) if segment.plan_id != plan && segment.segment_index != 0 => {
-            return Err(Rejection::new(
-                RejectReason::OutOfSequence,
-                None,
-                None,
-                format!(
-                    "a new plan must start at segment 0, got {}",
-                    segment.segment_index
-                ),
-            ));
-        }
-        None if segment.segment_index != 0 => {
-            return Err(Rejection::new(
-                RejectReason::OutOfSequence,
-                None,
-                None,
-                format!(
-                    "no plan is open: expected segment 0 of a new plan, got {}",
-                    segment.segment_index
-                ),
-            ));
-        }
-        _ => {}
-    }
-    let waypoints = segment.waypoints();
-    if waypoints[0].time_from_start_s != 0.0 {
+pub fn check_segment(segment: &TrajectorySegment, limits: &MotionLimits) -> Result<(), Rejection> {
+    let count = segment.waypoint_count;
+    if count == 0 || count as usize > SEGMENT_CAPACITY {
         return Err(Rejection::new(
-            RejectReason::TimeNotMonotonic,
-            Some(0),
-            None,
-            format!(
-                "the first waypoint must be at 0 s, not {} s",
-                waypoints[0].time_from_start_s
-            ),
+            RejectReason::Capacity,
+            Problem::WaypointCount { count },
         ));
     }
+    if segment.segment_count == 0 || segment.segment_index >= segment.segment_count {
+        return Err(Rejection::new(
+            RejectReason::Malformed,
+            Problem::SegmentIndex {
+                index: segment.segment_index,
+                count: segment.segment_count,
+            },
+        ));
+    }
+    if segment.flags & !KNOWN_SEGMENT_FLAGS != 0 {
+        return Err(Rejection::new(
+            RejectReason::UnknownFlags,
+            Problem::UnknownFlags {
+                flags: segment.flags,
+            },
+        ));
+    }
+    if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
+        check_part_pose(segment, limits)?;
+    }
+    let waypoints = segment.waypoints();
     for (k, w) in waypoints.iter().enumerate() {
-        for j in 0..6 {
-            let (q, v) = (w.positions_rad[j], w.velocities_rad_s[j]);
-            if q < limits.lower_rad[j] || q > limits.upper_rad[j] {
-                return Err(Rejection::new(
-                    RejectReason::JointLimit,
-                    Some(k),
-                    Some(j),
-                    format!(
-                        "waypoint {k}: J{} = {q:.4} rad is outside [{:.4}, {:.4}]",
-                        j + 1,
-                        limits.lower_rad[j],
-                        limits.upper_rad[j]
-                    ),
-                ));
-            }
-            if v.abs() > limits.velocity_rad_s[j] * (1.0 + 1e-9) {
-                return Err(Rejection::new(
-                    RejectReason::VelocityLimit,
-                    Some(k),
-                    Some(j),
-                    format!(
-                        "waypoint {k}: J{} at {v:.4} rad/s exceeds {:.4} rad/s",
-                        j + 1,
-                        limits.velocity_rad_s[j]
-                    ),
-                ));
-            }
+        check_waypoint(w, limits).map_err(|(r, joint)| r.at(k, joint))?;
+    }
+    check_times(waypoints, limits)?;
+    if segment.segment_index + 1 == segment.segment_count {
+        check_ends_at_rest(waypoints, limits)?;
+    }
+    for (k, pair) in waypoints.windows(2).enumerate() {
+        check_interval(&pair[0], &pair[1], limits).map_err(|(r, joint)| r.at(k, Some(joint)))?;
+    }
+    Ok(())
+}
+
+fn check_part_pose(segment: &TrajectorySegment, limits: &MotionLimits) -> Result<(), Rejection> {
+    if !segment.part_pose.is_valid() {
+        return Err(Rejection::new(
+            RejectReason::NonFinite,
+            Problem::PartPoseInvalid,
+        ));
+    }
+    let t = segment.part_pose.translation_m;
+    let distance_m = (0..3)
+        .map(|i| (t[i] - limits.base_m[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if distance_m > limits.part_reach_m {
+        return Err(Rejection::new(
+            RejectReason::PartPose,
+            Problem::PartOutOfReach {
+                distance_m,
+                reach_m: limits.part_reach_m,
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// One knot: finite, within the position and speed limits, a known gripper code and a
+/// width within the stroke.
+fn check_waypoint(w: &Waypoint, limits: &MotionLimits) -> Result<(), (Rejection, Option<usize>)> {
+    let not_finite = |field| {
+        (
+            Rejection::new(RejectReason::NonFinite, Problem::NotFinite { field }),
+            None,
+        )
+    };
+    if !w.time_from_start_s.is_finite() {
+        return Err(not_finite(WaypointField::Time));
+    }
+    if !w.positions_rad.iter().all(|v| v.is_finite()) {
+        return Err(not_finite(WaypointField::Position));
+    }
+    if !w.velocities_rad_s.iter().all(|v| v.is_finite()) {
+        return Err(not_finite(WaypointField::Velocity));
+    }
+    if !w.gripper_width_m.is_finite() {
+        return Err(not_finite(WaypointField::GripperWidth));
+    }
+    if GripperCommand::try_from(w.gripper).is_err() {
+        return Err((
+            Rejection::new(
+                RejectReason::GripperCommand,
+                Problem::UnknownGripperCode { code: w.gripper },
+            ),
+            None,
+        ));
+    }
+    if !(0.0..=limits.stroke_m).contains(&w.gripper_width_m) {
+        return Err((
+            Rejection::new(
+                RejectReason::GripperWidth,
+                Problem::GripperWidth {
+                    width_m: w.gripper_width_m,
+                    stroke_m: limits.stroke_m,
+                },
+            ),
+            None,
+        ));
+    }
+    for j in 0..6 {
+        check_position(w.positions_rad[j], j, w.time_from_start_s, limits)
+            .map_err(|r| (r, Some(j)))?;
+        check_speed(w.velocities_rad_s[j], j, w.time_from_start_s, limits)
+            .map_err(|r| (r, Some(j)))?;
+    }
+    Ok(())
+}
+
+fn check_position(q: f64, j: usize, at_s: f64, limits: &MotionLimits) -> Result<(), Rejection> {
+    let (lower_rad, upper_rad) = (limits.lower_rad[j], limits.upper_rad[j]);
+    if q < lower_rad - POSITION_SLACK_RAD || q > upper_rad + POSITION_SLACK_RAD {
+        return Err(Rejection::new(
+            RejectReason::JointLimit,
+            Problem::PositionLimit {
+                value_rad: q,
+                lower_rad,
+                upper_rad,
+                at_s,
+            },
+        ));
+    }
+    Ok(())
+}
+
+fn check_speed(v: f64, j: usize, at_s: f64, limits: &MotionLimits) -> Result<(), Rejection> {
+    let limit_rad_s = limits.velocity_rad_s[j];
+    if v.abs() > limit_rad_s * (1.0 + LIMIT_SLACK) {
+        return Err(Rejection::new(
+            RejectReason::VelocityLimit,
+            Problem::SpeedLimit {
+                value_rad_s: v,
+                limit_rad_s,
+                at_s,
+            },
+        ));
+    }
+    Ok(())
+}
+
+/// Time starts at 0, increases by at least the minimum interval, and ends within the cap.
+fn check_times(waypoints: &[Waypoint], limits: &MotionLimits) -> Result<(), Rejection> {
+    let first = waypoints[0].time_from_start_s;
+    if first != 0.0 {
+        return Err(Rejection::new(
+            RejectReason::TimeNotMonotonic,
+            Problem::FirstTimeNotZero { time_s: first },
+        )
+        .at(0, None));
+    }
+    for (k, pair) in waypoints.windows(2).enumerate() {
+        let (previous_s, time_s) = (pair[0].time_from_start_s, pair[1].time_from_start_s);
+        if time_s <= previous_s {
+            return Err(Rejection::new(
+                RejectReason::TimeNotMonotonic,
+                Problem::TimeNotIncreasing { time_s, previous_s },
+            )
+            .at(k + 1, None));
         }
-        // Moving between two waypoints faster than the speed limit is also over it.
-        if k > 0 {
-            let previous = &waypoints[k - 1];
-            let dt = w.time_from_start_s - previous.time_from_start_s;
-            for j in 0..6 {
-                let mean = (w.positions_rad[j] - previous.positions_rad[j]).abs() / dt;
-                if mean > limits.velocity_rad_s[j] * (1.0 + 1e-6) {
-                    return Err(Rejection::new(
-                        RejectReason::VelocityLimit,
-                        Some(k),
-                        Some(j),
-                        format!(
-                            "waypoints {}–{k}: J{} needs {mean:.4} rad/s, over {:.4} rad/s",
-                            k - 1,
-                            j + 1,
-                            limits.velocity_rad_s[j]
-                        ),
-                    ));
-                }
+        if time_s - previous_s < limits.min_interval_s {
+            return Err(Rejection::new(
+                RejectReason::Timing,
+                Problem::IntervalTooShort {
+                    interval_s: time_s - previous_s,
+                    min_s: limits.min_interval_s,
+                },
+            )
+            .at(k + 1, None));
+        }
+    }
+    let duration_s = waypoints[waypoints.len() - 1].time_from_start_s;
+    if duration_s > limits.max_duration_s {
+        return Err(Rejection::new(
+            RejectReason::Timing,
+            Problem::TooLong {
+                duration_s,
+                max_s: limits.max_duration_s,
+            },
+        )
+        .at(waypoints.len() - 1, None));
+    }
+    Ok(())
+}
+
+fn check_ends_at_rest(waypoints: &[Waypoint], limits: &MotionLimits) -> Result<(), Rejection> {
+    let last = waypoints.len() - 1;
+    for (j, &velocity_rad_s) in waypoints[last].velocities_rad_s.iter().enumerate() {
+        if velocity_rad_s.abs() > limits.rest_velocity_rad_s {
+            return Err(Rejection::new(
+                RejectReason::Discontinuous,
+                Problem::EndsMoving {
+                    velocity_rad_s,
+                    tolerance_rad_s: limits.rest_velocity_rad_s,
+                },
+            )
+            .at(last, Some(j)));
+        }
+    }
+    Ok(())
+}
+
+/// The motion between two knots, joint by joint: position extrema within the limits,
+/// the peak speed within the speed limit, and the acceleration (linear in time, so its
+/// largest magnitude is at an end) within the acceleration limit.
+fn check_interval(
+    a: &Waypoint,
+    b: &Waypoint,
+    limits: &MotionLimits,
+) -> Result<(), (Rejection, usize)> {
+    let t0 = a.time_from_start_s;
+    for j in 0..6 {
+        let cubic = HermiteCubic::new(a, b, j);
+        for tau in cubic.stationary_times().into_iter().flatten() {
+            check_position(cubic.position(tau), j, t0 + tau, limits).map_err(|r| (r, j))?;
+        }
+        if let Some(tau) = cubic.speed_peak_time() {
+            check_speed(cubic.velocity(tau), j, t0 + tau, limits).map_err(|r| (r, j))?;
+        }
+        let limit_rad_s2 = limits.acceleration_rad_s2[j];
+        let [first, last] = cubic.end_accelerations();
+        for (tau, value_rad_s2) in [(0.0, first), (cubic.h, last)] {
+            if !within(value_rad_s2, limit_rad_s2 * (1.0 + LIMIT_SLACK)) {
+                return Err((
+                    Rejection::new(
+                        RejectReason::AccelerationLimit,
+                        Problem::AccelerationLimit {
+                            value_rad_s2,
+                            limit_rad_s2,
+                            at_s: t0 + tau,
+                        },
+                    ),
+                    j,
+                ));
             }
         }
     }
-    let first = &waypoints[0];
-    for j in 0..6 {
-        let gap = (first.positions_rad[j] - start.positions_rad[j]).abs();
-        if gap > continuity_tolerance_rad {
-            return Err(Rejection::new(
-                RejectReason::Discontinuous,
-                Some(0),
-                Some(j),
-                format!(
-                    "J{} starts at {:.4} rad but the arm will be at {:.4} rad ({gap:.4} rad apart, tolerance {continuity_tolerance_rad} rad)",
-                    j + 1,
-                    first.positions_rad[j],
-                    start.positions_rad[j]
-                ),
-            ));
+    Ok(())
+}
+
+/// |value| ≤ limit, false for NaN (a cubic of finite knots can still overflow).
+fn within(value: f64, limit: f64) -> bool {
+    value.abs() <= limit
+}
+
+/// Sequence and continuity of an already checked `segment` with `start`. Allocation-free:
+/// the control logic calls it.
+pub fn check_continuation(
+    segment: &TrajectorySegment,
+    start: &SegmentStart,
+    tolerance: &Continuity,
+) -> Result<(), Rejection> {
+    let got = segment.segment_index;
+    let sequence = |problem| Err(Rejection::new(RejectReason::OutOfSequence, problem));
+    match start.continues {
+        Some((plan, index)) if segment.plan_id == plan && got != index + 1 => {
+            return sequence(Problem::OutOfSequence {
+                plan,
+                expected: index + 1,
+                got,
+            });
         }
-        let jump = (first.velocities_rad_s[j] - start.velocities_rad_s[j]).abs();
-        if jump > limits.velocity_rad_s[j] * 0.01 {
+        Some((plan, index)) if segment.plan_id != plan => {
+            return sequence(Problem::PlanOpen {
+                plan,
+                expected: index + 1,
+            });
+        }
+        None if got != 0 => return sequence(Problem::NewPlanNotAtZero { got }),
+        _ => {}
+    }
+    let first = &segment.waypoints()[0];
+    for j in 0..6 {
+        let (start_rad, arm_rad) = (first.positions_rad[j], start.positions_rad[j]);
+        if !within(start_rad - arm_rad, tolerance.position_rad) {
             return Err(Rejection::new(
                 RejectReason::Discontinuous,
-                Some(0),
-                Some(j),
-                format!(
-                    "J{} starts at {:.4} rad/s but moves at {:.4} rad/s",
-                    j + 1,
-                    first.velocities_rad_s[j],
-                    start.velocities_rad_s[j]
-                ),
-            ));
+                Problem::PositionGap {
+                    start_rad,
+                    arm_rad,
+                    tolerance_rad: tolerance.position_rad,
+                },
+            )
+            .at(0, Some(j)));
+        }
+        let (start_rad_s, arm_rad_s) = (first.velocities_rad_s[j], start.velocities_rad_s[j]);
+        if !within(start_rad_s - arm_rad_s, tolerance.velocity_rad_s) {
+            return Err(Rejection::new(
+                RejectReason::Discontinuous,
+                Problem::VelocityGap {
+                    start_rad_s,
+                    arm_rad_s,
+                    tolerance_rad_s: tolerance.velocity_rad_s,
+                },
+            )
+            .at(0, Some(j)));
         }
     }
     Ok(())
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use cell_ipc::Waypoint;
-
-    const LIMITS: JointLimits = JointLimits {
-        lower_rad: [-3.1, -1.57, -4.01, -3.49, -2.0, -6.98],
-        upper_rad: [3.1, 1.92, 0.87, 3.49, 2.0, 6.98],
-        velocity_rad_s: [3.49, 3.49, 4.54, 6.3, 6.3, 7.85],
-    };
-    const REST: SegmentStart = SegmentStart {
-        positions_rad: [0.0; 6],
-        velocities_rad_s: [0.0; 6],
-        continues: None,
-    };
-
-    fn segment(points: &[(f64, [f64; 6])]) -> TrajectorySegment {
-        let mut s = TrajectorySegment {
-            plan_id: 7,
-            waypoint_count: points.len() as u32,
-            ..TrajectorySegment::default()
-        };
-        for (k, (t, q)) in points.iter().enumerate() {
-            s.waypoints[k] = Waypoint {
-                time_from_start_s: *t,
-                positions_rad: *q,
-                ..Waypoint::default()
-            };
-        }
-        s
-    }
-
-    fn reason(s: &TrajectorySegment, start: &SegmentStart) -> RejectReason {
-        validate_segment(s, &LIMITS, start, 0.01)
-            .expect_err("accepted a bad segment")
-            .reason
-    }
-
-    #[test]
-    fn a_slow_move_from_rest_is_accepted() {
-        let s = segment(&[(0.0, [0.0; 6]), (1.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0])]);
-        assert_eq!(validate_segment(&s, &LIMITS, &REST, 0.01), Ok(()));
-    }
-
-    #[test]
-    fn each_defect_has_its_reason() {
-        let nan = segment(&[(0.0, [0.0; 6]), (1.0, [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0])]);
-        assert_eq!(reason(&nan, &REST), RejectReason::NonFinite);
-        let over = segment(&[(0.0, [0.0; 6]), (3.0, [0.0, 1.95, 0.0, 0.0, 0.0, 0.0])]);
-        let e = validate_segment(&over, &LIMITS, &REST, 0.01).unwrap_err();
-        assert_eq!(
-            (e.reason, e.waypoint, e.joint),
-            (RejectReason::JointLimit, Some(1), Some(1))
-        );
-        assert!(e.text.contains("J2 = 1.9500 rad"), "{}", e.text);
-        let fast = segment(&[(0.0, [0.0; 6]), (0.1, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0])]);
-        assert_eq!(reason(&fast, &REST), RejectReason::VelocityLimit);
-        let backwards = segment(&[(0.0, [0.0; 6]), (1.0, [0.1; 6]), (0.5, [0.2; 6])]);
-        assert_eq!(reason(&backwards, &REST), RejectReason::TimeNotMonotonic);
-        let jump = segment(&[
-            (0.0, [0.2, 0.0, 0.0, 0.0, 0.0, 0.0]),
-            (1.0, [0.3, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        ]);
-        assert_eq!(reason(&jump, &REST), RejectReason::Discontinuous);
-        let mut empty = segment(&[(0.0, [0.0; 6])]);
-        empty.waypoint_count = 0;
-        assert_eq!(reason(&empty, &REST), RejectReason::Capacity);
-        let mut late = segment(&[(0.0, [0.0; 6]), (1.0, [0.1; 6])]);
-        late.segment_index = 3;
-        late.segment_count = 5;
-        assert_eq!(reason(&late, &REST), RejectReason::OutOfSequence);
-    }
-
-    #[test]
-    fn a_following_segment_must_continue_the_last_one() {
-        let open = SegmentStart {
-            continues: Some((7, 0)),
-            ..REST
-        };
-        let mut next = segment(&[(0.0, [0.0; 6]), (1.0, [0.1; 6])]);
-        next.segment_index = 1;
-        next.segment_count = 3;
-        assert_eq!(validate_segment(&next, &LIMITS, &open, 0.01), Ok(()));
-        next.segment_index = 2;
-        assert_eq!(reason(&next, &open), RejectReason::OutOfSequence);
-    }
-}
+mod tests;

@@ -12,8 +12,7 @@ pub use placement::{PlacementRequest, TablePose};
 pub use plan_event::PlanEvent;
 pub use state::{JointState, LoopTiming};
 pub use trajectory::{
-    SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck, SegmentDefect, TrajectorySegment,
-    Waypoint,
+    SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck, TrajectorySegment, Waypoint,
 };
 
 use iceoryx2::prelude::ZeroCopySend;

@@ -21,12 +21,14 @@ pub struct LoopTiming {
     pub log_samples: u64,
     /// Samples and events dropped because the logger had fallen behind.
     pub log_dropped: u64,
+    /// State samples that could not be published (no shared memory left).
+    pub publish_failures: u64,
 }
 
 /// The executor's state at one tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("cell::JointState.v2")]
+#[type_name("cell::JointState.v3")]
 pub struct JointState {
     /// Control tick number since the executor started.
     pub tick: u64,
@@ -54,8 +56,13 @@ pub struct JointState {
     pub queued_segments: u32,
     /// The last plan whose final segment finished, 0 before any.
     pub last_completed_plan_id: u64,
-    /// `FailureReason` of the last abort (`PathTolerance`, `Stopped`), `None` otherwise.
+    /// `FailureReason` of the last abort (`PathTolerance`, `Stopped`, `Underrun`, …),
+    /// `None` before any.
     pub last_abort: u32,
+    pub _reserved: u32,
+    /// The plan that abort ended, 0 before any: a planner ends that request with
+    /// `last_abort` as its reason.
+    pub last_aborted_plan_id: u64,
     pub timing: LoopTiming,
 }
 

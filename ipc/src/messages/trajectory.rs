@@ -2,8 +2,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{JOINTS, MessageError, Pose, REASON_CAPACITY, decode, finite, text};
-use crate::{AckStatus, FixedText, GripperCommand, RejectReason};
+use super::{JOINTS, MessageError, Pose, REASON_CAPACITY, decode, text};
+use crate::{AckStatus, FixedText, RejectReason};
 
 /// Largest number of waypoints in one segment.
 pub const SEGMENT_CAPACITY: usize = 256;
@@ -62,98 +62,11 @@ impl Default for TrajectorySegment {
     }
 }
 
-/// A segment that fails the structural checks, with the reason code for the ack.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SegmentDefect {
-    pub reason: RejectReason,
-    pub waypoint_index: Option<usize>,
-    pub error: MessageError,
-}
-
 impl TrajectorySegment {
-    /// The used waypoints. Only meaningful after [`Self::validate`] succeeded; clamps a
-    /// corrupt count instead of reading past the array.
+    /// The used waypoints; clamps a corrupt count instead of reading past the array. The
+    /// executor checks everything else (`cell_controller::trajectory::check_segment`).
     pub fn waypoints(&self) -> &[Waypoint] {
         &self.waypoints[..(self.waypoint_count as usize).min(SEGMENT_CAPACITY)]
-    }
-
-    /// Structural checks that need no robot model: counts, codes, finite numbers, time
-    /// strictly increasing. Joint limits and continuity are the executor's checks.
-    pub fn validate(&self) -> Result<(), SegmentDefect> {
-        const M: &str = "TrajectorySegment";
-        let defect = |reason, index: Option<usize>, field: String, problem: String| SegmentDefect {
-            reason,
-            waypoint_index: index,
-            error: MessageError::new(M, field, problem),
-        };
-        let count = self.waypoint_count as usize;
-        if count == 0 || count > SEGMENT_CAPACITY {
-            return Err(defect(
-                RejectReason::Capacity,
-                None,
-                "waypoint_count".into(),
-                format!("{count} is outside 1 … {SEGMENT_CAPACITY}"),
-            ));
-        }
-        if self.segment_count == 0 || self.segment_index >= self.segment_count {
-            return Err(defect(
-                RejectReason::Malformed,
-                None,
-                "segment_index".into(),
-                format!(
-                    "{} is not below segment_count {}",
-                    self.segment_index, self.segment_count
-                ),
-            ));
-        }
-        if self.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 && !self.part_pose.is_valid() {
-            return Err(defect(
-                RejectReason::NonFinite,
-                None,
-                "part_pose".into(),
-                "not a finite pose with a unit quaternion".into(),
-            ));
-        }
-        let mut previous_time = f64::NEG_INFINITY;
-        for (i, w) in self.waypoints().iter().enumerate() {
-            let field = |name: &str| format!("waypoints[{i}].{name}");
-            for (name, values) in [
-                ("positions_rad", &w.positions_rad[..]),
-                ("velocities_rad_s", &w.velocities_rad_s[..]),
-            ] {
-                finite(M, &field(name), values).map_err(|error| SegmentDefect {
-                    reason: RejectReason::NonFinite,
-                    waypoint_index: Some(i),
-                    error,
-                })?;
-            }
-            let t = w.time_from_start_s;
-            if !t.is_finite() || !w.gripper_width_m.is_finite() {
-                return Err(defect(
-                    RejectReason::NonFinite,
-                    Some(i),
-                    field("time_from_start_s"),
-                    "time or gripper width is not finite".into(),
-                ));
-            }
-            if t < 0.0 || t <= previous_time {
-                return Err(defect(
-                    RejectReason::TimeNotMonotonic,
-                    Some(i),
-                    field("time_from_start_s"),
-                    format!("{t} s does not follow {previous_time} s"),
-                ));
-            }
-            previous_time = t;
-            decode::<GripperCommand>(M, &field("gripper"), w.gripper).map_err(|error| {
-                SegmentDefect {
-                    reason: RejectReason::GripperCommand,
-                    waypoint_index: Some(i),
-                    error,
-                }
-            })?;
-        }
-        Ok(())
     }
 }
 
@@ -223,49 +136,6 @@ mod tests {
         };
         segment.waypoints[1].time_from_start_s = 0.5;
         segment
-    }
-
-    fn reason_of(segment: &TrajectorySegment) -> (RejectReason, Option<usize>) {
-        let defect = segment
-            .validate()
-            .expect_err("accepted a defective segment");
-        (defect.reason, defect.waypoint_index)
-    }
-
-    #[test]
-    fn a_well_formed_segment_passes() {
-        assert_eq!(two_point_segment().validate(), Ok(()));
-    }
-
-    #[test]
-    fn each_structural_defect_has_its_reason() {
-        let mut s = two_point_segment();
-        s.waypoints[1].positions_rad[3] = f64::NAN;
-        assert_eq!(reason_of(&s), (RejectReason::NonFinite, Some(1)));
-
-        let mut s = two_point_segment();
-        s.waypoints[1].time_from_start_s = 0.0;
-        assert_eq!(reason_of(&s), (RejectReason::TimeNotMonotonic, Some(1)));
-
-        let mut s = two_point_segment();
-        s.waypoint_count = 0;
-        assert_eq!(reason_of(&s).0, RejectReason::Capacity);
-        s.waypoint_count = SEGMENT_CAPACITY as u32 + 1;
-        assert_eq!(reason_of(&s).0, RejectReason::Capacity);
-
-        let mut s = two_point_segment();
-        s.waypoints[0].gripper = 9;
-        assert_eq!(reason_of(&s), (RejectReason::GripperCommand, Some(0)));
-
-        let mut s = two_point_segment();
-        s.segment_index = 3;
-        s.segment_count = 3;
-        assert_eq!(reason_of(&s).0, RejectReason::Malformed);
-
-        let mut s = two_point_segment();
-        s.flags = SEGMENT_SETS_PART_POSE_FLAG;
-        s.part_pose.rotation_xyzw = [0.0; 4];
-        assert_eq!(reason_of(&s).0, RejectReason::NonFinite);
     }
 
     #[test]

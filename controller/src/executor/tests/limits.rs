@@ -1,0 +1,159 @@
+//! Property tests: what the checks accept, the control loop executes within the limits.
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use super::*;
+
+/// Runs one accepted plan to its end against an arm that follows exactly; asserts that
+/// every tick's command stays within position, speed and acceleration limits. The
+/// acceleration bound allows the velocity step the continuity check permits at the
+/// plan's start.
+fn assert_executes_within_limits(ex: &mut Executor, plan: u64, limits: &MotionLimits) {
+    let start_step = CellConfig::default()
+        .executor
+        .velocity_continuity_tolerance_rad_s
+        / DT;
+    let mut measured = following(ex.command());
+    let mut previous = *ex.command();
+    for _ in 0..200_000 {
+        let command = ex.tick(DT, &measured);
+        measured = following(&command);
+        for j in 0..6 {
+            let (q, v) = (command.positions_rad[j], command.velocities_rad_s[j]);
+            assert!(
+                q >= limits.lower_rad[j] - 1e-9 && q <= limits.upper_rad[j] + 1e-9,
+                "J{} at {q} rad",
+                j + 1
+            );
+            assert!(
+                v.abs() <= limits.velocity_rad_s[j] * (1.0 + 1e-6),
+                "J{} at {v} rad/s",
+                j + 1
+            );
+            let a = (v - previous.velocities_rad_s[j]).abs() / DT;
+            assert!(
+                a <= limits.acceleration_rad_s2[j] * (1.0 + 1e-6) + start_step,
+                "J{} at {a} rad/s²",
+                j + 1
+            );
+        }
+        previous = command;
+        assert_ne!(ex.mode(), ExecutorMode::Fault);
+        if ex.status().last_done_plan == plan {
+            return;
+        }
+    }
+    panic!("plan {plan} never finished");
+}
+
+/// A random smooth motion from HOME, within half the speed and acceleration limits,
+/// sampled at random times.
+fn random_valid_segment(rng: &mut StdRng, plan: u64, limits: &MotionLimits) -> TrajectorySegment {
+    let duration = rng.random_range(0.5..4.0);
+    let mut amplitude = [0.0; 6];
+    let mut k = [0.0; 6];
+    for j in 0..6 {
+        k[j] = rng.random_range(1..=3) as f64;
+        let w = k[j] * std::f64::consts::PI / duration;
+        let room = (limits.upper_rad[j] - HOME[j]).min(HOME[j] - limits.lower_rad[j]) / 2.0;
+        let most = (0.5 * limits.velocity_rad_s[j] / w)
+            .min(0.5 * limits.acceleration_rad_s2[j] / (w * w))
+            .min(room * 0.9);
+        amplitude[j] = rng.random_range(-most..most);
+    }
+    // Spacing from the minimum interval up to 50 ms, never more knots than fit.
+    let shortest = limits.min_interval_s.max(duration / 250.0);
+    let mut times = vec![0.0];
+    while *times.last().unwrap() < duration {
+        let next = times.last().unwrap() + rng.random_range(shortest..0.05);
+        times.push(if duration - next < shortest {
+            duration
+        } else {
+            next
+        });
+    }
+    let mut s = TrajectorySegment {
+        plan_id: plan,
+        waypoint_count: times.len() as u32,
+        ..TrajectorySegment::default()
+    };
+    for (i, &t) in times.iter().enumerate() {
+        let mut w = Waypoint {
+            time_from_start_s: t,
+            positions_rad: HOME,
+            ..Waypoint::default()
+        };
+        for j in 0..6 {
+            let om = k[j] * std::f64::consts::PI / duration;
+            w.positions_rad[j] += amplitude[j] * (1.0 - (om * t).cos());
+            w.velocities_rad_s[j] = amplitude[j] * om * (om * t).sin();
+        }
+        s.waypoints[i] = w;
+    }
+    s
+}
+
+#[test]
+fn random_valid_segments_are_accepted_and_run_within_the_limits() {
+    let limits = limits();
+    let mut rng = StdRng::seed_from_u64(140);
+    for plan in 1..=200 {
+        let (mut ex, _) = setup();
+        let s = random_valid_segment(&mut rng, plan, &limits);
+        let count = s.waypoint_count;
+        if let Err(why) = submit(&mut ex, Box::new(s)) {
+            panic!("plan {plan} ({count} waypoints) refused: {why}");
+        }
+        assert_executes_within_limits(&mut ex, plan, &limits);
+    }
+}
+
+#[test]
+fn whatever_random_segment_is_accepted_runs_within_the_limits() {
+    // Knots anywhere near HOME with speeds up to 1.5× the limits and random spacing: most
+    // are refused; the ones that pass must execute safely.
+    let limits = limits();
+    let mut rng = StdRng::seed_from_u64(1414);
+    let mut accepted = 0;
+    for plan in 1..=3000 {
+        let n = rng.random_range(2..=12);
+        // How wild this one is: small ones mostly pass, large ones mostly fail.
+        let wild: f64 = rng.random_range(0.0..1.0f64).powi(3);
+        let mut s = TrajectorySegment {
+            plan_id: plan,
+            waypoint_count: n as u32,
+            ..TrajectorySegment::default()
+        };
+        let mut t = 0.0;
+        for i in 0..n {
+            let mut w = Waypoint {
+                time_from_start_s: t,
+                positions_rad: HOME,
+                ..Waypoint::default()
+            };
+            for j in 0..6 {
+                if i > 0 {
+                    w.positions_rad[j] += wild * rng.random_range(-0.5..0.5);
+                    w.velocities_rad_s[j] =
+                        wild * rng.random_range(-1.5..1.5) * limits.velocity_rad_s[j];
+                }
+            }
+            if i + 1 == n && rng.random_bool(0.5) {
+                w.velocities_rad_s = [0.0; 6];
+            }
+            s.waypoints[i] = w;
+            t += rng.random_range(0.0005..0.5);
+        }
+        let (mut ex, _) = setup();
+        if submit(&mut ex, Box::new(s)).is_ok() {
+            accepted += 1;
+            assert_executes_within_limits(&mut ex, plan, &limits);
+        }
+    }
+    // Enough of both kinds for the property to mean something.
+    assert!(
+        (100..2900).contains(&accepted),
+        "{accepted} of 3000 random segments accepted"
+    );
+}

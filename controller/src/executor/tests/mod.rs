@@ -1,0 +1,335 @@
+//! The control logic tick by tick against the simulated driver.
+
+use cell_config::robot::{GripperModel, RobotModel};
+use cell_config::{CellConfig, GripperConfig};
+use cell_ipc::{RejectReason, Waypoint};
+use nalgebra::Isometry3;
+
+use super::*;
+use crate::driver::{RobotDriver, SimDriver};
+use crate::trajectory::{MotionLimits, check_segment};
+
+const DT: f64 = 0.004;
+const HOME: Joints = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+
+mod limits;
+mod streaming;
+
+/// The default cell's executor settings and a simulated arm at HOME.
+fn setup() -> (Executor, SimDriver) {
+    let config = CellConfig::default();
+    let robot = RobotModel::builtin().unwrap();
+    let mut settings = setup::executor_settings(&config, &robot);
+    settings.queue_capacity = 8;
+    let sim = SimDriver::new(
+        robot,
+        GripperModel::new(GripperConfig::default()),
+        Isometry3::identity(),
+        HOME,
+    );
+    (Executor::new(settings, &sim.state()), sim)
+}
+
+/// The default cell's limits for an arm at the origin.
+fn limits() -> MotionLimits {
+    let config = CellConfig::default();
+    let robot = RobotModel::builtin().unwrap();
+    let gripper = GripperModel::new(config.gripper.clone());
+    setup::motion_limits(&config, &robot, &gripper, &Isometry3::identity())
+}
+
+/// What the IPC thread and the control thread together do with a segment.
+fn submit(ex: &mut Executor, segment: Box<TrajectorySegment>) -> Result<(), Rejection> {
+    check_segment(&segment, &limits())?;
+    ex.submit(segment).map_err(|(why, _)| why)
+}
+
+/// J1 from HOME by `delta` over `duration` seconds, rest to rest, smooth (cosine).
+fn move_j1(
+    plan: u64,
+    index: u32,
+    count: u32,
+    from: f64,
+    delta: f64,
+    duration: f64,
+) -> Box<TrajectorySegment> {
+    let mut s = Box::new(TrajectorySegment {
+        plan_id: plan,
+        segment_index: index,
+        segment_count: count,
+        ..TrajectorySegment::default()
+    });
+    let n = 51;
+    for k in 0..n {
+        let u = k as f64 / (n - 1) as f64;
+        let mut q = HOME;
+        q[0] = from + delta * (1.0 - (std::f64::consts::PI * u).cos()) / 2.0;
+        let mut v = [0.0; 6];
+        v[0] = delta * std::f64::consts::PI * (std::f64::consts::PI * u).sin() / (2.0 * duration);
+        s.waypoints[k] = Waypoint {
+            time_from_start_s: u * duration,
+            positions_rad: q,
+            velocities_rad_s: v,
+            ..Waypoint::default()
+        };
+    }
+    s.waypoint_count = n as u32;
+    s
+}
+
+fn run(executor: &mut Executor, sim: &mut SimDriver, ticks: usize) {
+    for _ in 0..ticks {
+        let measured = sim.state();
+        let command = executor.tick(DT, &measured);
+        if let Some(part) = executor.take_part_to_place() {
+            sim.place_part(part);
+        }
+        sim.cycle(&command, DT);
+    }
+}
+
+#[test]
+fn an_accepted_segment_runs_to_its_end() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 0.5, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 20);
+    assert_eq!(ex.mode(), ExecutorMode::Executing);
+    run(&mut ex, &mut sim, 300);
+    assert_eq!(ex.mode(), ExecutorMode::Idle);
+    assert!((sim.state().positions_rad[0] - 0.5).abs() < 1e-9);
+    assert_eq!((ex.status().plans_done, ex.status().last_done_plan), (1, 1));
+}
+
+#[test]
+fn a_rejected_segment_changes_nothing() {
+    let (mut ex, mut sim) = setup();
+    let mut bad = move_j1(1, 0, 1, 0.0, 0.5, 1.0);
+    bad.waypoints[10].positions_rad[2] = f64::NAN;
+    let why = submit(&mut ex, bad).unwrap_err();
+    assert_eq!(why.reason, RejectReason::NonFinite);
+    let before = sim.state().positions_rad;
+    run(&mut ex, &mut sim, 100);
+    assert_eq!(sim.state().positions_rad, before);
+    assert_eq!(ex.status().queued, 0);
+    // A segment that does not start where the arm is, too.
+    let why = submit(&mut ex, move_j1(2, 0, 1, 0.3, 0.5, 1.0)).unwrap_err();
+    assert_eq!(why.reason, RejectReason::Discontinuous);
+}
+
+#[test]
+fn hold_stops_on_the_path_and_resume_finishes() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 200);
+    ex.apply(CommandKind::Hold, &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 400);
+    assert_eq!(ex.mode(), ExecutorMode::Holding);
+    let held = sim.state().positions_rad;
+    assert!(held[0] > 0.1 && held[0] < 1.0, "{held:?}");
+    // On the path: only J1 moved.
+    assert!(
+        held[1..]
+            .iter()
+            .zip(&HOME[1..])
+            .all(|(a, b)| (a - b).abs() < 1e-12)
+    );
+    run(&mut ex, &mut sim, 50);
+    assert_eq!(sim.state().positions_rad, held, "moved while holding");
+    ex.apply(CommandKind::Resume, &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 1000);
+    assert_eq!(ex.mode(), ExecutorMode::Idle);
+    assert!((sim.state().positions_rad[0] - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn stop_decelerates_and_drops_the_queue() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 2, 0.0, 1.0, 2.0)).unwrap();
+    submit(&mut ex, move_j1(1, 1, 2, 1.0, -1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 200);
+    ex.apply(CommandKind::Stop, &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 400);
+    let status = ex.status();
+    assert_eq!(status.mode, ExecutorMode::Holding);
+    assert_eq!(status.queued, 0);
+    assert_eq!(status.last_abort, FailureReason::Stopped);
+    assert_eq!(status.last_aborted_plan, 1);
+    assert_eq!(status.plans_done, 0);
+    // A stopped executor takes nothing until it is reset or resumed.
+    assert_eq!(ex.tick(DT, &sim.state()).velocities_rad_s, [0.0; 6]);
+}
+
+#[test]
+fn a_nan_measurement_faults_with_its_own_reason_and_holds_the_command() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 100);
+    let commanded = ex.command().positions_rad;
+    let mut measured = sim.state();
+    measured.positions_rad[3] = f64::NAN;
+    let command = ex.tick(DT, &measured);
+    assert_eq!(ex.mode(), ExecutorMode::Fault);
+    let status = ex.status();
+    assert_eq!(status.last_abort, FailureReason::InvalidMeasurement);
+    assert_eq!(status.last_aborted_plan, 1);
+    // The command stays where it was, finite, at rest.
+    assert_eq!(command.positions_rad, commanded);
+    assert_eq!(command.velocities_rad_s, [0.0; 6]);
+    // An infinite velocity is as bad.
+    let (mut ex, sim) = setup();
+    let mut measured = sim.state();
+    measured.velocities_rad_s[0] = f64::INFINITY;
+    ex.tick(DT, &measured);
+    assert_eq!(ex.status().last_abort, FailureReason::InvalidMeasurement);
+}
+
+#[test]
+fn a_tracking_error_beyond_tolerance_faults_and_holds() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 100);
+    // The arm is knocked 0.1 rad off its command.
+    let mut measured = sim.state();
+    measured.positions_rad[1] += 0.1;
+    ex.tick(DT, &measured);
+    assert_eq!(ex.mode(), ExecutorMode::Fault);
+    assert_eq!(ex.status().last_abort, FailureReason::PathTolerance);
+    let why = submit(&mut ex, move_j1(2, 0, 1, 0.0, 0.1, 1.0)).unwrap_err();
+    assert_eq!(why.reason, RejectReason::NotReady);
+    assert!(ex.apply(CommandKind::Resume, &measured).is_err());
+    assert_eq!(
+        ex.apply(CommandKind::Reset, &measured),
+        Ok(ExecutorMode::Idle)
+    );
+}
+
+#[test]
+fn an_underrun_stops_and_holds() {
+    let (mut ex, mut sim) = setup();
+    // Segment 0 of 2 arrives; segment 1 never does.
+    submit(&mut ex, move_j1(1, 0, 2, 0.0, 0.4, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 400);
+    assert_eq!(ex.mode(), ExecutorMode::Holding);
+    assert!((sim.state().positions_rad[0] - 0.4).abs() < 1e-9);
+    // Past the underrun timeout the plan is aborted with its reason; the arm stays.
+    let timeout_ticks = (CellConfig::default().executor.underrun_timeout_s / DT) as usize;
+    run(&mut ex, &mut sim, timeout_ticks + 2);
+    let status = ex.status();
+    assert_eq!(status.mode, ExecutorMode::Idle);
+    assert_eq!(
+        (status.last_abort, status.last_aborted_plan),
+        (FailureReason::Underrun, 1)
+    );
+    assert!((sim.state().positions_rad[0] - 0.4).abs() < 1e-9);
+    // Ready for the next plan.
+    submit(&mut ex, move_j1(2, 0, 1, 0.4, -0.4, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 300);
+    assert_eq!(ex.status().last_done_plan, 2);
+}
+
+#[test]
+fn a_late_segment_resumes_the_held_plan() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 2, 0.0, 0.4, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 500);
+    assert_eq!(ex.mode(), ExecutorMode::Holding);
+    submit(&mut ex, move_j1(1, 1, 2, 0.4, 0.3, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 400);
+    let status = ex.status();
+    assert_eq!(
+        (status.mode, status.last_done_plan),
+        (ExecutorMode::Idle, 1)
+    );
+    assert!((sim.state().positions_rad[0] - 0.7).abs() < 1e-9);
+}
+
+#[test]
+fn gripper_commands_take_effect_at_their_waypoints() {
+    let (mut ex, mut sim) = setup();
+    let mut s = move_j1(1, 0, 1, 0.0, 0.2, 1.0);
+    s.waypoints[0].gripper = GripperCommand::Open.code();
+    s.waypoints[0].gripper_width_m = 0.05;
+    s.waypoints[50].gripper = GripperCommand::Close.code();
+    s.waypoints[50].gripper_width_m = 0.02;
+    submit(&mut ex, s).unwrap();
+    run(&mut ex, &mut sim, 100);
+    assert_eq!(
+        ex.command().gripper,
+        GripperTarget {
+            width_m: 0.05,
+            close: false
+        }
+    );
+    run(&mut ex, &mut sim, 200);
+    assert!(ex.command().gripper.close);
+}
+
+/// A smooth rest-to-rest motion of all six joints over `duration_s`, sampled at `n`
+/// knots: joint j moves by `amplitude[j]·(1 − cos(k_j·π·t/T))` from HOME, so it starts and
+/// ends at rest; J1 (k = 1) only ever moves forward.
+fn smooth_motion(duration_s: f64, n: usize, amplitude: [f64; 6]) -> Vec<Waypoint> {
+    const K: [f64; 6] = [1.0, 2.0, 3.0, 2.0, 1.0, 2.0];
+    (0..n)
+        .map(|i| {
+            let t = duration_s * i as f64 / (n - 1) as f64;
+            let mut q = HOME;
+            let mut v = [0.0; 6];
+            for j in 0..6 {
+                let w = K[j] * std::f64::consts::PI / duration_s;
+                q[j] += amplitude[j] * (1.0 - (w * t).cos());
+                v[j] = amplitude[j] * w * (w * t).sin();
+            }
+            Waypoint {
+                time_from_start_s: t,
+                positions_rad: q,
+                velocities_rad_s: v,
+                ..Waypoint::default()
+            }
+        })
+        .collect()
+}
+
+/// `waypoints` as plan `plan` in segments of the given lengths (in waypoints), each
+/// starting at the previous one's last waypoint, as the planner splits long moves.
+fn split(plan: u64, waypoints: &[Waypoint], lengths: &[usize]) -> Vec<Box<TrajectorySegment>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for &len in lengths {
+        let end = (start + len).min(waypoints.len());
+        let chunk = &waypoints[start..end];
+        let t0 = chunk[0].time_from_start_s;
+        let mut s = Box::new(TrajectorySegment {
+            plan_id: plan,
+            segment_index: out.len() as u32,
+            waypoint_count: chunk.len() as u32,
+            ..TrajectorySegment::default()
+        });
+        for (k, w) in chunk.iter().enumerate() {
+            s.waypoints[k] = Waypoint {
+                time_from_start_s: w.time_from_start_s - t0,
+                ..*w
+            };
+        }
+        out.push(s);
+        if end == waypoints.len() {
+            break;
+        }
+        start = end - 1;
+    }
+    let count = out.len() as u32;
+    for s in &mut out {
+        s.segment_count = count;
+    }
+    out
+}
+
+/// The measurement of an arm that follows its command exactly.
+fn following(command: &DriverCommand) -> DriverState {
+    DriverState {
+        positions_rad: command.positions_rad,
+        velocities_rad_s: command.velocities_rad_s,
+        gripper_width_m: command.gripper.width_m,
+        part_pose: None,
+        part_attached: false,
+    }
+}

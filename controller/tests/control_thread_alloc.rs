@@ -1,0 +1,289 @@
+//! The control thread neither allocates nor frees once it runs.
+//!
+//! This binary installs a counting global allocator that counts only on threads that
+//! asked for it: the control thread does, through `LoopSettings::realtime_section`, from
+//! its first tick to its last. The test then drives the real loop, the real IPC server
+//! and real shared memory through everything a cell does: a plan split in two segments,
+//! a segment refused by the IPC thread's checks and one refused by the control thread's
+//! continuity check, a bad command, a hold and a resume, a stop, a reset, a second plan,
+//! and logging through the tap. Not one allocation may happen on the control thread.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use cell_config::CellConfig;
+use cell_config::robot::{GripperModel, RobotModel};
+use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
+use cell_controller::executor::server::ExecutorServer;
+use cell_controller::executor::setup::{self, HOME};
+use cell_controller::logging::LogTap;
+use cell_ipc::services::{self, RequestClient, StateSubscriber, create_node};
+use cell_ipc::{
+    AckStatus, CommandAck, CommandKind, ExecutorCommand, ExecutorMode, JointState, RejectReason,
+    SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
+};
+use nalgebra::Isometry3;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+static FREES: AtomicU64 = AtomicU64::new(0);
+
+fn counting() -> bool {
+    COUNTING.with(|c| c.get())
+}
+
+// SAFETY: forwards to the system allocator; the counters are atomics and the flag a
+// const-initialised thread-local without destructor, so neither allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if counting() {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        if counting() {
+            FREES.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if counting() {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if counting() {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn realtime_section(entering: bool) {
+    COUNTING.with(|c| c.set(entering));
+}
+
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+/// J1 from `from` by `delta` over `duration` s, rest to rest (cosine), as segment `index`
+/// of `count`; with `count` 2 the plan is split at the middle of the move.
+fn half_of_a_move(plan: u64, index: u32, from: f64, delta: f64) -> TrajectorySegment {
+    let (n, duration) = (41, 1.0);
+    let mut s = TrajectorySegment {
+        plan_id: plan,
+        segment_index: index,
+        segment_count: 2,
+        waypoint_count: n as u32,
+        ..TrajectorySegment::default()
+    };
+    for k in 0..n {
+        // The whole move spans 2 s; this segment is its first or second half.
+        let t = k as f64 / (n - 1) as f64 * duration;
+        let u = (t + f64::from(index) * duration) / (2.0 * duration);
+        let mut q = HOME;
+        q[0] = from + delta * (1.0 - (std::f64::consts::PI * u).cos()) / 2.0;
+        let mut v = [0.0; 6];
+        v[0] = delta * std::f64::consts::PI * (std::f64::consts::PI * u).sin() / (4.0 * duration);
+        s.waypoints[k] = Waypoint {
+            time_from_start_s: t,
+            positions_rad: q,
+            velocities_rad_s: v,
+            ..Waypoint::default()
+        };
+    }
+    s
+}
+
+struct Client {
+    trajectory: RequestClient<TrajectorySegment, SegmentAck>,
+    commands: RequestClient<ExecutorCommand, CommandAck>,
+    state: StateSubscriber,
+}
+
+impl Client {
+    fn send(&self, segment: &TrajectorySegment) -> SegmentAck {
+        let pending = self.trajectory.send(segment).unwrap();
+        let start = Instant::now();
+        loop {
+            if let Some(ack) = pending.receive().unwrap() {
+                return *ack.payload();
+            }
+            assert!(start.elapsed() < TIMEOUT, "no ack");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    fn command(&self, kind: u32) -> CommandAck {
+        let command = ExecutorCommand {
+            sequence: 9,
+            kind,
+            _reserved: 0,
+        };
+        let pending = self.commands.send(&command).unwrap();
+        let start = Instant::now();
+        loop {
+            if let Some(ack) = pending.receive().unwrap() {
+                return *ack.payload();
+            }
+            assert!(start.elapsed() < TIMEOUT, "no command ack");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    fn wait_for(&self, what: &str, done: impl Fn(&JointState) -> bool) -> JointState {
+        let start = Instant::now();
+        loop {
+            if let Some(sample) = self.state.latest().unwrap() {
+                let state = *sample.payload();
+                if done(&state) {
+                    return state;
+                }
+            }
+            assert!(start.elapsed() < TIMEOUT, "timed out waiting for {what}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+fn accepted(ack: &SegmentAck) -> bool {
+    matches!(ack.validate(), Ok((AckStatus::Accepted, _)))
+}
+
+fn mode(state: &JointState) -> ExecutorMode {
+    ExecutorMode::try_from(state.mode).unwrap()
+}
+
+#[test]
+fn the_control_thread_never_allocates_through_a_whole_cell_session() {
+    let root = format!("alloc-test-{}", std::process::id());
+    let names = ServiceNames::new(&root);
+    let config = CellConfig::default();
+    let robot = RobotModel::builtin().unwrap();
+    let gripper = GripperModel::new(config.gripper.clone());
+    let base = Isometry3::identity();
+    let limits = setup::motion_limits(&config, &robot, &gripper, &base);
+    let (executor, driver) = setup::simulated_arm(&config, robot, base);
+    let channels = Channels::new(setup::channel_sizes());
+
+    // The IPC thread, as the executor binary runs it.
+    let serving = Arc::new(AtomicBool::new(true));
+    let server_thread = {
+        let (channels, names, serving) = (channels.clone(), names.clone(), serving.clone());
+        std::thread::spawn(move || {
+            let node = create_node("alloc-test-server").unwrap();
+            let mut server = ExecutorServer::new(&node, &names, "arm1", channels, limits).unwrap();
+            while serving.load(Ordering::Relaxed) {
+                server.step().unwrap();
+                std::thread::sleep(Duration::from_micros(500));
+            }
+            server.counts()
+        })
+    };
+    // A logger thread that reads the tap.
+    let (tap, samples) = LogTap::new(256, 50.0);
+    let logger = std::thread::spawn(move || {
+        let mut n = 0u64;
+        while samples.next().is_some() {
+            n += 1;
+        }
+        n
+    });
+    let settings = LoopSettings {
+        rate_hz: 250.0,
+        realtime_priority: 0,
+        cpu: -1,
+        names: names.clone(),
+        arm: "arm1".into(),
+        realtime_section: Some(realtime_section),
+    };
+    let control = control_loop::spawn(
+        executor,
+        Box::new(driver),
+        settings,
+        channels.clone(),
+        Some(tap),
+    )
+    .unwrap();
+
+    let node = create_node("alloc-test-client").unwrap();
+    let client = Client {
+        trajectory: services::trajectory_client(&node, &names, "arm1").unwrap(),
+        commands: services::command_client(&node, &names, "arm1").unwrap(),
+        state: services::state_subscriber(&node, &names, "arm1").unwrap(),
+    };
+    client.wait_for("the first state", |s| s.tick > 10);
+
+    // Plan 1 in two segments, with a hold and a resume in the middle.
+    assert!(accepted(&client.send(&half_of_a_move(1, 0, 0.0, 0.6))));
+    // Refused by the IPC thread (a NaN) and by the control thread (plan 1 is open).
+    let mut nan = half_of_a_move(5, 0, 0.0, 0.6);
+    nan.waypoints[3].positions_rad[2] = f64::NAN;
+    let ack = client.send(&nan);
+    assert_eq!(
+        ack.validate(),
+        Ok((AckStatus::Rejected, RejectReason::NonFinite))
+    );
+    let ack = client.send(&half_of_a_move(6, 0, 0.0, 0.6));
+    assert_eq!(
+        ack.validate(),
+        Ok((AckStatus::Rejected, RejectReason::OutOfSequence))
+    );
+    assert_eq!(client.command(77).accepted, 0, "an unknown command code");
+    client.wait_for("plan 1 running", |s| s.active_plan_id == 1);
+    assert_eq!(client.command(CommandKind::Hold.code()).accepted, 1);
+    client.wait_for("the hold", |s| mode(s) == ExecutorMode::Holding);
+    assert!(accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6))));
+    assert_eq!(client.command(CommandKind::Resume.code()).accepted, 1);
+    let done = client.wait_for("plan 1 done", |s| s.last_completed_plan_id == 1);
+    assert!((done.commanded_positions_rad[0] - 0.6).abs() < 1e-9);
+
+    // Plan 2 stopped half-way, then a reset and plan 3.
+    assert!(accepted(&client.send(&half_of_a_move(2, 0, 0.6, -0.6))));
+    client.wait_for("plan 2 running", |s| s.active_plan_id == 2);
+    assert_eq!(client.command(CommandKind::Stop.code()).accepted, 1);
+    let stopped = client.wait_for("the stop", |s| s.last_aborted_plan_id == 2);
+    assert_eq!(mode(&stopped), ExecutorMode::Holding);
+    assert_eq!(client.command(CommandKind::Reset.code()).accepted, 1);
+    let idle = client.wait_for("idle", |s| mode(s) == ExecutorMode::Idle);
+    let from = idle.commanded_positions_rad[0];
+    assert!(accepted(&client.send(&half_of_a_move(3, 0, from, 0.2))));
+    assert!(accepted(&client.send(&half_of_a_move(3, 1, from, 0.2))));
+    client.wait_for("plan 3 done", |s| s.last_completed_plan_id == 3);
+
+    channels.stop.store(true, Ordering::Relaxed);
+    let report = control_loop::join(control).unwrap();
+    serving.store(false, Ordering::Relaxed);
+    let counts = server_thread.join().unwrap();
+    let logged = logger.join().unwrap();
+
+    assert!(report.ticks > 500, "{} ticks", report.ticks);
+    assert_eq!(report.lost_results, 0);
+    assert!(
+        logged > 20 && logged == report.log_samples,
+        "{logged} samples logged"
+    );
+    assert_eq!(counts.segments_rejected, 2);
+    assert_eq!(
+        (
+            ALLOCATIONS.load(Ordering::Relaxed),
+            FREES.load(Ordering::Relaxed)
+        ),
+        (0, 0),
+        "allocations and frees on the control thread after start-up"
+    );
+}
