@@ -4,7 +4,7 @@
 use cell_ipc::GripperCommand;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
-use super::timing::{TimedWaypoint, time_path};
+use super::timing::{TimedWaypoint, TimingLimits, time_path};
 use super::{Move, MoveKind};
 use crate::collision::SolidShape;
 use crate::collision::{CollisionWorld, Hit, Situation};
@@ -239,11 +239,12 @@ impl<'a> MoveBuilder<'a> {
         gripper: Option<(GripperCommand, f64)>,
     ) -> Move {
         let robot = &self.cell.robot;
-        let mut waypoints = time_path(
-            &path,
-            &robot.velocity_limits(),
-            &self.cell.params.acceleration_limits_rad_s2,
-        );
+        let limits = TimingLimits {
+            speed_rad_s: robot.velocity_limits(),
+            accel_rad_s2: self.cell.params.acceleration_limits_rad_s2,
+            min_interval_s: self.cell.params.min_waypoint_interval_s,
+        };
+        let mut waypoints = time_path(&path, &limits);
         if let (Some((command, width)), Some(first)) = (gripper, waypoints.first_mut()) {
             first.gripper = command;
             first.gripper_width_m = width;

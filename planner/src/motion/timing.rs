@@ -5,7 +5,8 @@
 //! exceeds its speed limit, and with s̈ ≤ minᵢ aᵢ / vᵢ none exceeds its acceleration
 //! limit. s(t) follows a trapezoidal (or triangular) profile from rest to rest.
 
-use cell_ipc::GripperCommand;
+use cell_ipc::hermite::HermiteCubic;
+use cell_ipc::{GripperCommand, Waypoint};
 
 use crate::kinematics::Joints;
 
@@ -88,8 +89,18 @@ impl Profile {
 /// its speed limit is a corner: the path stops there instead of turning at speed.
 const CORNER_FRACTION: f64 = 0.02;
 
+/// How the executor will run the waypoints: its shortest waypoint interval and its limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimingLimits {
+    pub speed_rad_s: Joints,
+    pub accel_rad_s2: Joints,
+    /// No two waypoints closer in time than this (s).
+    pub min_interval_s: f64,
+}
+
 /// Timed waypoints along `path` from rest to rest, stopping at corners.
-pub fn time_path(path: &[Joints], speed: &Joints, accel: &Joints) -> Vec<TimedWaypoint> {
+pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
+    let speed = &limits.speed_rad_s;
     let tangent = |a: &Joints, b: &Joints| -> Joints {
         let ds = (0..6)
             .map(|i| (b[i] - a[i]).abs() / speed[i])
@@ -117,21 +128,17 @@ pub fn time_path(path: &[Joints], speed: &Joints, accel: &Joints) -> Vec<TimedWa
     for run in runs {
         let offset = out.last().map_or(0.0, |w| w.time_s);
         let skip = usize::from(!out.is_empty());
-        out.extend(
-            time_run(run, speed, accel)
-                .into_iter()
-                .skip(skip)
-                .map(|mut w| {
-                    w.time_s += offset;
-                    w
-                }),
-        );
+        out.extend(time_run(run, limits).into_iter().skip(skip).map(|mut w| {
+            w.time_s += offset;
+            w
+        }));
     }
     out
 }
 
 /// Timed waypoints along a corner-free `path` from rest to rest.
-fn time_run(path: &[Joints], speed: &Joints, accel: &Joints) -> Vec<TimedWaypoint> {
+fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
+    let (speed, accel) = (&limits.speed_rad_s, &limits.accel_rad_s2);
     let wp = |t: f64, q: Joints, v: Joints| TimedWaypoint {
         time_s: t,
         positions: q,
@@ -169,16 +176,76 @@ fn time_run(path: &[Joints], speed: &Joints, accel: &Joints) -> Vec<TimedWaypoin
     times.extend([profile.t_acc, profile.t_total - profile.t_acc]);
     times.extend(knots_s.iter().map(|&s| profile.time_of(s)));
     times.sort_by(f64::total_cmp);
-    times.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    // A little over the executor's minimum, so differences taken later still pass.
+    let times = thin(&times, limits.min_interval_s * 1.01);
 
-    times
+    let mut out: Vec<TimedWaypoint> = times
         .into_iter()
         .map(|t| {
             let (s, s_dot) = profile.at(t);
             let (q, dq_ds) = point_at(path, &pieces, &knots_s, s);
             wp(t, q, std::array::from_fn(|i| dq_ds[i] * s_dot))
         })
-        .collect()
+        .collect();
+    slow_to_fit(&mut out, limits);
+    out
+}
+
+/// Sorted `times` with none closer than `gap` to the one kept before it; the first and
+/// the last are always kept (the run starts and ends at rest there).
+fn thin(times: &[f64], gap: f64) -> Vec<f64> {
+    let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
+        return Vec::new();
+    };
+    let mut kept = vec![first];
+    for &t in &times[1..] {
+        if t - kept[kept.len() - 1] >= gap {
+            kept.push(t);
+        }
+    }
+    while kept.len() > 1 && last - kept[kept.len() - 1] < gap {
+        kept.pop();
+    }
+    if last > first {
+        kept.push(last);
+    }
+    kept
+}
+
+/// Slows a run down uniformly (time × k, velocities ÷ k) until what the executor
+/// follows between the samples, the cubic Hermite through them, keeps within the speed
+/// and acceleration limits, and its samples lie the minimum interval apart. The profile
+/// bounds only the acceleration along the path; on a curved path (a straight line of the
+/// flange is one in joint space) the turning adds ṡ² · d²q/ds², and where a sample's
+/// velocity averages two path pieces the cubic adds its own. Slowing by k divides both
+/// by k².
+fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits) {
+    let knot = |w: &TimedWaypoint| Waypoint {
+        time_from_start_s: w.time_s,
+        positions_rad: w.positions,
+        velocities_rad_s: w.velocities,
+        ..Waypoint::default()
+    };
+    let mut k: f64 = 1.0;
+    for pair in run.windows(2) {
+        let (a, b) = (knot(&pair[0]), knot(&pair[1]));
+        k = k.max(limits.min_interval_s * 1.01 / (b.time_from_start_s - a.time_from_start_s));
+        for j in 0..6 {
+            let cubic = HermiteCubic::new(&a, &b, j);
+            let accel = cubic.end_accelerations().map(f64::abs);
+            k = k.max((accel[0].max(accel[1]) / limits.accel_rad_s2[j]).sqrt());
+            if let Some(tau) = cubic.speed_peak_time() {
+                k = k.max(cubic.velocity(tau).abs() / limits.speed_rad_s[j]);
+            }
+        }
+    }
+    // The executor allows for rounding (1e-6 of a limit); a factor this close to 1 is that.
+    if k > 1.0 + 1e-9 {
+        for w in run {
+            w.time_s *= k;
+            w.velocities = w.velocities.map(|v| v / k);
+        }
+    }
 }
 
 /// Position and path tangent dq/ds at s; at a knot the tangent is the mean of its pieces'.
@@ -216,11 +283,16 @@ mod tests {
     // The IRB140's speed limits (200, 200, 260, 360, 360, 450 °/s), rounded.
     const SPEED: Joints = [3.49, 3.49, 4.54, 6.3, 6.3, 7.85];
     const ACCEL: Joints = [6.98, 6.98, 9.08, 12.6, 12.6, 15.7];
+    const LIMITS: TimingLimits = TimingLimits {
+        speed_rad_s: SPEED,
+        accel_rad_s2: ACCEL,
+        min_interval_s: 0.001,
+    };
 
     #[test]
     fn a_long_move_reaches_but_never_exceeds_the_slowest_joint_speed() {
         let path = [[0.0; 6], [2.0, 0.0, 0.0, 0.0, 0.0, 0.0]];
-        let w = time_path(&path, &SPEED, &ACCEL);
+        let w = time_path(&path, &LIMITS);
         let peak = w.iter().map(|w| w.velocities[0].abs()).fold(0.0, f64::max);
         assert!((peak - SPEED[0]).abs() < 1e-9, "{peak}");
         assert_eq!(w.first().unwrap().velocities, [0.0; 6]);
@@ -241,7 +313,7 @@ mod tests {
             [0.3, -0.2, 0.5, 1.0, -0.4, 2.0],
             [0.35, -0.2, 0.55, 1.0, -0.4, 2.1],
         ];
-        let w = time_path(&path, &SPEED, &ACCEL);
+        let w = time_path(&path, &LIMITS);
         for pair in w.windows(2) {
             let dt = pair[1].time_s - pair[0].time_s;
             assert!(dt > 0.0);
@@ -254,5 +326,75 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// What the executor checks of each interval: gap, the cubic's acceleration and peak
+    /// speed.
+    fn assert_executable(w: &[TimedWaypoint]) {
+        for pair in w.windows(2) {
+            let knot = |w: &TimedWaypoint| Waypoint {
+                time_from_start_s: w.time_s,
+                positions_rad: w.positions,
+                velocities_rad_s: w.velocities,
+                ..Waypoint::default()
+            };
+            let (a, b) = (knot(&pair[0]), knot(&pair[1]));
+            assert!(b.time_from_start_s - a.time_from_start_s >= LIMITS.min_interval_s);
+            for j in 0..6 {
+                let cubic = HermiteCubic::new(&a, &b, j);
+                for acc in cubic.end_accelerations() {
+                    assert!(acc.abs() <= ACCEL[j] * (1.0 + 1e-6), "J{} {acc}", j + 1);
+                }
+                if let Some(tau) = cubic.speed_peak_time() {
+                    assert!(cubic.velocity(tau).abs() <= SPEED[j] * (1.0 + 1e-6));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_dense_curved_path_is_executable_as_the_executor_interpolates_it() {
+        // 0.2 mrad steps around an arc in J1/J2 with J4 drifting: knots crowd the
+        // profile's samples and every knot's velocity averages two directions.
+        let path: Vec<Joints> = (0..=2000)
+            .map(|k| {
+                let u = k as f64 / 2000.0;
+                [
+                    0.4 * (2.0 * u).sin(),
+                    0.3 * (1.0 - (2.0 * u).cos()),
+                    0.0,
+                    0.2 * u,
+                    0.0,
+                    0.0,
+                ]
+            })
+            .collect();
+        let w = time_path(&path, &LIMITS);
+        assert_executable(&w);
+        let last = w.last().unwrap();
+        assert_eq!(last.velocities, [0.0; 6]);
+        assert_eq!(last.positions, path[2000]);
+        // The arc's turning at full speed needs about 40 rad/s² of J2: the run is slowed
+        // to keep it within 6.98, so it takes longer than the bare profile.
+        let length: f64 = path
+            .windows(2)
+            .map(|p| {
+                (0..6)
+                    .map(|i| (p[1][i] - p[0][i]).abs() / SPEED[i])
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        let bare = Profile::new(length, ACCEL[0] / SPEED[0]).t_total;
+        assert!(
+            last.time_s > 1.5 * bare,
+            "{} s for a {bare} s profile",
+            last.time_s
+        );
+    }
+
+    #[test]
+    fn thinning_keeps_both_ends_and_the_gap() {
+        let t = thin(&[0.0, 0.0004, 0.001, 0.0015, 0.5, 0.9995, 1.0], 0.001);
+        assert_eq!(t, [0.0, 0.001, 0.5, 1.0]);
     }
 }

@@ -16,6 +16,8 @@ pub struct MotionParameters {
     pub yaw_samples: u32,
     pub intermediate_offset_m: [f64; 2],
     pub acceleration_limits_rad_s2: [f64; JOINT_COUNT],
+    /// The executor refuses waypoints closer in time than this (s).
+    pub min_waypoint_interval_s: f64,
 }
 
 /// Robot, kinematics, hand and fixtures of one arm's cell.
@@ -52,6 +54,7 @@ impl CellModel {
             yaw_samples: p.yaw_samples,
             intermediate_offset_m: p.intermediate_offset_m,
             acceleration_limits_rad_s2: config.robot.acceleration_limits_rad_s2,
+            min_waypoint_interval_s: config.executor.min_waypoint_interval_s,
         };
         let gripper = GripperModel::new(config.gripper.clone());
         let [x, y, z] = arm.base_position_m;

@@ -44,6 +44,33 @@ struct Execution {
     sent: usize,
     pending: Vec<Pending<TrajectorySegment, SegmentAck>>,
     last_progress: Instant,
+    /// What the executor's state last showed of the plan, and since when.
+    progress: Progress,
+    progress_at: Instant,
+}
+
+/// What changes while an executor makes progress on a plan: the segment and waypoint it
+/// is at and where it commands the arm (a dwell moves the jaws, not the arm, but ends in
+/// about a second).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Progress {
+    plan: u64,
+    segment: u32,
+    waypoint: u32,
+    mode: u32,
+    commanded_rad: [f64; 6],
+}
+
+impl Progress {
+    fn of(state: &JointState) -> Self {
+        Self {
+            plan: state.active_plan_id,
+            segment: state.active_segment,
+            waypoint: state.active_waypoint,
+            mode: state.mode,
+            commanded_rad: state.commanded_positions_rad,
+        }
+    }
 }
 
 struct Arm {
@@ -57,6 +84,8 @@ struct Arm {
     execution: Option<Execution>,
     latest: Option<JointState>,
     advanced_at: Instant,
+    /// A plan whose executor shows no progress for this long is aborted.
+    stall_timeout: Duration,
 }
 
 fn event(request: &PlacementRequest, kind: PlanEventKind) -> PlanEvent {
@@ -123,6 +152,7 @@ pub fn serve(
             execution: None,
             latest: None,
             advanced_at: Instant::now(),
+            stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
         });
     }
     let waitset = WaitSetBuilder::new().create::<services::Ipc>()?;
@@ -254,11 +284,15 @@ impl Arm {
                     cell_ipc::CommandKind::Reset,
                 ));
             }
-            // A path-tolerance fault needs an operator: fail what waits rather than reset.
+            // A fault needs an operator: fail what waits rather than reset.
             ExecutorMode::Fault => {
+                let reason = self.latest.map_or(FailureReason::Internal, |s| {
+                    FailureReason::try_from(s.last_abort).unwrap_or(FailureReason::Internal)
+                });
                 let text = format!(
-                    "arm `{}` is faulted (path tolerance); reset it before sending tasks",
-                    self.name
+                    "arm `{}` is faulted ({}); reset it before sending tasks",
+                    self.name,
+                    reason.name()
                 );
                 while let Some(request) = self.queue.pop_front() {
                     end_with_failure(
@@ -375,6 +409,11 @@ impl Arm {
             sent: 0,
             pending: Vec::new(),
             last_progress: Instant::now(),
+            progress: self
+                .latest
+                .as_ref()
+                .map_or(Progress::of(&JointState::default()), Progress::of),
+            progress_at: Instant::now(),
         });
         // The first segments go out before the plan is drawn, so logging adds nothing to
         // the time to first motion.
@@ -447,12 +486,32 @@ impl Arm {
             return Ok(());
         }
         let mode = ExecutorMode::try_from(state.mode).unwrap_or(ExecutorMode::Fault);
-        if mode == ExecutorMode::Fault
-            || (mode == ExecutorMode::Holding && state.last_abort == FailureReason::Stopped.code())
-        {
-            let reason =
-                FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
-            self.abort(plans, log, reason, &format!("executor {}", mode.name()));
+        let reason = FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
+        if state.last_aborted_plan_id == exe.plan_id || mode == ExecutorMode::Fault {
+            let text = format!(
+                "the executor ended the plan: {} ({})",
+                reason.name(),
+                mode.name()
+            );
+            self.abort(plans, log, reason, &text);
+            return Ok(());
+        }
+        let progress = Progress::of(&state);
+        if progress != exe.progress {
+            exe.progress = progress;
+            exe.progress_at = Instant::now();
+        } else if exe.progress_at.elapsed() > self.stall_timeout {
+            let text = format!(
+                "the executor made no progress on the plan for {:.1} s ({}); stopped it",
+                self.stall_timeout.as_secs_f64(),
+                mode.name()
+            );
+            // Nothing of an abandoned plan may run later: stop drops what is queued.
+            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                0,
+                cell_ipc::CommandKind::Stop,
+            ));
+            self.abort(plans, log, FailureReason::ExecutorStalled, &text);
             return Ok(());
         }
         let executing = if state.active_plan_id == exe.plan_id {
