@@ -315,11 +315,12 @@ fn poll_task(
             PlanEventKind::Accepted => {}
             PlanEventKind::Planned => {
                 println!(
-                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion",
+                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments",
                     t.task.name,
                     event.regrasps,
                     event.plan_time_s * 1e3,
-                    event.duration_s
+                    event.duration_s,
+                    event.segments
                 );
                 t.planned = Some(event);
                 t.started = Some(Instant::now());

@@ -1,0 +1,306 @@
+//! Segment streaming across processes: moves longer than a segment run through `cell run`
+//! without a fault, a late or missing segment ends in a terminal state within a bound,
+//! and the planner's watchdog ends a plan its executor stops making progress on.
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use cell_ipc::services::{self, RequestClient, StateSubscriber, create_node};
+use cell_ipc::{
+    AckStatus, CommandKind, ExecutorCommand, ExecutorMode, FailureReason, JointState,
+    PlanEventKind, SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
+};
+use cell_tests::{Terminated, run_to_end, scratch_dir, unique_root};
+
+/// The default cell with `replace` applied to its text, written to a scratch file.
+fn cell_file(test: &str, replace: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut text = cell_config::DEFAULT_CELL_TOML.to_string();
+    for (from, to) in replace {
+        assert!(text.contains(from), "the default cell has no `{from}`");
+        text = text.replace(from, to);
+    }
+    let path = scratch_dir(test).join("cell.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn moves_longer_than_a_segment_run_end_to_end_in_cell_run() {
+    // Fine collision steps and long approaches: the IK points of one straight approach
+    // no longer fit in a segment of 256 waypoints, so the planner splits moves mid-motion.
+    let cell = cell_file(
+        "long-moves",
+        &[
+            ("collision_step_m = 0.002 ", "collision_step_m = 0.0005"),
+            ("approach_distance_m = 0.05 ", "approach_distance_m = 0.2  "),
+        ],
+    );
+    let tasks = scratch_dir("long-moves-tasks").join("tasks.toml");
+    std::fs::write(
+        &tasks,
+        "[[task]]\nname = \"L\"\nobject = \"l\"\nfrom = [0.6, -0.3, 0.3, 0]\nto = [0.65, -0.1, 1.2, 2]\n\n\
+         [[task]]\nname = \"cross\"\nobject = \"cross\"\nfrom = [0.35, -0.3, 0.0, 0]\nto = [0.3, -0.05, 0.8, 3]\n",
+    )
+    .unwrap();
+    // How many moves the L's plan has, from the planner's own report.
+    let (code, plan, _) = run_to_end(cell_tests::cell_command("planner").args([
+        "plan",
+        "--config",
+        cell.to_str().unwrap(),
+        "--object",
+        "l",
+        "--from",
+        "0.6,-0.3,0.3,0",
+        "--to",
+        "0.65,-0.1,1.2,2",
+    ]));
+    assert_eq!(code, 0, "{plan}");
+    let moves: u32 = plan
+        .lines()
+        .find_map(|l| l.strip_prefix("motion: "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .expect("a motion line");
+    let (code, stdout, stderr) = run_to_end(cell_tests::cell_command("cell").args([
+        "run",
+        "--no-log",
+        "--config",
+        cell.to_str().unwrap(),
+        "--tasks",
+        tasks.to_str().unwrap(),
+        "--root",
+        &unique_root("long-moves"),
+    ]));
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stdout.contains("2 of 2 tasks succeeded"), "{stdout}");
+    let segments: u32 = stdout
+        .lines()
+        .find(|l| l.starts_with("planned    L:"))
+        .and_then(|l| l.rsplit(" in ").next())
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .expect("the L's planned line");
+    assert!(
+        segments > moves,
+        "{segments} segments for {moves} moves: nothing was split\n{stdout}"
+    );
+}
+
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+fn latest(state: &StateSubscriber) -> Option<JointState> {
+    state.latest().unwrap().map(|s| *s.payload())
+}
+
+fn wait_state(
+    state: &StateSubscriber,
+    what: &str,
+    done: impl Fn(&JointState) -> bool,
+) -> JointState {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = latest(state)
+            && done(&s)
+        {
+            return s;
+        }
+        assert!(start.elapsed() < TIMEOUT, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn send(client: &RequestClient<TrajectorySegment, SegmentAck>, s: &TrajectorySegment) {
+    let pending = client.send(s).unwrap();
+    let start = Instant::now();
+    loop {
+        if let Some(ack) = pending.receive().unwrap() {
+            let ack = *ack.payload();
+            assert_eq!(
+                ack.validate().unwrap().0,
+                AckStatus::Accepted,
+                "{}",
+                ack.text.to_display()
+            );
+            return;
+        }
+        assert!(start.elapsed() < TIMEOUT, "no ack");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Half `index` (0 or 1) of a 2 s J1 move by `delta` from `q0`: the first half ends at
+/// full speed, so the executor must stop on the path if the second is late.
+fn half(plan: u64, index: u32, q0: [f64; 6], delta: f64) -> TrajectorySegment {
+    let n = 51;
+    let mut s = TrajectorySegment {
+        plan_id: plan,
+        segment_index: index,
+        segment_count: 2,
+        waypoint_count: n as u32,
+        ..TrajectorySegment::default()
+    };
+    for k in 0..n {
+        let t = k as f64 / (n - 1) as f64;
+        let u = (t + f64::from(index)) / 2.0;
+        let mut q = q0;
+        q[0] += delta * (1.0 - (std::f64::consts::PI * u).cos()) / 2.0;
+        let mut v = [0.0; 6];
+        v[0] = delta * std::f64::consts::PI * (std::f64::consts::PI * u).sin() / 4.0;
+        s.waypoints[k] = Waypoint {
+            time_from_start_s: t,
+            positions_rad: q,
+            velocities_rad_s: v,
+            ..Waypoint::default()
+        };
+    }
+    s
+}
+
+#[test]
+fn a_late_segment_resumes_and_a_missing_one_aborts_within_the_underrun_timeout() {
+    let cell = cell_file(
+        "underrun",
+        &[("underrun_timeout_s = 5.0", "underrun_timeout_s = 1.0")],
+    );
+    let root = unique_root("underrun");
+    let executor = cell_tests::cell_command("executor")
+        .args(["--arm", "arm1", "--root", &root, "--log-sink", "none"])
+        .arg("--config")
+        .arg(&cell)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _running = Terminated(vec![executor]);
+    let names = ServiceNames::new(&root);
+    let node = create_node("underrun-test").unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let client = services::trajectory_client(&node, &names, "arm1").unwrap();
+    let q0 = wait_state(&state, "the executor", |_| true).commanded_positions_rad;
+
+    // Plan 1: the second half comes 1.5 s after the first ended.
+    send(&client, &half(1, 0, q0, 0.6));
+    let held = wait_state(&state, "the underrun hold", |s| {
+        s.mode == ExecutorMode::Holding.code() && s.active_plan_id == 1
+    });
+    assert_eq!(held.commanded_velocities_rad_s, [0.0; 6]);
+    assert!(held.commanded_positions_rad[0] < q0[0] + 0.3 + 1e-9);
+    std::thread::sleep(Duration::from_millis(500));
+    send(&client, &half(1, 1, q0, 0.6));
+    let done = wait_state(&state, "plan 1 done", |s| s.last_completed_plan_id == 1);
+    assert!((done.commanded_positions_rad[0] - (q0[0] + 0.6)).abs() < 1e-9);
+
+    // Plan 2: the second half never comes.
+    let q1 = done.commanded_positions_rad;
+    let sent = Instant::now();
+    send(&client, &half(2, 0, q1, -0.6));
+    let ended = wait_state(&state, "plan 2's end", |s| s.last_aborted_plan_id == 2);
+    let took = sent.elapsed();
+    assert_eq!(ended.last_abort, FailureReason::Underrun.code());
+    assert_eq!(ended.mode, ExecutorMode::Idle.code());
+    // One second of motion, about one of ramping down, one of holding.
+    assert!(took < Duration::from_secs(6), "took {took:?}");
+}
+
+#[test]
+fn the_planner_aborts_a_plan_its_executor_makes_no_progress_on() {
+    let cell = cell_file(
+        "stall",
+        &[("stall_timeout_s = 10.0", "stall_timeout_s = 1.0")],
+    );
+    let root = unique_root("stall");
+    let spawn = |args: &[&str]| {
+        cell_tests::cell_command(args[0])
+            .args(&args[1..])
+            .args(["--root", &root, "--log-sink", "none", "--config"])
+            .arg(&cell)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let running = Terminated(vec![
+        spawn(&["executor", "--arm", "arm1"]),
+        spawn(&["planner", "serve"]),
+    ]);
+    let names = ServiceNames::new(&root);
+    let node = create_node("stall-test").unwrap();
+    let plans = services::plan_client(&node, &names).unwrap();
+    let commands = services::command_client(&node, &names, "arm1").unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    wait_state(&state, "the executor", |_| true);
+    std::thread::sleep(Duration::from_millis(500));
+
+    let pending = plans
+        .send(&cell_tests::l_request(1, "l", 0.4, -0.15))
+        .unwrap();
+    let mut held = false;
+    let start = Instant::now();
+    let last = loop {
+        assert!(start.elapsed() < TIMEOUT, "no terminal event");
+        let mut terminal = None;
+        while let Some(e) = pending.receive().unwrap() {
+            let e = *e.payload();
+            let (kind, _) = e.validate().unwrap();
+            if kind == PlanEventKind::Executing && !held {
+                // An operator holds the arm and walks away.
+                let _ = commands
+                    .send(&ExecutorCommand::new(1, CommandKind::Hold))
+                    .unwrap();
+                held = true;
+            }
+            if kind.is_terminal() {
+                terminal = Some(e);
+            }
+        }
+        if let Some(e) = terminal {
+            break e;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let (kind, reason) = last.validate().unwrap();
+    assert_eq!(
+        (kind, reason),
+        (PlanEventKind::Aborted, FailureReason::ExecutorStalled),
+        "{}",
+        last.text.to_display()
+    );
+    // The planner stopped the arm: nothing of the abandoned plan is left to run.
+    let after = wait_state(&state, "the stop", |s| s.last_aborted_plan_id == 1);
+    assert_eq!(after.queued_segments, 0);
+    drop(running);
+}
+
+#[test]
+fn hostile_segments_leave_a_running_executor_where_it_was() {
+    // The executor binary's own test covers each refusal; here a flood of them while a
+    // plan is open must not disturb it: the plan still completes.
+    let root = unique_root("hostile-flood");
+    let executor = cell_tests::cell_command("executor")
+        .args(["--arm", "arm1", "--root", &root, "--log-sink", "none"])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _running = Terminated(vec![executor]);
+    let names = ServiceNames::new(&root);
+    let node = create_node("hostile-flood-test").unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let client = services::trajectory_client(&node, &names, "arm1").unwrap();
+    let q0 = wait_state(&state, "the executor", |_| true).commanded_positions_rad;
+    send(&client, &half(7, 0, q0, 0.4));
+    let mut bad = half(8, 0, q0, 0.4);
+    bad.waypoints[10].velocities_rad_s[2] = 4.0;
+    for _ in 0..50 {
+        let pending = client.send(&bad).unwrap();
+        let start = Instant::now();
+        loop {
+            if let Some(ack) = pending.receive().unwrap() {
+                assert_eq!(ack.payload().validate().unwrap().0, AckStatus::Rejected);
+                break;
+            }
+            assert!(start.elapsed() < TIMEOUT, "no ack");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    send(&client, &half(7, 1, q0, 0.4));
+    let done = wait_state(&state, "plan 7 done", |s| s.last_completed_plan_id == 7);
+    assert!((done.commanded_positions_rad[0] - (q0[0] + 0.4)).abs() < 1e-9);
+}
