@@ -153,6 +153,9 @@ pub struct ExecutorConfig {
     pub realtime_priority: u32,
     /// CPU to pin the control thread to; -1 leaves it unpinned.
     pub cpu: i32,
+    /// With real-time priority, also keep the CPUs out of deep idle states while the
+    /// executor runs (`/dev/cpu_dma_latency` = 0 µs), as cyclictest does; false saves power.
+    pub low_latency_idle: bool,
     /// A segment's first waypoint velocity must be within this of the motion it
     /// continues (rad/s; at rest: of zero).
     pub velocity_continuity_tolerance_rad_s: f64,

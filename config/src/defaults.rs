@@ -116,6 +116,7 @@ impl Default for ExecutorConfig {
             stop_deceleration_fraction: 1.0,
             realtime_priority: 80,
             cpu: -1,
+            low_latency_idle: true,
             velocity_continuity_tolerance_rad_s: 0.01,
             max_segment_duration_s: 120.0,
             min_waypoint_interval_s: 0.001,

@@ -207,6 +207,7 @@ fn the_control_thread_never_allocates_through_a_whole_cell_session() {
         rate_hz: 250.0,
         realtime_priority: 0,
         cpu: -1,
+        low_latency_idle: false,
         names: names.clone(),
         arm: "arm1".into(),
         realtime_section: Some(realtime_section),

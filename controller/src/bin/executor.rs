@@ -92,6 +92,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         rate_hz,
         realtime_priority: config.executor.realtime_priority,
         cpu: config.executor.cpu,
+        low_latency_idle: config.executor.low_latency_idle,
         names: names.clone(),
         arm: args.arm.clone(),
         realtime_section: None,

@@ -43,6 +43,8 @@ pub struct LoopSettings {
     pub rate_hz: f64,
     pub realtime_priority: u32,
     pub cpu: i32,
+    /// Hold `/dev/cpu_dma_latency` at 0 while running (with a real-time priority).
+    pub low_latency_idle: bool,
     pub names: ServiceNames,
     pub arm: String,
     /// Called on the control thread with `true` once it is set up, just before the first
@@ -56,6 +58,9 @@ pub struct LoopReport {
     pub ticks: u64,
     pub overruns: u64,
     pub max_jitter_s: f64,
+    /// Longest time from a wake-up to the end of its tick's work (s): an overrun with a
+    /// short tick was a late wake-up.
+    pub max_work_s: f64,
     pub realtime: bool,
     /// Samples handed to the logger, and dropped because it had fallen behind.
     pub log_samples: u64,
@@ -87,6 +92,25 @@ impl LatenessHistogram {
     fn record(&mut self, lateness_s: f64) {
         let bin = ((lateness_s.max(0.0) * 1e6) as usize).min(self.bins.len() - 1);
         self.bins[bin] = self.bins[bin].saturating_add(1);
+    }
+
+    /// Adds `count` samples of `lateness_us` (benchmarks merge runs and read cyclictest's
+    /// histogram into the same bins).
+    pub fn add(&mut self, lateness_us: u64, count: u64) {
+        let bin = (lateness_us as usize).min(self.bins.len() - 1);
+        self.bins[bin] = self.bins[bin].saturating_add(count.min(u32::MAX as u64) as u32);
+    }
+
+    /// Adds every sample of `other`.
+    pub fn merge(&mut self, other: &LatenessHistogram) {
+        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
+            *a = a.saturating_add(*b);
+        }
+    }
+
+    /// Number of samples.
+    pub fn count(&self) -> u64 {
+        self.bins.iter().map(|&c| c as u64).sum()
     }
 
     /// The `p`-quantile (0 … 1) in seconds, `None` without samples.
@@ -265,7 +289,7 @@ fn run_control(
     let period = 1.0 / settings.rate_hz;
     let period_ns = (period * 1e9).round() as i64;
     let mut report = LoopReport {
-        realtime,
+        realtime: realtime.scheduled,
         ..Default::default()
     };
     let mut timing = LoopTiming {
@@ -317,7 +341,9 @@ fn run_control(
         }
         // The newest state replaces the oldest when the publisher lags: lock-free either way.
         channels.states.force_push(message);
-        if elapsed_s(deadline, now()) > period {
+        let end = now();
+        report.max_work_s = report.max_work_s.max(elapsed_s(wake, end));
+        if elapsed_s(deadline, end) > period {
             timing.overruns += 1;
         }
     }
@@ -409,10 +435,42 @@ fn joint_state(
     }
 }
 
-/// SCHED_FIFO, locked memory and CPU pinning when permitted; warns when not.
-fn make_realtime(settings: &LoopSettings) -> bool {
+/// What real-time set-up achieved; holds the CPU latency request while the loop runs.
+struct Realtime {
+    scheduled: bool,
+    /// `/dev/cpu_dma_latency` open with 0 µs written: the kernel keeps the CPUs out of
+    /// deep idle states (and a VM's vCPUs polling rather than halting) while it is open.
+    /// Without it a CPU woken from idle adds tens of µs to every wake-up; cyclictest
+    /// requests the same by default, so the comparison is like for like.
+    _cpu_latency: Option<std::fs::File>,
+}
+
+/// Asks the kernel to keep wake-up latency low; `None` (with a warning) when not permitted.
+fn request_cpu_latency() -> Option<std::fs::File> {
+    use std::io::Write;
+    let open = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .and_then(|mut f| f.write_all(&0i32.to_ne_bytes()).map(|()| f));
+    match open {
+        Ok(f) => Some(f),
+        Err(e) => {
+            eprintln!(
+                "executor: warning: cannot request low CPU wake-up latency through /dev/cpu_dma_latency ({e}); wake-ups may be later"
+            );
+            None
+        }
+    }
+}
+
+/// SCHED_FIFO, locked memory, low CPU latency and CPU pinning when permitted; warns when not.
+fn make_realtime(settings: &LoopSettings) -> Realtime {
     let mut ok = true;
+    let mut cpu_latency = None;
     if settings.realtime_priority > 0 {
+        if settings.low_latency_idle {
+            cpu_latency = request_cpu_latency();
+        }
         let param = libc::sched_param {
             sched_priority: settings.realtime_priority as i32,
         };
@@ -447,7 +505,10 @@ fn make_realtime(settings: &LoopSettings) -> bool {
             }
         }
     }
-    ok
+    Realtime {
+        scheduled: ok,
+        _cpu_latency: cpu_latency,
+    }
 }
 
 fn now() -> libc::timespec {

@@ -138,6 +138,7 @@ mod slow_sink {
             rate_hz,
             realtime_priority: 0,
             cpu: -1,
+            low_latency_idle: false,
             names: ServiceNames::new(&format!("slow-sink-{}", std::process::id())),
             arm: "slow".into(),
             realtime_section: None,
