@@ -212,6 +212,16 @@ fn thin(times: &[f64], gap: f64) -> Vec<f64> {
     kept
 }
 
+/// The wire's knot of a timed waypoint (for the cubic the executor follows).
+fn knot(w: &TimedWaypoint) -> Waypoint {
+    Waypoint {
+        time_from_start_s: w.time_s,
+        positions_rad: w.positions,
+        velocities_rad_s: w.velocities,
+        ..Waypoint::default()
+    }
+}
+
 /// Slows a run down uniformly (time × k, velocities ÷ k) until what the executor
 /// follows between the samples, the cubic Hermite through them, keeps within the speed
 /// and acceleration limits, and its samples lie the minimum interval apart. The profile
@@ -220,12 +230,6 @@ fn thin(times: &[f64], gap: f64) -> Vec<f64> {
 /// velocity averages two path pieces the cubic adds its own. Slowing by k divides both
 /// by k².
 fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits) {
-    let knot = |w: &TimedWaypoint| Waypoint {
-        time_from_start_s: w.time_s,
-        positions_rad: w.positions,
-        velocities_rad_s: w.velocities,
-        ..Waypoint::default()
-    };
     let mut k: f64 = 1.0;
     for pair in run.windows(2) {
         let (a, b) = (knot(&pair[0]), knot(&pair[1]));
@@ -332,12 +336,6 @@ mod tests {
     /// speed.
     fn assert_executable(w: &[TimedWaypoint]) {
         for pair in w.windows(2) {
-            let knot = |w: &TimedWaypoint| Waypoint {
-                time_from_start_s: w.time_s,
-                positions_rad: w.positions,
-                velocities_rad_s: w.velocities,
-                ..Waypoint::default()
-            };
             let (a, b) = (knot(&pair[0]), knot(&pair[1]));
             assert!(b.time_from_start_s - a.time_from_start_s >= LIMITS.min_interval_s);
             for j in 0..6 {
