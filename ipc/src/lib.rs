@@ -8,12 +8,14 @@
 //!   `cell/<arm>/command`) and endpoint constructors with the QoS each needs, each paired
 //!   with an event service so a process can block in a WaitSet instead of spinning.
 //! - [`hermite`]: what waypoints mean between the knots (the cubic both sides use).
+//! - [`supervision`]: how a process started by `cell run` notices its launcher died.
 //! - [`FixedText`]: bounded UTF-8 text for names and reasons.
 
 pub mod codes;
 pub mod hermite;
 pub mod messages;
 pub mod services;
+pub mod supervision;
 mod text;
 
 pub use codes::*;

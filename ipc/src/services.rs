@@ -27,8 +27,8 @@ use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{
-    CallbackProgression, EventId, LogLevel, NodeBuilder, NodeName, WaitSet, ZeroCopySend,
-    set_log_level_from_env_or,
+    CallbackProgression, EventId, LogLevel, NodeBuilder, NodeName, NodeState, WaitSet,
+    ZeroCopySend, set_log_level_from_env_or,
 };
 use iceoryx2::sample::Sample;
 use iceoryx2::service::ipc;
@@ -493,6 +493,23 @@ impl StateSubscriber {
         }
         Ok(newest)
     }
+}
+
+/// Removes what dead processes' nodes left in shared memory (iceoryx2's own dead-node
+/// cleanup); returns how many nodes were dead. A launcher calls it before it starts its
+/// children, so a cell killed with SIGKILL leaves nothing in the way of the next one.
+pub fn remove_dead_nodes() -> Result<usize, IpcError> {
+    let mut removed = 0;
+    Node::<Ipc>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            removed += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IpcError::new("list the iceoryx2 nodes", e))?;
+    Ok(removed)
 }
 
 /// Calls `step` on every wake-up of `waitset` until `step` fails or SIGINT/SIGTERM

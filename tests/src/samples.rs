@@ -127,7 +127,7 @@ pub fn joint_state() -> JointState {
         queued_segments: 2,
         last_completed_plan_id: 76,
         last_abort: FailureReason::Stopped.code(),
-        _reserved: 0,
+        executor_pid: 4321,
         last_aborted_plan_id: 75,
         timing: LoopTiming {
             nominal_period_s: 0.004,

@@ -21,6 +21,46 @@ fn a_task_file_with_an_unknown_arm_is_refused() {
 }
 
 #[test]
+fn seventy_tasks_are_accepted_and_summarised() {
+    // More tasks than the plan service's 64 open requests: the launcher keeps its own
+    // queue. 68 start beyond the arm's reach and fail at once; two run for real.
+    let mut tasks: Vec<String> = (0..68)
+        .map(|i| {
+            format!(
+                "[[task]]\nname = \"far {i}\"\nobject = \"l\"\nfrom = [0.9, 0.55, 0.0, 0]\nto = [0.92, 0.5, 0.0, 1]\n"
+            )
+        })
+        .collect();
+    tasks.insert(
+        30,
+        "[[task]]\nname = \"L\"\nobject = \"l\"\nfrom = [0.6, -0.3, 0.3, 0]\nto = [0.65, -0.1, 1.2, 2]\n".into(),
+    );
+    tasks.push(
+        "[[task]]\nname = \"cross\"\nobject = \"cross\"\nfrom = [0.35, -0.3, 0.0, 0]\nto = [0.3, -0.05, 0.8, 3]\n".into(),
+    );
+    let file = cell_tests::scratch_dir("seventy").join("tasks.toml");
+    std::fs::write(&file, tasks.join("\n")).unwrap();
+    let out = cell_tests::cell_command("cell")
+        .args(["run", "--no-log", "--tasks", file.to_str().unwrap()])
+        .args(["--root", &unique_root("seventy")])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("2 of 70 tasks succeeded"),
+        "{stdout}\n{stderr}"
+    );
+    assert_eq!(
+        stdout.matches("failed: StartUnreachable").count(),
+        68,
+        "{stdout}"
+    );
+    assert_eq!(stdout.matches("submitted  ").count(), 70, "{stdout}");
+}
+
+#[test]
 fn two_arms_run_their_tasks_in_one_cell() {
     let dir = std::env::temp_dir().join(format!("cell-two-arms-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

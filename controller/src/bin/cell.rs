@@ -31,7 +31,8 @@ enum Command {
         /// Service name root.
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
-        /// Give up on a task after this many seconds.
+        /// Give up on a task whose plan runs this many seconds, or on a task still waiting
+        /// for its plan when no task has had news for as long.
         #[arg(long, default_value_t = 300)]
         task_timeout_s: u64,
         /// Start the rerun viewer and stream the run to it.

@@ -65,6 +65,9 @@ pub struct LoopReport {
     /// Samples handed to the logger, and dropped because it had fallen behind.
     pub log_samples: u64,
     pub log_dropped: u64,
+    /// Ticks slept through when the thread was frozen (woken more than two periods late);
+    /// counted in `overruns` too.
+    pub skipped_ticks: u64,
     /// Results that found the result queue full (never, by construction; counted to prove it).
     pub lost_results: u64,
     /// State samples that could not be published.
@@ -258,6 +261,11 @@ fn spawn_state_publisher(
             let mut failures = 0u64;
             while !channels.stop.load(Ordering::Relaxed) {
                 sleep_until(deadline);
+                // After a freeze, start again from now rather than publish in a burst.
+                let woke = now();
+                if elapsed_s(deadline, woke) * 1e9 > 2.0 * period_ns as f64 {
+                    deadline = woke;
+                }
                 deadline = add_ns(deadline, period_ns);
                 let mut newest = None;
                 while let Some(s) = channels.states.pop() {
@@ -309,7 +317,17 @@ fn run_control(
         let wake = now();
         let measured_period = elapsed_s(last_wake, wake);
         last_wake = wake;
-        report.lateness.record(elapsed_s(deadline, wake));
+        let late_s = elapsed_s(deadline, wake);
+        report.lateness.record(late_s);
+        if late_s > 2.0 * period {
+            // Frozen (SIGSTOP, a debugger, a stalled VM): the ticks it slept through are
+            // gone. Running them back to back would sweep the command through the lost
+            // time at once; the trajectory resumes where it stopped instead.
+            let missed = (late_s / period) as u64;
+            timing.overruns += missed;
+            report.skipped_ticks += missed;
+            deadline = wake;
+        }
         if report.ticks > 0 {
             timing.last_period_s = measured_period;
             timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
@@ -429,7 +447,7 @@ fn joint_state(
         queued_segments: status.queued,
         last_completed_plan_id: status.last_done_plan,
         last_abort: status.last_abort.code(),
-        _reserved: 0,
+        executor_pid: std::process::id(),
         last_aborted_plan_id: status.last_aborted_plan,
         timing: *timing,
     }

@@ -14,6 +14,7 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use cell_ipc::services::{self, Active, Ipc, IpcError, RequestServer};
+use cell_ipc::supervision::LauncherWatch;
 use cell_ipc::{
     AckStatus, CommandAck, CommandKind, ExecutorCommand, ExecutorMode, FixedText, RejectReason,
     SegmentAck, ServiceNames, TrajectorySegment,
@@ -34,6 +35,16 @@ type Commands = RequestServer<ExecutorCommand, CommandAck>;
 type SegmentRequest = Active<TrajectorySegment, SegmentAck>;
 type CommandRequest = Active<ExecutorCommand, CommandAck>;
 
+/// Why serving ended with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// The `cell run` that started this process died; its arm must not outlive it.
+    #[error("the launcher (pid {pid}) is gone; stopping")]
+    LauncherGone { pid: i32 },
+}
+
 /// What the server has done since it started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ServerCounts {
@@ -48,6 +59,7 @@ pub struct ServerCounts {
 pub struct ExecutorServer {
     endpoints: Endpoints,
     book: Bookkeeping,
+    launcher: Option<LauncherWatch>,
 }
 
 struct Endpoints {
@@ -90,6 +102,7 @@ impl ExecutorServer {
                 backlog: VecDeque::new(),
                 counts: ServerCounts::default(),
             },
+            launcher: LauncherWatch::from_env(),
         })
     }
 
@@ -102,20 +115,27 @@ impl ExecutorServer {
         self.book.in_flight()
     }
 
-    /// Serves requests until SIGINT/SIGTERM.
-    pub fn serve(&mut self) -> Result<(), IpcError> {
+    /// Serves requests until SIGINT/SIGTERM, or until the launcher that started this
+    /// process (if one did) is gone.
+    pub fn serve(&mut self) -> Result<(), ServeError> {
         let waitset = WaitSetBuilder::new()
             .create::<Ipc>()
             .map_err(|e| IpcError::new("create a WaitSet", e))?;
         let endpoints = &self.endpoints;
         let book = &mut self.book;
+        let launcher = self.launcher;
         let _segments_guard = waitset
             .attach_notification(endpoints.trajectory.listener())
             .map_err(|e| IpcError::new("attach the trajectory listener", e))?;
         let _commands_guard = waitset
             .attach_notification(endpoints.commands.listener())
             .map_err(|e| IpcError::new("attach the command listener", e))?;
-        services::run_waitset_timed(&waitset, || book.step(endpoints))
+        services::run_waitset_timed(&waitset, || {
+            if let Some(watch) = launcher.filter(|w| w.launcher_gone()) {
+                return Err(ServeError::LauncherGone { pid: watch.pid() });
+            }
+            Ok(book.step(endpoints)?)
+        })
     }
 
     /// One pass: answer what the control thread decided, take new commands and segments.

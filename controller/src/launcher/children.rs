@@ -47,12 +47,34 @@ fn start(
     args: &[String],
     label: &str,
 ) -> anyhow::Result<(Child, Receiver<String>)> {
-    let mut child = Command::new(program)
+    let launcher = std::process::id() as libc::pid_t;
+    let mut command = Command::new(program);
+    command
         .args(args)
+        .env(
+            cell_ipc::supervision::LAUNCHER_PID_ENV,
+            launcher.to_string(),
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
-        .process_group(0)
+        .process_group(0);
+    // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid).
+    unsafe {
+        command.pre_exec(move || {
+            // SIGTERM when the launcher's thread that spawned us dies (it is the main
+            // thread: children are started and restarted from the supervision loop).
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher may have died before the line above: then no signal comes.
+            if libc::getppid() != launcher {
+                return Err(std::io::Error::other("the launcher is gone"));
+            }
+            Ok(())
+        });
+    }
+    let mut child = command
         .spawn()
         .with_context(|| format!("starting {label} ({})", program.display()))?;
     let stderr = child.stderr.take().context("child stderr")?;

@@ -57,7 +57,19 @@ struct Tracked {
     result: Option<TaskResult>,
     planned: Option<PlanEvent>,
     started: Option<Instant>,
-    submitted: Instant,
+}
+
+impl Tracked {
+    /// Submitted and waiting for its terminal event.
+    fn in_flight(&self) -> bool {
+        self.pending.is_some() && self.result.is_none()
+    }
+
+    /// Ends the task; its open request is released for the next task.
+    fn finish(&mut self, result: TaskResult) {
+        self.result = Some(result);
+        self.pending = None;
+    }
 }
 
 fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<PlacementRequest> {
@@ -112,6 +124,14 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     let mut common = vec!["--root".to_string(), options.root.clone()];
     if let Some(config) = &options.config {
         common.extend(["--config".to_string(), config.display().to_string()]);
+    }
+    // Before any node of ours exists (creating one would clean silently): say what a
+    // cell that died without cleaning up left behind, and remove it.
+    let dead = services::remove_dead_nodes()?;
+    if dead > 0 {
+        eprintln!(
+            "cell: removed the shared-memory resources of {dead} iceoryx2 node(s) whose processes died without cleaning up"
+        );
     }
     let recording = LaunchRecording::start(&cell.config.logging, &options.log)?;
     let run_args = |role: String| -> children::RunArgs {
@@ -203,16 +223,14 @@ fn supervise(
                 result: None,
                 planned: None,
                 started: None,
-                submitted: Instant::now(),
             })
         })
         .collect::<anyhow::Result<_>>()?;
-    for t in &mut tracked {
-        t.pending = Some(client.send(&t.request)?);
-        t.submitted = Instant::now();
-        println!("submitted  {}", t.task.name);
-    }
+    // Any event of any task: unplanned tasks wait in the planner's queue, and time out only
+    // when the whole cell has gone quiet for the task timeout.
+    let mut last_activity = Instant::now();
     while tracked.iter().any(|t| t.result.is_none()) {
+        submit_more(&mut tracked, &client)?;
         if node.wait(Duration::from_millis(10)).is_err() {
             eprintln!("cell: interrupted: stopping the arms");
             for (i, c) in commands.iter().enumerate() {
@@ -220,7 +238,8 @@ fn supervise(
             }
             std::thread::sleep(Duration::from_millis(1500));
             for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
-                t.result = Some(aborted(t, "interrupted"));
+                let result = aborted(t, "interrupted");
+                t.finish(result);
             }
             break;
         }
@@ -235,14 +254,44 @@ fn supervise(
                 handle_death(p, &how, &mut tracked, &client)?;
             }
         }
-        for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
-            poll_task(t, arm_names, &latest, options.task_timeout)?;
+        for t in tracked.iter_mut().filter(|t| t.in_flight()) {
+            if poll_task(t, arm_names, &latest)? {
+                last_activity = Instant::now();
+            }
+            let waited = match t.started {
+                Some(started) => started.elapsed(),
+                None => last_activity.elapsed(),
+            };
+            if t.result.is_none() && waited > options.task_timeout {
+                let why = format!("no result within {} s", options.task_timeout.as_secs());
+                let result = aborted(t, &why);
+                t.finish(result);
+            }
         }
     }
     Ok((
         tracked.into_iter().filter_map(|t| t.result).collect(),
         latest,
     ))
+}
+
+/// Submits tasks in order while fewer than the plan service's window are open: a task
+/// list of any length runs through a bounded number of open requests.
+fn submit_more(
+    tracked: &mut [Tracked],
+    client: &RequestClient<PlacementRequest, PlanEvent>,
+) -> anyhow::Result<()> {
+    let open = tracked.iter().filter(|t| t.in_flight()).count();
+    let room = services::MAX_OPEN_PLAN_REQUESTS.saturating_sub(open);
+    for t in tracked
+        .iter_mut()
+        .filter(|t| t.pending.is_none() && t.result.is_none())
+        .take(room)
+    {
+        t.pending = Some(client.send(&t.request)?);
+        println!("submitted  {}", t.task.name);
+    }
+    Ok(())
 }
 
 fn aborted(t: &Tracked, why: &str) -> TaskResult {
@@ -278,17 +327,25 @@ fn handle_death(
             format!("serving {}", serving.join(", "))
         }
     );
+    // The dead child's ports stay in shared memory until someone removes them; readers
+    // would keep getting its last state beside the new child's.
+    match services::remove_dead_nodes() {
+        Ok(n) if n > 0 => eprintln!("cell: removed what {n} dead iceoryx2 node(s) left behind"),
+        Ok(_) => {}
+        Err(e) => eprintln!("cell: warning: {e}"),
+    }
     p.restart()
         .with_context(|| format!("restarting {}", p.label))?;
     eprintln!("cell: {} restarted", p.label);
     let planner_died = p.label == "planner";
-    for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+    for t in tracked.iter_mut().filter(|t| t.in_flight()) {
         let affected = planner_died || p.label == format!("executor {}", t.arm);
         if !affected {
             continue;
         }
         if t.planned.is_some() {
-            t.result = Some(aborted(t, &format!("{} {how}", p.label)));
+            let result = aborted(t, &format!("{} {how}", p.label));
+            t.finish(result);
         } else if planner_died {
             // Never planned: the new planner takes it.
             t.pending = Some(client.send(&t.request)?);
@@ -297,16 +354,21 @@ fn handle_death(
     Ok(())
 }
 
+/// Takes the task's new events; true when there was one.
 fn poll_task(
     t: &mut Tracked,
     arm_names: &[String],
     latest: &[Option<cell_ipc::JointState>],
-    timeout: Duration,
-) -> anyhow::Result<()> {
-    let Some(pending) = &t.pending else {
-        return Ok(());
-    };
-    while let Some(response) = pending.receive()? {
+) -> anyhow::Result<bool> {
+    let mut heard = false;
+    loop {
+        let Some(pending) = &t.pending else {
+            return Ok(heard);
+        };
+        let Some(response) = pending.receive()? else {
+            return Ok(heard);
+        };
+        heard = true;
         let event = *response.payload();
         let Ok((kind, reason)) = event.validate() else {
             continue;
@@ -340,7 +402,7 @@ fn poll_task(
                     )
                 });
                 println!("done       {}", t.task.name);
-                t.result = Some(TaskResult {
+                t.finish(TaskResult {
                     name: t.task.name.clone(),
                     outcome: "done".into(),
                     success: pose_error.is_some_and(|(m, deg)| m < 1e-3 && deg < 1.0),
@@ -349,7 +411,7 @@ fn poll_task(
                     execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
                     pose_error,
                 });
-                return Ok(());
+                return Ok(true);
             }
             PlanEventKind::Failed | PlanEventKind::Aborted => {
                 let verb = if kind == PlanEventKind::Failed {
@@ -368,18 +430,11 @@ fn poll_task(
                     &format!("{} — {}", reason.name(), event.text.to_display()),
                 );
                 result.outcome = format!("{verb}: {}", reason.name());
-                t.result = Some(result);
-                return Ok(());
+                t.finish(result);
+                return Ok(true);
             }
         }
     }
-    if t.submitted.elapsed() > timeout {
-        t.result = Some(aborted(
-            t,
-            &format!("no result within {} s", timeout.as_secs()),
-        ));
-    }
-    Ok(())
 }
 
 /// The summary table, then the recording lines.

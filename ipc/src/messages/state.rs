@@ -59,7 +59,9 @@ pub struct JointState {
     /// `FailureReason` of the last abort (`PathTolerance`, `Stopped`, `Underrun`, …),
     /// `None` before any.
     pub last_abort: u32,
-    pub _reserved: u32,
+    /// The executor's process id: a reader whose state has gone stale can tell a dead
+    /// executor from a frozen or starved one (same host only).
+    pub executor_pid: u32,
     /// The plan that abort ended, 0 before any: a planner ends that request with
     /// `last_abort` as its reason.
     pub last_aborted_plan_id: u64,

@@ -27,7 +27,8 @@ use crate::viz::{Level, PlanLog, PlanView};
 
 /// Segments sent ahead of the one executing.
 pub const LOOKAHEAD_SEGMENTS: usize = 3;
-/// An executor whose state has not advanced for this long is gone.
+/// An executor whose state has not advanced for this long is gone if its process is, and
+/// frozen or starved (given the stall timeout) if not.
 pub const EXECUTOR_TIMEOUT: Duration = Duration::from_millis(50);
 /// Progress events at most this often.
 const PROGRESS_PERIOD: Duration = Duration::from_millis(500);
@@ -86,6 +87,21 @@ struct Arm {
     advanced_at: Instant,
     /// A plan whose executor shows no progress for this long is aborted.
     stall_timeout: Duration,
+}
+
+/// Whether process `pid` exists and has not exited (a zombie has exited).
+fn process_alive(pid: u32) -> bool {
+    if pid == 0 {
+        return false;
+    }
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state letter follows the command name in parentheses.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next())
+            .is_some_and(|state| state != 'Z' && state != 'X'),
+        Err(_) => false,
+    }
 }
 
 fn event(request: &PlacementRequest, kind: PlanEventKind) -> PlanEvent {
@@ -163,7 +179,11 @@ pub fn serve(
         names.plan(),
         config.arms.iter().map(|a| &a.name).collect::<Vec<_>>()
     );
+    let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     services::run_waitset(&waitset, || -> anyhow::Result<()> {
+        if let Some(watch) = launcher.filter(|w| w.launcher_gone()) {
+            anyhow::bail!("the launcher (pid {}) is gone; stopping", watch.pid());
+        }
         plans.drain_wakeups();
         accept_requests(&plans, &mut arms, config, log)?;
         for arm in &mut arms {
@@ -238,8 +258,15 @@ impl Arm {
     fn service(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
         if let Some(sample) = self.state.latest()? {
             let state = *sample.payload();
-            if state.validate().is_ok() {
-                if self.latest.is_none_or(|s| s.tick != state.tick) {
+            // A dead executor's last sample can linger beside its successor's until its
+            // resources are cleaned; only a live process's state counts.
+            let live = self
+                .latest
+                .is_some_and(|s| s.executor_pid == state.executor_pid)
+                || process_alive(state.executor_pid);
+            if state.validate().is_ok() && live {
+                let same = |s: &JointState| s.executor_pid == state.executor_pid;
+                if self.latest.is_none_or(|s| !same(&s) || s.tick < state.tick) {
                     self.advanced_at = Instant::now();
                 }
                 self.latest = Some(state);
@@ -249,13 +276,7 @@ impl Arm {
         let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
         if self.execution.is_some() {
             if !alive {
-                self.abort(
-                    plans,
-                    log,
-                    FailureReason::ExecutorGone,
-                    "the executor stopped publishing its state",
-                );
-                return Ok(());
+                return self.executor_silent(plans, log);
             }
             return self.stream(plans, log);
         }
@@ -306,6 +327,27 @@ impl Arm {
                 }
             }
             _ => {}
+        }
+        Ok(())
+    }
+
+    /// The state stopped during a plan. A dead executor ends the plan at once; a live
+    /// one that is frozen (SIGSTOP, a debugger) or starved gets the stall timeout.
+    fn executor_silent(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+        let pid = self.latest.map_or(0, |s| s.executor_pid);
+        if !process_alive(pid) {
+            let text = format!("the executor (pid {pid}) is gone: its state stopped");
+            self.abort(plans, log, FailureReason::ExecutorGone, &text);
+        } else if self.advanced_at.elapsed() > self.stall_timeout {
+            let text = format!(
+                "the executor (pid {pid}) is alive but has published nothing for {:.1} s; stopped it",
+                self.advanced_at.elapsed().as_secs_f64()
+            );
+            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                0,
+                cell_ipc::CommandKind::Stop,
+            ));
+            self.abort(plans, log, FailureReason::ExecutorStalled, &text);
         }
         Ok(())
     }
