@@ -165,3 +165,30 @@ fn freezing_each_child_for_three_seconds_does_not_stop_the_run() {
     assert!(status.success(), "{text}");
     assert!(text.contains("3 of 3 tasks succeeded"), "{text}");
 }
+
+#[test]
+fn a_killed_executor_aborts_its_task_and_the_restarted_one_runs_the_rest() {
+    let root = unique_root("kill-executor-run");
+    let (mut run, lines) = cell_run(&root);
+    wait_for_line(&lines, "executing");
+    let executor = child_pid(&root, "executor");
+    signal(executor, "-KILL");
+    let out: Vec<String> = lines.iter().collect();
+    run.wait().unwrap();
+    let text = out.join("\n");
+    let row = |task: &str| {
+        out.iter()
+            .rev()
+            .find(|l| l.starts_with(task))
+            .cloned()
+            .unwrap_or_default()
+    };
+    assert!(
+        row("lid flip on the pin").ends_with("aborted: ExecutorGone"),
+        "{text}"
+    );
+    assert!(row("L reorientation").ends_with("done"), "{text}");
+    assert!(row("cross relocation").ends_with("done"), "{text}");
+    assert!(text.contains("2 of 3 tasks succeeded"), "{text}");
+    assert!(processes_on(&root).is_empty(), "{:?}", processes_on(&root));
+}

@@ -258,7 +258,10 @@ impl Executor {
             joint: None,
             problem,
         };
-        if self.mode == ExecutorMode::Fault || self.pause == Pause::Stop {
+        // After a stop the arm holds until resume or reset; a segment queued then would
+        // wait there unseen, so it is refused like one sent during the stop.
+        let stopped = self.mode == ExecutorMode::Holding && self.pause == Pause::None;
+        if self.mode == ExecutorMode::Fault || self.pause == Pause::Stop || stopped {
             let why = refuse(
                 Problem::NotReady { mode: self.mode },
                 cell_ipc::RejectReason::NotReady,

@@ -13,8 +13,8 @@ use cell_config::recording::LogOverrides;
 use cell_config::{Cell, TaskConfig, parse_tasks};
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
-    CommandKind, ExecutorCommand, FixedText, PlacementRequest, PlanEvent, PlanEventKind,
-    ServiceNames, SupportMode, TablePose,
+    CommandKind, ExecutorCommand, FailureReason, FixedText, PlacementRequest, PlanEvent,
+    PlanEventKind, ServiceNames, SupportMode, TablePose,
 };
 use children::{Supervised, sibling};
 use recording::LaunchRecording;
@@ -344,7 +344,10 @@ fn handle_death(
             continue;
         }
         if t.planned.is_some() {
-            let result = aborted(t, &format!("{} {how}", p.label));
+            let mut result = aborted(t, &format!("{} {how}", p.label));
+            if !planner_died {
+                result.outcome = format!("aborted: {}", FailureReason::ExecutorGone.name());
+            }
             t.finish(result);
         } else if planner_died {
             // Never planned: the new planner takes it.

@@ -284,7 +284,7 @@ impl std::fmt::Display for Rejection {
             ),
             Problem::NotReady { mode } => write!(
                 f,
-                "executor is {}; send reset (fault) or wait for the stop",
+                "executor is {}: it takes no motion while stopping, after a stop (send resume or reset) or in a fault (send reset)",
                 mode.name()
             ),
             Problem::QueueFull { queued } => write!(

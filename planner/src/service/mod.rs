@@ -45,6 +45,8 @@ struct Execution {
     sent: usize,
     pending: Vec<Pending<TrajectorySegment, SegmentAck>>,
     last_progress: Instant,
+    /// The executor process the plan was sent to.
+    executor_pid: u32,
     /// What the executor's state last showed of the plan, and since when.
     progress: Progress,
     progress_at: Instant,
@@ -271,7 +273,17 @@ impl Arm {
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
         let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
-        if self.execution.is_some() {
+        if let Some(exe) = &self.execution {
+            let now_pid = self.latest.map_or(0, |s| s.executor_pid);
+            if now_pid != exe.executor_pid {
+                // A restarted executor knows nothing of the plan: it ended with the old one.
+                let text = format!(
+                    "the executor was replaced (pid {} → {now_pid}) during the plan",
+                    exe.executor_pid
+                );
+                self.abort(plans, log, FailureReason::ExecutorGone, &text);
+                return Ok(());
+            }
             if !alive {
                 return self.executor_silent(plans, log);
             }
@@ -448,6 +460,7 @@ impl Arm {
             sent: 0,
             pending: Vec::new(),
             last_progress: Instant::now(),
+            executor_pid: self.latest.map_or(0, |s| s.executor_pid),
             progress: self
                 .latest
                 .as_ref()

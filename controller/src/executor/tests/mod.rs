@@ -155,8 +155,14 @@ fn stop_decelerates_and_drops_the_queue() {
     assert_eq!(status.last_abort, FailureReason::Stopped);
     assert_eq!(status.last_aborted_plan, 1);
     assert_eq!(status.plans_done, 0);
-    // A stopped executor takes nothing until it is reset or resumed.
+    // A stopped executor takes nothing until it is reset or resumed: a segment queued
+    // now would wait unseen.
     assert_eq!(ex.tick(DT, &sim.state()).velocities_rad_s, [0.0; 6]);
+    let here = ex.command().positions_rad[0];
+    let why = submit(&mut ex, move_j1(2, 0, 1, here, 0.1, 1.0)).unwrap_err();
+    assert_eq!(why.reason, RejectReason::NotReady);
+    ex.apply(CommandKind::Reset, &sim.state()).unwrap();
+    submit(&mut ex, move_j1(2, 0, 1, here, 0.1, 1.0)).unwrap();
 }
 
 #[test]
