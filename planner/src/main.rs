@@ -185,11 +185,14 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {
         Command::Serve { root, log } => {
+            // Before anything of ours exists (the recording file included): one planner
+            // per root.
+            let names = cell_ipc::ServiceNames::new(&root);
+            cell_ipc::services::claim_root(&names, &["planner"])?;
             let settings = LogSettings::resolve(&cell.config.logging, &log, "planner")
                 .map_err(anyhow::Error::msg)?;
             let mut log = PlanLog::open(&settings)?;
-            let names = cell_ipc::ServiceNames::new(&root);
-            let node = cell_ipc::services::create_node("planner")?;
+            let node = cell_ipc::services::create_node(&names.node("planner"))?;
             cell_planner::service::serve(&cell.config, &robot, &names, &node, &mut log)?;
             return Ok(ExitCode::SUCCESS);
         }

@@ -192,3 +192,52 @@ fn a_killed_executor_aborts_its_task_and_the_restarted_one_runs_the_rest() {
     assert!(text.contains("2 of 3 tasks succeeded"), "{text}");
     assert!(processes_on(&root).is_empty(), "{:?}", processes_on(&root));
 }
+
+#[test]
+fn a_second_cell_on_a_served_root_is_refused_and_one_on_its_own_root_runs_beside() {
+    let root = unique_root("one-cell");
+    let (mut first, lines) = cell_run(&root);
+    wait_for_line(&lines, "submitted");
+    let asked = Instant::now();
+    let (code, stdout, stderr) = cell_tests::run_to_end(
+        cell_tests::cell_command("cell").args(["run", "--no-log", "--root", &root]),
+    );
+    assert!(
+        asked.elapsed() < Duration::from_secs(1),
+        "took {:?}",
+        asked.elapsed()
+    );
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains(&format!("service root `{root}` is already served by"))
+            && stderr.contains("executor-arm1 (pid")
+            && stderr.contains("--root NAME"),
+        "{stderr}"
+    );
+    // A standalone executor for the served arm is refused the same way.
+    let (code, _, stderr) = cell_tests::run_to_end(cell_tests::cell_command("executor").args([
+        "--arm",
+        "arm1",
+        "--root",
+        &root,
+        "--log-sink",
+        "none",
+    ]));
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("is already served by executor-arm1"),
+        "{stderr}"
+    );
+    // A cell on a root of its own runs beside the first, and both finish.
+    let (code, stdout, stderr) = cell_tests::run_to_end(cell_tests::cell_command("cell").args([
+        "run",
+        "--no-log",
+        "--root",
+        &unique_root("one-cell-other"),
+    ]));
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stdout.contains("3 of 3 tasks succeeded"), "{stdout}");
+    let out: Vec<String> = lines.iter().collect();
+    assert!(first.wait().unwrap().success(), "{}", out.join("\n"));
+    assert!(out.join("\n").contains("3 of 3 tasks succeeded"));
+}

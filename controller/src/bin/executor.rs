@@ -14,7 +14,7 @@ use cell_controller::executor::server::ExecutorServer;
 use cell_controller::executor::setup;
 use cell_controller::logging;
 use cell_ipc::ServiceNames;
-use cell_ipc::services::create_node;
+use cell_ipc::services::{self, create_node};
 use clap::Parser;
 use nalgebra::Isometry3;
 
@@ -66,6 +66,11 @@ fn run(args: Args) -> anyhow::Result<()> {
     if !(10.0..=2000.0).contains(&rate_hz) {
         bail!("--rate {rate_hz} is outside 10 … 2000 Hz");
     }
+    // Before anything of ours exists (the recording file included): one executor per arm
+    // and root.
+    let names = ServiceNames::new(&args.root);
+    let role = format!("executor-{}", args.arm);
+    services::claim_root(&names, &[&role])?;
     let robot = cell.robot_model().context("loading the robot model")?;
     let gripper = GripperModel::new(config.gripper.clone());
     let [x, y, z] = arm.base_position_m;
@@ -83,8 +88,7 @@ fn run(args: Args) -> anyhow::Result<()> {
     };
     let limits = setup::motion_limits(config, &robot, &gripper, &base);
     let (executor, driver) = setup::simulated_arm(config, robot, base);
-    let names = ServiceNames::new(&args.root);
-    let node = create_node(&format!("executor-{}", args.arm))?;
+    let node = create_node(&names.node(&role))?;
     let channels = Channels::new(setup::channel_sizes());
     let mut server = ExecutorServer::new(&node, &names, &args.arm, channels.clone(), limits)?;
 

@@ -239,7 +239,7 @@ fn spawn_state_publisher(
     let handle = std::thread::Builder::new()
         .name(format!("state-{arm}"))
         .spawn(move || {
-            let port = create_node(&format!("executor-{arm}-state"))
+            let port = create_node(&names.node(&format!("executor-{arm}-state")))
                 .map_err(anyhow::Error::from)
                 .and_then(|node| {
                     let state = services::state_publisher(&node, &names, &arm)

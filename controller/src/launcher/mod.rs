@@ -125,6 +125,8 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     if let Some(config) = &options.config {
         common.extend(["--config".to_string(), config.display().to_string()]);
     }
+    // One cell per root: refuse before starting anything that would collide.
+    services::claim_root(&ServiceNames::new(&options.root), &[])?;
     // Before any node of ours exists (creating one would clean silently): say what a
     // cell that died without cleaning up left behind, and remove it.
     let dead = services::remove_dead_nodes()?;
@@ -198,7 +200,7 @@ fn supervise(
     processes: &mut [Supervised],
 ) -> anyhow::Result<Supervision> {
     let names = ServiceNames::new(&options.root);
-    let node = create_node("cell-launcher")?;
+    let node = create_node(&names.node("launcher"))?;
     let client = services::plan_client(&node, &names)?;
     let states: Vec<StateSubscriber> = arm_names
         .iter()
