@@ -67,6 +67,26 @@ pub fn cell_command(name: &str) -> std::process::Command {
     command
 }
 
+/// Starts `command` with its stdout piped and returns it with a channel of its lines, read
+/// on a thread of their own (so a test can wait for a line and act while it runs).
+pub fn spawn_with_lines(
+    command: &mut std::process::Command,
+) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    use std::io::BufRead;
+    let mut child = command
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn the binary");
+    let stdout = std::io::BufReader::new(child.stdout.take().expect("piped stdout"));
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in stdout.lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    (child, rx)
+}
+
 /// Runs `command` to its end: exit code (-1 when killed by a signal), stdout and stderr.
 pub fn run_to_end(command: &mut std::process::Command) -> (i32, String, String) {
     let out = command.output().expect("run the binary");

@@ -104,21 +104,12 @@ fn two_arms_run_their_tasks_in_one_cell() {
 
 #[test]
 fn a_planner_killed_inside_cell_run_is_restarted_and_later_tasks_complete() {
-    use std::io::{BufRead, BufReader};
     let root = unique_root("cell-run-kill");
-    let mut run = cell_tests::cell_command("cell")
-        .args(["run", "--root", &root])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = BufReader::new(run.stdout.take().unwrap());
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in stdout.lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
+    let (mut run, rx) = cell_tests::spawn_with_lines(
+        cell_tests::cell_command("cell")
+            .args(["run", "--root", &root])
+            .stderr(std::process::Stdio::piped()),
+    );
     let mut lines = Vec::new();
     // Wait until the first task executes, then kill -9 its planner.
     loop {

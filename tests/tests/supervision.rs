@@ -1,7 +1,6 @@
 //! The supervised cell survives what an operator does to its processes: a killed
 //! launcher takes its children with it, a frozen child thaws and the run goes on.
 
-use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
@@ -31,20 +30,11 @@ fn processes_on(root: &str) -> Vec<u32> {
 
 /// `cell run --no-log --root ROOT` with its stdout lines on a channel.
 fn cell_run(root: &str) -> (Child, Receiver<String>) {
-    let mut run = cell_tests::cell_command("cell")
-        .args(["run", "--no-log", "--root", root])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let stdout = BufReader::new(run.stdout.take().unwrap());
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in stdout.lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    (run, rx)
+    cell_tests::spawn_with_lines(
+        cell_tests::cell_command("cell")
+            .args(["run", "--no-log", "--root", root])
+            .stderr(Stdio::null()),
+    )
 }
 
 fn wait_for_line(lines: &Receiver<String>, prefix: &str) {

@@ -210,32 +210,19 @@ impl Bookkeeping {
             }
             let Some(mut slot) = self.channels.free.pop() else {
                 self.counts.segments_busy += 1;
-                let busy = SegmentAck::rejected(
-                    segment,
-                    RejectReason::NotReady,
-                    "executor busy: every segment buffer is in use; send fewer segments ahead",
-                );
-                io.trajectory.respond(&request, &busy)?;
+                io.trajectory.respond(&request, &busy(ack))?;
                 continue;
             };
             *slot = *segment;
             self.next_id += 1;
-            match self.channels.segments.push((self.next_id, slot)) {
-                Ok(()) => {
-                    self.open_segments.insert(self.next_id, (request, ack));
-                }
-                Err((_, slot)) => {
-                    // Cannot happen within the bound; refuse rather than lose it.
-                    self.channels.recycle(slot);
-                    self.counts.segments_busy += 1;
-                    let busy = SegmentAck::rejected(
-                        request.payload(),
-                        RejectReason::NotReady,
-                        "executor busy: too many segments in flight",
-                    );
-                    io.trajectory.respond(&request, &busy)?;
-                }
+            if let Err((_, slot)) = self.channels.segments.push((self.next_id, slot)) {
+                // Cannot happen within the bound; refuse rather than lose it.
+                self.channels.recycle(slot);
+                self.counts.segments_busy += 1;
+                io.trajectory.respond(&request, &busy(ack))?;
+                continue;
             }
+            self.open_segments.insert(self.next_id, (request, ack));
         }
         Ok(())
     }
@@ -278,6 +265,18 @@ impl Bookkeeping {
             }
         }
         Ok(())
+    }
+}
+
+/// `ack` turned into a refusal for want of room: the sender is too far ahead.
+fn busy(ack: SegmentAck) -> SegmentAck {
+    SegmentAck {
+        status: AckStatus::Rejected.code(),
+        reason: RejectReason::NotReady.code(),
+        text: FixedText::truncated(
+            "executor busy: every segment buffer is in use; send fewer segments ahead",
+        ),
+        ..ack
     }
 }
 

@@ -1,6 +1,7 @@
 //! Cubic Hermite interpolation of a segment's waypoints.
 
 use cell_ipc::Waypoint;
+use cell_ipc::hermite::HermiteCubic;
 
 use crate::driver::Joints;
 
@@ -21,32 +22,15 @@ pub fn sample(waypoints: &[Waypoint], t: f64) -> (Joints, Joints, usize) {
     // Binary search: the interval [k, k+1] containing t.
     let k = waypoints.partition_point(|w| w.time_from_start_s <= t) - 1;
     let (a, b) = (&waypoints[k], &waypoints[k + 1]);
-    let h = b.time_from_start_s - a.time_from_start_s;
-    let s = (t - a.time_from_start_s) / h;
-    let (s2, s3) = (s * s, s * s * s);
-    let (h00, h10, h01, h11) = (
-        2.0 * s3 - 3.0 * s2 + 1.0,
-        s3 - 2.0 * s2 + s,
-        -2.0 * s3 + 3.0 * s2,
-        s3 - s2,
-    );
-    let (d00, d10, d01, d11) = (
-        6.0 * s2 - 6.0 * s,
-        3.0 * s2 - 4.0 * s + 1.0,
-        -6.0 * s2 + 6.0 * s,
-        3.0 * s2 - 2.0 * s,
-    );
+    let tau = t - a.time_from_start_s;
     let mut q = [0.0; 6];
     let mut qd = [0.0; 6];
     for j in 0..6 {
-        let (p0, p1, m0, m1) = (
-            a.positions_rad[j],
-            b.positions_rad[j],
-            a.velocities_rad_s[j] * h,
-            b.velocities_rad_s[j] * h,
-        );
-        q[j] = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1;
-        qd[j] = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / h;
+        // The same cubic the checks bound (cell_ipc::hermite): one definition of what
+        // the waypoints mean between the knots.
+        let cubic = HermiteCubic::new(a, b, j);
+        q[j] = cubic.position(tau);
+        qd[j] = cubic.velocity(tau);
     }
     (q, qd, k)
 }

@@ -262,7 +262,11 @@ impl Arm {
             let state = *sample.payload();
             // A dead executor's last sample can linger beside its successor's until its
             // resources are cleaned; only a live process's state counts.
-            let live = process_alive(state.executor_pid);
+            // (The process check reads /proc: only when the sample's process changes.)
+            let live = self
+                .latest
+                .is_some_and(|s| s.executor_pid == state.executor_pid)
+                || process_alive(state.executor_pid);
             if state.validate().is_ok() && live {
                 let same = |s: &JointState| s.executor_pid == state.executor_pid;
                 if self.latest.is_none_or(|s| !same(&s) || s.tick < state.tick) {
