@@ -55,6 +55,11 @@ impl Cell {
         })
     }
 
+    /// The names of the cell's arms, in file order.
+    pub fn arm_names(&self) -> Vec<String> {
+        self.config.arms.iter().map(|a| a.name.clone()).collect()
+    }
+
     /// The robot model named by `robot.urdf`, relative paths taken from the cell file's folder.
     pub fn robot_model(&self) -> Result<RobotModel, RobotModelError> {
         let urdf = &self.config.robot.urdf;

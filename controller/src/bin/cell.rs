@@ -49,6 +49,28 @@ enum Command {
         #[arg(long)]
         no_log: bool,
     },
+    /// Run random tasks on the supervised cell for MINUTES while killing (SIGKILL) and
+    /// freezing (SIGSTOP/SIGCONT) its children at random; report what became of every
+    /// task, the restarts, the time back to service, memory and shared-memory leftovers;
+    /// exit 1 if a task hung, memory grew past the bound or anything was left behind.
+    Soak {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+        /// How long to start tasks and do chaos (minutes).
+        #[arg(long, default_value_t = 30.0)]
+        minutes: f64,
+        /// Seed of the random tasks and chaos (default: from the clock, printed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Shortest and longest pause between chaos events (s).
+        #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [5.0, 20.0])]
+        chaos_interval_s: Vec<f64>,
+        /// A task with no result for this long counts as hung.
+        #[arg(long, default_value_t = 120)]
+        task_timeout_s: u64,
+    },
     /// Print the live state of each arm of a running cell.
     Status {
         #[arg(long)]
@@ -103,6 +125,7 @@ fn main() -> ExitCode {
                     url: connect,
                     recording_id: None,
                 },
+                progress: true,
             };
             return match launcher::run(&options) {
                 Ok(report) => {
@@ -119,6 +142,23 @@ fn main() -> ExitCode {
                 }
             };
         }
+        Command::Soak {
+            config,
+            root,
+            minutes,
+            seed,
+            chaos_interval_s,
+            task_timeout_s,
+        } => {
+            return soak(
+                config,
+                root,
+                minutes,
+                seed,
+                &chaos_interval_s,
+                task_timeout_s,
+            );
+        }
         Command::Status { config, root } => cli::status::status(config.as_deref(), &root),
         Command::Config {
             command: ConfigCommand::Check { file },
@@ -131,6 +171,63 @@ fn main() -> ExitCode {
         Ok(text) => {
             println!("{text}");
             ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("cell: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn soak(
+    config: Option<PathBuf>,
+    root: String,
+    minutes: f64,
+    seed: Option<u64>,
+    chaos_interval_s: &[f64],
+    task_timeout_s: u64,
+) -> ExitCode {
+    let (low, high) = (chaos_interval_s[0], chaos_interval_s[1]);
+    if !(minutes > 0.0 && minutes <= 24.0 * 60.0) {
+        eprintln!("cell: error: --minutes {minutes} is out of range: give 0 < MINUTES ≤ 1440");
+        return ExitCode::FAILURE;
+    }
+    if !(low >= 0.5 && high >= low && high <= 3600.0) {
+        eprintln!(
+            "cell: error: --chaos-interval-s {low} {high}: give 0.5 ≤ MIN ≤ MAX ≤ 3600 seconds"
+        );
+        return ExitCode::FAILURE;
+    }
+    let seed = seed.unwrap_or_else(|| {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64)
+    });
+    let options = launcher::soak::SoakOptions {
+        run: launcher::RunOptions {
+            config,
+            tasks: None,
+            root,
+            task_timeout: std::time::Duration::from_secs(task_timeout_s),
+            log: cell_config::recording::LogOverrides {
+                sink: Some("none".to_string()),
+                ..Default::default()
+            },
+            progress: false,
+        },
+        duration: std::time::Duration::from_secs_f64(minutes * 60.0),
+        seed,
+        chaos_interval_s: (low, high),
+    };
+    eprintln!("cell: soak for {minutes} min with seed {seed}");
+    match launcher::soak::soak(&options) {
+        Ok(report) => {
+            println!("{}", report.text());
+            if report.verdict().is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
         }
         Err(e) => {
             eprintln!("cell: error: {e:#}");

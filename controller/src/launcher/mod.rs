@@ -4,6 +4,7 @@
 
 pub mod children;
 pub mod recording;
+pub mod soak;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -28,6 +29,8 @@ pub struct RunOptions {
     pub task_timeout: Duration,
     /// Sink flags over the cell file's [logging].
     pub log: LogOverrides,
+    /// Print each task's progress as the planner reports it (`executing  NAME: 40 %`).
+    pub progress: bool,
 }
 
 /// What `cell run` did: one result per task, and lines about the recording.
@@ -109,7 +112,7 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
         }
         None => parse_tasks(cell_config::DEFAULT_TASKS_TOML, "<embedded tasks.toml>")?,
     };
-    let arm_names: Vec<String> = cell.config.arms.iter().map(|a| a.name.clone()).collect();
+    let arm_names = cell.arm_names();
     for t in &tasks {
         if let Some(arm) = &t.arm
             && !arm_names.contains(arm)
@@ -121,6 +124,16 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
             );
         }
     }
+    launch(options, &cell, &mut TaskList(tasks.into_iter()))
+}
+
+/// Starts the cell's children, runs what `feed` gives on them, stops them.
+pub(crate) fn launch(
+    options: &RunOptions,
+    cell: &Cell,
+    feed: &mut dyn TaskFeed,
+) -> anyhow::Result<RunReport> {
+    let arm_names = cell.arm_names();
     let mut common = vec!["--root".to_string(), options.root.clone()];
     if let Some(config) = &options.config {
         common.extend(["--config".to_string(), config.display().to_string()]);
@@ -142,13 +155,14 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     };
     let mut processes = Vec::new();
     let mut roles = Vec::new();
-    for arm in &arm_names {
+    let labels = child_labels(&arm_names);
+    for (arm, label) in arm_names.iter().zip(&labels) {
         let mut args = vec!["--arm".to_string(), arm.clone()];
         args.extend(common.clone());
         let role = format!("executor-{arm}");
         roles.push(role.clone());
         processes.push(Supervised::spawn(
-            &format!("executor {arm}"),
+            label,
             sibling("executor")?,
             args,
             run_args(role),
@@ -159,14 +173,14 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     planner_args.extend(common);
     roles.push("planner".to_string());
     processes.push(Supervised::spawn(
-        "planner",
+        PLANNER,
         sibling("planner")?,
         planner_args,
         run_args("planner".to_string()),
         "serving",
     )?);
 
-    let outcome = supervise(options, &arm_names, tasks, &mut processes);
+    let outcome = supervise(options, &arm_names, feed, &mut processes);
     for p in processes.iter_mut().rev() {
         match p.terminate() {
             Some(status) if status.success() => {}
@@ -191,12 +205,56 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     })
 }
 
+const PLANNER: &str = "planner";
+
+/// The outcome of a task that reached the task timeout starts so.
+pub(crate) const TIMED_OUT: &str = "aborted: no result within";
+
+/// The labels of the launch's children in the order they are started: one executor per
+/// arm, then the planner.
+pub(crate) fn child_labels(arm_names: &[String]) -> Vec<String> {
+    arm_names
+        .iter()
+        .map(|arm| format!("executor {arm}"))
+        .chain([PLANNER.to_string()])
+        .collect()
+}
+
 type Supervision = (Vec<TaskResult>, Vec<Option<cell_ipc::JointState>>);
+
+/// What the supervision loop asks of where its tasks come from.
+pub(crate) enum Next {
+    Task(TaskConfig),
+    /// None now; ask again on the next turn.
+    Later,
+    /// No more tasks will come.
+    End,
+}
+
+/// A source of tasks, told what became of each: the task file of `cell run`, or the
+/// soak's endless random tasks.
+pub(crate) trait TaskFeed {
+    /// The next task, given how many are queued or open.
+    fn next(&mut self, unsettled: usize) -> Next;
+    /// Once per turn of the loop, with the children as they are now.
+    fn watch(&mut self, _processes: &[Supervised]) {}
+    /// A task has its result.
+    fn settled(&mut self, _result: &TaskResult) {}
+}
+
+/// `cell run`'s task list, all queued at once.
+struct TaskList(std::vec::IntoIter<TaskConfig>);
+
+impl TaskFeed for TaskList {
+    fn next(&mut self, _unsettled: usize) -> Next {
+        self.0.next().map_or(Next::End, Next::Task)
+    }
+}
 
 fn supervise(
     options: &RunOptions,
     arm_names: &[String],
-    tasks: Vec<TaskConfig>,
+    feed: &mut dyn TaskFeed,
     processes: &mut [Supervised],
 ) -> anyhow::Result<Supervision> {
     let names = ServiceNames::new(&options.root);
@@ -211,27 +269,34 @@ fn supervise(
         .map(|a| services::command_client(&node, &names, a))
         .collect::<Result<_, _>>()?;
     let mut latest: Vec<Option<cell_ipc::JointState>> = vec![None; arm_names.len()];
-    let mut tracked: Vec<Tracked> = tasks
-        .into_iter()
-        .enumerate()
-        .map(|(i, task)| {
-            let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
-            let request = placement_request(i as u64 + 1, &arm, &task)?;
-            Ok(Tracked {
-                task,
-                arm,
-                request,
-                pending: None,
-                result: None,
-                planned: None,
-                started: None,
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let mut tracked: Vec<Tracked> = Vec::new();
+    let mut settled: Vec<(u64, TaskResult)> = Vec::new();
+    let mut next_id = 1;
+    let mut feed_open = true;
     // Any event of any task: unplanned tasks wait in the planner's queue, and time out only
     // when the whole cell has gone quiet for the task timeout.
     let mut last_activity = Instant::now();
-    while tracked.iter().any(|t| t.result.is_none()) {
+    while feed_open || !tracked.is_empty() {
+        while feed_open {
+            match feed.next(tracked.len()) {
+                Next::Task(task) => {
+                    let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
+                    let request = placement_request(next_id, &arm, &task)?;
+                    next_id += 1;
+                    tracked.push(Tracked {
+                        task,
+                        arm,
+                        request,
+                        pending: None,
+                        result: None,
+                        planned: None,
+                        started: None,
+                    });
+                }
+                Next::Later => break,
+                Next::End => feed_open = false,
+            }
+        }
         submit_more(&mut tracked, &client)?;
         if node.wait(Duration::from_millis(10)).is_err() {
             eprintln!("cell: interrupted: stopping the arms");
@@ -243,7 +308,7 @@ fn supervise(
                 let result = aborted(t, "interrupted");
                 t.finish(result);
             }
-            break;
+            feed_open = false;
         }
         for (i, s) in states.iter().enumerate() {
             if let Some(sample) = s.latest()? {
@@ -256,8 +321,9 @@ fn supervise(
                 handle_death(p, &how, &mut tracked, &client)?;
             }
         }
+        feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
-            if poll_task(t, arm_names, &latest)? {
+            if poll_task(t, arm_names, &latest, options.progress)? {
                 last_activity = Instant::now();
             }
             let waited = match t.started {
@@ -265,16 +331,19 @@ fn supervise(
                 None => last_activity.elapsed(),
             };
             if t.result.is_none() && waited > options.task_timeout {
-                let why = format!("no result within {} s", options.task_timeout.as_secs());
-                let result = aborted(t, &why);
+                let mut result = aborted(t, "");
+                result.outcome = format!("{TIMED_OUT} {} s", options.task_timeout.as_secs());
                 t.finish(result);
             }
         }
+        for t in tracked.extract_if(.., |t| t.result.is_some()) {
+            let result = t.result.expect("extracted for its result");
+            feed.settled(&result);
+            settled.push((t.request.request_id, result));
+        }
     }
-    Ok((
-        tracked.into_iter().filter_map(|t| t.result).collect(),
-        latest,
-    ))
+    settled.sort_by_key(|(id, _)| *id);
+    Ok((settled.into_iter().map(|(_, r)| r).collect(), latest))
 }
 
 /// Submits tasks in order while fewer than the plan service's window are open: a task
@@ -339,7 +408,7 @@ fn handle_death(
     p.restart()
         .with_context(|| format!("restarting {}", p.label))?;
     eprintln!("cell: {} restarted", p.label);
-    let planner_died = p.label == "planner";
+    let planner_died = p.label == PLANNER;
     for t in tracked.iter_mut().filter(|t| t.in_flight()) {
         let affected = planner_died || p.label == format!("executor {}", t.arm);
         if !affected {
@@ -364,6 +433,7 @@ fn poll_task(
     t: &mut Tracked,
     arm_names: &[String],
     latest: &[Option<cell_ipc::JointState>],
+    progress: bool,
 ) -> anyhow::Result<bool> {
     let mut heard = false;
     loop {
@@ -392,11 +462,12 @@ fn poll_task(
                 t.planned = Some(event);
                 t.started = Some(Instant::now());
             }
-            PlanEventKind::Executing => println!(
+            PlanEventKind::Executing if progress => println!(
                 "executing  {}: {:.0} %",
                 t.task.name,
                 (event.progress * 100.0).max(0.0)
             ),
+            PlanEventKind::Executing => {}
             PlanEventKind::Done => {
                 let arm = arm_names.iter().position(|a| *a == t.arm).unwrap_or(0);
                 let pose_error = latest[arm].map(|s| {
