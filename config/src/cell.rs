@@ -166,6 +166,32 @@ pub struct ExecutorConfig {
     /// After a stream underrun the arm holds on the path this long for the plan's next
     /// segment; then the plan is aborted with `underrun` (s).
     pub underrun_timeout_s: f64,
+    /// `"sim"`: the simulated IRB140 in the executor process; `"egm"`: a robot controller
+    /// over ABB Externally Guided Motion (`[executor.egm]`).
+    pub driver: String,
+    pub egm: EgmConfig,
+}
+
+/// ABB Externally Guided Motion: where the robot controllers' messages come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EgmConfig {
+    /// UDP port the first arm's executor listens on; the i-th `[[arm]]` uses port + i.
+    pub port: u16,
+    /// The controller's IP address: datagrams from anywhere else are counted and dropped.
+    pub robot_address: String,
+    /// No robot message for this long faults the arm with `robot_silent` (ms).
+    pub timeout_ms: u32,
+    /// `cell run` starts one simulated controller (`egm-sim`) per arm; false: a real
+    /// controller sends, and `cell run` waits for it.
+    pub simulate_robot: bool,
+}
+
+impl EgmConfig {
+    /// The UDP port of the `index`-th arm.
+    pub fn port_of(&self, index: usize) -> u16 {
+        self.port.saturating_add(index as u16)
+    }
 }
 
 /// Where rerun data goes.

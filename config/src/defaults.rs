@@ -121,6 +121,19 @@ impl Default for ExecutorConfig {
             max_segment_duration_s: 120.0,
             min_waypoint_interval_s: 0.001,
             underrun_timeout_s: 5.0,
+            driver: "sim".into(),
+            egm: EgmConfig::default(),
+        }
+    }
+}
+
+impl Default for EgmConfig {
+    fn default() -> Self {
+        Self {
+            port: 6511,
+            robot_address: "127.0.0.1".into(),
+            timeout_ms: 20,
+            simulate_robot: true,
         }
     }
 }

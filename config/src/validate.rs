@@ -314,6 +314,41 @@ fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
         );
     }
 
+    if !["sim", "egm"].contains(&e.driver.as_str()) {
+        c.fail(
+            "executor.driver",
+            format!("\"{}\"", e.driver),
+            "must be \"sim\" (the simulated robot) or \"egm\" (ABB EGM over UDP)",
+        );
+    }
+    if e.driver == "egm" && e.rate_hz != 250.0 {
+        c.fail(
+            "executor.rate_hz",
+            format!("{}", e.rate_hz),
+            "must be 250 with executor.driver = \"egm\": the robot controller's EGM cycle is 4 ms",
+        );
+    }
+    let egm = &e.egm;
+    if egm.port == 0 || usize::from(egm.port) + config.arms.len() > usize::from(u16::MAX) + 1 {
+        c.fail(
+            "executor.egm.port",
+            egm.port.to_string(),
+            &format!(
+                "must be 1 … {} so that each of the {} arm(s) has port + i",
+                usize::from(u16::MAX) + 1 - config.arms.len(),
+                config.arms.len()
+            ),
+        );
+    }
+    if egm.robot_address.parse::<std::net::IpAddr>().is_err() {
+        c.fail(
+            "executor.egm.robot_address",
+            format!("\"{}\"", egm.robot_address),
+            "must be the robot controller's IP address, e.g. \"192.168.125.1\"",
+        );
+    }
+    c.count("executor.egm.timeout_ms", egm.timeout_ms, 5, 10_000);
+
     let l = &config.logging;
     const SINKS: [&str; 4] = ["file", "spawn", "connect", "none"];
     if !SINKS.contains(&l.sink.as_str()) {

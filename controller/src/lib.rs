@@ -5,9 +5,11 @@
 //! - [`trajectory`]: segment validation and cubic Hermite interpolation.
 //! - [`launcher`]: `cell run`: children, tasks, supervision, summary.
 //! - [`logging`]: the control thread's non-blocking tap and the rerun logger thread.
+//! - [`clock`]: the control thread's monotonic clock.
 //! - [`cli`]: what the `cell` subcommands compute (`cell config check`, `cell config default`).
 
 pub mod cli;
+pub mod clock;
 pub mod driver;
 pub mod executor;
 pub mod launcher;

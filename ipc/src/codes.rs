@@ -113,6 +113,14 @@ wire_enum! {
         ExecutorStalled = 15,
         /// The driver measured a NaN or infinite joint value.
         InvalidMeasurement = 16,
+        /// No message from the robot controller within the driver's timeout (EGM).
+        RobotSilent = 17,
+        /// The robot controller reports its motors off.
+        MotorsOff = 18,
+        /// The robot controller's EGM motion is not running (stopped or in error).
+        EgmNotRunning = 19,
+        /// The robot controller's RAPID program is stopped.
+        RapidStopped = 20,
     }
 }
 

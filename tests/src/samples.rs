@@ -137,6 +137,10 @@ pub fn joint_state() -> JointState {
             log_samples: 1234,
             log_dropped: 17,
             publish_failures: 3,
+            driver_malformed: 11,
+            driver_foreign: 2,
+            driver_missed: 40,
+            driver_timeouts: 6,
         },
     }
 }

@@ -147,22 +147,34 @@ fn run_in_scratch(name: &str, args: &[&str]) -> (String, std::path::PathBuf) {
     (stdout, dir)
 }
 
+/// The recording a cell on service root `root` writes from its scratch folder: out/cell.rrd
+/// named for the root.
+fn recording_of(root: &str) -> String {
+    format!("out/cell.{root}.rrd")
+}
+
+/// The files of `dir`/out other than `keep`: per-process files left unmerged.
+fn unmerged(dir: &Path, keep: &[String]) -> Vec<String> {
+    std::fs::read_dir(dir.join("out"))
+        .unwrap()
+        .flatten()
+        .map(|e| format!("out/{}", e.file_name().to_string_lossy()))
+        .filter(|n| !keep.contains(n))
+        .collect()
+}
+
 #[test]
 fn the_recording_of_a_default_run_holds_the_whole_cell() {
     let root = cell_tests::unique_root("recording");
     let (stdout, dir) = run_in_scratch("cell", &["run", "--root", &root]);
-    let file = dir.join("out/cell.rrd");
+    let name = recording_of(&root);
+    let file = dir.join(&name);
     assert!(
-        stdout.contains("recording written to out/cell.rrd"),
+        stdout.contains(&format!("recording written to {name}")),
         "{stdout}"
     );
     assert!(!stdout.contains("cut short"), "{stdout}");
-    let leftovers: Vec<_> = std::fs::read_dir(dir.join("out"))
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n != "cell.rrd")
-        .collect();
+    let leftovers = unmerged(&dir, &[name]);
     assert!(
         leftovers.is_empty(),
         "per-process files not merged: {leftovers:?}"
@@ -255,6 +267,46 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         String::from_utf8_lossy(&verify.stdout),
         String::from_utf8_lossy(&verify.stderr)
     );
+}
+
+#[test]
+fn two_cells_on_two_roots_in_one_folder_write_two_recordings() {
+    let dir = cell_tests::scratch_dir("two-recordings");
+    let roots = [
+        cell_tests::unique_root("rec-a"),
+        cell_tests::unique_root("rec-b"),
+    ];
+    let runs: Vec<_> = roots
+        .iter()
+        .map(|root| {
+            Command::new(cell_tests::workspace_binary("cell"))
+                .args(["run", "--root", root])
+                .current_dir(&dir)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let names: Vec<String> = roots.iter().map(|r| recording_of(r)).collect();
+    for (run, name) in runs.into_iter().zip(&names) {
+        let out = run.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains("3 of 3 tasks succeeded"), "{stdout}");
+        assert!(
+            stdout.contains(&format!("recording written to {name}")),
+            "{stdout}"
+        );
+        // Each file holds its own cell's arm: decodable, with the robot in it.
+        let chunks = chunks_by_entity(&dir.join(name));
+        assert!(poses(&chunks, "/world/arm1/robot/link_3").len() > 100);
+    }
+    assert_eq!(unmerged(&dir, &names), Vec::<String>::new());
 }
 
 #[test]

@@ -15,6 +15,10 @@ mod model;
 
 pub use forward::LinkPoses;
 pub use gripper::{GripperBox, GripperModel};
+/// The arm's rest pose, where the executor's simulated arm and `egm-sim` start: flange
+/// pointing down above the workspace (rad).
+pub const HOME: [f64; JOINT_COUNT] = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+
 pub use model::{
     JOINT_COUNT, JointModel, LinkModel, Primitive, RobotModel, RobotModelError, Shape,
 };

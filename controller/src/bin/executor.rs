@@ -87,7 +87,15 @@ fn run(args: Args) -> anyhow::Result<()> {
         None => (None, None),
     };
     let limits = setup::motion_limits(config, &robot, &gripper, &base);
-    let (executor, driver) = setup::simulated_arm(config, robot, base);
+    let index = config
+        .arms
+        .iter()
+        .position(|a| a.name == args.arm)
+        .expect("the arm was found above");
+    let (executor, driver) = setup::arm(config, robot, base, index, |why| {
+        eprintln!("executor: waiting for the robot controller: {why}");
+        true
+    })?;
     let node = create_node(&names.node(&role))?;
     let channels = Channels::new(setup::channel_sizes());
     let mut server = ExecutorServer::new(&node, &names, &args.arm, channels.clone(), limits)?;
@@ -101,15 +109,17 @@ fn run(args: Args) -> anyhow::Result<()> {
         arm: args.arm.clone(),
         realtime_section: None,
     };
-    let control = control_loop::spawn(
-        executor,
-        Box::new(driver),
-        loop_settings,
-        channels.clone(),
-        tap,
-    )?;
+    let control = control_loop::spawn(executor, driver, loop_settings, channels.clone(), tap)?;
+    let paced = if config.executor.driver == "egm" {
+        format!(
+            "paced by EGM on udp port {}",
+            config.executor.egm.port_of(index)
+        )
+    } else {
+        format!("at {rate_hz} Hz, simulated")
+    };
     eprintln!(
-        "executor: arm `{}` ready at {rate_hz} Hz on `{}`",
+        "executor: arm `{}` ready {paced} on `{}`",
         args.arm,
         names.trajectory(&args.arm)
     );

@@ -1,9 +1,17 @@
 //! The hardware boundary (as ros2_control splits hardware from control): the control loop
-//! only sees [`RobotDriver`]. [`SimDriver`] simulates the IRB140 and the 2F-85; a real
-//! ABB EGM driver would implement the same trait.
+//! only sees [`RobotDriver`].
+//!
+//! - [`SimDriver`]: the simulated IRB140, in-process, paced by the loop's own clock.
+//! - [`EgmDriver`]: a robot controller over ABB Externally Guided Motion (UDP), which
+//!   paces the loop with its messages.
+//!
+//! Both carry the simulated 2F-85 and part ([`hand::SimHand`]): the gripper is not on EGM.
 
+pub mod egm;
+pub mod hand;
 mod sim;
 
+pub use egm::EgmDriver;
 pub use sim::SimDriver;
 
 use nalgebra::Isometry3;
@@ -37,6 +45,45 @@ pub struct DriverState {
     /// Where the part is (world), when the driver knows.
     pub part_pose: Option<Isometry3<f64>>,
     pub part_attached: bool,
+    /// Whether the robot can be commanded; the executor faults when it cannot.
+    pub health: DriverHealth,
+}
+
+/// Whether the robot behind a driver can be commanded, and if not, why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DriverHealth {
+    #[default]
+    Ready,
+    /// No message from the robot within the driver's timeout.
+    Silent,
+    MotorsOff,
+    /// The controller's EGM motion is not running (stopped or in error).
+    EgmNotRunning,
+    /// The controller's RAPID program is stopped.
+    RapidStopped,
+}
+
+/// What a driver counted of the robot's messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DriverCounters {
+    /// Datagrams that were not a well-formed robot message (ignored).
+    pub malformed: u64,
+    /// Datagrams from an address other than the robot's (ignored).
+    pub foreign: u64,
+    /// Robot messages missing from the sequence (lost on the way).
+    pub missed: u64,
+    /// Ticks run without a robot message (the loop's deadline passed first).
+    pub timeouts: u64,
+}
+
+/// How a tick began.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickStart {
+    /// The loop's clock reached the deadline (a clock-paced driver, or a robot-paced one
+    /// whose message did not come in time).
+    Deadline,
+    /// The robot's message arrived.
+    Robot,
 }
 
 /// A robot the executor can drive at a fixed rate.
@@ -51,4 +98,19 @@ pub trait RobotDriver: Send {
     /// Tells the driver where the part rests (a simulator puts it in its scene; a real
     /// robot ignores it).
     fn place_part(&mut self, _pose: Isometry3<f64>) {}
+
+    /// True when the robot paces the loop (a tick per robot message).
+    fn robot_paced(&self) -> bool {
+        false
+    }
+
+    /// A robot-paced driver waits here for the robot's next message, until the absolute
+    /// monotonic `deadline` at most. Must not allocate.
+    fn wait_for_robot(&mut self, _deadline: &libc::timespec) -> TickStart {
+        TickStart::Deadline
+    }
+
+    fn counters(&self) -> DriverCounters {
+        DriverCounters::default()
+    }
 }

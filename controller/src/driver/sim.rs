@@ -1,87 +1,41 @@
-//! A simulated IRB140 + 2F-85: rate-limited joint servos with one tick of delay, a jaw of
-//! finite speed, and a part that attaches when the jaws close on it and stays where it is
-//! released.
+//! A simulated IRB140 + 2F-85: rate-limited joint servos with one tick of delay, and the
+//! simulated hand ([`SimHand`]) on its flange.
 
 use cell_config::robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
-use super::{DriverCommand, DriverState, GripperTarget, Joints, RobotDriver};
-
-/// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
-/// smaller than the stroke, so a grasp centre this far away misses them.
-const GRIP_REACH_M: f64 = 0.15;
+use super::hand::SimHand;
+use super::{DriverCommand, DriverHealth, DriverState, Joints, RobotDriver};
 
 /// The simulated cell.
 pub struct SimDriver {
     robot: RobotModel,
-    gripper: GripperModel,
     base: Isometry3<f64>,
     speed: Joints,
     q: Joints,
     qd: Joints,
     /// The command received last tick, applied this tick (one-tick delay).
     pending: Option<DriverCommand>,
-    width: f64,
-    target: GripperTarget,
-    part: Option<Isometry3<f64>>,
-    /// The part in the flange frame while held.
-    held: Option<Isometry3<f64>>,
+    hand: SimHand,
 }
 
 impl SimDriver {
     /// A simulated arm at `q`, jaws fully open, no part.
     pub fn new(robot: RobotModel, gripper: GripperModel, base: Isometry3<f64>, q: Joints) -> Self {
         let speed = robot.velocity_limits();
-        let stroke = gripper.stroke_m();
         Self {
             robot,
-            gripper,
             base,
             speed,
             q,
             qd: [0.0; 6],
             pending: None,
-            width: stroke,
-            target: GripperTarget {
-                width_m: stroke,
-                close: false,
-            },
-            part: None,
-            held: None,
+            hand: SimHand::new(gripper),
         }
     }
 
     fn flange(&self) -> Isometry3<f64> {
         self.base * self.robot.flange(&self.q)
-    }
-
-    /// Moves the jaw for `dt_s`, with the flange at `flange` (world) this tick.
-    fn step_jaw(&mut self, dt_s: f64, flange: &Isometry3<f64>) {
-        let speed = self.gripper.config.jaw_speed_m_s;
-        let tcp = flange * self.gripper.tcp();
-        let within_reach = self.part.is_some_and(|p| {
-            (p.translation.vector - tcp.translation.vector).norm() <= GRIP_REACH_M
-        });
-        // Closing on a part stops at the part; closing on nothing goes all the way.
-        let goal = if self.target.close && !within_reach {
-            0.0
-        } else {
-            self.target.width_m.clamp(0.0, self.gripper.stroke_m())
-        };
-        let delta = (goal - self.width).clamp(-speed * dt_s, speed * dt_s);
-        self.width += delta;
-        let at_goal = (goal - self.width).abs() < 1e-9;
-        if self.target.close
-            && within_reach
-            && at_goal
-            && self.held.is_none()
-            && let Some(part) = self.part
-        {
-            self.held = Some(flange.inverse() * part);
-        }
-        if !self.target.close && self.held.is_some() && delta > 0.0 {
-            self.held = None;
-        }
     }
 }
 
@@ -90,9 +44,10 @@ impl RobotDriver for SimDriver {
         DriverState {
             positions_rad: self.q,
             velocities_rad_s: self.qd,
-            gripper_width_m: self.width,
-            part_pose: self.part,
-            part_attached: self.held.is_some(),
+            gripper_width_m: self.hand.width_m(),
+            part_pose: self.hand.part_pose(),
+            part_attached: self.hand.part_attached(),
+            health: DriverHealth::Ready,
         }
     }
 
@@ -104,29 +59,24 @@ impl RobotDriver for SimDriver {
                 self.q[i] += step;
                 self.qd[i] = step / dt_s;
             }
-            self.target = previous.gripper;
+            self.hand.command(previous.gripper);
         }
         self.pending = Some(*command);
         // One forward-kinematics evaluation per tick serves the jaw and the held part.
         let flange = self.flange();
-        self.step_jaw(dt_s, &flange);
-        if let Some(held) = self.held {
-            self.part = Some(flange * held);
-        }
+        self.hand.step(dt_s, &flange);
         self.state()
     }
 
-    /// The scene now has the part resting at `pose` (a new task's part): whatever the jaws
-    /// held before is let go.
     fn place_part(&mut self, pose: Isometry3<f64>) {
-        self.held = None;
-        self.part = Some(pose);
+        self.hand.place_part(pose);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::driver::GripperTarget;
     use cell_config::GripperConfig;
 
     fn sim() -> SimDriver {
@@ -173,7 +123,7 @@ mod tests {
     fn the_part_attaches_on_close_and_stays_where_released() {
         let mut s = sim();
         let q = s.state().positions_rad;
-        let tcp = s.flange() * s.gripper.tcp();
+        let tcp = s.flange() * s.hand.gripper.tcp();
         s.place_part(tcp);
         for _ in 0..300 {
             s.cycle(&hold(q, 0.03, true), 0.004);
@@ -188,7 +138,7 @@ mod tests {
             s.cycle(&hold(turned, 0.03, true), 0.004);
         }
         let carried = s.state().part_pose.unwrap();
-        let tcp_now = s.flange() * s.gripper.tcp();
+        let tcp_now = s.flange() * s.hand.gripper.tcp();
         assert!((carried.translation.vector - tcp_now.translation.vector).norm() < 1e-9);
         // Open: released where it is.
         for _ in 0..300 {

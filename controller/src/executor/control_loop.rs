@@ -19,7 +19,8 @@ use cell_ipc::{
 use crossbeam::queue::ArrayQueue;
 
 use super::{CommandRefusal, Executor};
-use crate::driver::RobotDriver;
+use crate::clock::{add_ns, elapsed_s, now, sleep_until};
+use crate::driver::{RobotDriver, TickStart};
 use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
@@ -311,13 +312,36 @@ fn run_control(
     if let Some(hook) = settings.realtime_section {
         hook(true);
     }
+    let robot_paced = driver.robot_paced();
     while !channels.stop.load(Ordering::Relaxed) {
         deadline = add_ns(deadline, period_ns);
-        sleep_until(deadline);
-        let wake = now();
+        // How far the tick moves the trajectory on: a period; with a robot-paced driver
+        // a period per robot message, so the path never runs ahead of the robot.
+        let (wake, dt) = if robot_paced {
+            // The robot's message starts the tick; half a period past the nominal time
+            // without one (lost, or late), the tick runs anyway, standing still on the
+            // path (the driver counts it, and reports the robot silent after its timeout).
+            let started = driver.wait_for_robot(&add_ns(deadline, period_ns / 2));
+            let wake = now();
+            match started {
+                TickStart::Robot => {
+                    deadline = wake;
+                    (wake, period)
+                }
+                TickStart::Deadline => (wake, 0.0),
+            }
+        } else {
+            sleep_until(deadline);
+            (now(), period)
+        };
         let measured_period = elapsed_s(last_wake, wake);
+        let late_s = if robot_paced {
+            // Past one period after the previous tick: the robot's jitter and our wake-up.
+            (measured_period - period).max(0.0)
+        } else {
+            elapsed_s(deadline, wake)
+        };
         last_wake = wake;
-        let late_s = elapsed_s(deadline, wake);
         report.lateness.record(late_s);
         if late_s > 2.0 * period {
             // Frozen (SIGSTOP, a debugger, a stalled VM): the ticks it slept through are
@@ -335,16 +359,21 @@ fn run_control(
 
         serve_inputs(&mut executor, driver.as_ref(), channels, &mut lost);
         let measured = driver.state();
-        let command = executor.tick(period, &measured);
+        let command = executor.tick(dt, &measured);
         if let Some(part) = executor.take_part_to_place() {
             driver.place_part(part);
         }
-        let measured = driver.cycle(&command, period);
+        let measured = driver.cycle(&command, dt);
         while let Some(spent) = executor.take_spent() {
             channels.recycle(spent);
         }
-        clock_s += period;
+        clock_s += dt;
         report.ticks += 1;
+        let counted = driver.counters();
+        timing.driver_malformed = counted.malformed;
+        timing.driver_foreign = counted.foreign;
+        timing.driver_missed = counted.missed;
+        timing.driver_timeouts = counted.timeouts;
         let mut message = joint_state(
             &executor,
             &measured,
@@ -526,46 +555,6 @@ fn make_realtime(settings: &LoopSettings) -> Realtime {
     Realtime {
         scheduled: ok,
         _cpu_latency: cpu_latency,
-    }
-}
-
-fn now() -> libc::timespec {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid pointer to a timespec.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts
-}
-
-fn add_ns(ts: libc::timespec, ns: i64) -> libc::timespec {
-    let total = ts.tv_nsec + ns;
-    libc::timespec {
-        tv_sec: ts.tv_sec + total.div_euclid(1_000_000_000),
-        tv_nsec: total.rem_euclid(1_000_000_000) as _,
-    }
-}
-
-fn elapsed_s(from: libc::timespec, to: libc::timespec) -> f64 {
-    (to.tv_sec - from.tv_sec) as f64 + (to.tv_nsec - from.tv_nsec) as f64 * 1e-9
-}
-
-/// Sleeps until the absolute monotonic time `deadline` (no drift from relative sleeps).
-fn sleep_until(deadline: libc::timespec) {
-    loop {
-        // SAFETY: valid timespec pointers; TIMER_ABSTIME with CLOCK_MONOTONIC.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &deadline,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
     }
 }
 

@@ -29,7 +29,7 @@ use cell_ipc::{
 };
 use nalgebra::Isometry3;
 
-use crate::driver::{DriverCommand, DriverState, GripperTarget, Joints};
+use crate::driver::{DriverCommand, DriverHealth, DriverState, GripperTarget, Joints};
 use crate::trajectory::{Continuity, Problem, Rejection, SegmentStart, check_continuation, sample};
 
 /// Settings of the control logic.
@@ -51,6 +51,9 @@ pub struct ExecutorSettings {
     /// How long the arm holds at an underrun for the plan's next segment (s).
     pub underrun_timeout_s: f64,
 }
+
+/// Ticks of commanded path the measurement is checked against (16 ms at 250 Hz).
+pub const PATH_WINDOW_TICKS: usize = 4;
 
 /// A joint this slow is standing (rad/s): stopping from it takes no measurable deceleration.
 const REST_RAD_S: f64 = 1e-9;
@@ -109,12 +112,17 @@ enum Pause {
 pub enum CommandRefusal {
     /// Resume after a fault: only a reset clears a fault.
     ResumeInFault,
+    /// Reset while the robot cannot be commanded: the fault's cause is still there.
+    RobotNotReady(FailureReason),
 }
 
 impl std::fmt::Display for CommandRefusal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             CommandRefusal::ResumeInFault => write!(f, "a fault needs reset, not resume"),
+            CommandRefusal::RobotNotReady(why) => {
+                write!(f, "the robot cannot be commanded yet: {}", why.name())
+            }
         }
     }
 }
@@ -148,7 +156,9 @@ pub struct Executor {
     pause: Pause,
     underrun_waited_s: f64,
     command: DriverCommand,
-    previous_command: DriverCommand,
+    /// Positions commanded over the last [`PATH_WINDOW_TICKS`] ticks, newest at `recent_head`.
+    recent: [Joints; PATH_WINDOW_TICKS],
+    recent_head: usize,
     /// (plan, segment) of the last accepted segment of an open plan.
     open_plan: Option<(u64, u32)>,
     last_abort: FailureReason,
@@ -180,7 +190,8 @@ impl Executor {
             pause: Pause::None,
             underrun_waited_s: 0.0,
             command,
-            previous_command: command,
+            recent: [command.positions_rad; PATH_WINDOW_TICKS],
+            recent_head: 0,
             open_plan: None,
             last_abort: FailureReason::None,
             last_aborted_plan: 0,
@@ -354,12 +365,15 @@ impl Executor {
                 }
             }
             CommandKind::Reset => {
+                if let Some(why) = not_ready(measured.health) {
+                    return Err(CommandRefusal::RobotNotReady(why));
+                }
                 self.drop_all(FailureReason::Stopped);
                 if measured.positions_rad.iter().all(|q| q.is_finite()) {
                     self.command.positions_rad = measured.positions_rad;
                 }
                 self.command.velocities_rad_s = [0.0; 6];
-                self.previous_command = self.command;
+                self.recent = [self.command.positions_rad; PATH_WINDOW_TICKS];
                 self.time_scale = 1.0;
                 self.target_scale = 1.0;
                 self.pause = Pause::None;
@@ -412,11 +426,24 @@ impl Executor {
             if self.mode != ExecutorMode::Fault {
                 self.fault(FailureReason::InvalidMeasurement, None);
             }
+        } else if let Some(why) = not_ready(measured.health) {
+            // The robot cannot follow: hold the last command until a reset.
+            if self.mode != ExecutorMode::Fault {
+                self.fault(why, None);
+            }
         } else {
-            // Path tolerance against what the driver was told last tick.
-            let tracking = (0..6)
-                .map(|j| (measured.positions_rad[j] - self.previous_command.positions_rad[j]).abs())
-                .fold(0.0, f64::max);
+            // Path tolerance: the measurement against the path commanded over the last few
+            // ticks, so a robot whose feedback comes a few milliseconds early or late (EGM
+            // over a network) is on its path; one that stops or strays is not.
+            let tracking = self
+                .recent
+                .iter()
+                .map(|c| {
+                    (0..6)
+                        .map(|j| (measured.positions_rad[j] - c[j]).abs())
+                        .fold(0.0, f64::max)
+                })
+                .fold(f64::INFINITY, f64::min);
             if tracking > self.settings.path_tolerance_rad && self.mode != ExecutorMode::Fault {
                 self.fault(FailureReason::PathTolerance, Some(measured.positions_rad));
             }
@@ -433,7 +460,8 @@ impl Executor {
                 self.follow(dt_s)
             }
         }
-        self.previous_command = self.command;
+        self.recent_head = (self.recent_head + 1) % PATH_WINDOW_TICKS;
+        self.recent[self.recent_head] = self.command.positions_rad;
         self.command
     }
 
@@ -666,3 +694,14 @@ impl Executor {
 
 #[cfg(test)]
 mod tests;
+
+/// The fault a driver's health means, if any.
+fn not_ready(health: DriverHealth) -> Option<FailureReason> {
+    match health {
+        DriverHealth::Ready => None,
+        DriverHealth::Silent => Some(FailureReason::RobotSilent),
+        DriverHealth::MotorsOff => Some(FailureReason::MotorsOff),
+        DriverHealth::EgmNotRunning => Some(FailureReason::EgmNotRunning),
+        DriverHealth::RapidStopped => Some(FailureReason::RapidStopped),
+    }
+}

@@ -1,4 +1,4 @@
-//! An executor and its simulated arm built from the cell file, as the `executor` binary,
+//! An executor and its arm's driver built from the cell file, as the `executor` binary,
 //! the loop benchmark and the tests use them.
 
 use cell_config::CellConfig;
@@ -8,11 +8,11 @@ use nalgebra::Isometry3;
 
 use super::control_loop::ChannelSizes;
 use super::{Executor, ExecutorSettings};
-use crate::driver::{RobotDriver, SimDriver};
+use crate::driver::egm::EgmSettings;
+use crate::driver::{EgmDriver, RobotDriver, SimDriver};
 use crate::trajectory::{Continuity, MotionLimits};
 
-/// The arm's rest pose: flange pointing down above the workspace.
-pub const HOME: [f64; 6] = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+pub use cell_config::robot::HOME;
 
 /// How far beyond the gripper's reach a part pose may lie (m): a part may rest a little
 /// outside what the arm can take, never kilometres away.
@@ -89,4 +89,40 @@ pub fn simulated_arm(
     let driver = SimDriver::new(robot, gripper, base, HOME);
     let executor = Executor::new(settings, &driver.state());
     (executor, driver)
+}
+
+/// The control logic and the `index`-th arm's driver as `executor.driver` says: the
+/// simulated arm at [`HOME`], or an EGM driver on the arm's port once its robot reports
+/// itself ready (`waiting` is told why every few seconds until then, and gives up by
+/// returning false).
+pub fn arm(
+    config: &CellConfig,
+    robot: RobotModel,
+    base: Isometry3<f64>,
+    index: usize,
+    waiting: impl FnMut(&str) -> bool,
+) -> anyhow::Result<(Executor, Box<dyn RobotDriver>)> {
+    if config.executor.driver != "egm" {
+        let (executor, driver) = simulated_arm(config, robot, base);
+        return Ok((executor, Box::new(driver)));
+    }
+    let egm = &config.executor.egm;
+    let egm_settings = EgmSettings {
+        port: egm.port_of(index),
+        robot_ip: egm.robot_address.parse()?,
+        timeout: std::time::Duration::from_millis(u64::from(egm.timeout_ms)),
+    };
+    let gripper = GripperModel::new(config.gripper.clone());
+    let mut driver = EgmDriver::bind(egm_settings.clone(), robot, gripper, base).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot listen for EGM on udp port {}: {e} (another process on the port? set [executor.egm] port)",
+            egm_settings.port
+        )
+    })?;
+    driver
+        .wait_until_ready(std::time::Duration::from_secs(3), waiting)
+        .map_err(anyhow::Error::msg)?;
+    let settings = executor_settings(config, driver.robot_model());
+    let executor = Executor::new(settings, &driver.state());
+    Ok((executor, Box::new(driver)))
 }

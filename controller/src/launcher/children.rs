@@ -21,6 +21,8 @@ pub struct Supervised {
     args: Vec<String>,
     run_args: RunArgs,
     ready_marker: &'static str,
+    /// How long a start may take; None: as long as it takes.
+    ready_within: Option<Duration>,
     child: Child,
     lines: Receiver<String>,
     pub restarts: u32,
@@ -100,13 +102,14 @@ pub fn describe(status: ExitStatus) -> String {
 
 impl Supervised {
     /// Starts `program` with `args` and `run_args(0)`, and waits until a stderr line
-    /// contains `ready_marker`.
+    /// contains `ready_marker` (for `ready_within` at most, when given).
     pub fn spawn(
         label: &str,
         program: PathBuf,
         args: Vec<String>,
         run_args: RunArgs,
         ready_marker: &'static str,
+        ready_within: Option<Duration>,
     ) -> anyhow::Result<Self> {
         let all: Vec<String> = args.iter().cloned().chain(run_args(0)).collect();
         let (child, lines) = start(&program, &all, label)?;
@@ -116,6 +119,7 @@ impl Supervised {
             args,
             run_args,
             ready_marker,
+            ready_within,
             child,
             lines,
             restarts: 0,
@@ -125,8 +129,8 @@ impl Supervised {
     }
 
     fn wait_ready(&mut self) -> anyhow::Result<()> {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while Instant::now() < deadline {
+        let deadline = self.ready_within.map(|d| Instant::now() + d);
+        while deadline.is_none_or(|d| Instant::now() < d) {
             match self.lines.recv_timeout(Duration::from_millis(100)) {
                 Ok(line) => {
                     let ready = line.contains(self.ready_marker);
@@ -142,7 +146,11 @@ impl Supervised {
                 }
             }
         }
-        bail!("{} did not become ready within 30 s", self.label)
+        bail!(
+            "{} did not become ready within {} s",
+            self.label,
+            self.ready_within.map_or(0, |d| d.as_secs())
+        )
     }
 
     /// Forwards what the child printed.

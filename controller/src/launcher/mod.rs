@@ -148,38 +148,8 @@ pub(crate) fn launch(
             "cell: removed the shared-memory resources of {dead} iceoryx2 node(s) whose processes died without cleaning up"
         );
     }
-    let recording = LaunchRecording::start(&cell.config.logging, &options.log)?;
-    let run_args = |role: String| -> children::RunArgs {
-        let recording = recording.clone();
-        Box::new(move |restart| recording.child_args(&role, restart))
-    };
-    let mut processes = Vec::new();
-    let mut roles = Vec::new();
-    let labels = child_labels(&arm_names);
-    for (arm, label) in arm_names.iter().zip(&labels) {
-        let mut args = vec!["--arm".to_string(), arm.clone()];
-        args.extend(common.clone());
-        let role = format!("executor-{arm}");
-        roles.push(role.clone());
-        processes.push(Supervised::spawn(
-            label,
-            sibling("executor")?,
-            args,
-            run_args(role),
-            "ready",
-        )?);
-    }
-    let mut planner_args = vec!["serve".to_string()];
-    planner_args.extend(common);
-    roles.push("planner".to_string());
-    processes.push(Supervised::spawn(
-        PLANNER,
-        sibling("planner")?,
-        planner_args,
-        run_args("planner".to_string()),
-        "serving",
-    )?);
-
+    let recording = LaunchRecording::start(&cell.config.logging, &options.log, &options.root)?;
+    let (mut processes, roles) = start_children(cell, &common, &recording)?;
     let outcome = supervise(options, &arm_names, feed, &mut processes);
     for p in processes.iter_mut().rev() {
         match p.terminate() {
@@ -196,6 +166,7 @@ pub(crate) fn launch(
     let runs: Vec<(String, u32)> = roles
         .into_iter()
         .zip(processes.iter().map(|p| p.restarts))
+        .filter_map(|(role, restarts)| Some((role?, restarts)))
         .collect();
     let arms: Vec<(String, Option<cell_ipc::JointState>)> =
         arm_names.into_iter().zip(latest).collect();
@@ -210,14 +181,84 @@ const PLANNER: &str = "planner";
 /// The outcome of a task that reached the task timeout starts so.
 pub(crate) const TIMED_OUT: &str = "aborted: no result within";
 
-/// The labels of the launch's children in the order they are started: one executor per
-/// arm, then the planner.
-pub(crate) fn child_labels(arm_names: &[String]) -> Vec<String> {
-    arm_names
-        .iter()
-        .map(|arm| format!("executor {arm}"))
-        .chain([PLANNER.to_string()])
-        .collect()
+/// The label of arm `arm`'s simulated robot controller.
+fn robot_label(arm: &str) -> String {
+    format!("egm-sim {arm}")
+}
+
+/// Starts the launch's children, each ready before the next: per arm its simulated robot
+/// controller (with EGM and `simulate_robot`) and its executor, then the planner. Returns
+/// them with the recording role of each that logs.
+fn start_children(
+    cell: &Cell,
+    common: &[String],
+    recording: &LaunchRecording,
+) -> anyhow::Result<(Vec<Supervised>, Vec<Option<String>>)> {
+    let run_args = |role: &str| -> children::RunArgs {
+        let (recording, role) = (recording.clone(), role.to_string());
+        Box::new(move |restart| recording.child_args(&role, restart))
+    };
+    let egm = &cell.config.executor.egm;
+    let over_egm = cell.config.executor.driver == "egm";
+    let mut processes = Vec::new();
+    let mut roles = Vec::new();
+    for arm in cell.arm_names() {
+        if over_egm && egm.simulate_robot {
+            // egm-sim takes the cell file, not the service root.
+            let sim_args: Vec<String> = ["--arm".to_string(), arm.clone()]
+                .into_iter()
+                .chain(config_args(common))
+                .collect();
+            processes.push(Supervised::spawn(
+                &robot_label(&arm),
+                sibling("egm-sim")?,
+                sim_args,
+                Box::new(|_| Vec::new()),
+                "streaming",
+                Some(READY_WITHIN),
+            )?);
+            roles.push(None);
+        }
+        let role = format!("executor-{arm}");
+        let mut args = vec!["--arm".to_string(), arm.clone()];
+        args.extend(common.iter().cloned());
+        // A real controller is there when its operator starts it: wait for it as long
+        // as it takes (the executor says what it waits for).
+        let ready_within = (!(over_egm && !egm.simulate_robot)).then_some(READY_WITHIN);
+        processes.push(Supervised::spawn(
+            &format!("executor {arm}"),
+            sibling("executor")?,
+            args,
+            run_args(&role),
+            "ready",
+            ready_within,
+        )?);
+        roles.push(Some(role));
+    }
+    let mut planner_args = vec!["serve".to_string()];
+    planner_args.extend(common.iter().cloned());
+    processes.push(Supervised::spawn(
+        PLANNER,
+        sibling("planner")?,
+        planner_args,
+        run_args(PLANNER),
+        "serving",
+        Some(READY_WITHIN),
+    )?);
+    roles.push(Some(PLANNER.to_string()));
+    Ok((processes, roles))
+}
+
+/// A child that is not ready this long after its start has failed to start.
+const READY_WITHIN: Duration = Duration::from_secs(30);
+
+/// `--config FILE` of the common arguments, if there.
+fn config_args(common: &[String]) -> Vec<String> {
+    common
+        .windows(2)
+        .find(|w| w[0] == "--config")
+        .map(|w| w.to_vec())
+        .unwrap_or_default()
 }
 
 type Supervision = (Vec<TaskResult>, Vec<Option<cell_ipc::JointState>>);
@@ -270,6 +311,7 @@ fn supervise(
         .collect::<Result<_, _>>()?;
     let mut latest: Vec<Option<cell_ipc::JointState>> = vec![None; arm_names.len()];
     let mut tracked: Vec<Tracked> = Vec::new();
+    let mut resets: Vec<RobotReset> = Vec::new();
     let mut settled: Vec<(u64, TaskResult)> = Vec::new();
     let mut next_id = 1;
     let mut feed_open = true;
@@ -319,8 +361,12 @@ fn supervise(
             p.pump();
             if let Some(how) = p.died() {
                 handle_death(p, &how, &mut tracked, &client)?;
+                if let Some(arm) = arm_names.iter().position(|a| p.label == robot_label(a)) {
+                    resets.push(RobotReset::new(arm));
+                }
             }
         }
+        resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
             if poll_task(t, arm_names, &latest, options.progress)? {
@@ -344,6 +390,66 @@ fn supervise(
     }
     settled.sort_by_key(|(id, _)| *id);
     Ok((settled.into_iter().map(|(_, r)| r).collect(), latest))
+}
+
+/// An arm to reset once its restarted robot controller is heard from: its executor
+/// faulted (`robot_silent`) when the controller went, and refuses a reset until it is back.
+struct RobotReset {
+    arm: usize,
+    pending: Option<Pending<ExecutorCommand, cell_ipc::CommandAck>>,
+    next_try: Instant,
+    until: Instant,
+    sequence: u64,
+}
+
+impl RobotReset {
+    fn new(arm: usize) -> Self {
+        Self {
+            arm,
+            pending: None,
+            next_try: Instant::now(),
+            until: Instant::now() + Duration::from_secs(10),
+            sequence: 0,
+        }
+    }
+
+    /// Sends the reset, or takes its answer; true when done with (reset or given up).
+    fn serve(
+        &mut self,
+        commands: &RequestClient<ExecutorCommand, cell_ipc::CommandAck>,
+        arm: &str,
+    ) -> bool {
+        if let Some(pending) = &self.pending {
+            match pending.receive() {
+                Ok(Some(ack)) if ack.payload().accepted == 1 => {
+                    eprintln!("cell: {arm} reset: its robot controller is back");
+                    return true;
+                }
+                Ok(Some(ack)) => {
+                    if Instant::now() > self.until {
+                        eprintln!(
+                            "cell: {arm} could not be reset: {}",
+                            ack.payload().text.to_display()
+                        );
+                        return true;
+                    }
+                    self.pending = None;
+                    self.next_try = Instant::now() + Duration::from_millis(200);
+                }
+                Ok(None) => {}
+                Err(_) => self.pending = None,
+            }
+            return false;
+        }
+        if Instant::now() >= self.next_try {
+            self.sequence += 1;
+            self.pending = commands
+                .send(&ExecutorCommand::new(self.sequence, CommandKind::Reset))
+                .ok();
+            self.next_try = Instant::now() + Duration::from_millis(500);
+        }
+        false
+    }
 }
 
 /// Submits tasks in order while fewer than the plan service's window are open: a task

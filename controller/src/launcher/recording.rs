@@ -19,13 +19,20 @@ pub struct LaunchRecording {
 }
 
 impl LaunchRecording {
-    /// Resolves the sink; with `spawn`, starts the viewer now so every child can connect.
-    pub fn start(config: &LoggingConfig, overrides: &LogOverrides) -> anyhow::Result<Self> {
+    /// Resolves the sink of a cell on service root `root`; with `spawn`, starts the viewer
+    /// now so every child can connect.
+    pub fn start(
+        config: &LoggingConfig,
+        overrides: &LogOverrides,
+        root: &str,
+    ) -> anyhow::Result<Self> {
         let mut settings =
             LogSettings::resolve(config, overrides, "cell").map_err(anyhow::Error::msg)?;
-        // The merged file is the configured path itself; the children's files carry roles.
+        // The merged file is the configured path itself (the children's files carry roles),
+        // or, for a cell on another root, that path named for the root: two cells side by
+        // side write two recordings.
         if matches!(settings.sink, LogSink::File(_)) && overrides.file.is_none() {
-            settings.sink = LogSink::File(PathBuf::from(&config.path));
+            settings.sink = LogSink::File(file_of_root(Path::new(&config.path), root));
         }
         let url = match &settings.sink {
             LogSink::Spawn => Some(spawn_viewer()?),
@@ -112,6 +119,46 @@ impl LaunchRecording {
             }
         }
         lines
+    }
+}
+
+/// `out/cell.rrd` for the default root, `out/cell.ROOT.rrd` for any other.
+pub fn file_of_root(path: &Path, root: &str) -> PathBuf {
+    if root == cell_ipc::services::DEFAULT_ROOT {
+        return path.to_path_buf();
+    }
+    let stem = path
+        .file_stem()
+        .map_or("cell".into(), |s| s.to_string_lossy().into_owned());
+    let root: String = root
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    path.with_file_name(format!("{stem}.{root}.rrd"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_root_has_its_own_recording_file() {
+        let path = Path::new("out/cell.rrd");
+        assert_eq!(file_of_root(path, "cell"), path);
+        assert_eq!(
+            file_of_root(path, "line-2"),
+            Path::new("out/cell.line-2.rrd")
+        );
+        assert_eq!(
+            file_of_root(path, "plant/cell 3"),
+            Path::new("out/cell.plant_cell_3.rrd")
+        );
     }
 }
 

@@ -188,11 +188,17 @@ impl TaskFeed for SoakFeed {
 
     fn watch(&mut self, processes: &[Supervised]) {
         self.collect_events();
-        for (i, p) in processes.iter().enumerate() {
+        self.seen_pids.resize(processes.len(), 0);
+        // The cell's own processes; a simulated robot controller is the robot, not the cell.
+        let cell_processes = processes
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.label.starts_with("executor ") || p.label == "planner");
+        for (i, p) in cell_processes {
             if self.seen_pids[i] != p.pid() {
                 self.seen_pids[i] = p.pid();
                 if let Some(chaos) = &self.chaos {
-                    chaos.set_target(i, p.pid());
+                    chaos.set_target(i, &p.label, p.pid());
                 }
             }
         }
@@ -222,20 +228,14 @@ pub fn soak(options: &SoakOptions) -> anyhow::Result<SoakReport> {
     let started = Instant::now();
     let mut rng = StdRng::seed_from_u64(options.seed);
     let chaos_rng = StdRng::seed_from_u64(rng.random());
-    let labels = super::child_labels(&cell.arm_names());
     let mut feed = SoakFeed {
         rng,
         deadline: started + options.duration,
         started,
         count: 0,
         extra: 0,
-        chaos: Some(Chaos::start(
-            labels.clone(),
-            chaos_rng,
-            options.chaos_interval_s,
-            started,
-        )),
-        seen_pids: vec![0; labels.len()],
+        chaos: Some(Chaos::start(chaos_rng, options.chaos_interval_s, started)),
+        seen_pids: Vec::new(),
         events: Vec::new(),
         recoveries: Vec::new(),
         restarts: Vec::new(),

@@ -23,12 +23,20 @@ pub struct LoopTiming {
     pub log_dropped: u64,
     /// State samples that could not be published (no shared memory left).
     pub publish_failures: u64,
+    /// Robot driver (EGM): datagrams that were not a well-formed robot message, ignored.
+    pub driver_malformed: u64,
+    /// Datagrams from an address other than the robot's, ignored.
+    pub driver_foreign: u64,
+    /// Robot messages missing from the sequence.
+    pub driver_missed: u64,
+    /// Ticks that ran without a robot message.
+    pub driver_timeouts: u64,
 }
 
 /// The executor's state at one tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("cell::JointState.v3")]
+#[type_name("cell::JointState.v4")]
 pub struct JointState {
     /// Control tick number since the executor started.
     pub tick: u64,

@@ -210,6 +210,68 @@ fn a_tracking_error_beyond_tolerance_faults_and_holds() {
 }
 
 #[test]
+fn a_measurement_a_few_ticks_off_in_time_is_on_the_path_and_a_stuck_one_is_not() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 250);
+    // Mid-move J1 runs near 0.8 rad/s: feedback from three ticks ago is 0.01 rad behind
+    // the last command, within the window; the arm is on its path.
+    let mut commands = Vec::new();
+    for _ in 0..3 {
+        let measured = sim.state();
+        commands.push(ex.tick(DT, &measured));
+        sim.cycle(commands.last().unwrap(), DT);
+    }
+    let mut late = sim.state();
+    late.positions_rad = commands[0].positions_rad;
+    ex.tick(DT, &late);
+    assert_eq!(ex.mode(), ExecutorMode::Executing);
+    // An arm that stopped there falls off the window's end within a few ticks.
+    let mut stuck_for = 0;
+    while ex.mode() != ExecutorMode::Fault {
+        ex.tick(DT, &late);
+        stuck_for += 1;
+        assert!(stuck_for < 200, "a stuck arm never faulted");
+    }
+    assert_eq!(ex.status().last_abort, FailureReason::PathTolerance);
+}
+
+#[test]
+fn a_robot_that_cannot_be_commanded_faults_with_its_reason_and_refuses_reset_until_back() {
+    for (health, reason) in [
+        (DriverHealth::Silent, FailureReason::RobotSilent),
+        (DriverHealth::MotorsOff, FailureReason::MotorsOff),
+        (DriverHealth::EgmNotRunning, FailureReason::EgmNotRunning),
+        (DriverHealth::RapidStopped, FailureReason::RapidStopped),
+    ] {
+        let (mut ex, mut sim) = setup();
+        submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+        run(&mut ex, &mut sim, 100);
+        let mut measured = sim.state();
+        let before = ex.tick(DT, &measured);
+        measured.health = health;
+        let held = ex.tick(DT, &measured);
+        assert_eq!(ex.mode(), ExecutorMode::Fault);
+        assert_eq!(
+            (ex.status().last_abort, ex.status().last_aborted_plan),
+            (reason, 1)
+        );
+        // Held where it was last told to be, not moving on.
+        assert_eq!(held.positions_rad, before.positions_rad);
+        assert_eq!(held.velocities_rad_s, [0.0; 6]);
+        assert_eq!(
+            ex.apply(CommandKind::Reset, &measured),
+            Err(CommandRefusal::RobotNotReady(reason))
+        );
+        measured.health = DriverHealth::Ready;
+        assert_eq!(
+            ex.apply(CommandKind::Reset, &measured),
+            Ok(ExecutorMode::Idle)
+        );
+    }
+}
+
+#[test]
 fn an_underrun_stops_and_holds() {
     let (mut ex, mut sim) = setup();
     // Segment 0 of 2 arrives; segment 1 never does.
@@ -337,5 +399,6 @@ fn following(command: &DriverCommand) -> DriverState {
         gripper_width_m: command.gripper.width_m,
         part_pose: None,
         part_attached: false,
+        health: crate::driver::DriverHealth::Ready,
     }
 }

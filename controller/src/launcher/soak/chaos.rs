@@ -31,8 +31,8 @@ pub struct ChaosEvent {
 
 #[derive(Default)]
 struct Board {
-    /// Per child: its pid while it may be signalled.
-    pids: Vec<Option<u32>>,
+    /// Per child: its label, and its pid while it may be signalled.
+    targets: Vec<(String, Option<u32>)>,
     events: Vec<ChaosEvent>,
 }
 
@@ -46,17 +46,9 @@ pub struct Chaos {
 const FREEZE_S: (f64, f64) = (1.0, 4.0);
 
 impl Chaos {
-    /// Starts the thread; `labels` name the children in the supervision loop's order.
-    pub fn start(
-        labels: Vec<String>,
-        mut rng: StdRng,
-        interval_s: (f64, f64),
-        epoch: Instant,
-    ) -> Self {
-        let board = Arc::new(Mutex::new(Board {
-            pids: vec![None; labels.len()],
-            events: Vec::new(),
-        }));
+    /// Starts the thread; it strikes at the targets it is given with [`Chaos::set_target`].
+    pub fn start(mut rng: StdRng, interval_s: (f64, f64), epoch: Instant) -> Self {
+        let board = Arc::new(Mutex::new(Board::default()));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let board = board.clone();
@@ -65,7 +57,7 @@ impl Chaos {
                 .name("chaos".into())
                 .spawn(move || {
                     while pause(&stop, rng.random_range(interval_s.0..=interval_s.1)) {
-                        strike(&board, &labels, &mut rng, epoch);
+                        strike(&board, &mut rng, epoch);
                     }
                 })
                 .expect("spawning the chaos thread")
@@ -77,9 +69,13 @@ impl Chaos {
         }
     }
 
-    /// Child `index` now runs as `pid` and may be signalled.
-    pub fn set_target(&self, index: usize, pid: u32) {
-        self.board.lock().expect("chaos board").pids[index] = Some(pid);
+    /// Target `index`, called `label`, now runs as `pid` and may be signalled.
+    pub fn set_target(&self, index: usize, label: &str, pid: u32) {
+        let mut board = self.board.lock().expect("chaos board");
+        if board.targets.len() <= index {
+            board.targets.resize(index + 1, (String::new(), None));
+        }
+        board.targets[index] = (label.to_string(), Some(pid));
     }
 
     /// The events since the last call.
@@ -109,19 +105,20 @@ fn pause(stop: &AtomicBool, seconds: f64) -> bool {
     !stop.load(Ordering::Relaxed)
 }
 
-fn strike(board: &Mutex<Board>, labels: &[String], rng: &mut StdRng, epoch: Instant) {
-    let (index, pid) = {
+fn strike(board: &Mutex<Board>, rng: &mut StdRng, epoch: Instant) {
+    let (index, label, pid) = {
         let board = board.lock().expect("chaos board");
-        let live: Vec<(usize, u32)> = board
-            .pids
+        let live: Vec<(usize, &String, u32)> = board
+            .targets
             .iter()
             .enumerate()
-            .filter_map(|(i, p)| p.map(|p| (i, p)))
+            .filter_map(|(i, (label, pid))| pid.map(|p| (i, label, p)))
             .collect();
         if live.is_empty() {
             return;
         }
-        live[rng.random_range(0..live.len())]
+        let (index, label, pid) = live[rng.random_range(0..live.len())];
+        (index, label.clone(), pid)
     };
     let action = if rng.random_bool(0.5) {
         Action::Kill
@@ -132,7 +129,7 @@ fn strike(board: &Mutex<Board>, labels: &[String], rng: &mut StdRng, epoch: Inst
     };
     let event = ChaosEvent {
         at_s: epoch.elapsed().as_secs_f64(),
-        target: labels[index].clone(),
+        target: label,
         pid,
         action,
     };
@@ -142,7 +139,7 @@ fn strike(board: &Mutex<Board>, labels: &[String], rng: &mut StdRng, epoch: Inst
                 return;
             }
             let mut board = board.lock().expect("chaos board");
-            board.pids[index] = None;
+            board.targets[index].1 = None;
             board.events.push(event);
         }
         Action::Freeze(how_long) => {

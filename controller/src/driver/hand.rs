@@ -1,0 +1,96 @@
+//! The simulated 2F-85 and the part, beside any arm: a jaw of finite speed, and a part
+//! that attaches when the jaws close on it and stays where it is released. The arm (the
+//! simulated servos or a real controller over EGM) only supplies the flange pose; the
+//! hand is the same either way, so `cell run`'s part tracking works over both.
+
+use cell_config::robot::GripperModel;
+use nalgebra::Isometry3;
+
+use super::GripperTarget;
+
+/// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
+/// smaller than the stroke, so a grasp centre this far away misses them.
+const GRIP_REACH_M: f64 = 0.15;
+
+/// The simulated gripper and part.
+pub struct SimHand {
+    pub(crate) gripper: GripperModel,
+    width: f64,
+    target: GripperTarget,
+    part: Option<Isometry3<f64>>,
+    /// The part in the flange frame while held.
+    held: Option<Isometry3<f64>>,
+}
+
+impl SimHand {
+    /// Jaws fully open, no part.
+    pub fn new(gripper: GripperModel) -> Self {
+        let stroke = gripper.stroke_m();
+        Self {
+            gripper,
+            width: stroke,
+            target: GripperTarget {
+                width_m: stroke,
+                close: false,
+            },
+            part: None,
+            held: None,
+        }
+    }
+
+    pub fn width_m(&self) -> f64 {
+        self.width
+    }
+
+    pub fn part_pose(&self) -> Option<Isometry3<f64>> {
+        self.part
+    }
+
+    pub fn part_attached(&self) -> bool {
+        self.held.is_some()
+    }
+
+    /// The jaws' new target, applied from the next step on.
+    pub fn command(&mut self, target: GripperTarget) {
+        self.target = target;
+    }
+
+    /// Moves the jaw for `dt_s` with the flange at `flange` (world), and a held part with it.
+    pub fn step(&mut self, dt_s: f64, flange: &Isometry3<f64>) {
+        let speed = self.gripper.config.jaw_speed_m_s;
+        let tcp = flange * self.gripper.tcp();
+        let within_reach = self.part.is_some_and(|p| {
+            (p.translation.vector - tcp.translation.vector).norm() <= GRIP_REACH_M
+        });
+        // Closing on a part stops at the part; closing on nothing goes all the way.
+        let goal = if self.target.close && !within_reach {
+            0.0
+        } else {
+            self.target.width_m.clamp(0.0, self.gripper.stroke_m())
+        };
+        let delta = (goal - self.width).clamp(-speed * dt_s, speed * dt_s);
+        self.width += delta;
+        let at_goal = (goal - self.width).abs() < 1e-9;
+        if self.target.close
+            && within_reach
+            && at_goal
+            && self.held.is_none()
+            && let Some(part) = self.part
+        {
+            self.held = Some(flange.inverse() * part);
+        }
+        if !self.target.close && self.held.is_some() && delta > 0.0 {
+            self.held = None;
+        }
+        if let Some(held) = self.held {
+            self.part = Some(flange * held);
+        }
+    }
+
+    /// The scene now has the part resting at `pose` (a new task's part): whatever the jaws
+    /// held before is let go.
+    pub fn place_part(&mut self, pose: Isometry3<f64>) {
+        self.held = None;
+        self.part = Some(pose);
+    }
+}
