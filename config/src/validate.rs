@@ -333,7 +333,7 @@ fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
         c.fail(
             "executor.egm.port",
             egm.port.to_string(),
-            &format!(
+            format!(
                 "must be 1 … {} so that each of the {} arm(s) has port + i",
                 usize::from(u16::MAX) + 1 - config.arms.len(),
                 config.arms.len()

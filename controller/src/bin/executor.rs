@@ -144,6 +144,13 @@ fn run(args: Args) -> anyhow::Result<()> {
         report.log_samples,
         report.log_dropped,
     );
+    if config.executor.driver == "egm" {
+        let d = report.driver;
+        eprintln!(
+            "executor: EGM: {} robot messages missed, {} ticks without one, {} malformed and {} foreign datagrams ignored",
+            d.missed, d.timeouts, d.malformed, d.foreign
+        );
+    }
     if let Some(Err(_)) = logged {
         eprintln!("executor: warning: the logger thread panicked; the recording may be cut short");
     }

@@ -26,6 +26,9 @@ use super::{
 };
 use crate::clock::{add_ns, elapsed_ns, now};
 
+/// Lost messages in a row the trajectory keeps time over (the robot's cycles): 100 ms.
+const MAX_CATCH_UP_CYCLES: u32 = 25;
+
 /// Where the robot's messages come from, and how long silence may last.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EgmSettings {
@@ -52,6 +55,10 @@ pub struct EgmDriver {
     heard: Option<libc::timespec>,
     q: Joints,
     qd: Joints,
+    /// The tick began with a robot message.
+    fresh: bool,
+    /// The robot's cycles since the last tick it started, from its sequence numbers.
+    cycles: u32,
     reply: SensorReply,
     seqno: u32,
     epoch: libc::timespec,
@@ -81,6 +88,8 @@ impl EgmDriver {
             heard: None,
             q: [0.0; JOINTS],
             qd: [0.0; JOINTS],
+            fresh: false,
+            cycles: 0,
             reply: SensorReply::new(),
             seqno: 0,
             epoch: now(),
@@ -101,7 +110,7 @@ impl EgmDriver {
         let mut next_word = add_ns(now(), every.as_nanos() as i64);
         loop {
             let deadline = add_ns(now(), 100_000_000);
-            if self.wait_for_robot(&deadline) == TickStart::Robot {
+            if let TickStart::Robot { .. } = self.wait_for_robot(&deadline) {
                 let hold = DriverCommand {
                     positions_rad: self.q,
                     velocities_rad_s: [0.0; JOINTS],
@@ -112,6 +121,8 @@ impl EgmDriver {
                 };
                 self.answer(&hold);
                 if self.state().health == DriverHealth::Ready {
+                    // The loop counts from its own start.
+                    self.counters = DriverCounters::default();
                     return Ok(());
                 }
             }
@@ -145,7 +156,10 @@ impl EgmDriver {
         self.q = to_radians(&message.joints_deg);
         match self.last {
             Some(last) if message.seqno > last.seqno => {
-                self.counters.missed += u64::from(message.seqno - last.seqno - 1);
+                let gap = message.seqno - last.seqno;
+                self.counters.missed += u64::from(gap - 1);
+                // A longer gap is a controller that stopped and went on, not lost messages.
+                self.cycles += if gap <= MAX_CATCH_UP_CYCLES { gap } else { 1 };
                 let dt_ms = message.tm_ms.wrapping_sub(last.tm_ms);
                 self.qd = if (1..1000).contains(&dt_ms) {
                     std::array::from_fn(|j| (self.q[j] - previous[j]) / (f64::from(dt_ms) * 1e-3))
@@ -154,7 +168,10 @@ impl EgmDriver {
                 };
             }
             // The first message, or a controller that started its count again.
-            _ => self.qd = [0.0; JOINTS],
+            _ => {
+                self.qd = [0.0; JOINTS];
+                self.cycles += 1;
+            }
         }
         self.last = Some(message);
         self.heard = Some(now());
@@ -207,6 +224,7 @@ impl RobotDriver for EgmDriver {
             part_pose: self.hand.part_pose(),
             part_attached: self.hand.part_attached(),
             health,
+            fresh: self.fresh,
         }
     }
 
@@ -238,10 +256,13 @@ impl RobotDriver for EgmDriver {
                 }
             }
             if heard {
-                return TickStart::Robot;
+                self.fresh = true;
+                let cycles = std::mem::take(&mut self.cycles);
+                return TickStart::Robot { cycles };
             }
             let left = elapsed_ns(now(), *deadline);
             if left <= 0 {
+                self.fresh = false;
                 self.counters.timeouts += 1;
                 return TickStart::Deadline;
             }

@@ -47,6 +47,9 @@ pub struct DriverState {
     pub part_attached: bool,
     /// Whether the robot can be commanded; the executor faults when it cannot.
     pub health: DriverHealth,
+    /// Measured this tick. False when a robot-paced tick ran without the robot's message:
+    /// the values are the last ones, and say nothing of where the arm is now.
+    pub fresh: bool,
 }
 
 /// Whether the robot behind a driver can be commanded, and if not, why.
@@ -82,8 +85,9 @@ pub enum TickStart {
     /// The loop's clock reached the deadline (a clock-paced driver, or a robot-paced one
     /// whose message did not come in time).
     Deadline,
-    /// The robot's message arrived.
-    Robot,
+    /// The robot's message arrived, this many of the robot's cycles after the one that
+    /// started the last robot tick (more than one when messages were lost on the way).
+    Robot { cycles: u32 },
 }
 
 /// A robot the executor can drive at a fixed rate.

@@ -48,6 +48,7 @@ impl RobotDriver for SimDriver {
             part_pose: self.hand.part_pose(),
             part_attached: self.hand.part_attached(),
             health: DriverHealth::Ready,
+            fresh: true,
         }
     }
 

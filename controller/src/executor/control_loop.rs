@@ -20,7 +20,7 @@ use crossbeam::queue::ArrayQueue;
 
 use super::{CommandRefusal, Executor};
 use crate::clock::{add_ns, elapsed_s, now, sleep_until};
-use crate::driver::{RobotDriver, TickStart};
+use crate::driver::{DriverCounters, RobotDriver, TickStart};
 use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
@@ -75,6 +75,8 @@ pub struct LoopReport {
     pub publish_failures: u64,
     /// Wake-up lateness (time past each deadline), for percentiles.
     pub lateness: LatenessHistogram,
+    /// What the driver counted of the robot's messages.
+    pub driver: DriverCounters,
 }
 
 /// Wake-up lateness in 1 µs bins up to 50 ms (the last bin collects the rest). Allocated
@@ -313,22 +315,31 @@ fn run_control(
         hook(true);
     }
     let robot_paced = driver.robot_paced();
+    let mut ticks_without_robot = 0u32;
     while !channels.stop.load(Ordering::Relaxed) {
         deadline = add_ns(deadline, period_ns);
         // How far the tick moves the trajectory on: a period; with a robot-paced driver
-        // a period per robot message, so the path never runs ahead of the robot.
+        // as far as the robot's clock went, counted in its cycles.
         let (wake, dt) = if robot_paced {
             // The robot's message starts the tick; half a period past the nominal time
-            // without one (lost, or late), the tick runs anyway, standing still on the
-            // path (the driver counts it, and reports the robot silent after its timeout).
+            // without one (lost, or late), the tick runs anyway and the path goes on with
+            // the robot's clock (the driver sends it unasked and counts the tick; after
+            // its timeout it reports the robot silent).
             let started = driver.wait_for_robot(&add_ns(deadline, period_ns / 2));
             let wake = now();
             match started {
-                TickStart::Robot => {
+                TickStart::Robot { cycles } => {
                     deadline = wake;
+                    // Ticks already run without a message stood for cycles of the robot's;
+                    // if it was late, not lost, this tick waits for the path to match.
+                    let dt = f64::from(cycles.saturating_sub(ticks_without_robot)) * period;
+                    ticks_without_robot = 0;
+                    (wake, dt)
+                }
+                TickStart::Deadline => {
+                    ticks_without_robot += 1;
                     (wake, period)
                 }
-                TickStart::Deadline => (wake, 0.0),
             }
         } else {
             sleep_until(deadline);
@@ -398,6 +409,7 @@ fn run_control(
         hook(false);
     }
     report.lost_results = lost;
+    report.driver = driver.counters();
     report.overruns = timing.overruns;
     report.log_samples = timing.log_samples;
     report.log_dropped = timing.log_dropped;

@@ -431,7 +431,7 @@ impl Executor {
             if self.mode != ExecutorMode::Fault {
                 self.fault(why, None);
             }
-        } else {
+        } else if measured.fresh {
             // Path tolerance: the measurement against the path commanded over the last few
             // ticks, so a robot whose feedback comes a few milliseconds early or late (EGM
             // over a network) is on its path; one that stops or strays is not.
@@ -692,9 +692,6 @@ impl Executor {
     }
 }
 
-#[cfg(test)]
-mod tests;
-
 /// The fault a driver's health means, if any.
 fn not_ready(health: DriverHealth) -> Option<FailureReason> {
     match health {
@@ -705,3 +702,6 @@ fn not_ready(health: DriverHealth) -> Option<FailureReason> {
         DriverHealth::RapidStopped => Some(FailureReason::RapidStopped),
     }
 }
+
+#[cfg(test)]
+mod tests;

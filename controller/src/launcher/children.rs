@@ -168,13 +168,15 @@ impl Supervised {
         }
     }
 
-    /// Starts the child again (with `run_args` of the next run) and waits until it is ready.
-    pub fn restart(&mut self) -> anyhow::Result<()> {
+    /// Starts the child again (with `run_args` of the next run and `extra` for this run
+    /// only) and waits until it is ready.
+    pub fn restart(&mut self, extra: &[String]) -> anyhow::Result<()> {
         let all: Vec<String> = self
             .args
             .iter()
             .cloned()
             .chain((self.run_args)(self.restarts + 1))
+            .chain(extra.iter().cloned())
             .collect();
         let (child, lines) = start(&self.program, &all, &self.label)?;
         self.child = child;

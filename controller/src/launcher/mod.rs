@@ -224,7 +224,7 @@ fn start_children(
         args.extend(common.iter().cloned());
         // A real controller is there when its operator starts it: wait for it as long
         // as it takes (the executor says what it waits for).
-        let ready_within = (!(over_egm && !egm.simulate_robot)).then_some(READY_WITHIN);
+        let ready_within = (!over_egm || egm.simulate_robot).then_some(READY_WITHIN);
         processes.push(Supervised::spawn(
             &format!("executor {arm}"),
             sibling("executor")?,
@@ -360,13 +360,27 @@ fn supervise(
         for p in processes.iter_mut() {
             p.pump();
             if let Some(how) = p.died() {
-                handle_death(p, &how, &mut tracked, &client)?;
-                if let Some(arm) = arm_names.iter().position(|a| p.label == robot_label(a)) {
+                let robot = arm_names.iter().position(|a| p.label == robot_label(a));
+                let restart = match robot {
+                    // A controller takes a while to come back, and comes back where its
+                    // arm stands: the executor meanwhile sees it gone.
+                    Some(arm) => Restart {
+                        after: ROBOT_REBOOT,
+                        extra: latest[arm].map_or_else(Vec::new, |s| {
+                            let q: Vec<String> =
+                                s.positions_rad.iter().map(|q| q.to_string()).collect();
+                            vec!["--initial-joints".to_string(), q.join(",")]
+                        }),
+                    },
+                    None => Restart::default(),
+                };
+                handle_death(p, &how, &mut tracked, &client, restart)?;
+                if let Some(arm) = robot {
                     resets.push(RobotReset::new(arm));
                 }
             }
         }
-        resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm]));
+        resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
             if poll_task(t, arm_names, &latest, options.progress)? {
@@ -413,12 +427,18 @@ impl RobotReset {
         }
     }
 
-    /// Sends the reset, or takes its answer; true when done with (reset or given up).
+    /// Sends the reset, or takes its answer; true when done with (reset, not needed, or
+    /// given up). Only a faulted arm is reset: one that never noticed is left alone.
     fn serve(
         &mut self,
         commands: &RequestClient<ExecutorCommand, cell_ipc::CommandAck>,
         arm: &str,
+        state: Option<cell_ipc::JointState>,
     ) -> bool {
+        let faulted = state.is_some_and(|s| s.mode == cell_ipc::ExecutorMode::Fault.code());
+        if self.pending.is_none() && !faulted {
+            return Instant::now() > self.until;
+        }
         if let Some(pending) = &self.pending {
             match pending.receive() {
                 Ok(Some(ack)) if ack.payload().accepted == 1 => {
@@ -483,11 +503,23 @@ fn aborted(t: &Tracked, why: &str) -> TaskResult {
     }
 }
 
+/// How a dead child is started again.
+#[derive(Default)]
+struct Restart {
+    after: Duration,
+    /// Arguments of this run only.
+    extra: Vec<String>,
+}
+
+/// How long a simulated robot controller takes to come back after it died.
+const ROBOT_REBOOT: Duration = Duration::from_millis(500);
+
 fn handle_death(
     p: &mut Supervised,
     how: &str,
     tracked: &mut [Tracked],
     client: &RequestClient<PlacementRequest, PlanEvent>,
+    restart: Restart,
 ) -> anyhow::Result<()> {
     let serving: Vec<&str> = tracked
         .iter()
@@ -511,7 +543,8 @@ fn handle_death(
         Ok(_) => {}
         Err(e) => eprintln!("cell: warning: {e}"),
     }
-    p.restart()
+    std::thread::sleep(restart.after);
+    p.restart(&restart.extra)
         .with_context(|| format!("restarting {}", p.label))?;
     eprintln!("cell: {} restarted", p.label);
     let planner_died = p.label == PLANNER;

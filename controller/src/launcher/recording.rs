@@ -143,25 +143,6 @@ pub fn file_of_root(path: &Path, root: &str) -> PathBuf {
     path.with_file_name(format!("{stem}.{root}.rrd"))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn each_root_has_its_own_recording_file() {
-        let path = Path::new("out/cell.rrd");
-        assert_eq!(file_of_root(path, "cell"), path);
-        assert_eq!(
-            file_of_root(path, "line-2"),
-            Path::new("out/cell.line-2.rrd")
-        );
-        assert_eq!(
-            file_of_root(path, "plant/cell 3"),
-            Path::new("out/cell.plant_cell_3.rrd")
-        );
-    }
-}
-
 #[cfg(feature = "rerun")]
 fn spawn_viewer() -> anyhow::Result<String> {
     let options = rerun::SpawnOptions::default();
@@ -224,4 +205,23 @@ fn merge(parts: &[PathBuf], merged: &Path) -> String {
 #[cfg(not(feature = "rerun"))]
 fn merge(_parts: &[PathBuf], _merged: &Path) -> String {
     "built without the `rerun` feature: nothing was logged".into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_root_has_its_own_recording_file() {
+        let path = Path::new("out/cell.rrd");
+        assert_eq!(file_of_root(path, "cell"), path);
+        assert_eq!(
+            file_of_root(path, "line-2"),
+            Path::new("out/cell.line-2.rrd")
+        );
+        assert_eq!(
+            file_of_root(path, "plant/cell 3"),
+            Path::new("out/cell.plant_cell_3.rrd")
+        );
+    }
 }

@@ -214,6 +214,25 @@ impl TaskFeed for SoakFeed {
         if result.outcome != "done" {
             return;
         }
+        if !result.success {
+            let at = self.started.elapsed().as_secs_f64();
+            let error = result
+                .pose_error
+                .map_or("no part pose".to_string(), |(m, deg)| {
+                    format!("{:.2} mm {:.2}°", m * 1e3, deg)
+                });
+            let recent: Vec<String> = self
+                .events
+                .iter()
+                .filter(|e| at - e.at_s < 30.0)
+                .map(|e| format!("{:?} {} at {:.1} s", e.action, e.target, e.at_s))
+                .collect();
+            println!(
+                "off goal   {} at {at:.1} s: {error}; chaos in the 30 s before: {}",
+                result.name,
+                recent.join(", ")
+            );
+        }
         let now = self.started.elapsed().as_secs_f64();
         for (kill, recovery) in self.recoveries.iter_mut().filter(|(_, r)| r.is_none()) {
             *recovery = Some(now - kill.at_s);

@@ -57,7 +57,7 @@ struct Args {
     #[arg(long, default_value_t = 1.0)]
     comm_timeout_s: f64,
     /// Where the arm stands at start (rad, "q1,…,q6"); the cell's home pose by default.
-    #[arg(long, value_delimiter = ',', num_args = 6, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     initial_joints: Option<Vec<f64>>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -147,7 +147,12 @@ fn run(args: Args) -> anyhow::Result<()> {
     settings.lag_s = args.lag_ms * 1e-3;
     settings.comm_timeout_s = args.comm_timeout_s;
     let q0 = match &args.initial_joints {
-        Some(q) => std::array::from_fn(|i| q[i]),
+        Some(q) if q.len() == JOINTS && q.iter().all(|v| v.is_finite()) => {
+            std::array::from_fn(|i| q[i])
+        }
+        Some(q) => bail!(
+            "--initial-joints takes 6 finite joint values in radians (\"q1,…,q6\"), not {q:?}"
+        ),
         None => cell_config::robot::HOME,
     };
     let socket =
@@ -234,19 +239,25 @@ fn run(args: Args) -> anyhow::Result<()> {
         }
         if now >= next_report {
             next_report += Duration::from_secs(10);
-            eprintln!(
-                "egm-sim: {} sent ({} dropped), {} corrections received ({} dropped, {} unreadable, {} from elsewhere)",
-                counts.sent,
-                counts.dropped_out,
-                counts.received,
-                counts.dropped_in,
-                counts.unreadable,
-                counts.foreign
-            );
+            eprintln!("egm-sim: {}", counts.line());
         }
     }
-    eprintln!("egm-sim: stopped after {} messages", counts.sent);
+    eprintln!("egm-sim: stopped: {}", counts.line());
     Ok(())
+}
+
+impl Counts {
+    fn line(&self) -> String {
+        format!(
+            "{} sent ({} dropped), {} corrections received ({} dropped, {} unreadable, {} from elsewhere)",
+            self.sent,
+            self.dropped_out,
+            self.received,
+            self.dropped_in,
+            self.unreadable,
+            self.foreign
+        )
+    }
 }
 
 /// Takes every correction waiting on the socket.

@@ -82,6 +82,8 @@ struct Arm {
     trajectory: RequestClient<TrajectorySegment, SegmentAck>,
     commands: RequestClient<cell_ipc::ExecutorCommand, cell_ipc::CommandAck>,
     reset_sent: Option<Instant>,
+    /// Since when the arm has been faulted with requests waiting for it.
+    faulted_since: Option<Instant>,
     state: StateSubscriber,
     queue: VecDeque<Request>,
     execution: Option<Execution>,
@@ -165,6 +167,7 @@ pub fn serve(
             trajectory: services::trajectory_client(node, names, &arm.name)?,
             commands: services::command_client(node, names, &arm.name)?,
             reset_sent: None,
+            faulted_since: None,
             state: services::state_subscriber(node, names, &arm.name)?,
             queue: VecDeque::new(),
             execution: None,
@@ -299,6 +302,9 @@ impl Arm {
         let mode = self.latest.map_or(ExecutorMode::Fault, |s| {
             ExecutorMode::try_from(s.mode).unwrap_or(ExecutorMode::Fault)
         });
+        if mode != ExecutorMode::Fault {
+            self.faulted_since = None;
+        }
         match mode {
             ExecutorMode::Idle => {
                 if let Some(request) = self.queue.pop_front() {
@@ -318,15 +324,22 @@ impl Arm {
                     cell_ipc::CommandKind::Reset,
                 ));
             }
-            // A fault needs an operator: fail what waits rather than reset.
+            // A fault needs a reset, by an operator or a supervisor that brought the robot
+            // back: what waits waits for it up to the stall timeout, then fails (the
+            // planner never resets a fault itself).
             ExecutorMode::Fault => {
+                let since = *self.faulted_since.get_or_insert_with(Instant::now);
+                if since.elapsed() < self.stall_timeout {
+                    return Ok(());
+                }
                 let reason = self.latest.map_or(FailureReason::Internal, |s| {
                     FailureReason::try_from(s.last_abort).unwrap_or(FailureReason::Internal)
                 });
                 let text = format!(
-                    "arm `{}` is faulted ({}); reset it before sending tasks",
+                    "arm `{}` is faulted ({}) and was not reset within {:.0} s; reset it before sending tasks",
                     self.name,
-                    reason.name()
+                    reason.name(),
+                    self.stall_timeout.as_secs_f64()
                 );
                 while let Some(request) = self.queue.pop_front() {
                     end_with_failure(

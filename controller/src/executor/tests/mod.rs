@@ -400,5 +400,6 @@ fn following(command: &DriverCommand) -> DriverState {
         part_pose: None,
         part_attached: false,
         health: crate::driver::DriverHealth::Ready,
+        fresh: true,
     }
 }

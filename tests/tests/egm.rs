@@ -1,0 +1,363 @@
+//! The cell over ABB EGM: `cell run` with `executor.driver = "egm"` drives `egm-sim`, a
+//! simulated IRC5, over UDP. The default tasks complete as they do in-process, also with
+//! 5 % of datagrams lost; a killed controller faults the arm with `robot_silent` and a
+//! restarted one serves the next task; datagrams that are malformed or come from another
+//! address are counted and change nothing.
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Stdio};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use cell_egm::proto::{EgmFeedBack, EgmHeader, EgmJoints, EgmRobot};
+use cell_egm::wire::RobotMessage;
+use cell_ipc::services::{self, create_node};
+use cell_ipc::{ExecutorMode, FailureReason, ServiceNames};
+use cell_tests::unique_root;
+use prost::Message;
+
+/// The robot timeout of the tests' cells (ms).
+const TIMEOUT_MS: u64 = 100;
+
+/// A UDP port for test `k` of this run: distinct per test and per concurrent test run.
+fn port(k: u16) -> u16 {
+    30_000 + (std::process::id() % 3000) as u16 * 8 + k
+}
+
+/// The default cell over EGM on `port`, written to a scratch folder.
+fn egm_cell(name: &str, port: u16, simulate_robot: bool) -> PathBuf {
+    let (code, text, _) =
+        cell_tests::run_to_end(cell_tests::cell_command("cell").args(["config", "default"]));
+    assert_eq!(code, 0);
+    let text = text
+        .replace("driver = \"sim\"", "driver = \"egm\"")
+        .replace("port = 6511", &format!("port = {port}"))
+        .replace(
+            "simulate_robot = true",
+            &format!("simulate_robot = {simulate_robot}"),
+        )
+        // A shared 2-core VM stalls a process for tens of milliseconds now and then
+        // (BENCHMARKS.md): with four cells at once that would trip the 20 ms default.
+        .replace("timeout_ms = 20", &format!("timeout_ms = {TIMEOUT_MS}"));
+    assert!(text.contains("driver = \"egm\"") && text.contains(&format!("port = {port}")));
+    let path = cell_tests::scratch_dir(name).join("egm.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `cell run` on `config`; its stderr goes to `cell.err` beside the cell file.
+fn cell_run(config: &Path, root: &str) -> (Child, Receiver<String>) {
+    let log = std::fs::File::create(config.with_file_name("cell.err")).unwrap();
+    cell_tests::spawn_with_lines(
+        cell_tests::cell_command("cell")
+            .args(["run", "--no-log", "--root", root, "--config"])
+            .arg(config)
+            .stderr(log),
+    )
+}
+
+/// What `cell run` on `config` printed on stderr.
+fn stderr_of(config: &Path) -> String {
+    std::fs::read_to_string(config.with_file_name("cell.err")).unwrap_or_default()
+}
+
+fn wait_for_line(lines: &Receiver<String>, prefix: &str, config: &Path) -> Vec<String> {
+    let start = Instant::now();
+    let mut seen = Vec::new();
+    while start.elapsed() < Duration::from_secs(60) {
+        if let Ok(line) = lines.recv_timeout(Duration::from_millis(100)) {
+            let found = line.starts_with(prefix);
+            seen.push(line);
+            if found {
+                return seen;
+            }
+        }
+    }
+    panic!(
+        "no line starting with `{prefix}` in {seen:#?}\n{}",
+        stderr_of(config)
+    );
+}
+
+/// The summary's rows: every default task done, with its part under 1 mm and 1° from the
+/// goal, as the in-process simulator leaves it.
+fn assert_all_done(out: &[String]) {
+    let text = out.join("\n");
+    assert!(text.contains("3 of 3 tasks succeeded"), "{text}");
+    for task in ["lid flip on the pin", "L reorientation", "cross relocation"] {
+        let row = out
+            .iter()
+            .rev()
+            .find(|l| l.starts_with(task))
+            .unwrap_or_else(|| panic!("no row for {task}: {text}"));
+        assert!(row.ends_with("done"), "{row}");
+        let mm: f64 = row
+            .split(" mm ")
+            .next()
+            .and_then(|s| s.split_whitespace().last())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no pose error in {row}"));
+        assert!(mm < 1.0, "{row}");
+    }
+}
+
+#[test]
+fn the_default_tasks_run_over_egm_as_they_do_in_process() {
+    let config = egm_cell("egm-default", port(0), true);
+    let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
+    let out: Vec<String> = lines.iter().collect();
+    assert!(
+        run.wait().unwrap().success(),
+        "{}\n{}",
+        out.join("\n"),
+        stderr_of(&config)
+    );
+    assert_all_done(&out);
+}
+
+#[test]
+fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
+    // A controller the cell does not start: `cell run` waits for it and says so.
+    let port = port(1);
+    let config = egm_cell("egm-loss", port, false);
+    let mut run = cell_tests::cell_command("cell")
+        .args([
+            "run",
+            "--no-log",
+            "--root",
+            &unique_root("egm-loss"),
+            "--config",
+        ])
+        .arg(&config)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = std::io::BufReader::new(run.stderr.take().unwrap());
+    let (tx, waited) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in stderr.lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let start = Instant::now();
+    let mut said_waiting = false;
+    while !said_waiting && start.elapsed() < Duration::from_secs(20) {
+        if let Ok(line) = waited.recv_timeout(Duration::from_millis(100)) {
+            said_waiting = line.contains("waiting for the robot controller")
+                && line.contains(&format!("udp port {port}"));
+        }
+    }
+    assert!(
+        said_waiting,
+        "cell run did not say it waits for the controller"
+    );
+    let sim = cell_tests::cell_command("egm-sim")
+        .args(["--loss", "0.05", "--seed", "5", "--config"])
+        .arg(&config)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = run.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let mut sim = sim;
+    cell_tests::signal(&mut sim, "-TERM");
+    let sim_out = sim.wait_with_output().unwrap();
+    let sim_log = String::from_utf8_lossy(&sim_out.stderr);
+    assert!(out.status.success(), "{stdout}\n{sim_log}");
+    let lines: Vec<String> = stdout.lines().map(str::to_string).collect();
+    assert_all_done(&lines);
+    // The loss really happened, both ways.
+    let last = sim_log
+        .lines()
+        .rev()
+        .find(|l| l.contains("stopped:"))
+        .unwrap_or_else(|| panic!("{sim_log}"));
+    let numbers: Vec<u64> = last
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let (sent, dropped_out, received, dropped_in) =
+        (numbers[0], numbers[1], numbers[2], numbers[3]);
+    assert!(sent > 2000, "{last}");
+    let lost_out = dropped_out as f64 / (sent + dropped_out) as f64;
+    let lost_in = dropped_in as f64 / (received + dropped_in) as f64;
+    assert!((0.03..0.07).contains(&lost_out), "{last}");
+    assert!((0.03..0.07).contains(&lost_in), "{last}");
+}
+
+/// Pid of the process whose command line holds `needle` and starts with `program`.
+fn pid_of(program: &str, needle: &str) -> u32 {
+    let start = Instant::now();
+    loop {
+        for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            let cmdline = std::fs::read(entry.path().join("cmdline")).unwrap_or_default();
+            let text = String::from_utf8_lossy(&cmdline);
+            let first = text.split('\0').next().unwrap_or_default();
+            if first.ends_with(program) && text.contains(needle) {
+                return pid;
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(10), "no {program}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_the_next_task() {
+    let config = egm_cell("egm-kill", port(2), true);
+    let root = unique_root("egm-kill");
+    let (mut run, lines) = cell_run(&config, &root);
+    wait_for_line(&lines, "executing  lid flip", &config);
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("egm-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let latest = || loop {
+        if let Some(s) = states.latest().unwrap() {
+            return *s.payload();
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let before = latest();
+    assert_eq!(
+        ExecutorMode::try_from(before.mode).ok(),
+        Some(ExecutorMode::Executing)
+    );
+    let sim = pid_of("egm-sim", config.to_str().unwrap());
+    let killed = Instant::now();
+    assert!(
+        std::process::Command::new("kill")
+            .args(["-KILL", &sim.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let fault = loop {
+        let s = latest();
+        if ExecutorMode::try_from(s.mode).ok() == Some(ExecutorMode::Fault) {
+            break s;
+        }
+        assert!(
+            killed.elapsed() < Duration::from_secs(2),
+            "no fault 2 s after the kill"
+        );
+    };
+    assert_eq!(
+        FailureReason::try_from(fault.last_abort).ok(),
+        Some(FailureReason::RobotSilent)
+    );
+    // Within the timeout and one cycle, counted in the loop's own ticks: the ticks run
+    // without a message between the kill and the fault.
+    let silent_ticks = fault.timing.driver_timeouts - before.timing.driver_timeouts;
+    assert!(
+        silent_ticks <= TIMEOUT_MS / 4 + 1,
+        "{silent_ticks} ticks without a message before the fault"
+    );
+    drop(states);
+    drop(node);
+    let out: Vec<String> = lines.iter().collect();
+    run.wait().unwrap();
+    let text = out.join("\n");
+    let row = |task: &str| {
+        out.iter()
+            .rev()
+            .find(|l| l.starts_with(task))
+            .cloned()
+            .unwrap_or_default()
+    };
+    assert!(
+        row("lid flip on the pin").ends_with("aborted: RobotSilent"),
+        "{text}"
+    );
+    assert!(row("L reorientation").ends_with("done"), "{text}");
+    assert!(row("cross relocation").ends_with("done"), "{text}");
+}
+
+/// An EgmRobot datagram with `joints` (degrees) as feedback.
+fn robot_message(seqno: u32, joints: &[f64]) -> Vec<u8> {
+    EgmRobot {
+        header: Some(EgmHeader {
+            seqno: Some(seqno),
+            tm: Some(seqno * 4),
+            mtype: Some(2),
+        }),
+        feed_back: Some(EgmFeedBack {
+            joints: Some(EgmJoints {
+                joints: joints.to_vec(),
+            }),
+            ..Default::default()
+        }),
+        ..Default::default()
+    }
+    .encode_to_vec()
+}
+
+#[test]
+fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
+    let port = port(3);
+    let config = egm_cell("egm-garbage", port, true);
+    let root = unique_root("egm-garbage");
+    let (mut run, lines) = cell_run(&config, &root);
+    wait_for_line(&lines, "executing", &config);
+    let target = ("127.0.0.1", port);
+    let local = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let foreign = UdpSocket::bind("127.0.0.2:0").unwrap();
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        rng
+    };
+    let whole = robot_message(1, &[10.0; 6]);
+    let mut malformed = 0u64;
+    for round in 0..100 {
+        let mut garbage: Vec<Vec<u8>> = Vec::new();
+        let len = (next() % 300) as usize;
+        garbage.push((0..len).map(|_| next() as u8).collect());
+        // Cut inside the joints, where no prefix is a whole message.
+        garbage.push(whole[..8 + (next() as usize % 40)].to_vec());
+        garbage.push(robot_message(round, &[1.0; 5]));
+        garbage.push(robot_message(round, &[1.0; 7]));
+        garbage.push(robot_message(round, &[0.0, f64::NAN, 0.0, 0.0, 90.0, 0.0]));
+        for g in &garbage {
+            assert!(RobotMessage::decode(g).is_err(), "{g:?} decodes");
+            local.send_to(g, target).unwrap();
+            malformed += 1;
+        }
+        // Well formed, wild joints, from an address that is not the robot's.
+        foreign
+            .send_to(&robot_message(round, &[170.0; 6]), target)
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("egm-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let start = Instant::now();
+    let counted = loop {
+        if let Some(s) = states.latest().unwrap() {
+            let t = s.payload().timing;
+            if t.driver_malformed >= malformed && t.driver_foreign >= 100 {
+                break t;
+            }
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "datagrams not counted"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert_eq!(counted.driver_malformed, malformed);
+    assert_eq!(counted.driver_foreign, 100);
+    drop(states);
+    drop(node);
+    let out: Vec<String> = lines.iter().collect();
+    assert!(run.wait().unwrap().success(), "{}", out.join("\n"));
+    assert_all_done(&out);
+}
