@@ -25,14 +25,36 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
         let line = match sample {
             None => format!("{}: no state (is its executor running?)", arm.name),
             Some(s) => {
-                let mode = ExecutorMode::try_from(s.mode).map_or("invalid", |m| m.name());
+                let mode = match ExecutorMode::try_from(s.mode) {
+                    Ok(ExecutorMode::Fault) => format!(
+                        "Fault ({})",
+                        cell_ipc::FailureReason::try_from(s.last_abort)
+                            .map_or("unknown reason", |r| r.name())
+                    ),
+                    Ok(m) => m.name().to_string(),
+                    Err(_) => "invalid".to_string(),
+                };
+                let t = &s.timing;
+                let driver = if t.driver_malformed
+                    + t.driver_foreign
+                    + t.driver_missed
+                    + t.driver_timeouts
+                    > 0
+                {
+                    format!(
+                        ", robot link: {} messages missed, {} ticks without one, {} malformed and {} foreign datagrams ignored",
+                        t.driver_missed, t.driver_timeouts, t.driver_malformed, t.driver_foreign
+                    )
+                } else {
+                    String::new()
+                };
                 let q: Vec<String> = s
                     .positions_rad
                     .iter()
                     .map(|v| format!("{:.3}", v))
                     .collect();
                 format!(
-                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped",
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
                     arm.name,
                     s.time_s,
                     q.join(", "),

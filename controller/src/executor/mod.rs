@@ -52,8 +52,10 @@ pub struct ExecutorSettings {
     pub underrun_timeout_s: f64,
 }
 
-/// Ticks of commanded path the measurement is checked against (16 ms at 250 Hz).
+/// Ticks of commanded path the measurement is checked against (16 ms at 250 Hz)...
 pub const PATH_WINDOW_TICKS: usize = 4;
+/// ... and ticks ahead of the last command, along its velocity (8 ms).
+pub const PATH_LOOKAHEAD_TICKS: usize = 2;
 
 /// A joint this slow is standing (rad/s): stopping from it takes no measurable deceleration.
 const REST_RAD_S: f64 = 1e-9;
@@ -433,11 +435,19 @@ impl Executor {
             }
         } else if measured.fresh {
             // Path tolerance: the measurement against the path commanded over the last few
-            // ticks, so a robot whose feedback comes a few milliseconds early or late (EGM
-            // over a network) is on its path; one that stops or strays is not.
+            // ticks and carried on a few ahead along the commanded velocity, so a robot
+            // whose feedback comes a few milliseconds early or late (EGM over a network)
+            // is on its path; one that stops or strays is not.
+            let newest = self.recent[self.recent_head];
+            let velocity = self.command.velocities_rad_s;
+            let ahead = (1..=PATH_LOOKAHEAD_TICKS).map(|k| -> Joints {
+                std::array::from_fn(|j| newest[j] + velocity[j] * dt_s * k as f64)
+            });
             let tracking = self
                 .recent
                 .iter()
+                .copied()
+                .chain(ahead)
                 .map(|c| {
                     (0..6)
                         .map(|j| (measured.positions_rad[j] - c[j]).abs())
