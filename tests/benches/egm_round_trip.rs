@@ -11,34 +11,11 @@ use std::net::UdpSocket;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use cell_egm::proto::{
-    EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmRapidCtrlExecState, EgmRobot,
-};
-use prost::Message;
-
 const CYCLE: Duration = Duration::from_millis(4);
 
 fn robot_message(seqno: u32) -> Vec<u8> {
     let home = cell_config::robot::HOME.map(f64::to_degrees);
-    EgmRobot {
-        header: Some(EgmHeader {
-            seqno: Some(seqno),
-            tm: Some(seqno * 4),
-            mtype: Some(2),
-        }),
-        feed_back: Some(EgmFeedBack {
-            joints: Some(EgmJoints {
-                joints: home.to_vec(),
-            }),
-            ..Default::default()
-        }),
-        motor_state: Some(EgmMotorState { state: 1 }),
-        mci_state: Some(EgmMciState { state: 3 }),
-        rapid_exec_state: Some(EgmRapidCtrlExecState { state: 2 }),
-        mci_convergence_met: Some(true),
-        ..Default::default()
-    }
-    .encode_to_vec()
+    cell_tests::egm_robot_message(seqno, &home, true)
 }
 
 /// Round trips (µs) of `count` exchanges with whatever answers on `port`, one per cycle.

@@ -161,3 +161,54 @@ pub fn l_request(id: u64, object: &str, x: f64, y: f64) -> cell_ipc::PlacementRe
         _reserved: 0,
     }
 }
+
+/// The last summary row of `task` in `cell run`'s output, empty when there is none.
+pub fn summary_row(out: &[String], task: &str) -> String {
+    out.iter()
+        .rev()
+        .find(|l| l.starts_with(task))
+        .cloned()
+        .unwrap_or_default()
+}
+
+/// The default tasks' rows after a fault injected during the first: it ended with
+/// `outcome`, and the two after it were done.
+pub fn assert_first_task_ended_and_the_rest_done(out: &[String], outcome: &str) {
+    let text = out.join("\n");
+    assert!(
+        summary_row(out, "lid flip on the pin").ends_with(outcome),
+        "{text}"
+    );
+    for task in ["L reorientation", "cross relocation"] {
+        assert!(summary_row(out, task).ends_with("done"), "{text}");
+    }
+}
+
+/// An `EgmRobot` datagram as a controller sends it: feedback `joints_deg`, and when
+/// `ready`, motors on, EGM running and RAPID running.
+pub fn egm_robot_message(seqno: u32, joints_deg: &[f64], ready: bool) -> Vec<u8> {
+    use cell_egm::proto::{
+        EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmRapidCtrlExecState,
+        EgmRobot,
+    };
+    use prost::Message;
+    EgmRobot {
+        header: Some(EgmHeader {
+            seqno: Some(seqno),
+            tm: Some(seqno.wrapping_mul(4)),
+            mtype: Some(2),
+        }),
+        feed_back: Some(EgmFeedBack {
+            joints: Some(EgmJoints {
+                joints: joints_deg.to_vec(),
+            }),
+            ..Default::default()
+        }),
+        motor_state: ready.then_some(EgmMotorState { state: 1 }),
+        mci_state: ready.then_some(EgmMciState { state: 3 }),
+        rapid_exec_state: ready.then_some(EgmRapidCtrlExecState { state: 2 }),
+        mci_convergence_met: ready.then_some(true),
+        ..Default::default()
+    }
+    .encode_to_vec()
+}

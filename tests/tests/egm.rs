@@ -10,12 +10,10 @@ use std::process::{Child, Stdio};
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use cell_egm::proto::{EgmFeedBack, EgmHeader, EgmJoints, EgmRobot};
 use cell_egm::wire::RobotMessage;
 use cell_ipc::services::{self, create_node};
 use cell_ipc::{ExecutorMode, FailureReason, ServiceNames};
 use cell_tests::unique_root;
-use prost::Message;
 
 /// The robot timeout of the tests' cells (ms).
 const TIMEOUT_MS: u64 = 100;
@@ -262,39 +260,12 @@ fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_th
     drop(node);
     let out: Vec<String> = lines.iter().collect();
     run.wait().unwrap();
-    let text = out.join("\n");
-    let row = |task: &str| {
-        out.iter()
-            .rev()
-            .find(|l| l.starts_with(task))
-            .cloned()
-            .unwrap_or_default()
-    };
-    assert!(
-        row("lid flip on the pin").ends_with("aborted: RobotSilent"),
-        "{text}"
-    );
-    assert!(row("L reorientation").ends_with("done"), "{text}");
-    assert!(row("cross relocation").ends_with("done"), "{text}");
+    cell_tests::assert_first_task_ended_and_the_rest_done(&out, "aborted: RobotSilent");
 }
 
-/// An EgmRobot datagram with `joints` (degrees) as feedback.
+/// An EgmRobot datagram with `joints` (degrees) as feedback, nothing else.
 fn robot_message(seqno: u32, joints: &[f64]) -> Vec<u8> {
-    EgmRobot {
-        header: Some(EgmHeader {
-            seqno: Some(seqno),
-            tm: Some(seqno * 4),
-            mtype: Some(2),
-        }),
-        feed_back: Some(EgmFeedBack {
-            joints: Some(EgmJoints {
-                joints: joints.to_vec(),
-            }),
-            ..Default::default()
-        }),
-        ..Default::default()
-    }
-    .encode_to_vec()
+    cell_tests::egm_robot_message(seqno, joints, false)
 }
 
 #[test]

@@ -166,19 +166,7 @@ fn a_killed_executor_aborts_its_task_and_the_restarted_one_runs_the_rest() {
     let out: Vec<String> = lines.iter().collect();
     run.wait().unwrap();
     let text = out.join("\n");
-    let row = |task: &str| {
-        out.iter()
-            .rev()
-            .find(|l| l.starts_with(task))
-            .cloned()
-            .unwrap_or_default()
-    };
-    assert!(
-        row("lid flip on the pin").ends_with("aborted: ExecutorGone"),
-        "{text}"
-    );
-    assert!(row("L reorientation").ends_with("done"), "{text}");
-    assert!(row("cross relocation").ends_with("done"), "{text}");
+    cell_tests::assert_first_task_ended_and_the_rest_done(&out, "aborted: ExecutorGone");
     assert!(text.contains("2 of 3 tasks succeeded"), "{text}");
     assert!(processes_on(&root).is_empty(), "{:?}", processes_on(&root));
 }

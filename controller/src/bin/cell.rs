@@ -127,20 +127,10 @@ fn main() -> ExitCode {
                 },
                 progress: true,
             };
-            return match launcher::run(&options) {
-                Ok(report) => {
-                    println!("{}", launcher::summary(&report));
-                    if report.tasks.iter().all(|r| r.success) {
-                        ExitCode::SUCCESS
-                    } else {
-                        ExitCode::FAILURE
-                    }
-                }
-                Err(e) => {
-                    eprintln!("cell: error: {e:#}");
-                    ExitCode::FAILURE
-                }
-            };
+            return report(launcher::run(&options).map(|report| {
+                let ok = report.tasks.iter().all(|r| r.success);
+                (launcher::summary(&report), ok)
+            }));
         }
         Command::Soak {
             config,
@@ -220,10 +210,15 @@ fn soak(
         chaos_interval_s: (low, high),
     };
     eprintln!("cell: soak for {minutes} min with seed {seed}");
-    match launcher::soak::soak(&options) {
-        Ok(report) => {
-            println!("{}", report.text());
-            if report.verdict().is_empty() {
+    report(launcher::soak::soak(&options).map(|r| (r.text(), r.verdict().is_empty())))
+}
+
+/// Prints a run's report; exit 0 when it passed, 1 when it did not or could not run.
+fn report(outcome: anyhow::Result<(String, bool)>) -> ExitCode {
+    match outcome {
+        Ok((text, passed)) => {
+            println!("{text}");
+            if passed {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::FAILURE

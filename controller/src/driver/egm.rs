@@ -218,13 +218,9 @@ impl RobotDriver for EgmDriver {
             (false, Some(RobotReadiness::RapidStopped)) => DriverHealth::RapidStopped,
         };
         DriverState {
-            positions_rad: self.q,
-            velocities_rad_s: self.qd,
-            gripper_width_m: self.hand.width_m(),
-            part_pose: self.hand.part_pose(),
-            part_attached: self.hand.part_attached(),
             health,
             fresh: self.fresh,
+            ..self.hand.with_arm(self.q, self.qd)
         }
     }
 

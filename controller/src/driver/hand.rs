@@ -6,7 +6,7 @@
 use cell_config::robot::GripperModel;
 use nalgebra::Isometry3;
 
-use super::GripperTarget;
+use super::{DriverHealth, DriverState, GripperTarget, Joints};
 
 /// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
 /// smaller than the stroke, so a grasp centre this far away misses them.
@@ -48,6 +48,19 @@ impl SimHand {
 
     pub fn part_attached(&self) -> bool {
         self.held.is_some()
+    }
+
+    /// The measurement of an arm at `q` moving at `qd` with this hand: ready and fresh.
+    pub fn with_arm(&self, q: Joints, qd: Joints) -> DriverState {
+        DriverState {
+            positions_rad: q,
+            velocities_rad_s: qd,
+            gripper_width_m: self.width,
+            part_pose: self.part,
+            part_attached: self.held.is_some(),
+            health: DriverHealth::Ready,
+            fresh: true,
+        }
     }
 
     /// The jaws' new target, applied from the next step on.

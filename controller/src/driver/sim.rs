@@ -5,7 +5,7 @@ use cell_config::robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::hand::SimHand;
-use super::{DriverCommand, DriverHealth, DriverState, Joints, RobotDriver};
+use super::{DriverCommand, DriverState, Joints, RobotDriver};
 
 /// The simulated cell.
 pub struct SimDriver {
@@ -41,15 +41,7 @@ impl SimDriver {
 
 impl RobotDriver for SimDriver {
     fn state(&self) -> DriverState {
-        DriverState {
-            positions_rad: self.q,
-            velocities_rad_s: self.qd,
-            gripper_width_m: self.hand.width_m(),
-            part_pose: self.hand.part_pose(),
-            part_attached: self.hand.part_attached(),
-            health: DriverHealth::Ready,
-            fresh: true,
-        }
+        self.hand.with_arm(self.q, self.qd)
     }
 
     fn cycle(&mut self, command: &DriverCommand, dt_s: f64) -> DriverState {
