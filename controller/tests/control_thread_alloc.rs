@@ -6,7 +6,10 @@
 //! and real shared memory through everything a cell does: a plan split in two segments,
 //! a segment refused by the IPC thread's checks and one refused by the control thread's
 //! continuity check, a bad command, a hold and a resume, a stop, a reset, a second plan,
-//! and logging through the tap. Not one allocation may happen on the control thread.
+//! and logging through the tap. Not one allocation may happen on the control thread:
+//! with the simulated arm, and with the EGM driver against a simulated IRC5 on a thread
+//! (decoding, answering, counting). The two tests share the counters, so an allocation
+//! in either fails both.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -170,22 +173,96 @@ fn mode(state: &JointState) -> ExecutorMode {
 
 #[test]
 fn the_control_thread_never_allocates_through_a_whole_cell_session() {
-    let root = format!("alloc-test-{}", std::process::id());
-    let names = ServiceNames::new(&root);
     let config = CellConfig::default();
+    let robot = RobotModel::builtin().unwrap();
+    let (executor, driver) = setup::simulated_arm(&config, robot, Isometry3::identity());
+    session(&config, executor, Box::new(driver), "sim");
+}
+
+/// A simulated IRC5 on its own thread, streaming to `port` every 4 ms until `running`
+/// turns false.
+fn robot_controller(port: u16, running: Arc<AtomicBool>) -> std::thread::JoinHandle<()> {
+    use cell_egm::robot::{Irc5, Irc5Settings};
+    use prost::Message;
+    std::thread::spawn(move || {
+        let config = CellConfig::default();
+        let robot = RobotModel::builtin().unwrap();
+        let settings = Irc5Settings::irb140(
+            &robot,
+            config.robot.acceleration_limits_rad_s2.map(|a| 2.0 * a),
+        );
+        let mut irc5 = Irc5::new(settings, HOME);
+        let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        socket.set_nonblocking(true).unwrap();
+        let mut buf = [0u8; 2048];
+        let mut next = Instant::now();
+        while running.load(Ordering::Relaxed) {
+            next += Duration::from_millis(4);
+            if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            while let Ok((n, _)) = socket.recv_from(&mut buf) {
+                let reply = cell_egm::proto::EgmSensor::decode(&buf[..n]).unwrap();
+                let deg = |j: Option<cell_egm::proto::EgmJoints>| -> [f64; 6] {
+                    let j = j.unwrap().joints;
+                    std::array::from_fn(|i| j[i].to_radians())
+                };
+                irc5.on_sensor(
+                    deg(reply.planned.unwrap().joints),
+                    deg(reply.speed_ref.unwrap().joints),
+                );
+            }
+            irc5.step(0.004);
+            let _ = socket.send_to(&irc5.message().encode_to_vec(), ("127.0.0.1", port));
+        }
+    })
+}
+
+#[test]
+fn the_control_thread_never_allocates_with_the_egm_driver_either() {
+    let port = 41_000 + (std::process::id() % 1000) as u16;
+    let running = Arc::new(AtomicBool::new(true));
+    let robot_thread = robot_controller(port, running.clone());
+    let mut config = CellConfig::default();
+    config.executor.driver = "egm".into();
+    config.executor.egm.port = port;
+    // A loaded test machine stalls threads now and then; this test is about allocation.
+    config.executor.egm.timeout_ms = 200;
+    let robot = RobotModel::builtin().unwrap();
+    let (executor, driver) =
+        setup::arm(&config, robot, Isometry3::identity(), 0, |_| true).unwrap();
+    session(&config, executor, driver, "egm");
+    running.store(false, Ordering::Relaxed);
+    robot_thread.join().unwrap();
+}
+
+/// Drives the real loop with `driver`, the real IPC server and real shared memory through
+/// a whole session, and checks that the control thread never allocated.
+fn session(
+    config: &CellConfig,
+    executor: cell_controller::executor::Executor,
+    driver: Box<dyn cell_controller::driver::RobotDriver>,
+    name: &str,
+) {
+    let root = format!("alloc-test-{name}-{}", std::process::id());
+    let names = ServiceNames::new(&root);
     let robot = RobotModel::builtin().unwrap();
     let gripper = GripperModel::new(config.gripper.clone());
     let base = Isometry3::identity();
-    let limits = setup::motion_limits(&config, &robot, &gripper, &base);
-    let (executor, driver) = setup::simulated_arm(&config, robot, base);
+    let limits = setup::motion_limits(config, &robot, &gripper, &base);
     let channels = Channels::new(setup::channel_sizes());
 
     // The IPC thread, as the executor binary runs it.
     let serving = Arc::new(AtomicBool::new(true));
     let server_thread = {
-        let (channels, names, serving) = (channels.clone(), names.clone(), serving.clone());
+        let (channels, names, serving, root) = (
+            channels.clone(),
+            names.clone(),
+            serving.clone(),
+            root.clone(),
+        );
         std::thread::spawn(move || {
-            let node = create_node("alloc-test-server").unwrap();
+            let node = create_node(&format!("{root}-server")).unwrap();
             let mut server = ExecutorServer::new(&node, &names, "arm1", channels, limits).unwrap();
             while serving.load(Ordering::Relaxed) {
                 server.step().unwrap();
@@ -212,16 +289,10 @@ fn the_control_thread_never_allocates_through_a_whole_cell_session() {
         arm: "arm1".into(),
         realtime_section: Some(realtime_section),
     };
-    let control = control_loop::spawn(
-        executor,
-        Box::new(driver),
-        settings,
-        channels.clone(),
-        Some(tap),
-    )
-    .unwrap();
+    let control =
+        control_loop::spawn(executor, driver, settings, channels.clone(), Some(tap)).unwrap();
 
-    let node = create_node("alloc-test-client").unwrap();
+    let node = create_node(&format!("{root}-client")).unwrap();
     let client = Client {
         trajectory: services::trajectory_client(&node, &names, "arm1").unwrap(),
         commands: services::command_client(&node, &names, "arm1").unwrap(),
