@@ -137,6 +137,10 @@ pub struct PlannerConfig {
     pub stall_timeout_s: f64,
 }
 
+/// The longest support pin the cell file, `planner placements` and the experiment sweep
+/// accept (m).
+pub const PIN_LENGTH_MAX_M: f64 = 0.5;
+
 /// Motion executor parameters (DESIGN §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

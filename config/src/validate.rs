@@ -133,7 +133,7 @@ fn check_table_pin_workspace(c: &mut Checker, config: &CellConfig) {
     c.positive("table.thickness_m", t.thickness_m, 1.0, "m");
 
     let p = &config.pin;
-    c.positive("pin.length_m", p.length_m, 0.5, "m");
+    c.positive("pin.length_m", p.length_m, crate::PIN_LENGTH_MAX_M, "m");
     c.positive("pin.radius_m", p.radius_m, 0.05, "m");
     let [px, py] = p.position_m;
     let on_table = (t.x_range_m[0]..=t.x_range_m[1]).contains(&px)

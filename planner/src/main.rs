@@ -49,15 +49,15 @@ enum Command {
         #[arg(long)]
         object: String,
         /// Scale about the centre of mass (1.0 = 100 %); default from the cell file.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         scale: Option<f64>,
         #[arg(long, value_enum)]
         support: SupportArg,
         /// Pin length (m); default from the cell file.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         pin_length: Option<f64>,
         /// Friction coefficient at the pin tip; default from the cell file.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         mu: Option<f64>,
         /// Print JSON instead of a table.
         #[arg(long)]
@@ -67,10 +67,10 @@ enum Command {
     Grasps {
         #[arg(long)]
         object: String,
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         scale: Option<f64>,
         /// Rotations about each grasp's jaw axis; default from the cell file.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         density: Option<u32>,
         #[arg(long)]
         json: bool,
@@ -80,7 +80,7 @@ enum Command {
     Plan {
         #[arg(long)]
         object: String,
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         scale: Option<f64>,
         /// Start: "x,y,yaw,placement_id" (m, m, rad, planar placement index).
         #[arg(long, allow_hyphen_values = true)]
@@ -112,7 +112,7 @@ enum Command {
     Inspect {
         #[arg(long)]
         object: String,
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         scale: Option<f64>,
         #[arg(long, value_enum, default_value = "mixed")]
         support: SupportModeArg,
@@ -163,7 +163,7 @@ enum Command {
     ExportMesh {
         #[arg(long)]
         object: String,
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         scale: Option<f64>,
         #[arg(long)]
         out: PathBuf,
@@ -181,6 +181,12 @@ fn main() -> ExitCode {
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
+    if !matches!(args.command, Command::Serve { .. }) {
+        // A tool's output piped into `head` ends when the reader does, quietly, as Unix
+        // tools do (Rust ignores SIGPIPE, and `println!` then panics on the closed pipe).
+        // SAFETY: restoring a signal's default action before any thread is started.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
     let cell = Cell::load(args.config.as_deref())?;
     let robot = cell.robot_model().context("loading the robot model")?;
     let output = match args.command {

@@ -128,3 +128,152 @@ fn fk_output_fed_to_ik_returns_the_joints() {
     });
     assert!(found, "{stdout}");
 }
+
+#[test]
+fn a_placement_the_part_does_not_have_is_bad_input_naming_the_range() {
+    let (code, stdout, stderr) = planner(&[
+        "plan",
+        "--object",
+        "l",
+        "--from",
+        "0.5,0,0,9",
+        "--to",
+        "0.5,0.1,0,1",
+    ]);
+    assert_eq!(code, 1, "{stdout}");
+    assert!(
+        stderr.contains("--from: placement 9 is out of range: `l` has 5 planar placements (0 … 4)"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_pose_off_the_table_is_bad_input_naming_the_table() {
+    let (code, _, stderr) = planner(&[
+        "plan",
+        "--object",
+        "l",
+        "--from",
+        "0.5,0,0,0",
+        "--to",
+        "40,0,0,1",
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains(
+            "--to: (40, 0) m is off the table, which spans x 0.15 … 0.95 m and y -0.6 … 0.6 m"
+        ),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn an_ik_seed_outside_the_joint_limits_is_refused() {
+    let (code, stdout, stderr) = planner(&[
+        "ik",
+        "--pose",
+        "0.5,0,0.5,0,1,0,0",
+        "--seed",
+        "100,0,0,0,1.5,0",
+    ]);
+    assert_eq!(code, 1, "{stdout}");
+    assert!(
+        stderr.contains("--seed: J1 = 100 rad is outside"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_negative_value_reaches_the_range_check() {
+    let (code, _, stderr) = planner(&[
+        "placements",
+        "--object",
+        "l",
+        "--support",
+        "pin",
+        "--mu",
+        "-1",
+    ]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("--mu -1 is outside"), "{stderr}");
+}
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    // About 340 kB of JSON: far more than a pipe holds, so the writer meets the closed end.
+    let mut child = cell_tests::cell_command("planner")
+        .args(["grasps", "--object", "cross", "--density", "64", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 4096];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The reader is gone, as `| head -c 4096` leaves it.
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    use std::os::unix::process::ExitStatusExt;
+    assert!(
+        out.status.success() || out.status.signal() == Some(libc_sigpipe()),
+        "{:?} {stderr}",
+        out.status
+    );
+}
+
+/// SIGPIPE's number on Linux.
+fn libc_sigpipe() -> i32 {
+    13
+}
+
+/// A 50 mm cube as a CAD tool exports it: ASCII STL in millimetres.
+fn cube_stl_in_millimetres(path: &std::path::Path) {
+    let c = |i: usize| if i == 1 { 50.0 } else { 0.0 };
+    let corner = |bits: usize| [c(bits & 1), c((bits >> 1) & 1), c((bits >> 2) & 1)];
+    // Each face as two triangles, counter-clockwise seen from outside.
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut text = String::from("solid cube\n");
+    for q in quads {
+        for tri in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            text.push_str("facet normal 0 0 0\nouter loop\n");
+            for v in tri {
+                let p = corner(v);
+                text.push_str(&format!("vertex {} {} {}\n", p[0], p[1], p[2]));
+            }
+            text.push_str("endloop\nendfacet\n");
+        }
+    }
+    text.push_str("endsolid cube\n");
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn a_mesh_in_millimetres_is_refused_with_a_hint_that_works() {
+    let path = cell_tests::scratch_dir("mm-cube").join("cube_mm.stl");
+    cube_stl_in_millimetres(&path);
+    let file = path.to_str().unwrap();
+    let (code, _, stderr) = planner(&["placements", "--object", file, "--support", "planar"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("pass --scale 0.001"), "{stderr}");
+    let (code, stdout, stderr) = planner(&[
+        "placements",
+        "--object",
+        file,
+        "--support",
+        "planar",
+        "--scale",
+        "0.001",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert!(!v["placements"].as_array().unwrap().is_empty(), "{stdout}");
+}

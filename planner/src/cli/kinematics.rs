@@ -114,6 +114,13 @@ pub fn inverse(robot: &RobotModel, command: &PoseCommand) -> anyhow::Result<Stri
     let solutions = match &command.seed {
         Some(seed) => {
             let seed = parse_joints(seed, "--seed")?;
+            let outside = outside_limits(robot, &seed);
+            if !outside.is_empty() {
+                bail!(
+                    "--seed: {}; give joint values within the URDF's limits",
+                    outside.join(", ")
+                );
+            }
             kinematics.nearest(&pose, &seed).into_iter().collect()
         }
         None => kinematics.solutions(&pose),

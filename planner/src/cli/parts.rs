@@ -69,7 +69,13 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
     let scale = command.scale.unwrap_or(config.planner.object_scale);
     let pin_length = command.pin_length_m.unwrap_or(config.pin.length_m);
     let mu = command.mu.unwrap_or(config.planner.friction_mu);
-    check_range("--pin-length", pin_length, 0.0, 0.5, "m")?;
+    check_range(
+        "--pin-length",
+        pin_length,
+        0.0,
+        cell_config::PIN_LENGTH_MAX_M,
+        "m",
+    )?;
     check_range("--mu", mu, 0.0, 2.0, "")?;
     let object = ObjectModel::load(command.object, scale)?;
     let list = match command.support {

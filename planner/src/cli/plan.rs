@@ -74,6 +74,20 @@ fn tcp_json(iso: &Isometry3<f64>) -> Value {
     json!({ "translation_m": [t.x, t.y, t.z], "rotation_xyzw": [q.i, q.j, q.k, q.w] })
 }
 
+/// Bad input when `pose` is off the cell's table.
+fn check_on_table(config: &CellConfig, pose: &TablePose, flag: &str) -> anyhow::Result<()> {
+    let [x0, x1] = config.table.x_range_m;
+    let [y0, y1] = config.table.y_range_m;
+    if !(x0..=x1).contains(&pose.x_m) || !(y0..=y1).contains(&pose.y_m) {
+        anyhow::bail!(
+            "{flag}: ({}, {}) m is off the table, which spans x {x0} … {x1} m and y {y0} … {y1} m",
+            pose.x_m,
+            pose.y_m
+        );
+    }
+    Ok(())
+}
+
 fn moments_json(planner: &RequestPlanner, report: &PlanReport, plan: &RegraspPlan) -> Vec<Value> {
     let cell = &planner.cell;
     let mut out = Vec::new();
@@ -119,6 +133,23 @@ pub fn plan(
         planar_spot_xy: None,
     };
     let mut planner = RequestPlanner::new(config, robot, arm);
+    check_on_table(config, &request.start, "--from")?;
+    check_on_table(config, &request.goal, "--to")?;
+    // Bad input, not a missing plan: a placement the part does not have.
+    if let Ok((part, _)) = planner.part(command.object, scale) {
+        for (pose, flag) in [(&request.start, "--from"), (&request.goal, "--to")] {
+            if pose.placement >= part.planar.len() {
+                anyhow::bail!(
+                    "{flag}: placement {} is out of range: `{}` has {} planar placements (0 … {}); list them with `planner placements --object {} --support planar`",
+                    pose.placement,
+                    command.object,
+                    part.planar.len(),
+                    part.planar.len().saturating_sub(1),
+                    command.object
+                );
+            }
+        }
+    }
     let report = planner.plan(command.object, scale, &request, command.motion)?;
     let success = report.success();
     let text = if command.json {

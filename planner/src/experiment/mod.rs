@@ -86,13 +86,17 @@ impl Parameter {
     fn check(self, value: f64) -> anyhow::Result<()> {
         let ok = match self {
             Parameter::None => true,
-            Parameter::PinLength => value > 0.0 && value <= 0.2,
+            Parameter::PinLength => value > 0.0 && value <= cell_config::PIN_LENGTH_MAX_M,
             Parameter::GraspDensity => (1.0..=64.0).contains(&value) && value.fract() == 0.0,
             Parameter::Scale => (0.1..=10.0).contains(&value),
         };
         if !value.is_finite() || !ok {
+            let pin = format!(
+                "a length in metres in (0, {}]",
+                cell_config::PIN_LENGTH_MAX_M
+            );
             let allowed = match self {
-                Parameter::PinLength => "a length in metres in (0, 0.2]",
+                Parameter::PinLength => pin.as_str(),
                 Parameter::GraspDensity => "a whole number of directions from 1 to 64",
                 Parameter::Scale => "a factor from 0.1 to 10 (1.0 = 100 %)",
                 Parameter::None => "",

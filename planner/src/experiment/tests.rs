@@ -209,3 +209,16 @@ fn bad_specs_are_refused_with_the_reason() {
         assert!(text.contains(needle), "{text}");
     }
 }
+
+#[test]
+fn the_sweep_takes_every_pin_length_the_cell_file_and_placements_take() {
+    let max = cell_config::PIN_LENGTH_MAX_M;
+    assert!(Parameter::PinLength.check(max).is_ok());
+    assert!(Parameter::PinLength.check(0.3).is_ok());
+    let e = Parameter::PinLength
+        .check(max + 0.01)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("(0, {max}]")), "{e}");
+    assert!(Parameter::PinLength.check(0.0).is_err());
+}

@@ -27,7 +27,9 @@ pub enum ObjectError {
     Read { path: String, detail: String },
     #[error("mesh file `{path}` is not a usable part: {error}")]
     BadMesh { path: String, error: MeshError },
-    #[error("scale {scale} is outside 0.1 … 10 (1.0 = 100 %)")]
+    #[error(
+        "scale {scale} is outside 0.001 … 1000 (1.0 = 100 %; 0.001 reads a file in millimetres as metres)"
+    )]
     BadScale { scale: f64 },
 }
 
@@ -58,10 +60,14 @@ impl std::fmt::Debug for ObjectModel {
     }
 }
 
+/// Scales a part may be loaded at: wide enough for a mesh in millimetres (0.001); the
+/// part's size check (5 mm … 1 m) is what bounds the result.
+pub const SCALE_RANGE: (f64, f64) = (0.001, 1000.0);
+
 impl ObjectModel {
     /// A built-in name or a mesh path, scaled about its centre of mass.
     pub fn load(spec: &str, scale: f64) -> Result<Self, ObjectError> {
-        if !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
+        if !(scale.is_finite() && (SCALE_RANGE.0..=SCALE_RANGE.1).contains(&scale)) {
             return Err(ObjectError::BadScale { scale });
         }
         if let Some(boxes) = catalogue::boxes(spec) {
@@ -99,7 +105,11 @@ impl ObjectModel {
             path: spec.to_string(),
             error,
         };
-        mesh.validate_closed().map_err(bad)?;
+        match mesh.validate_closed() {
+            // The size that counts is the scaled one (a file in millimetres at 0.001).
+            Err(MeshError::AbsurdSize { .. }) if scale != 1.0 => {}
+            other => other.map_err(bad)?,
+        }
         let com = mesh.center_of_mass();
         let mut mesh = mesh.scaled(scale, &com);
         mesh.validate_closed().map_err(bad)?;
