@@ -56,6 +56,7 @@ pub fn plan_events() -> Vec<PlanEvent> {
     executing.progress = 0.5;
     let mut done = executing;
     done.kind = PlanEventKind::Done.code();
+    done.part_final = pose();
     done.progress = 1.0;
     let mut aborted = PlanEvent::new(id, PlanEventKind::Aborted);
     aborted.reason = FailureReason::PathTolerance.code();

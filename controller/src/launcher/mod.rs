@@ -383,7 +383,7 @@ fn supervise(
         resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
-            if poll_task(t, arm_names, &latest, options.progress)? {
+            if poll_task(t, options.progress)? {
                 last_activity = Instant::now();
             }
             let waited = match t.started {
@@ -568,12 +568,7 @@ fn handle_death(
 }
 
 /// Takes the task's new events; true when there was one.
-fn poll_task(
-    t: &mut Tracked,
-    arm_names: &[String],
-    latest: &[Option<cell_ipc::JointState>],
-    progress: bool,
-) -> anyhow::Result<bool> {
+fn poll_task(t: &mut Tracked, progress: bool) -> anyhow::Result<bool> {
     let mut heard = false;
     loop {
         let Some(pending) = &t.pending else {
@@ -608,14 +603,14 @@ fn poll_task(
             ),
             PlanEventKind::Executing => {}
             PlanEventKind::Done => {
-                let arm = arm_names.iter().position(|a| *a == t.arm).unwrap_or(0);
-                let pose_error = latest[arm].map(|s| {
-                    let error = event.part_goal.to_isometry().inverse() * s.part_pose.to_isometry();
-                    (
-                        error.translation.vector.norm(),
-                        error.rotation.angle().to_degrees(),
-                    )
-                });
+                // Where the executor had the part when it completed the plan: by now the
+                // arm's state may show the next task's part.
+                let error =
+                    event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
+                let pose_error = Some((
+                    error.translation.vector.norm(),
+                    error.rotation.angle().to_degrees(),
+                ));
                 println!("done       {}", t.task.name);
                 t.finish(TaskResult {
                     name: t.task.name.clone(),

@@ -8,7 +8,7 @@ use crate::{FailureReason, FixedText, PlanEventKind};
 /// One step in the life of a placement request.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::PlanEvent.v1")]
+#[type_name("cell::PlanEvent.v2")]
 pub struct PlanEvent {
     /// The request this event belongs to.
     pub request_id: u64,
@@ -28,6 +28,10 @@ pub struct PlanEvent {
     pub progress: f64,
     /// Where the part will rest at the goal (world), set from `Planned` on.
     pub part_goal: Pose,
+    /// Where the part was when the plan completed (world), as the executor reported it in
+    /// the state that showed the completion; set on `Done`. Judged here, not from a later
+    /// state: the next plan may already have moved the next part.
+    pub part_final: Pose,
     /// Human-readable detail (failure reason, what was executing).
     pub text: FixedText<REASON_CAPACITY>,
 }
@@ -45,6 +49,7 @@ impl PlanEvent {
             duration_s: 0.0,
             progress: 0.0,
             part_goal: Pose::IDENTITY,
+            part_final: Pose::IDENTITY,
             text: FixedText::empty(),
         }
     }
@@ -66,12 +71,17 @@ impl PlanEvent {
                 format!("{} is outside [0, 1]", self.progress),
             ));
         }
-        if !self.part_goal.is_valid() {
-            return Err(MessageError::new(
-                M,
-                "part_goal",
-                "not a finite pose with a unit quaternion",
-            ));
+        for (field, pose) in [
+            ("part_goal", &self.part_goal),
+            ("part_final", &self.part_final),
+        ] {
+            if !pose.is_valid() {
+                return Err(MessageError::new(
+                    M,
+                    field,
+                    "not a finite pose with a unit quaternion",
+                ));
+            }
         }
         text(M, "text", &self.text)?;
         Ok((kind, reason))

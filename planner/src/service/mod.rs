@@ -543,6 +543,7 @@ impl Arm {
             let done = PlanEvent {
                 progress: 1.0,
                 part_goal: exe.part_goal,
+                part_final: state.part_pose,
                 ..event(&r, PlanEventKind::Done)
             };
             let _ = plans.respond(&exe.request, &done);
