@@ -136,7 +136,12 @@ impl SoakFeed {
     /// Takes the chaos thread's events; the kills among them wait for a completed task.
     fn collect_events(&mut self) {
         let Some(chaos) = &self.chaos else { return };
-        for event in chaos.take_events() {
+        let events = chaos.take_events();
+        self.record(events);
+    }
+
+    fn record(&mut self, events: Vec<ChaosEvent>) {
+        for event in events {
             if event.action == Action::Kill {
                 self.recoveries.push((event.clone(), None));
             }
@@ -151,12 +156,7 @@ impl SoakFeed {
     fn stop_chaos(&mut self) {
         if let Some(chaos) = self.chaos.take() {
             let rest = chaos.stop();
-            for event in rest {
-                if event.action == Action::Kill {
-                    self.recoveries.push((event.clone(), None));
-                }
-                self.events.push(event);
-            }
+            self.record(rest);
         }
     }
 }
