@@ -1,7 +1,7 @@
 //! Two minutes of chaos on the supervised cell (`cell soak`): the planner and the executor
 //! are killed and frozen at random while random tasks run. No task may hang, every kill
-//! must be followed by a completed task, memory must stay within its bound and nothing
-//! may be left in shared memory. Alone in its test binary: the leftover check compares
+//! must be followed by a completed task, every done task must leave the part at its goal,
+//! memory must stay within its bound and nothing may be left in shared memory. Alone in its test binary: the leftover check compares
 //! /dev/shm before and after, so no other test's processes may touch it meanwhile.
 
 use cell_tests::unique_root;
@@ -26,18 +26,9 @@ fn two_minutes_of_kills_and_freezes_leave_no_task_hung_and_nothing_behind() {
         .map(|at| &stdout[at..])
         .unwrap_or_else(|| panic!("no report\n{stdout}\n{stderr}"));
     assert!(report.contains("\n  hung: 0\n"), "{report}\n{stderr}");
-    // The soak fails on anything it checks. One failure is known and open (issue #10's
-    // note, BENCHMARKS.md): now and then a done task leaves the part off its goal, under
-    // one done task in a hundred so far. It is reported, with its error and the chaos before it,
-    // and tolerated here alone; every other failure fails the test.
+    // The soak fails on anything it checks, a done task off its goal included.
     let verdict = report.lines().last().unwrap_or_default();
-    let only_off_goal = verdict.starts_with("soak FAILED: ")
-        && verdict.ends_with("done task(s) left the part off its goal")
-        && !verdict.contains(';');
-    assert!(
-        (code == 0 && verdict == "soak passed") || (code == 1 && only_off_goal),
-        "{report}\n{stderr}"
-    );
+    assert!(code == 0 && verdict == "soak passed", "{report}\n{stderr}");
     assert!(
         report.contains("iceoryx2 files left (beyond global_mgmt): 0"),
         "{report}"

@@ -20,6 +20,10 @@ pub struct SimHand {
     part: Option<Isometry3<f64>>,
     /// The part in the flange frame while held.
     held: Option<Isometry3<f64>>,
+    /// Whether the jaws have been told to close since the part was placed: only a close
+    /// that begins with the part in the scene grips it. Jaws still shut from an abandoned
+    /// task do not snatch a new task's part placed near them.
+    closing_on_part: bool,
 }
 
 impl SimHand {
@@ -35,6 +39,7 @@ impl SimHand {
             },
             part: None,
             held: None,
+            closing_on_part: false,
         }
     }
 
@@ -65,6 +70,9 @@ impl SimHand {
 
     /// The jaws' new target, applied from the next step on.
     pub fn command(&mut self, target: GripperTarget) {
+        if target.close && !self.target.close {
+            self.closing_on_part = true;
+        }
         self.target = target;
     }
 
@@ -85,6 +93,7 @@ impl SimHand {
         self.width += delta;
         let at_goal = (goal - self.width).abs() < 1e-9;
         if self.target.close
+            && self.closing_on_part
             && within_reach
             && at_goal
             && self.held.is_none()
@@ -101,9 +110,10 @@ impl SimHand {
     }
 
     /// The scene now has the part resting at `pose` (a new task's part): whatever the jaws
-    /// held before is let go.
+    /// held before is let go, and only a close commanded from now on grips it.
     pub fn place_part(&mut self, pose: Isometry3<f64>) {
         self.held = None;
+        self.closing_on_part = false;
         self.part = Some(pose);
     }
 }

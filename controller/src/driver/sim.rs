@@ -142,6 +142,37 @@ mod tests {
     }
 
     #[test]
+    fn jaws_shut_from_an_abandoned_task_leave_the_next_part_where_it_was_placed() {
+        let mut s = sim();
+        let q = s.state().positions_rad;
+        let tcp = s.flange() * s.hand.gripper.tcp();
+        s.place_part(tcp);
+        for _ in 0..300 {
+            s.cycle(&hold(q, 0.03, true), 0.004);
+        }
+        assert!(s.state().part_attached);
+        // A new task's part, 5 cm from the jaws, which are still shut on the old grasp
+        // (the plan that closed them was dropped): the arm moves away without it.
+        let next = Isometry3::translation(0.05, 0.0, 0.0) * tcp;
+        s.place_part(next);
+        let mut turned = q;
+        turned[0] += 0.3;
+        for _ in 0..300 {
+            s.cycle(&hold(turned, 0.03, true), 0.004);
+        }
+        assert!(!s.state().part_attached);
+        assert_eq!(s.state().part_pose, Some(next));
+        // A close commanded after the placement grips it as usual.
+        let at_part = s.flange() * s.hand.gripper.tcp();
+        s.place_part(at_part);
+        s.cycle(&hold(turned, 0.085, false), 0.004);
+        for _ in 0..300 {
+            s.cycle(&hold(turned, 0.03, true), 0.004);
+        }
+        assert!(s.state().part_attached);
+    }
+
+    #[test]
     fn closing_far_from_the_part_grips_nothing() {
         let mut s = sim();
         let q = s.state().positions_rad;
