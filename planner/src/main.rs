@@ -126,7 +126,10 @@ enum Command {
     /// The paper's experiments (§IV): trials at every workspace grid corner, planar vs pin,
     /// optionally sweeping pin length, grasp density or object scale. Writes trials.csv,
     /// summary.csv, grid.csv and PNG plots into --out.
+    #[command(args_conflicts_with_subcommands = true)]
     Experiment {
+        #[command(subcommand)]
+        action: Option<ExperimentAction>,
         /// "all" or a comma list of built-in names and .stl/.obj paths.
         #[arg(long, default_value = "all")]
         objects: String,
@@ -158,6 +161,10 @@ enum Command {
         /// Write the CSV tables only.
         #[arg(long)]
         no_plots: bool,
+        /// Run only the I-th of N disjoint slices of the trials (e.g. 3/8), one per
+        /// cluster job; join the N folders with `planner experiment merge`.
+        #[arg(long, default_value = "1/1")]
+        shard: cell_planner::experiment::Shard,
     },
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
@@ -167,6 +174,23 @@ enum Command {
         scale: Option<f64>,
         #[arg(long)]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum ExperimentAction {
+    /// Join the --out folders of every shard of one run (`--shard I/N`) into the tables and
+    /// plots that run would have written in one go.
+    Merge {
+        /// The shards' folders, in any order.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder of the merged run.
+        #[arg(long)]
+        out: PathBuf,
+        /// Write the CSV tables only.
+        #[arg(long)]
+        no_plots: bool,
     },
 }
 
@@ -278,6 +302,16 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             json,
         } => cli::grasps(&cell.config, &object, scale, density, json)?,
         Command::Experiment {
+            action:
+                Some(ExperimentAction::Merge {
+                    dirs,
+                    out,
+                    no_plots,
+                }),
+            ..
+        } => cli::merge_experiment(&dirs, &out, !no_plots)?,
+        Command::Experiment {
+            action: None,
             objects,
             supports,
             trials,
@@ -288,6 +322,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             out,
             jobs,
             no_plots,
+            shard,
         } => cli::run_experiment(
             &cell.config,
             robot,
@@ -303,6 +338,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                 jobs,
                 plots: !no_plots,
                 progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+                shard,
             },
         )?,
         Command::ExportMesh { object, scale, out } => {

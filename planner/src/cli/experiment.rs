@@ -7,7 +7,7 @@ use cell_config::CellConfig;
 use cell_config::robot::RobotModel;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::experiment::{self, ExperimentSpec, Parameter, Progress};
+use crate::experiment::{self, ExperimentSpec, Parameter, Progress, Shard};
 use crate::object::catalogue;
 use crate::plan::SupportMode;
 
@@ -43,6 +43,7 @@ pub struct ExperimentCommand<'a> {
     pub jobs: Option<usize>,
     pub plots: bool,
     pub progress: bool,
+    pub shard: Shard,
 }
 
 fn list(text: &str) -> impl Iterator<Item = &str> {
@@ -113,6 +114,7 @@ pub fn run_experiment(
         stride: command.stride,
         parameter,
         values,
+        shard: command.shard,
     };
     let bar = if command.progress {
         ProgressBar::new(0)
@@ -132,24 +134,70 @@ pub fn run_experiment(
     let results = pool.install(|| experiment::run(config, robot, &spec, &progress))?;
     progress.0.finish_and_clear();
     let summary = experiment::summarize(&results.trials);
-    let files = experiment::output::write_all(
+    let mut files = experiment::output::write_all(
         command.out,
         &results,
         &summary,
         &config.workspace,
         command.plots,
     )?;
+    files.push(experiment::shard::write_manifest(
+        command.out,
+        &results,
+        config,
+    )?);
     let mut text = experiment::output::summary_table(spec.parameter, &summary);
     let threads = pool.current_num_threads();
+    let shard = if spec.shard == Shard::WHOLE {
+        String::new()
+    } else {
+        format!(
+            ", shard {} (merge all {} with `planner experiment merge`)",
+            spec.shard, spec.shard.count
+        )
+    };
     text.push_str(&format!(
-        "\n{} trials in {:.1} s on {threads} thread{} (seed {}); wrote:\n",
+        "\n{} trials in {:.1} s on {threads} thread{} (seed {}{shard}); wrote:\n",
         results.trials.len(),
         results.wall_s,
         if threads == 1 { "" } else { "s" },
         spec.seed
     ));
+    push_files(&mut text, &files);
+    Ok(text.trim_end().to_string())
+}
+
+fn push_files(text: &mut String, files: &[std::path::PathBuf]) {
     for f in files {
         text.push_str(&format!("  {}\n", f.display()));
     }
+}
+
+/// `planner experiment merge`: joins shards' folders into `out` as one run writes it;
+/// returns the text to print.
+pub fn merge_experiment(
+    dirs: &[std::path::PathBuf],
+    out: &Path,
+    plots: bool,
+) -> anyhow::Result<String> {
+    if let Some(dir) = dirs.iter().find(|d| d.as_path() == out) {
+        bail!(
+            "--out {} is one of the shards: merge into a folder of its own",
+            dir.display()
+        );
+    }
+    let merged = experiment::shard::merge(dirs)?;
+    let summary = experiment::summarize(&merged.results.trials);
+    let mut files =
+        experiment::output::write_all(out, &merged.results, &summary, &merged.workspace, plots)?;
+    files.push(merged.write_manifest(out)?);
+    let mut text = experiment::output::summary_table(merged.results.spec.parameter, &summary);
+    text.push_str(&format!(
+        "\n{} trials from {} shards (seed {}); wrote:\n",
+        merged.results.trials.len(),
+        dirs.len(),
+        merged.results.spec.seed
+    ));
+    push_files(&mut text, &files);
     Ok(text.trim_end().to_string())
 }

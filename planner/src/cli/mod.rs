@@ -7,7 +7,7 @@ mod kinematics;
 mod parts;
 mod plan;
 
-pub use experiment::{ExperimentCommand, SweepArg, run_experiment};
+pub use experiment::{ExperimentCommand, SweepArg, merge_experiment, run_experiment};
 pub use inspect::inspect;
 pub use kinematics::{PoseCommand, forward, inverse, parse_joints, parse_pose};
 pub use parts::{PlacementsCommand, SupportArg, export_mesh, grasp_parameters, grasps, placements};

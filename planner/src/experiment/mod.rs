@@ -15,8 +15,11 @@
 //! the corner (20 cm to the robot's left, as in the paper). Success means the planner finds
 //! a sequence; the length is the number of intermediate placements.
 
+mod draws;
 pub mod output;
 mod plots;
+pub mod shard;
+mod summary;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -29,6 +32,9 @@ use rayon::prelude::*;
 use crate::collision::{CollisionWorld, Fixtures};
 use crate::graph::{PartPlan, PartSettings};
 use crate::plan::{CellModel, PlanRequest, SupportMode, TablePose, plan_sequence_with_stats};
+pub use draws::draw;
+pub use shard::Shard;
+pub use summary::{FAILURE_CODES, GridCell, Summary, grid_cells, summarize};
 
 /// The setting a sweep varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -123,6 +129,8 @@ pub struct ExperimentSpec {
     pub parameter: Parameter,
     /// Sweep values; ignored without a sweep.
     pub values: Vec<f64>,
+    /// The slice of the trial list to run ([`Shard::WHOLE`]: all of it).
+    pub shard: Shard,
 }
 
 impl ExperimentSpec {
@@ -150,7 +158,7 @@ impl ExperimentSpec {
         for &v in &self.values {
             self.parameter.check(v)?;
         }
-        Ok(())
+        self.shard.check()
     }
 
     /// The sweep values, or one unnamed setting without a sweep.
@@ -173,8 +181,7 @@ pub struct GridPoint {
 }
 
 /// The grid corners of the cell's workspace, every `stride`-th along each axis.
-pub fn grid_points(config: &CellConfig, stride: usize) -> Vec<GridPoint> {
-    let w = &config.workspace;
+pub fn grid_points(w: &cell_config::WorkspaceConfig, stride: usize) -> Vec<GridPoint> {
     let count = |[lo, hi]: [f64; 2]| ((hi - lo) / w.cell_size_m).round() as usize + 1;
     let (nx, ny) = (count(w.x_range_m), count(w.y_range_m));
     let mut out = Vec::new();
@@ -218,21 +225,74 @@ pub struct Trial {
     pub search_ms: f64,
 }
 
-/// One object at one sweep value: its precomputed part and what it took.
+/// One object at one sweep value: its part's figures and what precomputing it took.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Setting {
     pub object: String,
     pub value: Option<f64>,
-    pub part: Arc<PartPlan>,
     pub pin_length_m: f64,
+    pub planar_placements: usize,
+    pub pin_placements: usize,
+    pub grasps: usize,
     pub precompute_ms: f64,
 }
 
-/// Everything one [`run`] produced.
+/// Everything one [`run`] produced (or a [`shard::merge`] of shards' runs).
 pub struct Results {
     pub spec: ExperimentSpec,
     pub settings: Vec<Setting>,
+    /// The precomputed part of each setting, in the same order; empty after a merge.
+    pub parts: Vec<Arc<PartPlan>>,
+    /// The trials of the spec's shard, in the order of the whole run's trial list.
     pub trials: Vec<Trial>,
     pub wall_s: f64,
+}
+
+/// One trial of the run's list, before it runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Job {
+    /// Index into the settings (objects × sweep values, in that order).
+    setting: usize,
+    support: SupportMode,
+    point: GridPoint,
+    index: usize,
+}
+
+/// The (object, sweep value) settings of `spec`, in the order of its results.
+fn setting_keys(spec: &ExperimentSpec) -> Vec<(String, Option<f64>)> {
+    spec.objects
+        .iter()
+        .flat_map(|o| spec.settings().into_iter().map(move |v| (o.clone(), v)))
+        .collect()
+}
+
+/// The whole run's trial list in its fixed order, whatever the shard.
+fn job_list(spec: &ExperimentSpec, points: &[GridPoint]) -> Vec<Job> {
+    let keys = setting_keys(spec);
+    let mut jobs = Vec::new();
+    for (k, (object, _)) in keys.iter().enumerate() {
+        for &support in &spec.supports {
+            // Planar trials never meet the pin: run them once per object in a pin sweep.
+            let pin_free = support == SupportMode::Planar;
+            if spec.parameter == Parameter::PinLength && pin_free {
+                let first = keys.iter().position(|(o, _)| o == object);
+                if first != Some(k) {
+                    continue;
+                }
+            }
+            for point in points {
+                for index in 0..spec.trials_per_point {
+                    jobs.push(Job {
+                        setting: k,
+                        support,
+                        point: *point,
+                        index,
+                    });
+                }
+            }
+        }
+    }
+    jobs
 }
 
 /// Reports progress: called once with the trial count, then once per finished trial.
@@ -261,66 +321,63 @@ pub fn run(
     let cell = CellModel::new(config, robot, &config.arms[0]);
     let base = PartSettings::from_config(config);
 
-    // Precompute every (object, value) once, in parallel.
-    let wanted: Vec<(String, Option<f64>)> = spec
-        .objects
-        .iter()
-        .flat_map(|o| spec.settings().into_iter().map(move |v| (o.clone(), v)))
-        .collect();
-    let settings: Vec<Setting> = wanted
+    // Precompute every (object, value) once, in parallel; every shard does all of them,
+    // so each can write the whole summary's part figures.
+    let wanted = setting_keys(spec);
+    let prepared: Vec<(Setting, Arc<PartPlan>)> = wanted
         .par_iter()
-        .map(|(object, value)| -> anyhow::Result<Setting> {
-            let mut s = base.clone();
-            match (spec.parameter, value) {
-                (Parameter::PinLength, Some(v)) => s.pin.length_m = *v,
-                (Parameter::GraspDensity, Some(v)) => s.grasp.density = *v as u32,
-                (Parameter::Scale, Some(v)) => s.scale = *v,
-                _ => {}
-            }
-            let t = Instant::now();
-            let part = PartPlan::compute(object, &s, &cell.gripper)
-                .with_context(|| format!("preparing `{object}`"))?;
-            if part.planar.is_empty() {
-                bail!("`{object}` has no stable planar placement, so no trial can start on it");
-            }
-            Ok(Setting {
-                object: object.clone(),
-                value: *value,
-                pin_length_m: s.pin.length_m,
-                part: Arc::new(part),
-                precompute_ms: t.elapsed().as_secs_f64() * 1e3,
-            })
-        })
+        .map(
+            |(object, value)| -> anyhow::Result<(Setting, Arc<PartPlan>)> {
+                let mut s = base.clone();
+                match (spec.parameter, value) {
+                    (Parameter::PinLength, Some(v)) => s.pin.length_m = *v,
+                    (Parameter::GraspDensity, Some(v)) => s.grasp.density = *v as u32,
+                    (Parameter::Scale, Some(v)) => s.scale = *v,
+                    _ => {}
+                }
+                let t = Instant::now();
+                let part = PartPlan::compute(object, &s, &cell.gripper)
+                    .with_context(|| format!("preparing `{object}`"))?;
+                if part.planar.is_empty() {
+                    bail!("`{object}` has no stable planar placement, so no trial can start on it");
+                }
+                let setting = Setting {
+                    object: object.clone(),
+                    value: *value,
+                    pin_length_m: s.pin.length_m,
+                    planar_placements: part.planar.len(),
+                    pin_placements: part.pin.len(),
+                    grasps: part.grasps.len(),
+                    precompute_ms: t.elapsed().as_secs_f64() * 1e3,
+                };
+                Ok((setting, Arc::new(part)))
+            },
+        )
         .collect::<anyhow::Result<_>>()?;
+    let (settings, parts): (Vec<Setting>, Vec<Arc<PartPlan>>) = prepared.into_iter().unzip();
 
-    let points = grid_points(config, spec.stride);
-    let mut jobs = Vec::new();
-    for (k, setting) in settings.iter().enumerate() {
-        for &support in &spec.supports {
-            // Planar trials never meet the pin: run them once per object in a pin sweep.
-            let pin_free = support == SupportMode::Planar;
-            if spec.parameter == Parameter::PinLength && pin_free {
-                let first = settings.iter().position(|s| s.object == setting.object);
-                if first != Some(k) {
-                    continue;
-                }
-            }
-            for point in &points {
-                for index in 0..spec.trials_per_point {
-                    jobs.push((k, support, *point, index));
-                }
-            }
-        }
-    }
+    let points = grid_points(&config.workspace, spec.stride);
+    let jobs: Vec<Job> = job_list(spec, &points)
+        .into_iter()
+        .enumerate()
+        .filter(|(k, _)| spec.shard.holds(*k))
+        .map(|(_, job)| job)
+        .collect();
     progress.start(jobs.len() as u64);
     let offset = cell.params.intermediate_offset_m;
     let trials: Vec<Trial> = jobs
         .par_iter()
-        .map(|&(k, support, point, index)| {
-            let setting = &settings[k];
+        .map(|job| {
+            let Job {
+                setting: k,
+                support,
+                point,
+                index,
+            } = *job;
+            let (setting, part) = (&settings[k], &parts[k]);
             let pin_sweep_planar =
                 spec.parameter == Parameter::PinLength && support == SupportMode::Planar;
-            let (start, goal) = draw(spec.seed, &setting.object, &point, index, &setting.part);
+            let (start, goal) = draw(spec.seed, &setting.object, &point, index, part);
             let spot = [point.x_m + offset[0], point.y_m + offset[1]];
             let fixtures = Fixtures {
                 pin_xy_m: (support != SupportMode::Planar).then_some(spot),
@@ -334,7 +391,7 @@ pub fn run(
                 support,
                 planar_spot_xy: Some(spot),
             };
-            let (result, stats) = plan_sequence_with_stats(&setting.part, &cell, &world, &request);
+            let (result, stats) = plan_sequence_with_stats(part, &cell, &world, &request);
             progress.advance();
             Trial {
                 object: setting.object.clone(),
@@ -365,203 +422,10 @@ pub fn run(
     Ok(Results {
         spec: spec.clone(),
         settings,
+        parts,
         trials,
         wall_s: started.elapsed().as_secs_f64(),
     })
-}
-
-/// The start and goal of trial `index` at `point`: placements uniform over the part's planar
-/// placements, yaws uniform in [0, 2π).
-pub fn draw(
-    seed: u64,
-    object: &str,
-    point: &GridPoint,
-    index: usize,
-    part: &PartPlan,
-) -> (TablePose, TablePose) {
-    let mut rng = SplitMix64::new(
-        [
-            fnv1a(object.as_bytes()),
-            point.ix as u64,
-            point.iy as u64,
-            index as u64,
-        ]
-        .into_iter()
-        .fold(seed, |h, v| SplitMix64::new(h ^ v).next()),
-    );
-    let n = part.planar.len();
-    let mut pose = || TablePose {
-        x_m: point.x_m,
-        y_m: point.y_m,
-        placement: ((rng.unit() * n as f64) as usize).min(n - 1),
-        yaw_rad: rng.unit() * std::f64::consts::TAU,
-    };
-    let start = pose();
-    (start, pose())
-}
-
-/// Success rate and lengths of one (object, value, support).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Summary {
-    pub object: String,
-    pub value: Option<f64>,
-    pub support: SupportMode,
-    pub trials: usize,
-    pub successes: usize,
-    /// Failures by reason code, in a fixed order.
-    pub failures: Vec<(&'static str, usize)>,
-    /// Mean intermediate placements over the successful trials.
-    pub mean_regrasps: Option<f64>,
-    pub mean_build_ms: f64,
-    pub mean_search_ms: f64,
-    pub p95_plan_ms: f64,
-    pub mean_nodes: f64,
-    pub mean_edges: f64,
-}
-
-impl Summary {
-    pub fn success_rate(&self) -> f64 {
-        self.successes as f64 / self.trials.max(1) as f64
-    }
-}
-
-/// The failure codes a trial can end with, in the order the summaries list them.
-pub const FAILURE_CODES: [&str; 5] = [
-    "start_unreachable",
-    "goal_unreachable",
-    "no_common_grasp",
-    "graph_disconnected",
-    "invalid_request",
-];
-
-fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
-    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    (n > 0).then(|| sum / n as f64)
-}
-
-/// Groups the trials by (object, value, support), in the order they first appear.
-pub fn summarize(trials: &[Trial]) -> Vec<Summary> {
-    let mut keys: Vec<(&str, Option<f64>, SupportMode)> = Vec::new();
-    for t in trials {
-        let key = (t.object.as_str(), t.value, t.support);
-        if !keys.contains(&key) {
-            keys.push(key);
-        }
-    }
-    keys.into_iter()
-        .map(|(object, value, support)| {
-            let group: Vec<&Trial> = trials
-                .iter()
-                .filter(|t| t.object == object && t.value == value && t.support == support)
-                .collect();
-            let mut plan_ms: Vec<f64> = group.iter().map(|t| t.build_ms + t.search_ms).collect();
-            plan_ms.sort_by(f64::total_cmp);
-            let p95 = plan_ms
-                .get(((plan_ms.len() as f64 * 0.95).ceil() as usize).saturating_sub(1))
-                .copied()
-                .unwrap_or(0.0);
-            Summary {
-                object: object.to_string(),
-                value,
-                support,
-                trials: group.len(),
-                successes: group.iter().filter(|t| t.success).count(),
-                failures: FAILURE_CODES
-                    .iter()
-                    .map(|&code| {
-                        let n = group.iter().filter(|t| t.reason == Some(code)).count();
-                        (code, n)
-                    })
-                    .collect(),
-                mean_regrasps: mean(group.iter().filter_map(|t| t.regrasps.map(|r| r as f64))),
-                mean_build_ms: mean(group.iter().map(|t| t.build_ms)).unwrap_or(0.0),
-                mean_search_ms: mean(group.iter().map(|t| t.search_ms)).unwrap_or(0.0),
-                p95_plan_ms: p95,
-                mean_nodes: mean(group.iter().map(|t| t.graph_nodes as f64)).unwrap_or(0.0),
-                mean_edges: mean(group.iter().map(|t| t.graph_edges as f64)).unwrap_or(0.0),
-            }
-        })
-        .collect()
-}
-
-/// Success rate and mean length at one grid corner for one (object, value, support).
-#[derive(Debug, Clone, PartialEq)]
-pub struct GridCell {
-    pub object: String,
-    pub value: Option<f64>,
-    pub support: SupportMode,
-    pub point: GridPoint,
-    pub trials: usize,
-    pub successes: usize,
-    pub mean_regrasps: Option<f64>,
-}
-
-/// Per-corner figures (the paper's spatial maps), in trial order.
-pub fn grid_cells(trials: &[Trial]) -> Vec<GridCell> {
-    let mut cells: Vec<GridCell> = Vec::new();
-    let mut regrasp_sums: Vec<usize> = Vec::new();
-    let mut index = std::collections::HashMap::new();
-    for t in trials {
-        let key = (
-            t.object.as_str(),
-            t.value.map(f64::to_bits),
-            t.support.name(),
-            t.point.ix,
-            t.point.iy,
-        );
-        let k = *index.entry(key).or_insert_with(|| {
-            cells.push(GridCell {
-                object: t.object.clone(),
-                value: t.value,
-                support: t.support,
-                point: t.point,
-                trials: 0,
-                successes: 0,
-                mean_regrasps: None,
-            });
-            regrasp_sums.push(0);
-            cells.len() - 1
-        });
-        cells[k].trials += 1;
-        if let Some(r) = t.regrasps {
-            cells[k].successes += 1;
-            regrasp_sums[k] += r;
-        }
-    }
-    for (c, sum) in cells.iter_mut().zip(regrasp_sums) {
-        c.mean_regrasps = (c.successes > 0).then(|| sum as f64 / c.successes as f64);
-    }
-    cells
-}
-
-/// FNV-1a: a stable hash of the object's name for the trial seeds.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
-/// Steele, Lea and Flood's SplitMix64: small, fast and the same on every platform and
-/// crate version, which keeps a seed's trials reproducible.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 #[cfg(test)]

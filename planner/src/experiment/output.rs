@@ -146,14 +146,14 @@ pub fn write_summary(path: &Path, results: &Results, rows: &[Summary]) -> anyhow
             results.spec.parameter.name().to_string(),
             value_text(s.value),
             s.support.name().to_string(),
-            setting.part.planar.len().to_string(),
+            setting.planar_placements.to_string(),
             // Planar rows of a pin sweep stand for no pin length.
             if results.spec.parameter == Parameter::PinLength && s.value.is_none() {
                 String::new()
             } else {
-                setting.part.pin.len().to_string()
+                setting.pin_placements.to_string()
             },
-            setting.part.grasps.len().to_string(),
+            setting.grasps.to_string(),
             format!("{:.2}", setting.precompute_ms),
             s.trials.to_string(),
             s.successes.to_string(),

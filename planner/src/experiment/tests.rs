@@ -13,6 +13,7 @@ fn small(objects: &[&str], parameter: Parameter, values: Vec<f64>) -> Experiment
         stride: 5,
         parameter,
         values,
+        shard: Shard::WHOLE,
     }
 }
 
@@ -25,14 +26,14 @@ fn run_default(spec: &ExperimentSpec) -> Results {
 #[test]
 fn the_grid_is_the_papers() {
     let config = CellConfig::default();
-    let all = grid_points(&config, 1);
+    let all = grid_points(&config.workspace, 1);
     assert_eq!(all.len(), 21 * 16);
     let first = all[0];
     let last = all[all.len() - 1];
     assert_eq!((first.x_m, first.y_m), (0.2, -0.4));
     assert!((last.x_m - 0.8).abs() < 1e-12 && (last.y_m - 0.4).abs() < 1e-12);
     // Stride 5 keeps corners 0, 5, 10, 15 (x) and 0, 5, 10, 15, 20 (y).
-    assert_eq!(grid_points(&config, 5).len(), 4 * 5);
+    assert_eq!(grid_points(&config.workspace, 5).len(), 4 * 5);
 }
 
 #[test]
@@ -42,7 +43,7 @@ fn every_trial_is_what_the_planner_says_for_its_request() {
     assert_eq!(results.trials.len(), 2 * 20 * 2);
     let config = CellConfig::default();
     let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
-    let part = &results.settings[0].part;
+    let part = &results.parts[0];
     for t in results.trials.iter().step_by(3) {
         let spot = [t.point.x_m, t.point.y_m + 0.2];
         let pin = (t.support == SupportMode::Pin).then_some(spot);
@@ -102,7 +103,7 @@ fn draws_cover_every_placement_and_the_whole_turn() {
     let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
     let part =
         PartPlan::compute("1t1p", &PartSettings::from_config(&config), &cell.gripper).unwrap();
-    let points = grid_points(&config, 1);
+    let points = grid_points(&config.workspace, 1);
     let mut seen = vec![0usize; part.planar.len()];
     let mut yaw_bins = [0usize; 8];
     for p in &points {
@@ -164,7 +165,7 @@ fn a_pin_sweep_runs_planar_once_and_changes_the_pin() {
     let [short, long] = [0, 1].map(|k| &results.settings[k]);
     assert_eq!((short.pin_length_m, long.pin_length_m), (0.01, 0.04));
     // The pin's length changes which placements exist.
-    assert_ne!(short.part.pin.len(), long.part.pin.len());
+    assert_ne!(short.pin_placements, long.pin_placements);
 }
 
 #[test]
