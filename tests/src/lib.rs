@@ -1,6 +1,7 @@
 //! Helpers for the cross-process tests: sample messages both sides build identically, and
 //! unique service roots so tests never meet each other or a running cell.
 
+pub mod meshes;
 pub mod samples;
 
 use std::time::{SystemTime, UNIX_EPOCH};

@@ -277,3 +277,79 @@ fn a_mesh_in_millimetres_is_refused_with_a_hint_that_works() {
     let v: Value = serde_json::from_str(&stdout).unwrap();
     assert!(!v["placements"].as_array().unwrap().is_empty(), "{stdout}");
 }
+
+#[test]
+fn a_330k_triangle_sphere_gets_its_planar_placements_and_a_larger_mesh_is_refused() {
+    let dir = cell_tests::scratch_dir("big-mesh");
+    let sphere = dir.join("sphere.stl");
+    let count = cell_tests::meshes::write_sphere_stl(&sphere, 330_000, 0.05).unwrap();
+    assert!((320_000..340_000).contains(&count), "{count}");
+    let file = sphere.to_str().unwrap();
+    let (code, stdout, stderr) = planner(&[
+        "placements",
+        "--object",
+        file,
+        "--support",
+        "planar",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    // A ball rolls: no facet of it holds the centre of mass with the stability margin.
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        v["placements"].as_array().map(Vec::len),
+        Some(0),
+        "{stdout}"
+    );
+    // Past the limit: refused at once, with the size and what to do.
+    let limit = cell_planner::object::MAX_TRIANGLES;
+    let large = dir.join("large.stl");
+    let count = cell_tests::meshes::write_sphere_stl(&large, limit + 50_000, 0.05).unwrap();
+    assert!(count > limit, "{count}");
+    let file = large.to_str().unwrap();
+    let (code, _, stderr) = planner(&["placements", "--object", file, "--support", "planar"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("has {count} triangles"))
+            && stderr.contains(&format!("up to {limit}"))
+            && stderr.contains("simplify"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_file_of_two_separate_parts_is_refused_as_such() {
+    let dir = cell_tests::scratch_dir("two-parts");
+    let one = dir.join("one.stl");
+    cube_stl_in_millimetres(&one);
+    // The same cube twice, the second 100 mm along x: one file, two bodies.
+    let text = std::fs::read_to_string(&one).unwrap();
+    let moved: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("vertex ") {
+            Some(rest) => {
+                let c: Vec<f64> = rest.split(' ').map(|v| v.parse().unwrap()).collect();
+                format!("vertex {} {} {}\n", c[0] + 100.0, c[1], c[2])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let two = dir.join("two.stl");
+    std::fs::write(
+        &two,
+        text.replace("endsolid cube\n", "") + &moved.replacen("solid cube\n", "", 1),
+    )
+    .unwrap();
+    let file = two.to_str().unwrap();
+    let (code, _, stderr) = planner(&[
+        "placements",
+        "--object",
+        file,
+        "--support",
+        "planar",
+        "--scale",
+        "0.001",
+    ]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("2 separate pieces"), "{stderr}");
+}

@@ -112,8 +112,9 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_part_attaches_on_close_and_stays_where_released() {
+    /// A simulator whose jaws hold a part placed at the TCP, closed to 30 mm; its joints
+    /// and the part's placement.
+    fn holding_a_part() -> (SimDriver, Joints, Isometry3<f64>) {
         let mut s = sim();
         let q = s.state().positions_rad;
         let tcp = s.flange() * s.hand.gripper.tcp();
@@ -121,6 +122,12 @@ mod tests {
         for _ in 0..300 {
             s.cycle(&hold(q, 0.03, true), 0.004);
         }
+        (s, q, tcp)
+    }
+
+    #[test]
+    fn the_part_attaches_on_close_and_stays_where_released() {
+        let (mut s, q, _) = holding_a_part();
         let state = s.state();
         assert!(state.part_attached);
         assert!((state.gripper_width_m - 0.03).abs() < 1e-9);
@@ -143,13 +150,7 @@ mod tests {
 
     #[test]
     fn jaws_shut_from_an_abandoned_task_leave_the_next_part_where_it_was_placed() {
-        let mut s = sim();
-        let q = s.state().positions_rad;
-        let tcp = s.flange() * s.hand.gripper.tcp();
-        s.place_part(tcp);
-        for _ in 0..300 {
-            s.cycle(&hold(q, 0.03, true), 0.004);
-        }
+        let (mut s, q, tcp) = holding_a_part();
         assert!(s.state().part_attached);
         // A new task's part, 5 cm from the jaws, which are still shut on the old grasp
         // (the plan that closed them was dropped): the arm moves away without it.

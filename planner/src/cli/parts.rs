@@ -8,6 +8,7 @@ use cell_config::robot::GripperModel;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 
+use super::progress::slow;
 use crate::geometry::surface_samples;
 use crate::grasp::{GraspParameters, plan_grasps};
 use crate::object::{ObjectModel, mesh_file};
@@ -77,8 +78,10 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         "m",
     )?;
     check_range("--mu", mu, 0.0, 2.0, "")?;
-    let object = ObjectModel::load(command.object, scale)?;
-    let list = match command.support {
+    let object = slow(&format!("loading {}", command.object), || {
+        ObjectModel::load(command.object, scale)
+    })?;
+    let list = slow("computing placements", || match command.support {
         SupportArg::Planar => planar_placements(&object, config.planner.stability_margin),
         SupportArg::Pin => {
             let samples = surface_samples(
@@ -96,7 +99,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
                 },
             )
         }
-    };
+    });
     let support = match command.support {
         SupportArg::Planar => "planar",
         SupportArg::Pin => "pin",
@@ -144,9 +147,13 @@ pub fn grasps(
         bail!("--density {density} is outside 1 … 64");
     }
     let scale = scale.unwrap_or(config.planner.object_scale);
-    let model = ObjectModel::load(object, scale)?;
+    let model = slow(&format!("loading {object}"), || {
+        ObjectModel::load(object, scale)
+    })?;
     let gripper = GripperModel::new(config.gripper.clone());
-    let list = plan_grasps(&model, &gripper, &grasp_parameters(config, density));
+    let list = slow("computing grasps", || {
+        plan_grasps(&model, &gripper, &grasp_parameters(config, density))
+    });
     if as_json {
         let grasps: Vec<Value> = list
             .iter()

@@ -4,26 +4,26 @@
 //!   all geometry after the hull stays exact f64.
 //! - [`CollisionWorld`]: robot links, hand boxes, table, pin, a resting and a carried part;
 //!   [`CollisionWorld::check`] reports the first [`Hit`].
-//! - [`SolidShape`]: a part as parry sees it (exact cuboids for box unions, a closed
-//!   triangle mesh otherwise), with [`SolidShape::intersects_box`] for hand boxes and
-//!   [`SolidShape::cast_ray`] for the pin segment.
+//! - [`SolidShape`]: a part as parry sees it: the solid its closed triangle mesh bounds,
+//!   the same for a built-in part and a user's mesh, with [`SolidShape::intersects_box`]
+//!   for hand boxes and [`SolidShape::cast_ray`] for the pin segment.
 //!
 //! parry computes in f32: about 1e-8 m at the scale of a part. Queries that decide
 //! contact take an explicit clearance well above that.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d::math::{Pose, Rot3, Vec3};
-use parry3d::query::Ray;
-use parry3d::shape::{Cuboid, SharedShape};
+use parry3d::shape::Cuboid;
 
+mod solid;
 mod world;
 
 pub use world::{CollisionWorld, Fixtures, Hit, PLACE_CONTACT_M, Situation};
 
-/// The part's shape in its object frame.
+/// The part's shape in its object frame: the solid its closed triangle mesh bounds.
 #[derive(Clone)]
 pub struct SolidShape {
-    pub(crate) shape: SharedShape,
+    pub(crate) mesh: std::sync::Arc<solid::SolidMesh>,
 }
 
 pub(crate) fn vec3(v: &Vector3<f64>) -> Vec3 {
@@ -48,17 +48,28 @@ pub(crate) fn pose(iso: &Isometry3<f64>) -> Pose {
 pub fn convex_hull_triangles(points: &[Point3<f64>]) -> Option<Vec<[usize; 3]>> {
     let input: Vec<Vec3> = points.iter().map(point3).collect();
     let (hull_points, triangles) = parry3d::transformation::try_convex_hull(&input).ok()?;
-    // parry returns copies of input points; map each back to the nearest original.
+    // parry returns copies of input points: map each back by its bits (the first of
+    // equal points), which takes linear time where a nearest search took quadratic.
+    let mut index: std::collections::HashMap<[u32; 3], usize> =
+        std::collections::HashMap::with_capacity(input.len());
+    for (i, p) in input.iter().enumerate() {
+        index.entry([p.x, p.y, p.z].map(f32::to_bits)).or_insert(i);
+    }
     let original: Vec<usize> = hull_points
         .iter()
         .map(|h| {
-            (0..input.len())
-                .min_by(|&a, &b| {
-                    (input[a] - *h)
-                        .length_squared()
-                        .total_cmp(&(input[b] - *h).length_squared())
+            index
+                .get(&[h.x, h.y, h.z].map(f32::to_bits))
+                .copied()
+                .unwrap_or_else(|| {
+                    (0..input.len())
+                        .min_by(|&a, &b| {
+                            (input[a] - *h)
+                                .length_squared()
+                                .total_cmp(&(input[b] - *h).length_squared())
+                        })
+                        .unwrap_or(0)
                 })
-                .unwrap_or(0)
         })
         .collect();
     let triangles: Vec<[usize; 3]> = triangles
@@ -70,52 +81,33 @@ pub fn convex_hull_triangles(points: &[Point3<f64>]) -> Option<Vec<[usize; 3]>> 
 }
 
 impl SolidShape {
-    /// A union of boxes (min, max corners): exact, and solid inside.
-    pub fn from_boxes(boxes: &[(Point3<f64>, Point3<f64>)]) -> Self {
-        let parts = boxes
-            .iter()
-            .map(|(lo, hi)| {
-                let center = Point3::from((lo.coords + hi.coords) / 2.0);
-                let half = (hi - lo) / 2.0;
-                (
-                    Pose::from_translation(point3(&center)),
-                    SharedShape::new(Cuboid::new(vec3(&half))),
-                )
-            })
-            .collect();
-        Self {
-            shape: SharedShape::compound(parts),
-        }
+    /// The solid a closed, outward-oriented mesh bounds (checked by the caller:
+    /// [`TriMesh::validate_closed`](crate::geometry::TriMesh::validate_closed)); `None`
+    /// for a mesh without triangles.
+    pub fn from_closed_mesh(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Option<Self> {
+        Some(Self {
+            mesh: std::sync::Arc::new(solid::SolidMesh::new(vertices, triangles)?),
+        })
     }
 
-    /// A closed mesh, solid inside through parry's convex decomposition.
-    pub fn from_closed_mesh(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Self {
-        let v: Vec<Vec3> = vertices.iter().map(point3).collect();
-        Self {
-            shape: SharedShape::convex_decomposition(&v, triangles),
-        }
-    }
-
-    /// Whether an axis-aligned box (in `box_pose`'s frame, given by centre and half
-    /// extents) placed at `box_pose` in the object frame overlaps the part.
+    /// Whether a box (centre and axes from `box_pose`, half extents along them) in the
+    /// object frame overlaps the part's solid.
     pub fn intersects_box(&self, box_pose: &Isometry3<f64>, half_extents: &Vector3<f64>) -> bool {
-        let cuboid = Cuboid::new(vec3(half_extents));
-        parry3d::query::intersection_test(
-            &pose(box_pose),
-            &cuboid,
-            &Pose::IDENTITY,
-            self.shape.as_ref(),
-        )
-        .map_or(true, |hit| hit.intersecting)
+        self.mesh.intersects(&solid::Convex::Cuboid {
+            pose: *box_pose,
+            half: *half_extents,
+        })
+    }
+
+    /// Whether `point` (object frame) lies inside the part.
+    pub fn contains(&self, point: &Point3<f64>) -> bool {
+        self.mesh.contains(point)
     }
 
     /// Distance along `dir` (unit) from `origin` to the part's surface within `max_m`,
     /// treating the part as hollow (a ray starting inside still finds the surface).
     pub fn cast_ray(&self, origin: &Point3<f64>, dir: &Vector3<f64>, max_m: f64) -> Option<f64> {
-        let ray = Ray::new(point3(origin), vec3(dir));
-        self.shape
-            .cast_ray(&Pose::IDENTITY, &ray, max_m as f32, false)
-            .map(f64::from)
+        self.mesh.cast_ray(origin, dir, max_m)
     }
 }
 

@@ -1,10 +1,11 @@
 //! The cell as obstacles for the robot, the hand and the part it carries.
 
 use cell_config::robot::{GripperModel, LinkPoses, Primitive, RobotModel};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::Pose;
 use parry3d::shape::{Cuboid, Cylinder, Shape, SharedShape};
 
+use super::solid::{Convex, SolidMesh};
 use super::{SolidShape, pose, vec3};
 
 /// Contact the carried part may make where it is put down (m): the table top and the pin
@@ -25,35 +26,151 @@ pub struct Fixtures {
 }
 
 struct Placed {
-    pose: Pose,
+    at: Isometry3<f64>,
     shape: SharedShape,
 }
 
 impl Placed {
     fn body(&self) -> Body<'_> {
-        Body {
-            pose: self.pose,
-            shape: self.shape.as_ref(),
+        Body::shape(self.at, self.shape.as_ref())
+    }
+}
+
+/// A shape at a pose, borrowed for one query: a parry primitive, or the part's solid.
+#[derive(Clone, Copy)]
+enum Body<'a> {
+    Shape {
+        at: Isometry3<f64>,
+        pose: Pose,
+        shape: &'a dyn Shape,
+    },
+    Part {
+        at: Isometry3<f64>,
+        solid: &'a SolidMesh,
+    },
+}
+
+impl<'a> Body<'a> {
+    fn shape(at: Isometry3<f64>, shape: &'a dyn Shape) -> Self {
+        Body::Shape {
+            at,
+            pose: pose(&at),
+            shape,
+        }
+    }
+
+    fn part(part: &'a SolidShape, at: Isometry3<f64>) -> Self {
+        Body::Part {
+            at,
+            solid: &part.mesh,
+        }
+    }
+
+    /// World-frame bounds (min, max).
+    fn bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            Body::Shape { pose, shape, .. } => {
+                let b = shape.compute_aabb(pose);
+                let v = |p: parry3d::math::Vec3| Vector3::new(p.x as f64, p.y as f64, p.z as f64);
+                (v(b.mins), v(b.maxs))
+            }
+            Body::Part { at, solid } => solid.bounds_at(at),
         }
     }
 }
 
-/// A shape at a pose, borrowed for one query.
-#[derive(Clone, Copy)]
-struct Body<'a> {
-    pose: Pose,
-    shape: &'a dyn Shape,
+/// A parry primitive at `at` (world) in the frame of a part at `part_at`; `None` for a
+/// shape the part's queries do not know (none in this world).
+fn in_part_frame(
+    at: &Isometry3<f64>,
+    shape: &dyn Shape,
+    part_at: &Isometry3<f64>,
+) -> Option<Convex> {
+    let pose = part_at.inverse() * at;
+    if let Some(c) = shape.as_cuboid() {
+        let h = c.half_extents;
+        return Some(Convex::Cuboid {
+            pose,
+            half: Vector3::new(h.x as f64, h.y as f64, h.z as f64),
+        });
+    }
+    if let Some(c) = shape.as_cylinder() {
+        return Some(Convex::Cylinder {
+            pose,
+            half_length: c.half_height as f64,
+            radius: c.radius as f64,
+        });
+    }
+    shape.as_ball().map(|b| Convex::Ball {
+        center: Point3::from(pose.translation.vector),
+        radius: b.radius as f64,
+    })
 }
 
+/// Two bodies as the queries see them.
+enum Pair<'a> {
+    Shapes(&'a Pose, &'a dyn Shape, &'a Pose, &'a dyn Shape),
+    /// The part and the other body in its frame (`None`: a shape it does not know).
+    WithPart(&'a SolidMesh, Option<Convex>),
+    /// One part per situation: never two.
+    Parts,
+}
+
+fn pair<'a>(a: &'a Body, b: &'a Body) -> Pair<'a> {
+    match (a, b) {
+        (
+            Body::Shape {
+                pose: pa,
+                shape: sa,
+                ..
+            },
+            Body::Shape {
+                pose: pb,
+                shape: sb,
+                ..
+            },
+        ) => Pair::Shapes(pa, *sa, pb, *sb),
+        (Body::Part { at: part_at, solid }, Body::Shape { at, shape, .. })
+        | (Body::Shape { at, shape, .. }, Body::Part { at: part_at, solid }) => {
+            Pair::WithPart(solid, in_part_frame(at, *shape, part_at))
+        }
+        (Body::Part { .. }, Body::Part { .. }) => Pair::Parts,
+    }
+}
+
+/// Whether two bodies share a point (touching counts for a part).
 fn intersects(a: &Body, b: &Body) -> bool {
-    parry3d::query::intersection_test(&a.pose, a.shape, &b.pose, b.shape)
-        .map_or(true, |hit| hit.intersecting)
+    match pair(a, b) {
+        Pair::Shapes(pa, sa, pb, sb) => {
+            parry3d::query::intersection_test(pa, sa, pb, sb).map_or(true, |hit| hit.intersecting)
+        }
+        Pair::WithPart(solid, other) => other.is_none_or(|p| solid.intersects(&p)),
+        Pair::Parts => true,
+    }
+}
+
+/// How far `distance` looks for a part's nearest triangle (m): farther counts as this far,
+/// which is all conservative advancement needs of a lower bound.
+const PART_DISTANCE_HORIZON_M: f64 = 0.25;
+
+/// A lower bound of the distance between two bodies (0 when they share a point): exact
+/// between parry primitives, capped at [`PART_DISTANCE_HORIZON_M`] for the part.
+fn distance(a: &Body, b: &Body) -> f64 {
+    match pair(a, b) {
+        Pair::Shapes(pa, sa, pb, sb) => {
+            parry3d::query::distance(pa, sa, pb, sb).map_or(0.0, |d| f64::from(d.distance))
+        }
+        Pair::WithPart(solid, other) => {
+            other.map_or(0.0, |p| solid.distance(&p, PART_DISTANCE_HORIZON_M))
+        }
+        Pair::Parts => 0.0,
+    }
 }
 
 /// The robot, its hand and the fixtures as parry shapes.
 pub struct CollisionWorld {
     /// (link index, shape pose in the link frame, shape).
-    link_shapes: Vec<(usize, Pose, SharedShape)>,
+    link_shapes: Vec<(usize, Isometry3<f64>, SharedShape)>,
     /// Links that never move relative to the table (not checked against it).
     static_links: Vec<usize>,
     /// Links the hand can reach (base, column, upper arm).
@@ -135,7 +252,7 @@ impl CollisionWorld {
                 fixtures.table_surface_z_m - lowered - half.z,
             );
             Placed {
-                pose: pose(&Isometry3::translation(center.x, center.y, center.z)),
+                at: Isometry3::translation(center.x, center.y, center.z),
                 shape: SharedShape::new(Cuboid::new(vec3(&half))),
             }
         };
@@ -151,7 +268,7 @@ impl CollisionWorld {
                     ),
                 );
                 Placed {
-                    pose: pose(&upright),
+                    at: upright,
                     shape: SharedShape::new(Cylinder::new(
                         half as f32,
                         fixtures.pin_radius_m as f32,
@@ -201,17 +318,17 @@ impl CollisionWorld {
         self.visit_pairs(robot, situation, &mut |_, a, b| {
             // The gap between the two bounding boxes never exceeds the true distance: a
             // pair whose boxes are farther apart than the nearest pair so far cannot be
-            // the nearest, so its exact (GJK) distance is skipped.
-            let (ba, bb) = (a.shape.compute_aabb(&a.pose), b.shape.compute_aabb(&b.pose));
-            let gap = (ba.mins - bb.maxs)
-                .max(bb.mins - ba.maxs)
-                .max(parry3d::math::Vec3::ZERO)
-                .length();
-            if f64::from(gap) >= nearest {
+            // the nearest, so its exact distance is skipped.
+            let ((a_lo, a_hi), (b_lo, b_hi)) = (a.bounds(), b.bounds());
+            let gap = (a_lo - b_hi)
+                .sup(&(b_lo - a_hi))
+                .sup(&Vector3::zeros())
+                .norm();
+            if gap >= nearest {
                 return false;
             }
-            let d = parry3d::query::distance(&a.pose, a.shape, &b.pose, b.shape)
-                .map_or(0.0, |d| f64::from(d.distance));
+            // Both are lower bounds of the true distance (the part's is capped).
+            let d = distance(a, b).max(gap);
             nearest = nearest.min(d);
             nearest <= 0.0
         });
@@ -227,19 +344,13 @@ impl CollisionWorld {
             .map(|(link, local, shape)| {
                 (
                     *link,
-                    Body {
-                        pose: pose(s.links.get(*link)) * *local,
-                        shape: shape.as_ref(),
-                    },
+                    Body::shape(s.links.get(*link) * local, shape.as_ref()),
                 )
             })
             .collect();
         let table = self.table.body();
         let pin = self.pin.as_ref().map(Placed::body);
-        let resting = s.resting.as_ref().map(|(part, at)| Body {
-            pose: pose(at),
-            shape: part.shape.as_ref(),
-        });
+        let resting = s.resting.as_ref().map(|(part, at)| Body::part(part, *at));
         for (link, body) in &links {
             let l = *link;
             if !self.static_links.contains(link)
@@ -261,10 +372,7 @@ impl CollisionWorld {
         let boxes = self.gripper.boxes(s.opening_m);
         let cuboids = boxes.map(|b| Cuboid::new(vec3(&b.half_extents_m)));
         for (b, cuboid) in boxes.iter().zip(&cuboids) {
-            let hand = Body {
-                pose: pose(&(s.flange * b.pose())),
-                shape: cuboid,
-            };
+            let hand = Body::shape(s.flange * b.pose(), cuboid);
             if visit(&|| Hit::HandTable, &hand, &table) {
                 return;
             }
@@ -293,10 +401,7 @@ impl CollisionWorld {
         let Some((part, at)) = &s.carried else {
             return;
         };
-        let carried = Body {
-            pose: pose(at),
-            shape: part.shape.as_ref(),
-        };
+        let carried = Body::part(part, *at);
         if visit(&|| Hit::PartTable, &carried, &self.table_for_part.body()) {
             return;
         }
@@ -318,13 +423,16 @@ impl CollisionWorld {
 type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, &Body, &Body) -> bool + 'v;
 
 /// A URDF primitive as a parry shape and its pose in the link frame.
-fn primitive_shape(origin: &Isometry3<f64>, primitive: &Primitive) -> (Pose, SharedShape) {
+fn primitive_shape(
+    origin: &Isometry3<f64>,
+    primitive: &Primitive,
+) -> (Isometry3<f64>, SharedShape) {
     match *primitive {
         Primitive::Cuboid { half_extents_m } => (
-            pose(origin),
+            *origin,
             SharedShape::new(Cuboid::new(vec3(&half_extents_m))),
         ),
-        Primitive::Sphere { radius_m } => (pose(origin), SharedShape::ball(radius_m as f32)),
+        Primitive::Sphere { radius_m } => (*origin, SharedShape::ball(radius_m as f32)),
         Primitive::Cylinder {
             radius_m,
             half_length_m,
@@ -333,7 +441,7 @@ fn primitive_shape(origin: &Isometry3<f64>, primitive: &Primitive) -> (Pose, Sha
             let z_to_y =
                 UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
             (
-                pose(&(origin * z_to_y)),
+                origin * z_to_y,
                 SharedShape::new(Cylinder::new(half_length_m as f32, radius_m as f32)),
             )
         }

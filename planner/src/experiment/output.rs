@@ -37,6 +37,25 @@ const CORNER_COLUMNS: [&str; 8] = [
     "y_m",
 ];
 
+/// The columns of `trials.csv` after the corner's, in order.
+pub(super) const TRIAL_COLUMNS: [&str; 15] = [
+    "trial",
+    "start_placement",
+    "start_yaw_rad",
+    "goal_placement",
+    "goal_yaw_rad",
+    "success",
+    "reason",
+    "regrasps",
+    "graph_nodes",
+    "graph_edges",
+    "searches",
+    "removed_edges",
+    "moments_checked",
+    "build_ms",
+    "search_ms",
+];
+
 fn header(first: &[&str], rest: &[&str]) -> Vec<String> {
     first.iter().chain(rest).map(|s| s.to_string()).collect()
 }
@@ -63,26 +82,7 @@ fn corner_values(
 /// `trials.csv`.
 pub fn write_trials(path: &Path, trials: &[Trial]) -> anyhow::Result<()> {
     let mut w = writer(path)?;
-    w.write_record(header(
-        &CORNER_COLUMNS,
-        &[
-            "trial",
-            "start_placement",
-            "start_yaw_rad",
-            "goal_placement",
-            "goal_yaw_rad",
-            "success",
-            "reason",
-            "regrasps",
-            "graph_nodes",
-            "graph_edges",
-            "searches",
-            "removed_edges",
-            "moments_checked",
-            "build_ms",
-            "search_ms",
-        ],
-    ))?;
+    w.write_record(header(&CORNER_COLUMNS, &TRIAL_COLUMNS))?;
     for t in trials {
         let mut row = corner_values(&t.object, t.parameter, t.value, t.support, &t.point);
         row.extend([

@@ -243,28 +243,10 @@ fn read_trials(
             .position(|h| h == name)
             .with_context(|| format!("{} has no `{name}` column", path.display()))
     };
-    let names = [
-        "object",
-        "value",
-        "support",
-        "ix",
-        "iy",
-        "trial",
-        "start_placement",
-        "start_yaw_rad",
-        "goal_placement",
-        "goal_yaw_rad",
-        "success",
-        "reason",
-        "regrasps",
-        "graph_nodes",
-        "graph_edges",
-        "searches",
-        "removed_edges",
-        "moments_checked",
-        "build_ms",
-        "search_ms",
-    ];
+    let names: Vec<&str> = ["object", "value", "support", "ix", "iy"]
+        .into_iter()
+        .chain(super::output::TRIAL_COLUMNS)
+        .collect();
     let at: HashMap<&str, usize> = names
         .iter()
         .map(|&n| column(n).map(|k| (n, k)))

@@ -91,23 +91,22 @@ pub fn faces(mesh: &TriMesh) -> Vec<Face> {
             }
         })
         .collect();
-    // Deterministic order: by normal, then offset, then centroid.
-    out.sort_by(|a, b| {
-        let key = |f: &Face| {
-            [
-                f.normal.x,
-                f.normal.y,
-                f.normal.z,
-                f.offset,
-                f.centroid.x,
-                f.centroid.y,
-                f.centroid.z,
-            ]
-        };
-        key(a)
-            .partial_cmp(&key(b))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
+    // Deterministic order: by normal, then offset, then centroid, each to 1e-9 (m or
+    // unit), so the same shape triangulated differently lists its faces in the same order
+    // although its sums differ in the last bits.
+    let key = |f: &Face| -> [i64; 7] {
+        [
+            f.normal.x,
+            f.normal.y,
+            f.normal.z,
+            f.offset,
+            f.centroid.x,
+            f.centroid.y,
+            f.centroid.z,
+        ]
+        .map(|v| (v * 1e9).round() as i64)
+    };
+    out.sort_by_key(key);
     out
 }
 

@@ -26,6 +26,14 @@ pub enum MeshError {
     #[error("the mesh encloses no volume ({volume:.3e} m³)")]
     NoVolume { volume: f64 },
     #[error(
+        "the mesh is {pieces} separate pieces (the first has {first} of its {triangles} triangles); a part is one connected solid: save each piece as its own file, or join them in CAD"
+    )]
+    Pieces {
+        pieces: usize,
+        first: usize,
+        triangles: usize,
+    },
+    #[error(
         "the mesh is {size_m:.4} m across; parts must be between {min_m} m and {max_m} m (is the file in millimetres? pass --scale 0.001)"
     )]
     AbsurdSize { size_m: f64, min_m: f64, max_m: f64 },
@@ -182,6 +190,7 @@ impl TriMesh {
                 return Err(MeshError::NotClosed { a, b, uses });
             }
         }
+        self.check_one_piece()?;
         let volume = self.volume();
         if volume.abs() <= size_m.powi(3) * 1e-9 {
             return Err(MeshError::NoVolume { volume });
@@ -190,6 +199,42 @@ impl TriMesh {
             for tri in &mut self.triangles {
                 tri.swap(1, 2);
             }
+        }
+        Ok(())
+    }
+
+    /// A closed mesh whose triangles do not all connect through shared vertices is
+    /// several parts (two bodies in one file), which no single grasp can move.
+    fn check_one_piece(&self) -> Result<(), MeshError> {
+        let mut parent: Vec<u32> = (0..self.vertices.len() as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                parent[i as usize] = parent[parent[i as usize] as usize];
+                i = parent[i as usize];
+            }
+            i
+        }
+        for tri in &self.triangles {
+            let a = root(&mut parent, tri[0]);
+            for &v in &tri[1..] {
+                let b = root(&mut parent, v);
+                parent[b as usize] = a;
+            }
+        }
+        let first = root(&mut parent, self.triangles[0][0]);
+        let mut in_first = 0;
+        let mut roots = std::collections::HashSet::new();
+        for tri in &self.triangles {
+            let r = root(&mut parent, tri[0]);
+            roots.insert(r);
+            in_first += usize::from(r == first);
+        }
+        if roots.len() > 1 {
+            return Err(MeshError::Pieces {
+                pieces: roots.len(),
+                first: in_first,
+                triangles: self.triangles.len(),
+            });
         }
         Ok(())
     }

@@ -31,13 +31,12 @@ pub fn convex_hull(points: &[Point2<f64>], tolerance: f64) -> Vec<usize> {
             Box::new(order.iter().rev())
         };
         for &i in sequence {
-            while hull.len() >= start + 2
-                && cross(
-                    &points[hull[hull.len() - 2]],
-                    &points[hull[hull.len() - 1]],
-                    &points[i],
-                ) <= tolerance * tolerance
-            {
+            while hull.len() >= start + 2 && {
+                let (a, b) = (points[hull[hull.len() - 2]], points[hull[hull.len() - 1]]);
+                // The cross product is |ab| times the distance of the point from the
+                // line ab: within `tolerance` of it is no turn.
+                cross(&a, &b, &points[i]) <= tolerance * (b - a).norm()
+            } {
                 hull.pop();
             }
             hull.push(i);
@@ -45,6 +44,18 @@ pub fn convex_hull(points: &[Point2<f64>], tolerance: f64) -> Vec<usize> {
         hull.pop();
     }
     hull
+}
+
+/// The area a simple polygon encloses (its points in order, either way round).
+pub fn area(points: &[Point2<f64>]) -> f64 {
+    let n = points.len();
+    let twice: f64 = (0..n)
+        .map(|k| {
+            let (a, b) = (points[k], points[(k + 1) % n]);
+            a.x * b.y - b.x * a.y
+        })
+        .sum();
+    twice.abs() / 2.0
 }
 
 /// Distance from `p` to segment a–b.

@@ -133,6 +133,29 @@ impl FaceFrame {
     }
 }
 
+/// The direction of the face's longest border edge. Edges of one length (a square's four
+/// sides) are told apart by their direction, not by their vertex numbers, so any
+/// triangulation and vertex order of the same face gives the same side.
+fn longest_side(mesh: &TriMesh, border: &[(u32, u32)]) -> Option<Vector3<f64>> {
+    let side = |&(a, b): &(u32, u32)| mesh.vertices[b as usize] - mesh.vertices[a as usize];
+    let longest = border.iter().map(|e| side(e).norm()).fold(0.0, f64::max);
+    border
+        .iter()
+        .map(side)
+        .filter(|d| d.norm() >= longest * (1.0 - 1e-9))
+        .map(|d| {
+            // A side and its reverse are one axis: keep the sign whose first clear
+            // component is positive.
+            let unit = d / d.norm();
+            let sign = unit
+                .iter()
+                .find(|c| c.abs() > 1e-9)
+                .map_or(1.0, |c| c.signum());
+            unit * sign
+        })
+        .min_by_key(|u| [u.x, u.y, u.z].map(|v| (v * 1e9).round() as i64))
+}
+
 /// The face's two in-plane principal axes. When they are ambiguous (a square face), the
 /// longest border edge gives the first, so grids follow the face's sides.
 fn principal_axes(mesh: &TriMesh, face: &Face, border: &[(u32, u32)]) -> [Vector3<f64>; 2] {
@@ -151,13 +174,9 @@ fn principal_axes(mesh: &TriMesh, face: &Face, border: &[(u32, u32)]) -> [Vector
     let (l0, l1) = (eigen.eigenvalues[order[0]], eigen.eigenvalues[order[1]]);
     let mut first: Vector3<f64> = eigen.eigenvectors.column(order[0]).into_owned();
     if (l0 - l1).abs() <= 0.01 * l0.abs()
-        && let Some(&(a, b)) = border.iter().max_by(|x, y| {
-            let len =
-                |e: &(u32, u32)| (mesh.vertices[e.1 as usize] - mesh.vertices[e.0 as usize]).norm();
-            len(x).total_cmp(&len(y))
-        })
+        && let Some(side) = longest_side(mesh, border)
     {
-        first = mesh.vertices[b as usize] - mesh.vertices[a as usize];
+        first = side;
     }
     // Exactly in the plane, then the second axis completes a right-handed frame.
     let first = (first - face.normal * first.dot(&face.normal)).normalize();

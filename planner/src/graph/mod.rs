@@ -10,6 +10,8 @@
 //!   for the lazy-repair loop of [`crate::plan`].
 
 mod grasp_set;
+#[cfg(test)]
+mod mesh_tests;
 mod precompute;
 
 pub use grasp_set::GraspSet;

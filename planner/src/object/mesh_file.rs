@@ -12,6 +12,24 @@ use crate::geometry::TriMesh;
 /// Vertices closer than this are one vertex (m).
 const WELD_TOLERANCE_M: f64 = 1e-9;
 
+/// A coordinate stored as f32 (STL always, OBJ as tobj reads it) taken as the decimal it
+/// stands for: the shortest decimal that rounds to it, read as f64. `0.03` written by
+/// `export-mesh` reads back as the f64 `0.03`, not `0.029999999329…`, so an exported
+/// part gives the same geometry as the built-in one to the last bits.
+fn coordinate(v: f32) -> f64 {
+    let mut text = [0u8; 32];
+    let mut cursor = std::io::Cursor::new(&mut text[..]);
+    // `{:e}` prints the shortest decimal that reads back as `v`; 32 bytes hold any f32.
+    if std::io::Write::write_fmt(&mut cursor, format_args!("{v:e}")).is_err() {
+        return f64::from(v);
+    }
+    let len = cursor.position() as usize;
+    std::str::from_utf8(&text[..len])
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(f64::from(v))
+}
+
 /// Reads an `.stl` (binary or ASCII) or `.obj` file as a triangle mesh.
 pub fn read(path: &Path) -> Result<TriMesh, ObjectError> {
     let fail = |detail: String| ObjectError::Read {
@@ -28,7 +46,7 @@ pub fn read(path: &Path) -> Result<TriMesh, ObjectError> {
         let mesh = stl_io::read_stl(&mut BufReader::new(file)).map_err(|e| fail(e.to_string()))?;
         let point = |i: usize| {
             let v = mesh.vertices[i].0;
-            Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)
+            Point3::new(coordinate(v[0]), coordinate(v[1]), coordinate(v[2]))
         };
         mesh.faces.iter().map(|f| f.vertices.map(point)).collect()
     } else {
@@ -44,9 +62,9 @@ pub fn read(path: &Path) -> Result<TriMesh, ObjectError> {
             let point = |i: u32| {
                 let k = 3 * i as usize;
                 Point3::new(
-                    m.positions[k] as f64,
-                    m.positions[k + 1] as f64,
-                    m.positions[k + 2] as f64,
+                    coordinate(m.positions[k]),
+                    coordinate(m.positions[k + 1]),
+                    coordinate(m.positions[k + 2]),
                 )
             };
             for tri in m.indices.chunks_exact(3) {

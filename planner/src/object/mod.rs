@@ -28,6 +28,14 @@ pub enum ObjectError {
     #[error("mesh file `{path}` is not a usable part: {error}")]
     BadMesh { path: String, error: MeshError },
     #[error(
+        "mesh file `{path}` has {triangles} triangles; the planner takes up to {max} (placements and grasps need no finer surface): simplify it first, e.g. with MeshLab's Quadric Edge Collapse Decimation or Blender's Decimate modifier"
+    )]
+    TooLarge {
+        path: String,
+        triangles: usize,
+        max: usize,
+    },
+    #[error(
         "scale {scale} is outside 0.001 … 1000 (1.0 = 100 %; 0.001 reads a file in millimetres as metres)"
     )]
     BadScale { scale: f64 },
@@ -60,6 +68,11 @@ impl std::fmt::Debug for ObjectModel {
     }
 }
 
+/// The most triangles a mesh file may have. A 330k-triangle sphere gets its planar
+/// placements in 8–14 s here (BENCHMARKS.md); past this size the wait runs to minutes and
+/// gigabytes for no better placement or grasp, so the file is refused with advice.
+pub const MAX_TRIANGLES: usize = 500_000;
+
 /// Scales a part may be loaded at: wide enough for a mesh in millimetres (0.001); the
 /// part's size check (5 mm … 1 m) is what bounds the result.
 pub const SCALE_RANGE: (f64, f64) = (0.001, 1000.0);
@@ -67,26 +80,22 @@ pub const SCALE_RANGE: (f64, f64) = (0.001, 1000.0);
 impl ObjectModel {
     /// A built-in name or a mesh path, scaled about its centre of mass.
     pub fn load(spec: &str, scale: f64) -> Result<Self, ObjectError> {
+        Self::load_up_to(spec, scale, MAX_TRIANGLES)
+    }
+
+    /// [`load`](Self::load) with another triangle limit (benchmarks past the limit).
+    pub fn load_up_to(spec: &str, scale: f64, max_triangles: usize) -> Result<Self, ObjectError> {
         if !(scale.is_finite() && (SCALE_RANGE.0..=SCALE_RANGE.1).contains(&scale)) {
             return Err(ObjectError::BadScale { scale });
         }
         if let Some(boxes) = catalogue::boxes(spec) {
             let mesh = boxes.boundary_mesh();
             let com = mesh.center_of_mass();
-            let scaled_boxes: Vec<_> = boxes
-                .boxes
-                .iter()
-                .map(|(lo, hi)| (com + (lo - com) * scale, com + (hi - com) * scale))
-                .collect();
-            return Self::build(
-                spec,
-                scale,
-                mesh.scaled(scale, &com),
-                SolidShape::from_boxes(&scaled_boxes),
-            )
-            .map_err(|error| ObjectError::BadMesh {
-                path: spec.to_string(),
-                error,
+            return Self::build(spec, scale, mesh.scaled(scale, &com)).map_err(|error| {
+                ObjectError::BadMesh {
+                    path: spec.to_string(),
+                    error,
+                }
             });
         }
         let path = Path::new(spec);
@@ -101,6 +110,13 @@ impl ObjectModel {
             });
         }
         let mut mesh = mesh_file::read(path)?;
+        if mesh.triangles.len() > max_triangles {
+            return Err(ObjectError::TooLarge {
+                path: spec.to_string(),
+                triangles: mesh.triangles.len(),
+                max: max_triangles,
+            });
+        }
         let bad = |error| ObjectError::BadMesh {
             path: spec.to_string(),
             error,
@@ -111,19 +127,15 @@ impl ObjectModel {
             other => other.map_err(bad)?,
         }
         let com = mesh.center_of_mass();
-        let mut mesh = mesh.scaled(scale, &com);
-        mesh.validate_closed().map_err(bad)?;
-        let solid = SolidShape::from_closed_mesh(&mesh.vertices, &mesh.triangles);
-        Self::build(spec, scale, mesh, solid).map_err(bad)
+        Self::build(spec, scale, mesh.scaled(scale, &com)).map_err(bad)
     }
 
-    fn build(
-        name: &str,
-        scale: f64,
-        mut mesh: TriMesh,
-        solid: SolidShape,
-    ) -> Result<Self, MeshError> {
+    /// A built-in part and a user's mesh take the same path from here: the solid is the
+    /// closed mesh's own, so the same shape gives the same placements and grasps.
+    fn build(name: &str, scale: f64, mut mesh: TriMesh) -> Result<Self, MeshError> {
         mesh.validate_closed()?;
+        let solid = SolidShape::from_closed_mesh(&mesh.vertices, &mesh.triangles)
+            .ok_or(MeshError::Empty)?;
         let volume_m3 = mesh.volume();
         let com = mesh.center_of_mass();
         let faces = faces(&mesh);
@@ -239,6 +251,40 @@ mod file_tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("millimetres"), "{e}");
+        std::fs::remove_file(path).unwrap();
+    }
+
+    #[test]
+    fn two_separate_cubes_in_one_file_are_refused_as_more_than_one_part() {
+        // Cells (0,0,0) and (2,0,0): a 30 mm gap between them.
+        let two = BoxUnion::from_cells(&[[0, 0, 0], [2, 0, 0]], 0.03).boundary_mesh();
+        let path = temp_stl("two", &two);
+        let e = ObjectModel::load(path.to_str().unwrap(), 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("2 separate pieces") && e.contains("12 of its 24"),
+            "{e}"
+        );
+        std::fs::remove_file(path).unwrap();
+        // The same two cubes joined by a third are one part.
+        let joined = BoxUnion::from_cells(&[[0, 0, 0], [1, 0, 0], [2, 0, 0]], 0.03);
+        assert!(joined.boundary_mesh().validate_closed().is_ok());
+    }
+
+    #[test]
+    fn a_mesh_past_the_triangle_limit_is_refused_with_advice() {
+        let cube = BoxUnion::from_cells(&[[0, 0, 0]], 0.03).boundary_mesh();
+        let path = temp_stl("limit", &cube);
+        let spec = path.to_str().unwrap();
+        let e = ObjectModel::load_up_to(spec, 1.0, 11)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("12 triangles") && e.contains("up to 11") && e.contains("Decimat"),
+            "{e}"
+        );
+        assert!(ObjectModel::load_up_to(spec, 1.0, 12).is_ok());
         std::fs::remove_file(path).unwrap();
     }
 

@@ -39,7 +39,9 @@ pub fn pin_placements(
         let best = samples
             .iter()
             .filter_map(|s| candidate(object, edge, s, pin))
-            .max_by(|a, b| a.com_height.total_cmp(&b.com_height));
+            // Heights equal to 1e-12 m are one height: the last such sample wins, as the
+            // samples come in the faces' fixed order.
+            .max_by_key(|c| (c.com_height * 1e12).round() as i64);
         if let Some(c) = best {
             let [e1, e2] = edge.map(|i| object.mesh.vertices[i]);
             let pose = placement_pose(table_rotation(&c.up, &(e2 - e1)), &c.base);

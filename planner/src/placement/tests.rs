@@ -136,7 +136,9 @@ fn every_planar_placement_rests_on_the_table_with_its_margin() {
             let d = signed_distance_to_convex_border(&polygon, &Point2::origin());
             assert!(
                 (d / p.com.z - p.stability_margin).abs() < 1e-9,
-                "{ctx}: margin"
+                "{ctx}: margin {d} / {} vs {}: {polygon:?}",
+                p.com.z,
+                p.stability_margin
             );
             assert!(
                 p.stability_margin >= 0.1,

@@ -1,0 +1,583 @@
+//! The solid a closed triangle mesh bounds, queried exactly in f64: against the boxes,
+//! cylinders and balls of the hand, the robot and the fixtures, against points (inside or
+//! not) and along rays (the pin). A built-in part and a user's mesh are both this, so the
+//! same shape gives the same answers whatever its triangulation.
+//!
+//! A primitive meets the solid when it crosses a triangle (separating-axis tests for a
+//! box, a slab clip and a disk for a cylinder, the closest point for a ball) or, crossing
+//! none, when one lies wholly inside the other: the primitive's centre inside the mesh
+//! (ray parity) or a mesh vertex inside the primitive. A bounding-volume tree over the
+//! triangles keeps each query to the triangles near the primitive.
+
+use nalgebra::{Isometry3, Point2, Point3, Vector3};
+
+/// A convex primitive in the part's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Convex {
+    /// Centre and axes from `pose`; half extents along its x, y and z.
+    Cuboid {
+        pose: Isometry3<f64>,
+        half: Vector3<f64>,
+    },
+    /// Axis along the pose's y (as parry's cylinders), centred on its origin.
+    Cylinder {
+        pose: Isometry3<f64>,
+        half_length: f64,
+        radius: f64,
+    },
+    Ball {
+        center: Point3<f64>,
+        radius: f64,
+    },
+}
+
+impl Convex {
+    fn center(&self) -> Point3<f64> {
+        match self {
+            Convex::Cuboid { pose, .. } | Convex::Cylinder { pose, .. } => {
+                Point3::from(pose.translation.vector)
+            }
+            Convex::Ball { center, .. } => *center,
+        }
+    }
+
+    /// Axis-aligned bounds in the part's frame.
+    fn bounds(&self) -> Aabb {
+        let extent = match self {
+            Convex::Cuboid { pose, half } => {
+                let r = pose.rotation.to_rotation_matrix();
+                Vector3::from_fn(|i, _| (0..3).map(|j| r[(i, j)].abs() * half[j]).sum())
+            }
+            Convex::Cylinder {
+                pose,
+                half_length,
+                radius,
+            } => {
+                let axis = pose.rotation * Vector3::y();
+                Vector3::from_fn(|i, _| {
+                    axis[i].abs() * half_length + radius * (1.0 - axis[i] * axis[i]).max(0.0).sqrt()
+                })
+            }
+            Convex::Ball { radius, .. } => Vector3::repeat(*radius),
+        };
+        let c = self.center();
+        Aabb {
+            lo: c - extent,
+            hi: c + extent,
+        }
+    }
+
+    fn contains(&self, p: &Point3<f64>) -> bool {
+        match self {
+            Convex::Cuboid { pose, half } => {
+                let local = pose.inverse_transform_point(p);
+                (0..3).all(|i| local[i].abs() <= half[i])
+            }
+            Convex::Cylinder {
+                pose,
+                half_length,
+                radius,
+            } => {
+                let local = pose.inverse_transform_point(p);
+                local.y.abs() <= *half_length && local.x.hypot(local.z) <= *radius
+            }
+            Convex::Ball { center, radius } => (p - center).norm() <= *radius,
+        }
+    }
+
+    /// A lower bound of the distance from this primitive to triangle `t`: 0 when they
+    /// meet, and exact for a box facing the triangle. Once the bound reaches `enough` it
+    /// may stop there (the caller needs no more: that triangle is not the nearest, or
+    /// does not touch).
+    fn gap_to(&self, t: &[Point3<f64>; 3], enough: f64) -> f64 {
+        match self {
+            Convex::Cuboid { pose, half } => box_triangle_gap(pose, half, t, enough),
+            Convex::Cylinder {
+                pose,
+                half_length,
+                radius,
+            } => cylinder_triangle_gap(pose, *half_length, *radius, t),
+            // (Cheap enough to finish.)
+            Convex::Ball { center, radius } => {
+                ((closest_on_triangle(center, t) - center).norm() - radius).max(0.0)
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Aabb {
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+}
+
+impl Aabb {
+    fn of(points: &[Point3<f64>]) -> Self {
+        let mut b = Aabb {
+            lo: points[0],
+            hi: points[0],
+        };
+        for p in &points[1..] {
+            b.lo = b.lo.inf(p);
+            b.hi = b.hi.sup(p);
+        }
+        b
+    }
+
+    fn join(&self, other: &Aabb) -> Aabb {
+        Aabb {
+            lo: self.lo.inf(&other.lo),
+            hi: self.hi.sup(&other.hi),
+        }
+    }
+
+    /// The gap between two boxes (0 when they overlap): a lower bound of any distance
+    /// between what they hold.
+    fn gap(&self, other: &Aabb) -> f64 {
+        (self.lo - other.hi)
+            .sup(&(other.lo - self.hi))
+            .sup(&Vector3::zeros())
+            .norm()
+    }
+
+    /// Where `origin + s·dir` (s in [0, max]) enters and leaves the box, if it does.
+    fn ray_span(&self, origin: &Point3<f64>, dir: &Vector3<f64>, max: f64) -> Option<(f64, f64)> {
+        let (mut near, mut far) = (0.0f64, max);
+        for i in 0..3 {
+            if dir[i].abs() < 1e-300 {
+                if origin[i] < self.lo[i] || origin[i] > self.hi[i] {
+                    return None;
+                }
+                continue;
+            }
+            let (a, b) = (
+                (self.lo[i] - origin[i]) / dir[i],
+                (self.hi[i] - origin[i]) / dir[i],
+            );
+            near = near.max(a.min(b));
+            far = far.min(a.max(b));
+            if near > far {
+                return None;
+            }
+        }
+        Some((near, far))
+    }
+}
+
+/// One node of the triangle tree: a leaf holds `count` triangles from `first` in the
+/// tree's order; an inner node's children follow it at `node + 1` and `right`.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    bounds: Aabb,
+    first: u32,
+    count: u32,
+    right: u32,
+}
+
+const LEAF_SIZE: usize = 4;
+
+/// A closed, outward-oriented triangle mesh as a solid.
+#[derive(Debug, Clone)]
+pub struct SolidMesh {
+    vertices: Vec<Point3<f64>>,
+    /// Triangles in the tree's order.
+    triangles: Vec<[u32; 3]>,
+    nodes: Vec<Node>,
+}
+
+impl SolidMesh {
+    /// The solid of a mesh already checked closed and oriented; `None` without triangles.
+    pub fn new(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Option<Self> {
+        if triangles.is_empty() {
+            return None;
+        }
+        let mut mesh = SolidMesh {
+            vertices: vertices.to_vec(),
+            triangles: triangles.to_vec(),
+            nodes: Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 1),
+        };
+        let mut order: Vec<(Point3<f64>, Aabb, [u32; 3])> = triangles
+            .iter()
+            .map(|t| {
+                let c = mesh.corners(t);
+                let b = Aabb::of(&c);
+                (nalgebra::center(&b.lo, &b.hi), b, *t)
+            })
+            .collect();
+        mesh.build(&mut order, 0);
+        mesh.triangles = order.into_iter().map(|(_, _, t)| t).collect();
+        Some(mesh)
+    }
+
+    /// Builds the subtree over `items` (starting at triangle `first`); returns its index.
+    fn build(&mut self, items: &mut [(Point3<f64>, Aabb, [u32; 3])], first: usize) -> usize {
+        let bounds = items[1..]
+            .iter()
+            .fold(items[0].1, |b, (_, tb, _)| b.join(tb));
+        let index = self.nodes.len();
+        self.nodes.push(Node {
+            bounds,
+            first: first as u32,
+            count: items.len() as u32,
+            right: 0,
+        });
+        if items.len() > LEAF_SIZE {
+            // Split at the median centre along the widest axis.
+            let size = bounds.hi - bounds.lo;
+            let axis = (0..3)
+                .max_by(|&a, &b| size[a].total_cmp(&size[b]))
+                .unwrap_or(0);
+            let mid = items.len() / 2;
+            items.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+            let (left, right) = items.split_at_mut(mid);
+            self.build(left, first);
+            let r = self.build(right, first + mid);
+            self.nodes[index].count = 0;
+            self.nodes[index].right = r as u32;
+        }
+        index
+    }
+
+    fn corners(&self, t: &[u32; 3]) -> [Point3<f64>; 3] {
+        t.map(|i| self.vertices[i as usize])
+    }
+
+    /// Calls `leaf` with every triangle in a leaf that `enter` admits, until it says stop.
+    fn walk(
+        &self,
+        enter: &mut dyn FnMut(&Aabb) -> bool,
+        leaf: &mut dyn FnMut(&[Point3<f64>; 3]) -> bool,
+    ) {
+        let mut stack = vec![0usize];
+        while let Some(n) = stack.pop() {
+            let node = self.nodes[n];
+            if !enter(&node.bounds) {
+                continue;
+            }
+            if node.count == 0 {
+                stack.push(node.right as usize);
+                stack.push(n + 1);
+                continue;
+            }
+            let range = node.first as usize..(node.first + node.count) as usize;
+            for t in &self.triangles[range] {
+                if leaf(&self.corners(t)) {
+                    return;
+                }
+            }
+        }
+    }
+
+    /// World bounds (min, max) of the solid placed at `at`.
+    pub fn bounds_at(&self, at: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let b = self.nodes[0].bounds;
+        let corners: Vec<Point3<f64>> = (0..8)
+            .map(|k| {
+                at * Point3::new(
+                    if k & 1 == 0 { b.lo.x } else { b.hi.x },
+                    if k & 2 == 0 { b.lo.y } else { b.hi.y },
+                    if k & 4 == 0 { b.lo.z } else { b.hi.z },
+                )
+            })
+            .collect();
+        let world = Aabb::of(&corners);
+        (world.lo.coords, world.hi.coords)
+    }
+
+    /// Whether `p` lies inside the solid (on the surface counts as either).
+    pub fn contains(&self, p: &Point3<f64>) -> bool {
+        // Crossings of a ray whose direction no axis-aligned face or edge of a part is
+        // likely to contain; an odd count is inside.
+        let dir = Vector3::new(0.5431, 0.6197, 0.5664).normalize();
+        let far = 1e3;
+        let mut crossings = 0usize;
+        self.walk(&mut |b| b.ray_span(p, &dir, far).is_some(), &mut |t| {
+            if ray_triangle(p, &dir, t).is_some_and(|s| s > 0.0) {
+                crossings += 1;
+            }
+            false
+        });
+        crossings % 2 == 1
+    }
+
+    /// Whether `primitive` shares a point with the solid.
+    pub fn intersects(&self, primitive: &Convex) -> bool {
+        let bounds = primitive.bounds();
+        if self.nodes[0].bounds.gap(&bounds) > 0.0 {
+            return false;
+        }
+        let mut hit = false;
+        self.walk(&mut |b| b.gap(&bounds) <= 0.0, &mut |t| {
+            hit = primitive.gap_to(t, f64::MIN_POSITIVE) <= 0.0;
+            hit
+        });
+        hit || self.wholly_inside_one_another(primitive, &bounds)
+    }
+
+    /// With no triangle crossed: whether the primitive lies inside the solid or the solid
+    /// inside the primitive. Each needs a point inside the other's bounds first, which
+    /// the queries near but clear of the part (most of them) fail at once.
+    fn wholly_inside_one_another(&self, primitive: &Convex, bounds: &Aabb) -> bool {
+        let root = self.nodes[0].bounds;
+        let inside_bounds =
+            |b: &Aabb, p: &Point3<f64>| (0..3).all(|i| b.lo[i] <= p[i] && p[i] <= b.hi[i]);
+        let center = primitive.center();
+        (inside_bounds(&root, &center) && self.contains(&center))
+            || (inside_bounds(bounds, &self.vertices[0]) && primitive.contains(&self.vertices[0]))
+    }
+
+    /// A lower bound of the distance from `primitive` to the solid, at most `cap` (m):
+    /// 0 when they meet. Nodes are opened nearest first, so the bound is found after a
+    /// few leaves and the rest are pruned by their boxes' gaps.
+    pub fn distance(&self, primitive: &Convex, cap: f64) -> f64 {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        let bounds = primitive.bounds();
+        let mut best = cap;
+        // (gap to the node's box, as ordered bits, node): gaps are ≥ 0, so their bits
+        // order as the numbers do.
+        let mut open = BinaryHeap::new();
+        open.push(Reverse((
+            self.nodes[0].bounds.gap(&bounds).to_bits(),
+            0usize,
+        )));
+        while let Some(Reverse((gap_bits, n))) = open.pop() {
+            if f64::from_bits(gap_bits) >= best {
+                break;
+            }
+            let node = self.nodes[n];
+            if node.count == 0 {
+                for child in [n + 1, node.right as usize] {
+                    let gap = self.nodes[child].bounds.gap(&bounds);
+                    if gap < best {
+                        open.push(Reverse((gap.to_bits(), child)));
+                    }
+                }
+                continue;
+            }
+            let range = node.first as usize..(node.first + node.count) as usize;
+            for t in &self.triangles[range] {
+                let corners = self.corners(t);
+                if Aabb::of(&corners).gap(&bounds) < best {
+                    best = best.min(primitive.gap_to(&corners, best));
+                }
+            }
+            if best <= 0.0 {
+                return 0.0;
+            }
+        }
+        if self.wholly_inside_one_another(primitive, &bounds) {
+            return 0.0;
+        }
+        best
+    }
+
+    /// Distance along `dir` (unit) from `origin` to the surface within `max`, the part
+    /// taken as hollow (a ray starting inside finds the surface too).
+    pub fn cast_ray(&self, origin: &Point3<f64>, dir: &Vector3<f64>, max: f64) -> Option<f64> {
+        let nearest = std::cell::Cell::new(None::<f64>);
+        self.walk(
+            &mut |b| {
+                b.ray_span(origin, dir, nearest.get().unwrap_or(max))
+                    .is_some()
+            },
+            &mut |t| {
+                if let Some(s) = ray_triangle(origin, dir, t)
+                    && s >= 0.0
+                    && s <= nearest.get().unwrap_or(max)
+                {
+                    nearest.set(Some(s));
+                }
+                false
+            },
+        );
+        nearest.get()
+    }
+}
+
+/// Where the line `origin + s·dir` crosses triangle `t` (Möller–Trumbore), if it does.
+fn ray_triangle(origin: &Point3<f64>, dir: &Vector3<f64>, t: &[Point3<f64>; 3]) -> Option<f64> {
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let p = dir.cross(&e2);
+    let det = e1.dot(&p);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - t[0];
+    let u = s.dot(&p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(&e1);
+    let v = dir.dot(&q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    Some(e2.dot(&q) * inv)
+}
+
+/// The gap between the projections of a box and a triangle on `axis` (0 when they
+/// overlap); any axis's gap is a lower bound of the distance.
+fn projected_gap(
+    axis: &Vector3<f64>,
+    center: &Point3<f64>,
+    axes: &[Vector3<f64>; 3],
+    half: &Vector3<f64>,
+    t: &[Point3<f64>; 3],
+) -> f64 {
+    let norm = axis.norm();
+    if norm < 1e-12 {
+        return 0.0;
+    }
+    let a = axis / norm;
+    let c = a.dot(&center.coords);
+    let r: f64 = (0..3).map(|i| half[i] * a.dot(&axes[i]).abs()).sum();
+    let ps = t.map(|p| a.dot(&p.coords));
+    let (lo, hi) = (ps[0].min(ps[1]).min(ps[2]), ps[0].max(ps[1]).max(ps[2]));
+    (lo - (c + r)).max((c - r) - hi).max(0.0)
+}
+
+/// Separating-axis test of a box and a triangle: the largest gap over the 13 axes (the
+/// box's faces, the triangle's plane, and their edges crossed), 0 when none separates.
+fn box_triangle_gap(
+    pose: &Isometry3<f64>,
+    half: &Vector3<f64>,
+    t: &[Point3<f64>; 3],
+    enough: f64,
+) -> f64 {
+    let center = Point3::from(pose.translation.vector);
+    let axes = [Vector3::x(), Vector3::y(), Vector3::z()].map(|v| pose.rotation * v);
+    let edges = [t[1] - t[0], t[2] - t[1], t[0] - t[2]];
+    let normal = edges[0].cross(&edges[1]);
+    // The planes first (they separate most pairs), then the edge pairs.
+    let mut gap = projected_gap(&normal, &center, &axes, half, t);
+    for axis in &axes {
+        if gap >= enough {
+            return gap;
+        }
+        gap = gap.max(projected_gap(axis, &center, &axes, half, t));
+    }
+    for axis in &axes {
+        for e in &edges {
+            if gap >= enough {
+                return gap;
+            }
+            gap = gap.max(projected_gap(&axis.cross(e), &center, &axes, half, t));
+        }
+    }
+    gap
+}
+
+/// A cylinder and a triangle: the triangle clipped to the cylinder's slab (between its
+/// end planes), seen along the axis, against the disk of the cylinder's section. The gap
+/// is the larger of the triangle's distance from the slab and its section's from the disk.
+fn cylinder_triangle_gap(
+    pose: &Isometry3<f64>,
+    half_length: f64,
+    radius: f64,
+    t: &[Point3<f64>; 3],
+) -> f64 {
+    let local = t.map(|p| pose.inverse_transform_point(&p));
+    let heights = local.map(|p| p.y);
+    let lo = heights[0].min(heights[1]).min(heights[2]);
+    let hi = heights[0].max(heights[1]).max(heights[2]);
+    let slab_gap = (lo - half_length).max(-half_length - hi).max(0.0);
+    if slab_gap > 0.0 {
+        return slab_gap;
+    }
+    // Clip to -h ≤ y ≤ h (Sutherland–Hodgman against the two planes).
+    let mut polygon: Vec<Point3<f64>> = local.to_vec();
+    for (sign, limit) in [(1.0, half_length), (-1.0, half_length)] {
+        let inside = |p: &Point3<f64>| sign * p.y <= limit;
+        let mut out = Vec::with_capacity(polygon.len() + 1);
+        for k in 0..polygon.len() {
+            let (a, b) = (polygon[k], polygon[(k + 1) % polygon.len()]);
+            if inside(&a) {
+                out.push(a);
+            }
+            if inside(&a) != inside(&b) {
+                let s = (limit - sign * a.y) / (sign * (b.y - a.y));
+                out.push(a + (b - a) * s);
+            }
+        }
+        polygon = out;
+    }
+    let section = |points: &[Point3<f64>]| -> f64 {
+        let flat: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.z)).collect();
+        distance_to_polygon(&flat) - radius
+    };
+    // Within the slab, the clipped triangle decides exactly whether they meet.
+    if !polygon.is_empty() && section(&polygon) <= 0.0 {
+        return 0.0;
+    }
+    // Apart: every point of the triangle is at least its radial distance (seen along the
+    // axis) from the cylinder, clipped or not.
+    section(&local).max(f64::MIN_POSITIVE)
+}
+
+/// Distance from the origin to a convex polygon (its points in order; possibly
+/// degenerate: a segment or a point).
+fn distance_to_polygon(points: &[Point2<f64>]) -> f64 {
+    let n = points.len();
+    let origin = Point2::origin();
+    // Inside when the origin is on one side of every edge.
+    let mut sign = 0.0f64;
+    let mut inside = n >= 3;
+    for k in 0..n {
+        let (a, b) = (points[k], points[(k + 1) % n]);
+        let cross = (b - a).perp(&(origin - a));
+        if cross.abs() > 1e-18 {
+            if sign == 0.0 {
+                sign = cross.signum();
+            } else if cross.signum() != sign {
+                inside = false;
+            }
+        }
+    }
+    if inside && sign != 0.0 {
+        return 0.0;
+    }
+    (0..n)
+        .map(|k| {
+            crate::geometry::polygon::distance_to_segment(&origin, &points[k], &points[(k + 1) % n])
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The point of triangle `t` closest to `p` (Ericson's region tests).
+fn closest_on_triangle(p: &Point3<f64>, t: &[Point3<f64>; 3]) -> Point3<f64> {
+    let [a, b, c] = *t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+#[cfg(test)]
+mod tests;
