@@ -25,3 +25,31 @@ fn executor_refuses_a_bad_rate_before_touching_shared_memory() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--rate 5000 is outside 10 … 2000 Hz"));
 }
+
+#[test]
+fn cell_config_check_and_cell_run_refuse_two_arms_on_one_base() {
+    let dir = std::env::temp_dir().join(format!("cell-two-arms-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("two.toml");
+    std::fs::write(
+        &file,
+        "[[arm]]\nname = \"left\"\nbase_position_m = [0.0, 0.2, 0.0]\n\n[[arm]]\nname = \"right\"\nbase_position_m = [0.0, 0.2, 0.0]\n",
+    )
+    .unwrap();
+    for args in [
+        vec!["config", "check", file.to_str().unwrap()],
+        vec!["run", "--config", file.to_str().unwrap(), "--no-log"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_cell"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("arms `left` and `right` stand on the same base position"),
+            "{args:?}: {stderr}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -12,9 +12,11 @@
 mod forward;
 mod gripper;
 mod model;
+mod spacing;
 
 pub use forward::LinkPoses;
 pub use gripper::{GripperBox, GripperModel};
+pub use spacing::{ArmsInTheWay, arms_in_each_others_way};
 /// The arm's rest pose, where the executor's simulated arm and `egm-sim` start: flange
 /// pointing down above the workspace (rad).
 pub const HOME: [f64; JOINT_COUNT] = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];

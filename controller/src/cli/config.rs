@@ -18,6 +18,9 @@ pub fn check(path: Option<&Path>) -> anyhow::Result<String> {
         .robot_model()
         .context("the cell is valid but its robot model is not")?;
     let c = &cell.config;
+    if let Some(problem) = cell_config::robot::arms_in_each_others_way(c, &robot) {
+        anyhow::bail!("{problem}");
+    }
     let origin = match &cell.source {
         CellSource::Embedded => "the embedded default cell".to_string(),
         CellSource::File(file) => file.display().to_string(),

@@ -134,6 +134,11 @@ pub(crate) fn launch(
     feed: &mut dyn TaskFeed,
 ) -> anyhow::Result<RunReport> {
     let arm_names = cell.arm_names();
+    // Arms in each other's way would collide before the first task: refuse the cell.
+    let robot = cell.robot_model().context("loading the robot model")?;
+    if let Some(problem) = cell_config::robot::arms_in_each_others_way(&cell.config, &robot) {
+        bail!("{problem}");
+    }
     let mut common = vec!["--root".to_string(), options.root.clone()];
     if let Some(config) = &options.config {
         common.extend(["--config".to_string(), config.display().to_string()]);
