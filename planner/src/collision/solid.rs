@@ -426,16 +426,18 @@ fn projected_gap(
     half: &Vector3<f64>,
     t: &[Point3<f64>; 3],
 ) -> f64 {
-    let norm = axis.norm();
-    if norm < 1e-12 {
+    // In units of |axis| first: most axes overlap, and those need no square root.
+    let c = axis.dot(&center.coords);
+    let r: f64 = (0..3).map(|i| half[i] * axis.dot(&axes[i]).abs()).sum();
+    let ps = t.map(|p| axis.dot(&p.coords));
+    let (lo, hi) = (ps[0].min(ps[1]).min(ps[2]), ps[0].max(ps[1]).max(ps[2]));
+    let gap = (lo - (c + r)).max((c - r) - hi);
+    if gap <= 0.0 {
         return 0.0;
     }
-    let a = axis / norm;
-    let c = a.dot(&center.coords);
-    let r: f64 = (0..3).map(|i| half[i] * a.dot(&axes[i]).abs()).sum();
-    let ps = t.map(|p| a.dot(&p.coords));
-    let (lo, hi) = (ps[0].min(ps[1]).min(ps[2]), ps[0].max(ps[1]).max(ps[2]));
-    (lo - (c + r)).max((c - r) - hi).max(0.0)
+    let norm = axis.norm();
+    // A degenerate axis (parallel edges) separates nothing.
+    if norm < 1e-12 { 0.0 } else { gap / norm }
 }
 
 /// Separating-axis test of a box and a triangle: the largest gap over the 13 axes (the
@@ -486,29 +488,38 @@ fn cylinder_triangle_gap(
     if slab_gap > 0.0 {
         return slab_gap;
     }
-    // Clip to -h ≤ y ≤ h (Sutherland–Hodgman against the two planes).
-    let mut polygon: Vec<Point3<f64>> = local.to_vec();
-    for (sign, limit) in [(1.0, half_length), (-1.0, half_length)] {
-        let inside = |p: &Point3<f64>| sign * p.y <= limit;
-        let mut out = Vec::with_capacity(polygon.len() + 1);
-        for k in 0..polygon.len() {
-            let (a, b) = (polygon[k], polygon[(k + 1) % polygon.len()]);
+    // Clip to -h ≤ y ≤ h (Sutherland–Hodgman against the two planes). A triangle cut by
+    // two planes keeps at most 5 corners: fixed arrays, no allocation per triangle.
+    let mut polygon = [Point3::origin(); 8];
+    polygon[..3].copy_from_slice(&local);
+    let mut n = 3;
+    for sign in [1.0, -1.0] {
+        let inside = |p: &Point3<f64>| sign * p.y <= half_length;
+        let mut out = [Point3::origin(); 8];
+        let mut m = 0;
+        for k in 0..n {
+            let (a, b) = (polygon[k], polygon[(k + 1) % n]);
             if inside(&a) {
-                out.push(a);
+                out[m] = a;
+                m += 1;
             }
             if inside(&a) != inside(&b) {
-                let s = (limit - sign * a.y) / (sign * (b.y - a.y));
-                out.push(a + (b - a) * s);
+                let s = (half_length - sign * a.y) / (sign * (b.y - a.y));
+                out[m] = a + (b - a) * s;
+                m += 1;
             }
         }
-        polygon = out;
+        (polygon, n) = (out, m);
     }
     let section = |points: &[Point3<f64>]| -> f64 {
-        let flat: Vec<Point2<f64>> = points.iter().map(|p| Point2::new(p.x, p.z)).collect();
-        distance_to_polygon(&flat) - radius
+        let mut flat = [Point2::origin(); 8];
+        for (f, p) in flat.iter_mut().zip(points) {
+            *f = Point2::new(p.x, p.z);
+        }
+        distance_to_polygon(&flat[..points.len()]) - radius
     };
     // Within the slab, the clipped triangle decides exactly whether they meet.
-    if !polygon.is_empty() && section(&polygon) <= 0.0 {
+    if n > 0 && section(&polygon[..n]) <= 0.0 {
         return 0.0;
     }
     // Apart: every point of the triangle is at least its radial distance (seen along the
