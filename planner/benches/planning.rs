@@ -101,7 +101,13 @@ fn main() {
         let (mut lazy_total, mut eager_total) = (0.0, 0.0);
         for r in requests.iter().take(EAGER_REQUESTS) {
             let t = Instant::now();
-            let _ = cell_planner::plan::plan_sequence(&part, &planner.cell, &planner.cell.world, r);
+            let _ = cell_planner::plan::plan_sequence(
+                &part,
+                &planner.cell,
+                &planner.cell.world,
+                r,
+                &mut Default::default(),
+            );
             lazy_total += t.elapsed().as_secs_f64() * 1e3;
             let t = Instant::now();
             if let Ok(graph) = build_graph(&part, &planner.cell, &planner.cell.world, r) {

@@ -31,7 +31,7 @@ use rayon::prelude::*;
 
 use crate::collision::{CollisionWorld, Fixtures};
 use crate::graph::{PartPlan, PartSettings};
-use crate::plan::{CellModel, PlanRequest, SupportMode, TablePose, plan_sequence_with_stats};
+use crate::plan::{CellModel, PlanRequest, Search, SupportMode, TablePose, plan_sequence};
 pub use draws::draw;
 pub use shard::Shard;
 pub use summary::{FAILURE_CODES, GridCell, Summary, grid_cells, summarize};
@@ -391,7 +391,9 @@ pub fn run(
                 support,
                 planar_spot_xy: Some(spot),
             };
-            let (result, stats) = plan_sequence_with_stats(part, &cell, &world, &request);
+            let mut search = Search::default();
+            let result = plan_sequence(part, &cell, &world, &request, &mut search);
+            let stats = search.stats;
             progress.advance();
             Trial {
                 object: setting.object.clone(),

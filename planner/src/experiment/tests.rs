@@ -54,7 +54,7 @@ fn every_trial_is_what_the_planner_says_for_its_request() {
             support: t.support,
             planar_spot_xy: Some(spot),
         };
-        let direct = plan_sequence(part, &cell, &world, &request);
+        let direct = plan_sequence(part, &cell, &world, &request, &mut Default::default());
         assert_eq!(t.success, direct.is_ok(), "{t:?}");
         assert_eq!(t.regrasps, direct.as_ref().ok().map(|p| p.regrasps()));
         assert_eq!(t.reason, direct.as_ref().err().map(|e| e.code()));

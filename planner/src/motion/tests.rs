@@ -26,7 +26,8 @@ fn motions(object: &str, support: SupportMode) -> (PartPlan, CellModel, Vec<Moti
             support,
             planar_spot_xy: Some([0.6, -0.25]),
         };
-        let Ok(plan) = plan_sequence(&part, &cell, &cell.world, &request) else {
+        let Ok(plan) = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
+        else {
             continue;
         };
         match generate_motion(&plan, &part, &cell, &cell.world, &cell.home) {

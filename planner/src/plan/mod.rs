@@ -18,9 +18,8 @@ pub use cell_model::{CellModel, MotionParameters};
 pub use moments::{Moment, MomentFailure, moment, moment_flanges};
 pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
-    MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, SearchStats, SupportMode,
-    TablePose, Transfer, TransferKey, build_graph, plan_sequence, plan_sequence_avoiding,
-    plan_sequence_with_stats,
+    InvalidRequest, MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, RequestEnd,
+    Search, SearchStats, SupportMode, TablePose, Transfer, TransferKey, build_graph, plan_sequence,
 };
 
 #[cfg(test)]

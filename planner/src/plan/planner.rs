@@ -1,16 +1,14 @@
 //! The planning API the `planner` process serves: parts cached per name and settings,
 //! one call per request from table poses to timed motion.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
 use cell_config::robot::RobotModel;
 use cell_config::{ArmConfig, CellConfig};
 
-use super::{
-    CellModel, MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, plan_sequence_avoiding,
-};
+use super::{CellModel, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, plan_sequence};
 
 /// How many blocked transfers a request may ban before its motion failure is reported.
 pub const MOTION_RETRIES: usize = 8;
@@ -121,18 +119,10 @@ impl RequestPlanner {
     ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
         let (part, precompute_ms) = self.part(object, scale)?;
-        let mut banned = HashSet::new();
-        let mut moments = MomentCache::new();
+        let mut search = Search::default();
         let (mut graph_build_ms, mut search_ms, mut motion_ms) = (0.0, 0.0, 0.0);
         loop {
-            let plan = plan_sequence_avoiding(
-                &part,
-                &self.cell,
-                &self.cell.world,
-                request,
-                &banned,
-                &mut moments,
-            );
+            let plan = plan_sequence(&part, &self.cell, &self.cell.world, request, &mut search);
             if let Ok(p) = &plan {
                 graph_build_ms += p.stats.build_ms;
                 search_ms += p.stats.search_ms;
@@ -155,10 +145,11 @@ impl RequestPlanner {
             };
             let retry = match (&plan, &motion) {
                 (Ok(p), Some(Err(failure)))
-                    if failure.transfer() < p.transfers.len() && banned.len() < MOTION_RETRIES =>
+                    if failure.transfer() < p.transfers.len()
+                        && search.banned.len() < MOTION_RETRIES =>
                 {
                     let k = failure.transfer();
-                    banned.insert((
+                    search.banned.insert((
                         NodeKey::of(&p.path[k]),
                         NodeKey::of(&p.path[k + 1]),
                         p.transfers[k].grasp,

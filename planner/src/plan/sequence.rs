@@ -46,10 +46,59 @@ pub struct PlanRequest {
     pub planar_spot_xy: Option<[f64; 2]>,
 }
 
+/// The end of a request a problem is at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RequestEnd {
+    Start,
+    Goal,
+}
+
+impl RequestEnd {
+    fn name(self) -> &'static str {
+        match self {
+            RequestEnd::Start => "start",
+            RequestEnd::Goal => "goal",
+        }
+    }
+}
+
+/// What is wrong with a request, with the values that say so.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InvalidRequest {
+    /// The part has planar placements 0 … `count` − 1 only.
+    NoSuchPlacement {
+        end: RequestEnd,
+        placement: usize,
+        object: String,
+        count: usize,
+    },
+    /// A coordinate or the yaw is NaN or infinite.
+    NotFinite { end: RequestEnd },
+}
+
+impl std::fmt::Display for InvalidRequest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InvalidRequest::NoSuchPlacement {
+                end,
+                placement,
+                object,
+                count,
+            } => write!(
+                f,
+                "{} placement {placement} does not exist: `{object}` has planar placements 0 … {}",
+                end.name(),
+                count.saturating_sub(1)
+            ),
+            InvalidRequest::NotFinite { end } => write!(f, "{} pose is not finite", end.name()),
+        }
+    }
+}
+
 /// Why no sequence exists.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlanFailure {
-    InvalidRequest(String),
+    InvalidRequest(InvalidRequest),
     /// No grasp of the start placement is reachable without collision.
     StartUnreachable,
     GoalUnreachable,
@@ -135,16 +184,6 @@ impl RegraspPlan {
     }
 }
 
-/// Plans `request` for `part` in `cell`, against the obstacles of `world`.
-pub fn plan_sequence(
-    part: &PartPlan,
-    cell: &CellModel,
-    world: &CollisionWorld,
-    request: &PlanRequest,
-) -> Result<RegraspPlan, PlanFailure> {
-    plan_sequence_with_stats(part, cell, world, request).0
-}
-
 /// Checked moments of one request, kept across searches: (node, grasp) → moment or `None`.
 pub type MomentCache = HashMap<(NodeKey, usize), Option<Moment>>;
 
@@ -169,53 +208,43 @@ impl NodeKey {
 /// A transfer (from, to, grasp) the motion stage could not connect.
 pub type TransferKey = (NodeKey, NodeKey, usize);
 
-/// [`plan_sequence`] never using the `banned` transfers (motion-stage feedback), reusing
-/// and filling `moments`.
-pub fn plan_sequence_avoiding(
-    part: &PartPlan,
-    cell: &CellModel,
-    world: &CollisionWorld,
-    request: &PlanRequest,
-    banned: &HashSet<TransferKey>,
-    moments: &mut MomentCache,
-) -> Result<RegraspPlan, PlanFailure> {
-    search(
-        part,
-        cell,
-        world,
-        request,
-        banned,
-        moments,
-        &mut SearchStats::default(),
-    )
+/// What searches for one request share: the transfers the motion stage could not connect
+/// (never used again), the moments already checked (reused), and the last search's
+/// counters (filled in whether or not a sequence is found: the experiments time failed
+/// trials too). `Search::default()` for a fresh request.
+#[derive(Debug, Default)]
+pub struct Search {
+    pub banned: HashSet<TransferKey>,
+    pub moments: MomentCache,
+    pub stats: SearchStats,
 }
 
-/// [`plan_sequence`] that also reports the search's counters when no sequence is found
-/// (the experiments time failed trials too).
-pub fn plan_sequence_with_stats(
+/// Plans `request` for `part` in `cell`, against the obstacles of `world`, within what
+/// `search` carries from earlier searches of the same request.
+pub fn plan_sequence(
     part: &PartPlan,
     cell: &CellModel,
     world: &CollisionWorld,
     request: &PlanRequest,
-) -> (Result<RegraspPlan, PlanFailure>, SearchStats) {
-    let mut stats = SearchStats::default();
+    search: &mut Search,
+) -> Result<RegraspPlan, PlanFailure> {
     let started = Instant::now();
-    let result = search(
+    let result = search_graph(
         part,
         cell,
         world,
         request,
-        &HashSet::new(),
-        &mut MomentCache::new(),
-        &mut stats,
+        &search.banned,
+        &mut search.moments,
+        &mut search.stats,
     );
     if result.is_err() {
-        stats.search_ms = ms(started) - stats.build_ms;
+        search.stats.search_ms = ms(started) - search.stats.build_ms;
     }
-    (result, stats)
+    result
 }
 
-fn search(
+fn search_graph(
     part: &PartPlan,
     cell: &CellModel,
     world: &CollisionWorld,
@@ -345,34 +374,36 @@ pub fn build_graph(
     request: &PlanRequest,
 ) -> Result<RegraspGraph, PlanFailure> {
     let surface = cell.fixtures.table_surface_z_m;
-    let end =
-        |pose: &crate::plan::TablePose, role: NodeRole, what: &str| -> Result<Node, PlanFailure> {
-            let placement = part.planar.get(pose.placement).ok_or_else(|| {
-                PlanFailure::InvalidRequest(format!(
-                    "{what} placement {} does not exist: `{}` has planar placements 0 … {}",
-                    pose.placement,
-                    part.object.name,
-                    part.planar.len().saturating_sub(1)
-                ))
-            })?;
-            if ![pose.x_m, pose.y_m, pose.yaw_rad]
-                .iter()
-                .all(|v| v.is_finite())
-            {
-                return Err(PlanFailure::InvalidRequest(format!(
-                    "{what} pose is not finite"
-                )));
-            }
-            Ok(Node {
-                role,
-                kind: PlacementKind::Planar,
+    let end = |pose: &crate::plan::TablePose,
+               role: NodeRole,
+               end: RequestEnd|
+     -> Result<Node, PlanFailure> {
+        let placement = part.planar.get(pose.placement).ok_or_else(|| {
+            PlanFailure::InvalidRequest(InvalidRequest::NoSuchPlacement {
+                end,
                 placement: pose.placement,
-                spot: [pose.x_m, pose.y_m, pose.yaw_rad],
-                world: PartPlan::world_pose(placement, pose.x_m, pose.y_m, pose.yaw_rad, surface),
+                object: part.object.name.clone(),
+                count: part.planar.len(),
             })
-        };
-    let start = end(&request.start, NodeRole::Start, "start")?;
-    let goal = end(&request.goal, NodeRole::Goal, "goal")?;
+        })?;
+        if ![pose.x_m, pose.y_m, pose.yaw_rad]
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return Err(PlanFailure::InvalidRequest(InvalidRequest::NotFinite {
+                end,
+            }));
+        }
+        Ok(Node {
+            role,
+            kind: PlacementKind::Planar,
+            placement: pose.placement,
+            spot: [pose.x_m, pose.y_m, pose.yaw_rad],
+            world: PartPlan::world_pose(placement, pose.x_m, pose.y_m, pose.yaw_rad, surface),
+        })
+    };
+    let start = end(&request.start, NodeRole::Start, RequestEnd::Start)?;
+    let goal = end(&request.goal, NodeRole::Goal, RequestEnd::Goal)?;
 
     let offset = cell.params.intermediate_offset_m;
     let planar_spot = request

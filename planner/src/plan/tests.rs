@@ -34,7 +34,13 @@ fn outcome(
         SupportMode::Planar => None,
         _ => request.planar_spot_xy,
     };
-    plan_sequence(part, cell, &cell.with_pin_at(pin), request)
+    plan_sequence(
+        part,
+        cell,
+        &cell.with_pin_at(pin),
+        request,
+        &mut Default::default(),
+    )
 }
 
 /// Requests at the workspace centre with start/goal yaws on a 45° grid.
