@@ -39,6 +39,17 @@ fn png_size(path: &Path) -> (u32, u32) {
     (word(16), word(20))
 }
 
+/// One part on a coarse grid (every 10th corner), one trial per corner.
+const ONE_PART_COARSE: [&str; 7] = [
+    "experiment",
+    "--objects",
+    "l",
+    "--stride",
+    "10",
+    "--trials",
+    "1",
+];
+
 const SMALL: [&str; 9] = [
     "experiment",
     "--objects",
@@ -116,20 +127,10 @@ fn a_seed_gives_the_same_trials_on_one_thread_or_two() {
 fn a_density_sweep_reports_each_value_and_plots_the_sweep() {
     let dir = cell_tests::scratch_dir("experiment-sweep");
     let args = [
-        "experiment",
-        "--objects",
-        "l",
-        "--stride",
-        "10",
-        "--trials",
-        "1",
-        "--sweep",
-        "density",
-        "--values",
-        "3,8",
-        "--out",
-        "sweep",
-    ];
+        &ONE_PART_COARSE[..],
+        &["--sweep", "density", "--values", "3,8", "--out", "sweep"],
+    ]
+    .concat();
     let (code, stdout, stderr) = planner_in(&dir, &args);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("grasp_density"), "{stdout}");
@@ -285,16 +286,7 @@ fn a_pin_sweep_in_seven_shards_merges_into_the_files_of_one_run() {
 #[test]
 fn a_merge_of_shards_that_do_not_make_one_run_is_refused() {
     let dir = cell_tests::scratch_dir("experiment-shards-bad");
-    let base = [
-        "experiment",
-        "--objects",
-        "l",
-        "--stride",
-        "10",
-        "--trials",
-        "1",
-        "--no-plots",
-    ];
+    let base = [&ONE_PART_COARSE[..], &["--no-plots"]].concat();
     for (out, shard, seed) in [
         ("a", "1/3", "1"),
         ("b", "2/3", "1"),

@@ -255,6 +255,19 @@ fn cube_stl_in_millimetres(path: &std::path::Path) {
     std::fs::write(path, text).unwrap();
 }
 
+/// `planner placements` of a file in millimetres, flat on the table.
+fn planar_in_millimetres(file: &str) -> [&str; 7] {
+    [
+        "placements",
+        "--object",
+        file,
+        "--support",
+        "planar",
+        "--scale",
+        "0.001",
+    ]
+}
+
 #[test]
 fn a_mesh_in_millimetres_is_refused_with_a_hint_that_works() {
     let path = cell_tests::scratch_dir("mm-cube").join("cube_mm.stl");
@@ -263,16 +276,7 @@ fn a_mesh_in_millimetres_is_refused_with_a_hint_that_works() {
     let (code, _, stderr) = planner(&["placements", "--object", file, "--support", "planar"]);
     assert_eq!(code, 1);
     assert!(stderr.contains("pass --scale 0.001"), "{stderr}");
-    let (code, stdout, stderr) = planner(&[
-        "placements",
-        "--object",
-        file,
-        "--support",
-        "planar",
-        "--scale",
-        "0.001",
-        "--json",
-    ]);
+    let (code, stdout, stderr) = planner(&[&planar_in_millimetres(file)[..], &["--json"]].concat());
     assert_eq!(code, 0, "{stderr}");
     let v: Value = serde_json::from_str(&stdout).unwrap();
     assert!(!v["placements"].as_array().unwrap().is_empty(), "{stdout}");
@@ -341,15 +345,7 @@ fn a_file_of_two_separate_parts_is_refused_as_such() {
     )
     .unwrap();
     let file = two.to_str().unwrap();
-    let (code, _, stderr) = planner(&[
-        "placements",
-        "--object",
-        file,
-        "--support",
-        "planar",
-        "--scale",
-        "0.001",
-    ]);
+    let (code, _, stderr) = planner(&planar_in_millimetres(file));
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("2 separate pieces"), "{stderr}");
 }
