@@ -14,6 +14,7 @@
 //! - [`experiment`]: the paper's experiments: trials over the workspace grid, sweeps, plots.
 //! - [`cli`]: what the `planner` subcommands print, callable from tests.
 
+pub mod cell;
 pub mod cli;
 pub mod collision;
 pub mod experiment;

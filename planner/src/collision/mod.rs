@@ -4,9 +4,10 @@
 //!   all geometry after the hull stays exact f64.
 //! - [`CollisionWorld`]: robot links, hand boxes, table, pin, a resting and a carried part;
 //!   [`CollisionWorld::check`] reports the first [`Hit`].
-//! - [`SolidShape`]: a part as parry sees it: the solid its closed triangle mesh bounds,
-//!   the same for a built-in part and a user's mesh, with [`SolidShape::intersects_box`]
-//!   for hand boxes and [`SolidShape::cast_ray`] for the pin segment.
+//! - [`SolidShape`]: a part: the solid its closed triangle mesh bounds, the same for a
+//!   built-in part and a user's mesh, queried exactly in f64 by `solid` (not parry, whose
+//!   GJK misjudges boxes near triangles), with [`SolidShape::intersects_box`] for hand
+//!   boxes and [`SolidShape::cast_ray`] for the pin segment.
 //!
 //! parry computes in f32: about 1e-8 m at the scale of a part. Queries that decide
 //! contact take an explicit clearance well above that.

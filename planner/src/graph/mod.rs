@@ -13,9 +13,11 @@ mod grasp_set;
 #[cfg(test)]
 mod mesh_tests;
 mod precompute;
+mod sequence;
 
 pub use grasp_set::GraspSet;
 pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings};
+pub use sequence::{Moment, RegraspPlan, SearchStats, Transfer};
 
 use std::collections::{HashSet, VecDeque};
 

@@ -15,10 +15,11 @@ pub mod timing;
 use cell_ipc::GripperCommand;
 use nalgebra::Isometry3;
 
+use crate::cell::CellModel;
 use crate::collision::{CollisionWorld, Hit};
+use crate::graph::RegraspPlan;
 use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
 use crate::kinematics::Joints;
-use crate::plan::{CellModel, RegraspPlan};
 pub use path::{LineFailure, MoveBuilder, MoveContext, PartState};
 pub use timing::TimedWaypoint;
 

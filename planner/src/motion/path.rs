@@ -6,10 +6,10 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::timing::{TimedWaypoint, TimingLimits, time_path};
 use super::{Move, MoveKind};
+use crate::cell::CellModel;
 use crate::collision::SolidShape;
 use crate::collision::{CollisionWorld, Hit, Situation};
 use crate::kinematics::Joints;
-use crate::plan::CellModel;
 
 /// Upper bounds on how far any point of the robot, hand or held part can be from each
 /// joint axis (m), so a joint step Δq moves nothing more than Σ |Δqᵢ| · rᵢ.

@@ -1,7 +1,8 @@
 //! Planning one placement request (paper §III-C, DESIGN §6.6): from a start placement at
 //! one table pose to a goal placement at another, through intermediate placements.
 //!
-//! - [`CellModel`]: what stays fixed for an arm: robot, kinematics, hand, fixtures.
+//! - [`CellModel`] (from [`crate::cell`]): what stays fixed for an arm: robot,
+//!   kinematics, hand, fixtures.
 //! - [`RequestPlanner`]: the API the planner process serves: cached parts, one call per
 //!   request, sequence plus motion.
 //! - [`plan_sequence`]: shortest path in the regrasp graph, then grasps along it, with IK
@@ -9,17 +10,17 @@
 //!   candidate path; infeasible transitions are removed and the search repeated (lazy
 //!   repair) until a sequence is found or the graph falls apart.
 
-mod cell_model;
 mod moments;
 mod planner;
 mod sequence;
 
-pub use cell_model::{CellModel, MotionParameters};
-pub use moments::{Moment, MomentFailure, moment, moment_flanges};
+pub use crate::cell::{CellModel, MotionParameters};
+pub use crate::graph::{Moment, RegraspPlan, SearchStats, Transfer};
+pub use moments::{MomentFailure, moment, moment_flanges};
 pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
-    InvalidRequest, MomentCache, NodeKey, PlanFailure, PlanRequest, RegraspPlan, RequestEnd,
-    Search, SearchStats, SupportMode, TablePose, Transfer, TransferKey, build_graph, plan_sequence,
+    InvalidRequest, MomentCache, NodeKey, PlanFailure, PlanRequest, RequestEnd, Search,
+    SupportMode, TablePose, TransferKey, build_graph, plan_sequence,
 };
 
 #[cfg(test)]

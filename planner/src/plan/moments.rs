@@ -5,24 +5,12 @@ use nalgebra::{Isometry3, Translation3, Vector3};
 
 use super::CellModel;
 use crate::collision::{CollisionWorld, Hit, Situation, SolidShape};
-use crate::graph::GRASP_CLEARANCE_M;
+use crate::graph::{GRASP_CLEARANCE_M, Moment};
 use crate::grasp::Grasp;
-use crate::kinematics::Joints;
 use crate::motion::{LineFailure, MoveBuilder};
 
 /// IK step of the search's straight-line continuity check (m).
 const LINE_CHECK_STEP_M: f64 = 0.01;
-
-/// Joint configurations of one moment and the straight lines between them.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Moment {
-    /// Hand backed off along its approach axis, open, part resting.
-    pub retreat: Joints,
-    /// Hand at the grasp.
-    pub grasp: Joints,
-    /// Hand lifted with the part held.
-    pub lift: Joints,
-}
 
 /// Why a moment is infeasible.
 #[derive(Debug, Clone, PartialEq)]

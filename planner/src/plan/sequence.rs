@@ -3,9 +3,12 @@
 use std::collections::{HashMap, HashSet};
 use std::time::Instant;
 
-use super::{CellModel, Moment, moment};
+use super::moment;
+use crate::cell::CellModel;
 use crate::collision::CollisionWorld;
-use crate::graph::{Node, NodeRole, PartPlan, RegraspGraph};
+use crate::graph::{
+    Moment, Node, NodeRole, PartPlan, RegraspGraph, RegraspPlan, SearchStats, Transfer,
+};
 use crate::placement::PlacementKind;
 
 /// Which intermediate placements a request may use.
@@ -145,42 +148,6 @@ impl std::fmt::Display for PlanFailure {
                 )
             }
         }
-    }
-}
-
-/// One pick-and-place: transfer k picks the part at `path[k]` with `grasp` and puts it down
-/// at `path[k + 1]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Transfer {
-    pub grasp: usize,
-    pub pick: Moment,
-    pub place: Moment,
-}
-
-/// Counters of one search.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SearchStats {
-    pub nodes: usize,
-    pub edges: usize,
-    pub searches: usize,
-    pub removed_edges: usize,
-    pub moments_checked: usize,
-    pub build_ms: f64,
-    pub search_ms: f64,
-}
-
-/// A found sequence: the graph's nodes on the path and the transfers between them.
-#[derive(Debug, Clone)]
-pub struct RegraspPlan {
-    pub path: Vec<Node>,
-    pub transfers: Vec<Transfer>,
-    pub stats: SearchStats,
-}
-
-impl RegraspPlan {
-    /// Intermediate placements used.
-    pub fn regrasps(&self) -> usize {
-        self.path.len().saturating_sub(2)
     }
 }
 
