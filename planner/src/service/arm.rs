@@ -1,0 +1,496 @@
+//! One arm as the planner serves it: its queue of requests, the plan it is streaming to
+//! the arm's executor, and what the executor's state says of it.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use cell_config::CellConfig;
+use cell_config::robot::RobotModel;
+use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber};
+use cell_ipc::{
+    AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PlanEvent, PlanEventKind,
+    SegmentAck, ServiceNames, SupportMode as WireSupport, TrajectorySegment,
+};
+use iceoryx2::node::Node;
+
+use super::{
+    EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
+    event, failed, segments,
+};
+use crate::graph::PartPlan;
+use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, SupportMode, TablePose};
+use crate::viz::{Level, PlanLog, PlanView};
+
+struct Execution {
+    request: Request,
+    part_goal: cell_ipc::Pose,
+    plan_id: u64,
+    segments: Vec<Box<TrajectorySegment>>,
+    durations: Vec<f64>,
+    sent: usize,
+    pending: Vec<Pending<TrajectorySegment, SegmentAck>>,
+    last_progress: Instant,
+    /// The executor process the plan was sent to.
+    executor_pid: u32,
+    /// What the executor's state last showed of the plan, and since when.
+    progress: Progress,
+    progress_at: Instant,
+}
+
+/// What changes while an executor makes progress on a plan: the segment and waypoint it
+/// is at and where it commands the arm (a dwell moves the jaws, not the arm, but ends in
+/// about a second).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Progress {
+    plan: u64,
+    segment: u32,
+    waypoint: u32,
+    mode: u32,
+    commanded_rad: [f64; 6],
+}
+
+impl Progress {
+    fn of(state: &JointState) -> Self {
+        Self {
+            plan: state.active_plan_id,
+            segment: state.active_segment,
+            waypoint: state.active_waypoint,
+            mode: state.mode,
+            commanded_rad: state.commanded_positions_rad,
+        }
+    }
+}
+
+pub(super) struct Arm {
+    pub(super) name: String,
+    planner: RequestPlanner,
+    trajectory: RequestClient<TrajectorySegment, SegmentAck>,
+    commands: RequestClient<cell_ipc::ExecutorCommand, cell_ipc::CommandAck>,
+    reset_sent: Option<Instant>,
+    /// Since when the arm has been faulted with requests waiting for it.
+    faulted_since: Option<Instant>,
+    state: StateSubscriber,
+    pub(super) queue: VecDeque<Request>,
+    execution: Option<Execution>,
+    pub(super) latest: Option<JointState>,
+    advanced_at: Instant,
+    /// A plan whose executor shows no progress for this long is aborted.
+    stall_timeout: Duration,
+}
+
+/// Whether process `pid` exists and has not exited (a zombie has exited).
+fn process_alive(pid: u32) -> bool {
+    if pid == 0 {
+        return false;
+    }
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state letter follows the command name in parentheses.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next())
+            .is_some_and(|state| state != 'Z' && state != 'X'),
+        Err(_) => false,
+    }
+}
+
+impl Arm {
+    /// The arm `arm` of `config`, with its clients of the executor's services.
+    pub(super) fn new(
+        config: &CellConfig,
+        robot: &RobotModel,
+        node: &Node<services::Ipc>,
+        names: &ServiceNames,
+        arm: &cell_config::ArmConfig,
+    ) -> anyhow::Result<Self> {
+        Ok(Arm {
+            name: arm.name.clone(),
+            planner: RequestPlanner::new(config, robot.clone(), arm),
+            trajectory: services::trajectory_client(node, names, &arm.name)?,
+            commands: services::command_client(node, names, &arm.name)?,
+            reset_sent: None,
+            faulted_since: None,
+            state: services::state_subscriber(node, names, &arm.name)?,
+            queue: VecDeque::new(),
+            execution: None,
+            latest: None,
+            advanced_at: Instant::now(),
+            stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
+        })
+    }
+
+    pub(super) fn service(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+        if let Some(sample) = self.state.latest()? {
+            let state = *sample.payload();
+            // A dead executor's last sample can linger beside its successor's until its
+            // resources are cleaned; only a live process's state counts.
+            // (The process check reads /proc: only when the sample's process changes.)
+            let live = self
+                .latest
+                .is_some_and(|s| s.executor_pid == state.executor_pid)
+                || process_alive(state.executor_pid);
+            if state.validate().is_ok() && live {
+                let same = |s: &JointState| s.executor_pid == state.executor_pid;
+                if self.latest.is_none_or(|s| !same(&s) || s.tick < state.tick) {
+                    self.advanced_at = Instant::now();
+                }
+                self.latest = Some(state);
+            }
+        }
+        log.at_executor_time(self.latest.map(|s| s.time_s));
+        let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
+        if let Some(exe) = &self.execution {
+            let now_pid = self.latest.map_or(0, |s| s.executor_pid);
+            if now_pid != exe.executor_pid {
+                // A restarted executor knows nothing of the plan: it ended with the old one.
+                let text = format!(
+                    "the executor was replaced (pid {} → {now_pid}) during the plan",
+                    exe.executor_pid
+                );
+                self.abort(plans, log, FailureReason::ExecutorGone, &text);
+                return Ok(());
+            }
+            if !alive {
+                return self.executor_silent(plans, log);
+            }
+            return self.stream(plans, log);
+        }
+        if !alive || self.queue.is_empty() {
+            return Ok(());
+        }
+        let mode = self.latest.map_or(ExecutorMode::Fault, |s| {
+            ExecutorMode::try_from(s.mode).unwrap_or(ExecutorMode::Fault)
+        });
+        if mode != ExecutorMode::Fault {
+            self.faulted_since = None;
+        }
+        match mode {
+            ExecutorMode::Idle => {
+                if let Some(request) = self.queue.pop_front() {
+                    self.start(plans, request, log);
+                }
+            }
+            // Holding with no plan of ours running: a plan of an earlier planner ended
+            // (underrun or stop). Nothing of it is left to execute, so reset and go on.
+            ExecutorMode::Holding
+                if self
+                    .reset_sent
+                    .is_none_or(|t| t.elapsed() > Duration::from_secs(1)) =>
+            {
+                self.reset_sent = Some(Instant::now());
+                let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                    0,
+                    cell_ipc::CommandKind::Reset,
+                ));
+            }
+            // A fault needs a reset, by an operator or a supervisor that brought the robot
+            // back: what waits waits for it up to the stall timeout, then fails (the
+            // planner never resets a fault itself).
+            ExecutorMode::Fault => {
+                let since = *self.faulted_since.get_or_insert_with(Instant::now);
+                if since.elapsed() < self.stall_timeout {
+                    return Ok(());
+                }
+                let reason = self.latest.map_or(FailureReason::Internal, |s| {
+                    FailureReason::try_from(s.last_abort).unwrap_or(FailureReason::Internal)
+                });
+                let text = format!(
+                    "arm `{}` is faulted ({}) and was not reset within {:.0} s; reset it before sending tasks",
+                    self.name,
+                    reason.name(),
+                    self.stall_timeout.as_secs_f64()
+                );
+                while let Some(request) = self.queue.pop_front() {
+                    end_with_failure(
+                        plans,
+                        log,
+                        Some(&self.name),
+                        &request,
+                        (PlanEventKind::Failed, FailureReason::ExecutorRejected),
+                        &text,
+                    );
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The state stopped during a plan. A dead executor ends the plan at once; a live
+    /// one that is frozen (SIGSTOP, a debugger) or starved gets the stall timeout.
+    fn executor_silent(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+        let pid = self.latest.map_or(0, |s| s.executor_pid);
+        if !process_alive(pid) {
+            let text = format!("the executor (pid {pid}) is gone: its state stopped");
+            self.abort(plans, log, FailureReason::ExecutorGone, &text);
+        } else if self.advanced_at.elapsed() > self.stall_timeout {
+            let text = format!(
+                "the executor (pid {pid}) is alive but has published nothing for {:.1} s; stopped it",
+                self.advanced_at.elapsed().as_secs_f64()
+            );
+            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                0,
+                cell_ipc::CommandKind::Stop,
+            ));
+            self.abort(plans, log, FailureReason::ExecutorStalled, &text);
+        }
+        Ok(())
+    }
+
+    fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
+        let r = *request.payload();
+        let support = match WireSupport::try_from(r.support) {
+            Ok(WireSupport::Planar) => SupportMode::Planar,
+            Ok(WireSupport::Pin) => SupportMode::Pin,
+            _ => SupportMode::Mixed,
+        };
+        let pose = |p: &cell_ipc::TablePose| TablePose {
+            x_m: p.x_m,
+            y_m: p.y_m,
+            yaw_rad: p.yaw_rad,
+            placement: p.placement_id as usize,
+        };
+        let plan_request = PlanRequest {
+            start: pose(&r.start),
+            goal: pose(&r.goal),
+            support,
+            planar_spot_xy: None,
+        };
+        let start_q = self
+            .latest
+            .map(|s| s.commanded_positions_rad)
+            .unwrap_or(self.planner.cell.home);
+        let object = r.object.to_display().to_string();
+        let report =
+            match self
+                .planner
+                .plan_from(&object, r.object_scale, &plan_request, true, &start_q)
+            {
+                Ok(report) => report,
+                Err(e) => {
+                    end_with_failure(
+                        plans,
+                        log,
+                        Some(&self.name),
+                        &request,
+                        (PlanEventKind::Failed, FailureReason::UnknownObject),
+                        &e.to_string(),
+                    );
+                    return;
+                }
+            };
+        // `None` only for a start placement that does not exist (the plan failed then).
+        let part_start = report
+            .part
+            .planar
+            .get(plan_request.start.placement)
+            .map(|p| {
+                PartPlan::world_pose(
+                    p,
+                    r.start.x_m,
+                    r.start.y_m,
+                    r.start.yaw_rad,
+                    self.planner.cell.fixtures.table_surface_z_m,
+                )
+            });
+        let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
+            (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
+            _ => {
+                // The wire has no motion-failure code: blocked motion reads as a graph with
+                // no feasible path left, which is what it amounts to after the retries.
+                let reason = match &report.plan {
+                    Err(PlanFailure::StartUnreachable) => FailureReason::StartUnreachable,
+                    Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
+                    Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
+                    Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
+                    Err(PlanFailure::GraphDisconnected { .. }) | Ok(_) => {
+                        FailureReason::GraphDisconnected
+                    }
+                };
+                let text = report.reason().unwrap_or_default();
+                let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
+                log.plan(&self.view(r.request_id, &plan_request, &report, part_start));
+                return;
+            }
+        };
+        let goal = plan.path.last().map_or(part_start, |n| n.world);
+        let part_goal = cell_ipc::Pose::from_isometry(&goal);
+        let segments = segments::to_segments(r.request_id, motion, &part_start);
+        let durations = segments::durations(&segments);
+        let planned = PlanEvent {
+            regrasps: plan.regrasps() as u32,
+            segments: segments.len() as u32,
+            plan_time_s: report.timings.total_ms / 1e3,
+            duration_s: motion.duration_s(),
+            part_goal,
+            text: FixedText::truncated(&format!("{} transfers", plan.transfers.len())),
+            ..event(&r, PlanEventKind::Planned)
+        };
+        let _ = plans.respond(&request, &planned);
+        self.execution = Some(Execution {
+            request,
+            part_goal,
+            plan_id: r.request_id,
+            segments,
+            durations,
+            sent: 0,
+            pending: Vec::new(),
+            last_progress: Instant::now(),
+            executor_pid: self.latest.map_or(0, |s| s.executor_pid),
+            progress: self
+                .latest
+                .as_ref()
+                .map_or(Progress::of(&JointState::default()), Progress::of),
+            progress_at: Instant::now(),
+        });
+        // The first segments go out before the plan is drawn, so logging adds nothing to
+        // the time to first motion.
+        if let Err(e) = self.stream(plans, log) {
+            eprintln!("planner: warning: {e:#}");
+        }
+        log.plan(&self.view(r.request_id, &plan_request, &report, Some(part_start)));
+    }
+
+    /// What the log draws of a finished plan.
+    fn view<'a>(
+        &'a self,
+        request_id: u64,
+        request: &'a PlanRequest,
+        report: &'a crate::plan::PlanReport,
+        part_start: Option<nalgebra::Isometry3<f64>>,
+    ) -> PlanView<'a> {
+        PlanView {
+            arm: &self.name,
+            request_id,
+            executor_time_s: self.latest.map(|s| s.time_s),
+            request,
+            report,
+            cell: &self.planner.cell,
+            part_start,
+        }
+    }
+
+    fn stream(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+        let Some(state) = self.latest else {
+            return Ok(());
+        };
+        let Some(exe) = self.execution.as_mut() else {
+            return Ok(());
+        };
+        let r = *exe.request.payload();
+        // Acks: a rejection ends the plan.
+        let mut rejected = None;
+        exe.pending.retain(|pending| match pending.receive() {
+            Ok(Some(ack)) => {
+                let ack = *ack.payload();
+                if !matches!(ack.validate(), Ok((AckStatus::Accepted, _))) {
+                    rejected = Some(format!(
+                        "segment {} rejected: {}",
+                        ack.segment_index,
+                        ack.text.to_display()
+                    ));
+                }
+                false
+            }
+            _ => true,
+        });
+        if let Some(text) = rejected {
+            self.abort(plans, log, FailureReason::ExecutorRejected, &text);
+            return Ok(());
+        }
+        if state.last_completed_plan_id == exe.plan_id {
+            let done = PlanEvent {
+                progress: 1.0,
+                part_goal: exe.part_goal,
+                part_final: state.part_pose,
+                ..event(&r, PlanEventKind::Done)
+            };
+            let _ = plans.respond(&exe.request, &done);
+            log.event(
+                Some(&self.name),
+                &format!("request {} done", r.request_id),
+                Level::Info,
+            );
+            self.execution = None;
+            return Ok(());
+        }
+        let mode = ExecutorMode::try_from(state.mode).unwrap_or(ExecutorMode::Fault);
+        let reason = FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
+        if state.last_aborted_plan_id == exe.plan_id || mode == ExecutorMode::Fault {
+            let text = format!(
+                "the executor ended the plan: {} ({})",
+                reason.name(),
+                mode.name()
+            );
+            self.abort(plans, log, reason, &text);
+            return Ok(());
+        }
+        let progress = Progress::of(&state);
+        if progress != exe.progress {
+            exe.progress = progress;
+            exe.progress_at = Instant::now();
+        } else if exe.progress_at.elapsed() > self.stall_timeout {
+            let text = format!(
+                "the executor made no progress on the plan for {:.1} s ({}); stopped it",
+                self.stall_timeout.as_secs_f64(),
+                mode.name()
+            );
+            // Nothing of an abandoned plan may run later: stop drops what is queued.
+            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                0,
+                cell_ipc::CommandKind::Stop,
+            ));
+            self.abort(plans, log, FailureReason::ExecutorStalled, &text);
+            return Ok(());
+        }
+        let executing = if state.active_plan_id == exe.plan_id {
+            state.active_segment as usize
+        } else {
+            0
+        };
+        while exe.sent < exe.segments.len()
+            && exe.sent < executing + LOOKAHEAD_SEGMENTS
+            && exe.pending.len() < 2
+        {
+            let pending = self
+                .trajectory
+                .send(&exe.segments[exe.sent])
+                .context("sending a segment")?;
+            exe.pending.push(pending);
+            exe.sent += 1;
+        }
+        if exe.last_progress.elapsed() >= PROGRESS_PERIOD {
+            exe.last_progress = Instant::now();
+            let total: f64 = exe.durations.iter().sum();
+            let done: f64 = exe.durations[..executing.min(exe.durations.len())]
+                .iter()
+                .sum();
+            let progress = if total > 0.0 {
+                (done / total).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let _ = plans.respond(
+                &exe.request,
+                &PlanEvent {
+                    progress,
+                    ..event(&r, PlanEventKind::Executing)
+                },
+            );
+        }
+        Ok(())
+    }
+
+    fn abort(&mut self, plans: &PlanServer, log: &mut PlanLog, reason: FailureReason, text: &str) {
+        if let Some(exe) = self.execution.take() {
+            end_with_failure(
+                plans,
+                log,
+                Some(&self.name),
+                &exe.request,
+                (PlanEventKind::Aborted, reason),
+                text,
+            );
+        }
+    }
+}
