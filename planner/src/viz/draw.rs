@@ -21,36 +21,18 @@ use crate::grasp::Grasp;
 use crate::object::ObjectModel;
 use crate::placement::{Placement, PlacementKind};
 use crate::plan::{NodeKey, SupportMode, build_graph};
+use style::{
+    CHOSEN, GHOST, GRASP, GRID, HAND_M, PART, PIN, PIN_NODE, PLANAR, TABLE, node_name, point,
+};
+
+mod style;
 
 type LogResult = Result<(), rerun::RecordingStreamError>;
-
-const TABLE: [u8; 4] = [200, 200, 190, 255];
-const PIN: [u8; 4] = [60, 60, 70, 255];
-const GRID: [u8; 4] = [150, 150, 150, 255];
-const PART: [u8; 4] = [90, 140, 220, 255];
-const GHOST: [u8; 4] = [90, 140, 220, 90];
-const PLANAR: [u8; 4] = [80, 170, 80, 255];
-const PIN_NODE: [u8; 4] = [60, 110, 220, 255];
-const GRASP: [u8; 4] = [40, 170, 60, 255];
-const CHOSEN: [u8; 4] = [230, 60, 40, 255];
-/// Length of the approach segment of a drawn hand (m).
-const HAND_M: f32 = 0.04;
 
 pub struct Drawer {
     stream: RecordingStream,
     sequence: i64,
     warned: bool,
-}
-
-fn point(p: &Point3<f64>) -> [f32; 3] {
-    [p.x as f32, p.y as f32, p.z as f32]
-}
-
-fn node_name(kind: PlacementKind, index: usize) -> String {
-    match kind {
-        PlacementKind::Planar => format!("P{index}"),
-        PlacementKind::Pin => format!("Q{index}"),
-    }
 }
 
 impl Drawer {
