@@ -1,18 +1,18 @@
-//! Cell configuration and the robot model shared by the planner and the executor.
+//! The cell file: its types, reading it and validating it, shared by the planner and the
+//! executor.
 //!
 //! - [`Cell::load`] / [`Cell::embedded`] / [`parse_str`]: read and validate a cell file
 //!   (TOML); every error names the file, line, key, the value given and what is allowed.
 //! - [`CellConfig`]: the typed cell description; [`DEFAULT_CELL_TOML`] is the embedded
 //!   default, also shipped as `config/cell.toml`.
-//! - [`robot`]: the IRB140 from its URDF (links, limits, collision primitives, forward
-//!   kinematics) and the Robotiq 2F-85 box model.
+//!
+//! The robot the file names (URDF, forward kinematics, gripper boxes) is `cell-robot`'s;
+//! where a process's rerun data goes is `cell-recording`'s.
 
 mod cell;
 mod defaults;
 mod error;
 mod load;
-pub mod recording;
-pub mod robot;
 mod tasks;
 mod validate;
 

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 
 use crate::cell::CellConfig;
 use crate::error::{ConfigError, SpanIndex, parse_error};
-use crate::robot::{RobotModel, RobotModelError};
 use crate::validate::validate;
 
 /// The embedded default cell (`config/cell.toml`), with its comments.
@@ -17,7 +16,8 @@ pub enum CellSource {
     File(PathBuf),
 }
 
-/// A validated cell configuration and its origin (for resolving relative paths).
+/// A validated cell configuration and its origin (for resolving relative paths, such as
+/// `robot.urdf`: see `cell_robot::RobotModel::for_cell`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cell {
     pub config: CellConfig,
@@ -58,24 +58,6 @@ impl Cell {
     /// The names of the cell's arms, in file order.
     pub fn arm_names(&self) -> Vec<String> {
         self.config.arms.iter().map(|a| a.name.clone()).collect()
-    }
-
-    /// The robot model named by `robot.urdf`, relative paths taken from the cell file's folder.
-    pub fn robot_model(&self) -> Result<RobotModel, RobotModelError> {
-        let urdf = &self.config.robot.urdf;
-        if urdf == "builtin" {
-            return RobotModel::builtin();
-        }
-        let base = match &self.source {
-            CellSource::File(file) => file.parent().map(Path::to_path_buf).unwrap_or_default(),
-            CellSource::Embedded => PathBuf::new(),
-        };
-        let path = base.join(urdf);
-        let text = std::fs::read_to_string(&path).map_err(|e| RobotModelError::Structure {
-            source_name: path.display().to_string(),
-            message: format!("cannot read it: {e}\n  fix: set robot.urdf to \"builtin\" or to an existing file (relative to the cell file)"),
-        })?;
-        RobotModel::from_urdf_str(&text, &path.display().to_string())
     }
 }
 

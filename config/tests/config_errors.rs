@@ -232,16 +232,3 @@ fn missing_file_names_the_path() {
         "{message}"
     );
 }
-
-#[test]
-fn missing_urdf_file_is_reported_when_the_model_loads() {
-    let dir = std::env::temp_dir().join(format!("cell-config-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("cell.toml");
-    std::fs::write(&file, "[robot]\nurdf = \"missing.urdf\"\n").unwrap();
-    let cell = Cell::from_file(&file).unwrap();
-    let message = cell.robot_model().unwrap_err().to_string();
-    assert!(message.contains("missing.urdf"), "{message}");
-    assert!(message.contains("builtin"), "{message}");
-    std::fs::remove_dir_all(&dir).unwrap();
-}

@@ -14,8 +14,6 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use cell_config::CellConfig;
-use cell_config::recording::{LogOverrides, LogSettings, LogSink};
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_controller::executor::control_loop::{
     self, Channels, LatenessHistogram, LoopReport, LoopSettings,
 };
@@ -24,6 +22,8 @@ use cell_controller::executor::setup::{self, simulated_arm};
 use cell_controller::logging;
 use cell_ipc::ServiceNames;
 use cell_ipc::services::create_node;
+use cell_recording::{LogOverrides, LogSettings, LogSink};
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 struct Figures {

@@ -18,7 +18,6 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use cell_config::CellConfig;
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
 use cell_controller::executor::server::ExecutorServer;
 use cell_controller::executor::setup::{self, HOME};
@@ -28,6 +27,7 @@ use cell_ipc::{
     AckStatus, CommandAck, CommandKind, ExecutorCommand, ExecutorMode, JointState, RejectReason,
     SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
 };
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 struct Counting;

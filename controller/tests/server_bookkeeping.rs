@@ -6,7 +6,6 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use cell_config::CellConfig;
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_controller::executor::control_loop::{ChannelSizes, Channels, ControlResult};
 use cell_controller::executor::server::ExecutorServer;
 use cell_controller::executor::setup::{self, HOME};
@@ -15,6 +14,7 @@ use cell_ipc::{
     AckStatus, CommandAck, CommandKind, ExecutorCommand, ExecutorMode, RejectReason, SegmentAck,
     ServiceNames, TrajectorySegment,
 };
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 fn segment(plan: u64) -> TrajectorySegment {

@@ -11,7 +11,7 @@
 
 use std::collections::VecDeque;
 
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 
 use crate::proto::{
     self, EgmFeedBack, EgmHeader, EgmJoints, EgmMciState, EgmMotorState, EgmPlanned,

@@ -6,12 +6,12 @@
 use std::time::Instant;
 
 use cell_config::CellConfig;
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_planner::graph::{PartPlan, PartSettings};
 use cell_planner::object::catalogue;
 use cell_planner::plan::{
     PlanRequest, RequestPlanner, SupportMode, TablePose, build_graph, moment,
 };
+use cell_robot::{GripperModel, RobotModel};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 

@@ -1,8 +1,8 @@
 //! The fixed parts of a cell for one arm: robot, kinematics, hand and fixtures. A leaf
 //! that motion generation and request planning both build on.
 
-use cell_config::robot::{GripperModel, JOINT_COUNT, LinkPoses, RobotModel};
 use cell_config::{ArmConfig, CellConfig};
+use cell_robot::{GripperModel, JOINT_COUNT, LinkPoses, RobotModel};
 use nalgebra::Isometry3;
 
 use crate::collision::{CollisionWorld, Fixtures};

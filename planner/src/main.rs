@@ -5,11 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use cell_config::Cell;
-use cell_config::recording::{LogOverrides, LogSettings, LogSink};
 use cell_planner::cli::{
     self, PlacementsCommand, PlanCommand, PoseCommand, SupportArg, SupportModeArg,
 };
 use cell_planner::viz::PlanLog;
+use cell_recording::{LogOverrides, LogSettings, LogSink};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -212,7 +212,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     }
     let cell = Cell::load(args.config.as_deref())?;
-    let robot = cell.robot_model().context("loading the robot model")?;
+    let robot = cell_robot::RobotModel::for_cell(&cell).context("loading the robot model")?;
     let output = match args.command {
         Command::Serve { root, log } => {
             // Before anything of ours exists (the recording file included): one planner

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 const CYCLE: Duration = Duration::from_millis(4);
 
 fn robot_message(seqno: u32) -> Vec<u8> {
-    let home = cell_config::robot::HOME.map(f64::to_degrees);
+    let home = cell_robot::HOME.map(f64::to_degrees);
     cell_tests::egm_robot_message(seqno, &home, true)
 }
 

@@ -4,12 +4,12 @@
 use std::time::{Duration, Instant};
 
 use cell_config::CellConfig;
-use cell_config::robot::GripperModel;
 use cell_ipc::services::{self, create_node};
 use cell_ipc::{
     FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames, SupportMode, TablePose,
 };
 use cell_planner::graph::{PartPlan, PartSettings};
+use cell_robot::GripperModel;
 use cell_tests::unique_root;
 
 fn request(id: u64) -> PlacementRequest {

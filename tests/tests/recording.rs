@@ -8,10 +8,10 @@ use std::io::BufReader;
 use std::path::Path;
 use std::process::Command;
 
-use cell_config::robot::RobotModel;
 use cell_config::{CellConfig, parse_tasks};
 use cell_planner::graph::PartPlan;
 use cell_planner::plan::RequestPlanner;
+use cell_robot::RobotModel;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use re_log_encoding::DecoderApp;
 use rerun::components::{RotationQuat, Translation3D};
@@ -381,7 +381,7 @@ fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
     let dir = cell_tests::scratch_dir("merge");
     let write = |name: &str, entity: &str, rows: usize| {
         let path = dir.join(name);
-        let stream = rerun::RecordingStreamBuilder::new(cell_config::recording::APPLICATION_ID)
+        let stream = rerun::RecordingStreamBuilder::new(cell_recording::APPLICATION_ID)
             .recording_id("merge-test")
             .save(&path)
             .expect("file sink");
@@ -403,11 +403,9 @@ fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
 
     let merged = dir.join("merged.rrd");
     let missing = dir.join("never-written.rrd");
-    let report = cell_config::recording::merge_files(
-        &[first.clone(), second.clone(), missing.clone()],
-        &merged,
-    )
-    .expect("merge");
+    let report =
+        cell_recording::merge_files(&[first.clone(), second.clone(), missing.clone()], &merged)
+            .expect("merge");
     assert_eq!(report.missing, [missing]);
     assert_eq!(report.cut_short, [second]);
 

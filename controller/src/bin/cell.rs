@@ -119,7 +119,7 @@ fn main() -> ExitCode {
                 tasks,
                 root,
                 task_timeout: std::time::Duration::from_secs(task_timeout_s),
-                log: cell_config::recording::LogOverrides {
+                log: cell_recording::LogOverrides {
                     sink: sink.map(str::to_string),
                     file: rrd,
                     url: connect,
@@ -199,7 +199,7 @@ fn soak(
             tasks: None,
             root,
             task_timeout: std::time::Duration::from_secs(task_timeout_s),
-            log: cell_config::recording::LogOverrides {
+            log: cell_recording::LogOverrides {
                 sink: Some("none".to_string()),
                 ..Default::default()
             },

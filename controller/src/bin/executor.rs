@@ -7,14 +7,14 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use cell_config::Cell;
-use cell_config::recording::{LogOverrides, LogSettings};
-use cell_config::robot::GripperModel;
 use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
 use cell_controller::executor::server::ExecutorServer;
 use cell_controller::executor::setup;
 use cell_controller::logging;
 use cell_ipc::ServiceNames;
 use cell_ipc::services::{self, create_node};
+use cell_recording::{LogOverrides, LogSettings};
+use cell_robot::GripperModel;
 use clap::Parser;
 use nalgebra::Isometry3;
 
@@ -71,7 +71,7 @@ fn run(args: Args) -> anyhow::Result<()> {
     let names = ServiceNames::new(&args.root);
     let role = format!("executor-{}", args.arm);
     services::claim_root(&names, &[&role])?;
-    let robot = cell.robot_model().context("loading the robot model")?;
+    let robot = cell_robot::RobotModel::for_cell(&cell).context("loading the robot model")?;
     let gripper = GripperModel::new(config.gripper.clone());
     let [x, y, z] = arm.base_position_m;
     let base = Isometry3::translation(x, y, z);

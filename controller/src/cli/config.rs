@@ -14,11 +14,10 @@ pub fn default_text() -> &'static str {
 /// model, and returns a one-paragraph summary of what it describes.
 pub fn check(path: Option<&Path>) -> anyhow::Result<String> {
     let cell = Cell::load(path)?;
-    let robot = cell
-        .robot_model()
+    let robot = cell_robot::RobotModel::for_cell(&cell)
         .context("the cell is valid but its robot model is not")?;
     let c = &cell.config;
-    if let Some(problem) = cell_config::robot::arms_in_each_others_way(c, &robot) {
+    if let Some(problem) = cell_robot::arms_in_each_others_way(c, &robot) {
         anyhow::bail!("{problem}");
     }
     let origin = match &cell.source {

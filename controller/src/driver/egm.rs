@@ -15,9 +15,9 @@ use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
 use std::time::Duration;
 
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_egm::wire::{RobotMessage, RobotReadiness, SensorReply};
 use cell_egm::{JOINTS, to_radians};
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::hand::SimHand;

@@ -3,7 +3,7 @@
 //! simulated servos or a real controller over EGM) only supplies the flange pose; the
 //! hand is the same either way, so `cell run`'s part tracking works over both.
 
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 use nalgebra::Isometry3;
 
 use super::{DriverHealth, DriverState, GripperTarget, Joints};

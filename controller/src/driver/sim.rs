@@ -1,7 +1,7 @@
 //! A simulated IRB140 + 2F-85: rate-limited joint servos with one tick of delay, and the
 //! simulated hand ([`SimHand`]) on its flange.
 
-use cell_config::robot::{GripperModel, RobotModel};
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::hand::SimHand;

@@ -590,7 +590,7 @@ pub fn join(running: RunningLoop) -> anyhow::Result<LoopReport> {
 #[cfg(test)]
 mod tests {
     use cell_config::CellConfig;
-    use cell_config::robot::RobotModel;
+    use cell_robot::RobotModel;
     use nalgebra::Isometry3;
 
     use super::*;

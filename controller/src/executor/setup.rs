@@ -2,8 +2,8 @@
 //! the loop benchmark and the tests use them.
 
 use cell_config::CellConfig;
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_ipc::services::MAX_SEGMENTS_IN_FLIGHT;
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::control_loop::ChannelSizes;
@@ -12,7 +12,7 @@ use crate::driver::egm::EgmSettings;
 use crate::driver::{EgmDriver, RobotDriver, SimDriver};
 use crate::trajectory::{Continuity, MotionLimits};
 
-pub use cell_config::robot::HOME;
+pub use cell_robot::HOME;
 
 /// How far beyond the gripper's reach a part pose may lie (m): a part may rest a little
 /// outside what the arm can take, never kilometres away.

@@ -10,13 +10,13 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use cell_config::recording::LogOverrides;
 use cell_config::{Cell, TaskConfig, parse_tasks};
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     CommandKind, ExecutorCommand, FailureReason, FixedText, PlacementRequest, PlanEvent,
     PlanEventKind, ServiceNames, SupportMode, TablePose,
 };
+use cell_recording::LogOverrides;
 use children::{Supervised, sibling};
 use recording::LaunchRecording;
 
@@ -135,8 +135,8 @@ pub(crate) fn launch(
 ) -> anyhow::Result<RunReport> {
     let arm_names = cell.arm_names();
     // Arms in each other's way would collide before the first task: refuse the cell.
-    let robot = cell.robot_model().context("loading the robot model")?;
-    if let Some(problem) = cell_config::robot::arms_in_each_others_way(&cell.config, &robot) {
+    let robot = cell_robot::RobotModel::for_cell(cell).context("loading the robot model")?;
+    if let Some(problem) = cell_robot::arms_in_each_others_way(&cell.config, &robot) {
         bail!("{problem}");
     }
     let mut common = vec!["--root".to_string(), options.root.clone()];

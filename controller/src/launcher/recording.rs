@@ -4,10 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use cell_config::LoggingConfig;
-use cell_config::recording::{
+use cell_ipc::JointState;
+use cell_recording::{
     LogOverrides, LogSettings, LogSink, check_viewer_reachable, new_recording_id, part_file,
 };
-use cell_ipc::JointState;
 
 /// How the children of one launch log.
 #[derive(Debug, Clone)]
@@ -170,7 +170,7 @@ fn spawn_viewer() -> anyhow::Result<String> {
 
 #[cfg(feature = "rerun")]
 fn merge(parts: &[PathBuf], merged: &Path) -> String {
-    match cell_config::recording::merge_files(parts, merged) {
+    match cell_recording::merge_files(parts, merged) {
         Ok(report) => {
             for part in parts.iter().filter(|p| !report.missing.contains(p)) {
                 let _ = std::fs::remove_file(part);

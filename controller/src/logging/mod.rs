@@ -19,9 +19,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use cell_config::recording::LogSettings;
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_ipc::{JointState, LoopTiming};
+use cell_recording::LogSettings;
+use cell_robot::{GripperModel, RobotModel};
 use crossbeam::queue::ArrayQueue;
 use nalgebra::Isometry3;
 
@@ -51,7 +51,7 @@ pub fn start(
 ) -> anyhow::Result<Option<Logging>> {
     #[cfg(feature = "rerun")]
     {
-        let Some(stream) = cell_config::recording::open(settings)? else {
+        let Some(stream) = cell_recording::open(settings)? else {
             return Ok(None);
         };
         let (tap, samples) = LogTap::new(

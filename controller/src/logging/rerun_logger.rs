@@ -12,9 +12,9 @@
 
 use std::thread::JoinHandle;
 
-use cell_config::recording::{FLUSH_TIMEOUT, transform};
-use cell_config::robot::{GripperModel, Primitive, RobotModel};
 use cell_ipc::{ExecutorMode, FailureReason, JointState, Pose};
+use cell_recording::{FLUSH_TIMEOUT, transform};
+use cell_robot::{GripperModel, Primitive, RobotModel};
 use nalgebra::Isometry3;
 use rerun::{EntityPath, RecordingStream};
 

@@ -66,8 +66,8 @@ mod slow_sink {
     use std::time::Duration;
 
     use cell_config::CellConfig;
-    use cell_config::robot::{GripperModel, RobotModel};
     use cell_ipc::ServiceNames;
+    use cell_robot::{GripperModel, RobotModel};
     use nalgebra::Isometry3;
     use rerun::log::{ChunkBatcherConfig, LogMsg};
     use rerun::sink::{LogSink, SinkFlushError};

@@ -136,7 +136,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             .parse()
             .context("executor.egm.robot_address")?,
     };
-    let robot = cell.robot_model().context("loading the robot model")?;
+    let robot = cell_robot::RobotModel::for_cell(&cell).context("loading the robot model")?;
     // The cell file's acceleration limits are what the planner plans with (ABB publishes
     // none for the IRB140); the servo has the headroom a real drive has over a plan.
     let servo_acceleration = config
@@ -153,7 +153,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         Some(q) => bail!(
             "--initial-joints takes 6 finite joint values in radians (\"q1,…,q6\"), not {q:?}"
         ),
-        None => cell_config::robot::HOME,
+        None => cell_robot::HOME,
     };
     let socket =
         UdpSocket::bind((bind, 0)).with_context(|| format!("binding a UDP socket on {bind}"))?;

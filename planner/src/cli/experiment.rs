@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::experiment::{self, ExperimentSpec, Parameter, Progress, Shard};

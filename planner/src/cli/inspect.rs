@@ -1,7 +1,7 @@
 //! `planner inspect`: one object's placements, grasps and placement graph in rerun.
 
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 
 use super::SupportModeArg;
 use crate::plan::{RequestPlanner, SupportMode};

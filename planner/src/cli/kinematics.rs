@@ -1,7 +1,7 @@
 //! `planner fk` and `planner ik`.
 
 use anyhow::{Context, bail};
-use cell_config::robot::{JOINT_COUNT, RobotModel};
+use cell_robot::{JOINT_COUNT, RobotModel};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde_json::json;
 

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use cell_config::CellConfig;
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 

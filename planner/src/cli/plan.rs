@@ -2,7 +2,7 @@
 
 use anyhow::{Context, bail};
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 use nalgebra::Isometry3;
 use serde_json::{Value, json};
 

@@ -116,7 +116,7 @@ impl SolidShape {
 /// with jaw opening `opening_m` stays above the table and clear of a pin of
 /// (length, radius) standing at the origin.
 pub fn hand_clear_of_fixtures(
-    gripper: &cell_config::robot::GripperModel,
+    gripper: &cell_robot::GripperModel,
     flange: &Isometry3<f64>,
     opening_m: f64,
     pin: Option<(f64, f64)>,

@@ -1,6 +1,6 @@
 //! The cell as obstacles for the robot, the hand and the part it carries.
 
-use cell_config::robot::{GripperModel, LinkPoses, Primitive, RobotModel};
+use cell_robot::{GripperModel, LinkPoses, Primitive, RobotModel};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::Pose;
 use parry3d::shape::{Cuboid, Cylinder, Shape, SharedShape};

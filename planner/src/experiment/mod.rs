@@ -26,7 +26,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 use rayon::prelude::*;
 
 use crate::collision::{CollisionWorld, Fixtures};

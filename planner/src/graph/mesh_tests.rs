@@ -4,7 +4,7 @@
 
 use cell_config::CellConfig;
 use cell_config::GripperConfig;
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 use nalgebra::Isometry3;
 
 use super::{PartPlan, PartSettings};

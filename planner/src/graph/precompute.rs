@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use cell_config::CellConfig;
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 use nalgebra::Isometry3;
 
 use super::GraspSet;

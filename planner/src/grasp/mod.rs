@@ -8,7 +8,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 
 use crate::geometry::{Face, SurfaceSample, surface_samples};
 use crate::object::ObjectModel;

@@ -1,7 +1,7 @@
 //! Facts every grasp must satisfy, on every built-in object.
 
 use cell_config::GripperConfig;
-use cell_config::robot::GripperModel;
+use cell_robot::GripperModel;
 
 use super::*;
 use crate::object::catalogue;

@@ -5,7 +5,7 @@
 //! - [`ArmKinematics::nearest`]: the solution closest to a seed, keeping J4/J6 continuous
 //!   past ±180° (what motion generation wants).
 //! - [`ArmKinematics::forward`]: the analytic (OPW) forward model, for cross-checks against
-//!   the URDF chain of [`cell_config::robot::RobotModel`].
+//!   the URDF chain of [`cell_robot::RobotModel`].
 //!
 //! This is the only module that speaks `rs-opw-kinematics` (and its glam types).
 

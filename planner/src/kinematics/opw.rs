@@ -2,7 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use cell_config::robot::{JOINT_COUNT, RobotModel};
+use cell_robot::{JOINT_COUNT, RobotModel};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use rs_opw_kinematics::glam::{DQuat, DVec3};
 use rs_opw_kinematics::kinematic_traits::{Kinematics, Pose};

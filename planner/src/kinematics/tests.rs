@@ -1,6 +1,6 @@
 //! IK/FK cross-checks: the analytic model against the URDF chain.
 
-use cell_config::robot::RobotModel;
+use cell_robot::RobotModel;
 use nalgebra::{Isometry3, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

@@ -83,7 +83,7 @@ impl<'a> MoveBuilder<'a> {
         &self,
         q: &Joints,
         context: &MoveContext,
-        f: impl FnOnce(&cell_config::robot::RobotModel, &Situation) -> T,
+        f: impl FnOnce(&cell_robot::RobotModel, &Situation) -> T,
     ) -> T {
         let cell = self.cell;
         let links = cell.links_in_world(q);

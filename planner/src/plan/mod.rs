@@ -30,9 +30,9 @@ mod tests;
 #[cfg(test)]
 pub(crate) fn test_cell(object: &str) -> (crate::graph::PartPlan, CellModel) {
     let config = cell_config::CellConfig::default();
-    let robot = cell_config::robot::RobotModel::builtin().expect("builtin robot");
+    let robot = cell_robot::RobotModel::builtin().expect("builtin robot");
     let cell = CellModel::new(&config, robot, &config.arms[0]);
-    let gripper = cell_config::robot::GripperModel::new(config.gripper.clone());
+    let gripper = cell_robot::GripperModel::new(config.gripper.clone());
     let settings = crate::graph::PartSettings::from_config(&config);
     (
         crate::graph::PartPlan::compute(object, &settings, &gripper).expect("part"),

@@ -5,8 +5,8 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use cell_config::robot::RobotModel;
 use cell_config::{ArmConfig, CellConfig};
+use cell_robot::RobotModel;
 
 use super::{CellModel, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, plan_sequence};
 

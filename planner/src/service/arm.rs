@@ -6,12 +6,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber};
 use cell_ipc::{
     AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PlanEvent, PlanEventKind,
     SegmentAck, ServiceNames, SupportMode as WireSupport, TrajectorySegment,
 };
+use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
 use super::{

@@ -11,11 +11,11 @@ pub mod segments;
 use std::time::Duration;
 
 use cell_config::CellConfig;
-use cell_config::robot::RobotModel;
 use cell_ipc::services::{self, Active, RequestServer};
 use cell_ipc::{
     FailureReason, FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
 };
+use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::WaitSetBuilder;
 

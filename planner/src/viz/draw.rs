@@ -11,7 +11,7 @@
 //! - `inspect/…` and `graph/object` for `planner inspect`.
 
 use cell_config::CellConfig;
-use cell_config::recording::{FLUSH_TIMEOUT, transform};
+use cell_recording::{FLUSH_TIMEOUT, transform};
 use nalgebra::{Isometry3, Point3, Translation3};
 use rerun::RecordingStream;
 

@@ -9,7 +9,7 @@
 mod draw;
 
 use cell_config::CellConfig;
-use cell_config::recording::LogSettings;
+use cell_recording::LogSettings;
 use nalgebra::Isometry3;
 
 use crate::graph::PartPlan;
@@ -61,7 +61,7 @@ impl PlanLog {
     pub fn open(settings: &LogSettings) -> anyhow::Result<Self> {
         #[cfg(feature = "rerun")]
         {
-            let drawer = cell_config::recording::open(settings)?.map(draw::Drawer::new);
+            let drawer = cell_recording::open(settings)?.map(draw::Drawer::new);
             Ok(Self { drawer })
         }
         #[cfg(not(feature = "rerun"))]

@@ -1,8 +1,8 @@
 //! The control logic tick by tick against the simulated driver.
 
-use cell_config::robot::{GripperModel, RobotModel};
 use cell_config::{CellConfig, GripperConfig};
 use cell_ipc::{RejectReason, Waypoint};
+use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::*;

@@ -5,8 +5,8 @@ use super::*;
 /// The default cell's limits for an arm at the origin.
 fn limits() -> MotionLimits {
     let config = cell_config::CellConfig::default();
-    let robot = cell_config::robot::RobotModel::builtin().unwrap();
-    let gripper = cell_config::robot::GripperModel::new(config.gripper.clone());
+    let robot = cell_robot::RobotModel::builtin().unwrap();
+    let gripper = cell_robot::GripperModel::new(config.gripper.clone());
     crate::executor::setup::motion_limits(
         &config,
         &robot,

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion};
 
-use super::model::{JOINT_COUNT, RobotModel, Step};
+use crate::model::{JOINT_COUNT, RobotModel, Step};
 
 /// The pose of every link in the robot base frame, indexed like [`RobotModel::links`].
 #[derive(Debug, Clone, PartialEq)]

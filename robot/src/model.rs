@@ -1,14 +1,17 @@
 //! Loading a serial 6-axis manipulator from URDF into a compact model.
 
 use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use cell_config::{Cell, CellSource};
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// Number of actuated joints of the arm.
 pub const JOINT_COUNT: usize = 6;
 
-/// The embedded IRB140 URDF (`config/irb140.urdf`).
-pub const IRB140_URDF: &str = include_str!("../../irb140.urdf");
+/// The embedded IRB140 URDF (`robot/irb140.urdf`).
+pub const IRB140_URDF: &str = include_str!("../irb140.urdf");
 
 /// Name of the flange link the gripper mounts to.
 pub const FLANGE_LINK: &str = "tool0";
@@ -88,6 +91,25 @@ impl RobotModel {
     /// The embedded IRB140.
     pub fn builtin() -> Result<Self, RobotModelError> {
         Self::from_urdf_str(IRB140_URDF, "builtin irb140.urdf")
+    }
+
+    /// The model a cell file names in `robot.urdf`: "builtin", or a path relative to the
+    /// cell file's folder.
+    pub fn for_cell(cell: &Cell) -> Result<Self, RobotModelError> {
+        let urdf = &cell.config.robot.urdf;
+        if urdf == "builtin" {
+            return Self::builtin();
+        }
+        let base = match &cell.source {
+            CellSource::File(file) => file.parent().map(Path::to_path_buf).unwrap_or_default(),
+            CellSource::Embedded => PathBuf::new(),
+        };
+        let path = base.join(urdf);
+        let text = std::fs::read_to_string(&path).map_err(|e| RobotModelError::Structure {
+            source_name: path.display().to_string(),
+            message: format!("cannot read it: {e}\n  fix: set robot.urdf to \"builtin\" or to an existing file (relative to the cell file)"),
+        })?;
+        Self::from_urdf_str(&text, &path.display().to_string())
     }
 
     /// Parses a URDF text; `source_name` names it in errors (a path or "builtin").

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::LoggingConfig;
+use cell_config::LoggingConfig;
 
 /// The rerun application every process of the cell logs under.
 pub const APPLICATION_ID: &str = "regrasp_cell";
@@ -16,17 +16,31 @@ pub const APPLICATION_ID: &str = "regrasp_cell";
 /// went away must not hold up a shutdown.
 pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
 
+/// What is wrong with where the logged data should go.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SinkError {
+    #[error("log sink `{0}` is not one of file, spawn, connect, none")]
+    UnknownSink(String),
+    #[error("`{url}` is not a viewer address like rerun+http://127.0.0.1:9876/proxy ({problem})")]
+    NotAnAddress { url: String, problem: String },
+    #[error(
+        "no rerun viewer is listening at {0}; start one with `rerun` (pip install rerun-sdk==0.36.3), or choose another sink (--spawn, a file)"
+    )]
+    NoViewer(String),
+}
+
 /// Checks that something listens at a viewer address such as
 /// `rerun+http://127.0.0.1:9876/proxy`, so a wrong or closed address is an error at
 /// start instead of data silently going nowhere.
-pub fn check_viewer_reachable(url: &str) -> Result<(), String> {
+pub fn check_viewer_reachable(url: &str) -> Result<(), SinkError> {
     use std::net::ToSocketAddrs;
     let rest = url.split_once("://").map_or(url, |(_, rest)| rest);
     let host_port = rest.split('/').next().unwrap_or(rest);
     let addresses: Vec<_> = host_port
         .to_socket_addrs()
-        .map_err(|e| {
-            format!("`{url}` is not a viewer address like rerun+http://127.0.0.1:9876/proxy ({e})")
+        .map_err(|e| SinkError::NotAnAddress {
+            url: url.to_string(),
+            problem: e.to_string(),
         })?
         .collect();
     for address in &addresses {
@@ -35,9 +49,7 @@ pub fn check_viewer_reachable(url: &str) -> Result<(), String> {
             return Ok(());
         }
     }
-    Err(format!(
-        "no rerun viewer is listening at {url}; start one with `rerun` (pip install rerun-sdk==0.36.3), or choose another sink (--spawn, a file)"
-    ))
+    Err(SinkError::NoViewer(url.to_string()))
 }
 
 /// Where logged data goes.
@@ -90,7 +102,7 @@ impl LogSettings {
         config: &LoggingConfig,
         overrides: &LogOverrides,
         role: &str,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SinkError> {
         let sink_name = match (&overrides.sink, &overrides.file) {
             (Some(sink), _) => sink.as_str(),
             (None, Some(_)) => "file",
@@ -106,11 +118,7 @@ impl LogSettings {
             ),
             "spawn" => LogSink::Spawn,
             "connect" => LogSink::Connect(overrides.url.clone().unwrap_or(config.url.clone())),
-            other => {
-                return Err(format!(
-                    "log sink `{other}` is not one of file, spawn, connect, none"
-                ));
-            }
+            other => return Err(SinkError::UnknownSink(other.to_string())),
         };
         Ok(Self {
             sink,
@@ -187,7 +195,7 @@ mod with_rerun {
                 .spawn()
                 .context("cannot start the rerun viewer; is `rerun` on PATH (pip install rerun-sdk==0.36.3)?")?,
             LogSink::Connect(url) => {
-                super::check_viewer_reachable(url).map_err(anyhow::Error::msg)?;
+                super::check_viewer_reachable(url)?;
                 builder
                     .connect_grpc_opts(url.clone())
                     .with_context(|| format!("cannot stream to the rerun viewer at {url}"))?
@@ -266,5 +274,53 @@ mod with_rerun {
         encoder.finish()?;
         encoder.flush_blocking()?;
         Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn logging() -> LoggingConfig {
+        cell_config::CellConfig::default().logging
+    }
+
+    #[test]
+    fn a_log_file_alone_selects_the_file_sink() {
+        let overrides = LogOverrides {
+            file: Some("run/x.rrd".into()),
+            ..Default::default()
+        };
+        let settings = LogSettings::resolve(&logging(), &overrides, "planner").unwrap();
+        assert_eq!(settings.sink, LogSink::File("run/x.rrd".into()));
+    }
+
+    #[test]
+    fn without_a_file_each_role_gets_its_own_beside_the_configured_one() {
+        let mut config = logging();
+        config.sink = "file".into();
+        config.path = "out/cell.rrd".into();
+        let settings = LogSettings::resolve(&config, &LogOverrides::default(), "arm1").unwrap();
+        assert_eq!(settings.sink, LogSink::File("out/cell.arm1.rrd".into()));
+    }
+
+    #[test]
+    fn an_unknown_sink_is_named() {
+        let overrides = LogOverrides {
+            sink: Some("viewer".into()),
+            ..Default::default()
+        };
+        let error = LogSettings::resolve(&logging(), &overrides, "cell").unwrap_err();
+        assert_eq!(error, SinkError::UnknownSink("viewer".into()));
+        assert!(error.to_string().contains("file, spawn, connect, none"));
+    }
+
+    #[test]
+    fn a_viewer_address_without_a_port_is_not_an_address() {
+        let error = check_viewer_reachable("rerun+http://localhost/proxy").unwrap_err();
+        assert!(
+            matches!(&error, SinkError::NotAnAddress { url, .. } if url.contains("localhost")),
+            "{error}"
+        );
     }
 }

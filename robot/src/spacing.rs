@@ -5,8 +5,8 @@
 
 use nalgebra::{Isometry3, Point3, Translation3};
 
-use super::{HOME, Primitive, RobotModel};
-use crate::CellConfig;
+use crate::{HOME, Primitive, RobotModel};
+use cell_config::CellConfig;
 
 /// Two arms, and the closest pair of their links at rest.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,7 +103,7 @@ pub fn arms_in_each_others_way(config: &CellConfig, robot: &RobotModel) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ArmConfig;
+    use cell_config::ArmConfig;
 
     fn two_arms(second_base: [f64; 3]) -> CellConfig {
         CellConfig {

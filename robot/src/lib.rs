@@ -1,5 +1,5 @@
-//! The robot both processes share: the manipulator from its URDF and the gripper box model.
-//!
+//! The robot both processes share: the manipulator from its URDF, the gripper box model,
+//! and the check that a cell's arms stand clear of each other.
 //! - [`RobotModel::from_urdf_str`] / [`RobotModel::builtin`]: links, joints, limits and
 //!   collision primitives from a URDF (the single source of those facts).
 //! - [`RobotModel::forward`]: every link frame for joint values (drawing, collision);
@@ -22,5 +22,5 @@ pub use spacing::{ArmsInTheWay, arms_in_each_others_way};
 pub const HOME: [f64; JOINT_COUNT] = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
 
 pub use model::{
-    JOINT_COUNT, JointModel, LinkModel, Primitive, RobotModel, RobotModelError, Shape,
+    IRB140_URDF, JOINT_COUNT, JointModel, LinkModel, Primitive, RobotModel, RobotModelError, Shape,
 };

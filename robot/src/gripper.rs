@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Translation3, Vector3};
 
-use crate::cell::GripperConfig;
+use cell_config::GripperConfig;
 
 /// One box of the hand model, in the gripper frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
