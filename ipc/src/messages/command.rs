@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{MessageError, decode, text};
+use super::{MessageError, MessageProblem, decode, text};
 use crate::{CommandKind, ExecutorMode, FixedText};
 
 /// A command to one executor.
@@ -51,7 +51,7 @@ impl CommandAck {
             return Err(MessageError::new(
                 M,
                 "accepted",
-                format!("{} is not 0 or 1", self.accepted),
+                MessageProblem::NotAFlag(self.accepted),
             ));
         }
         text(M, "text", &self.text)?;

@@ -78,27 +78,57 @@ impl Default for Pose {
     }
 }
 
-/// A received message that must not be used.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid {message}: {field}: {problem}")]
+/// A received message that must not be used: which message, which field (and element),
+/// and what is wrong with the value found there.
+#[derive(Debug, Clone, PartialEq)]
 pub struct MessageError {
     /// Message type.
     pub message: &'static str,
-    /// Offending field, with an index where it helps (`waypoints[3].positions_rad[1]`).
-    pub field: String,
-    pub problem: String,
+    /// Offending field.
+    pub field: &'static str,
+    /// The element of an array field (`positions_rad[1]`).
+    pub index: Option<usize>,
+    pub problem: MessageProblem,
 }
 
+/// What is wrong with one field's value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MessageProblem {
+    #[error(transparent)]
+    UnknownCode(#[from] crate::UnknownCode),
+    #[error("length over capacity or not UTF-8")]
+    NotText,
+    #[error("is empty; {hint}")]
+    Empty { hint: &'static str },
+    #[error("{0} is not finite")]
+    NotFinite(f64),
+    #[error("{value} is outside [{min}, {max}]")]
+    OutOfRange { value: f64, min: f64, max: f64 },
+    #[error("{0} is not 0 or 1")]
+    NotAFlag(u32),
+    #[error("not a finite pose with a unit quaternion")]
+    NotAPose,
+}
+
+impl std::fmt::Display for MessageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "invalid {}: {}", self.message, self.field)?;
+        if let Some(i) = self.index {
+            write!(f, "[{i}]")?;
+        }
+        write!(f, ": {}", self.problem)
+    }
+}
+
+impl std::error::Error for MessageError {}
+
 impl MessageError {
-    pub(crate) fn new(
-        message: &'static str,
-        field: impl Into<String>,
-        problem: impl Into<String>,
-    ) -> Self {
+    pub(crate) fn new(message: &'static str, field: &'static str, problem: MessageProblem) -> Self {
         Self {
             message,
-            field: field.into(),
-            problem: problem.into(),
+            field,
+            index: None,
+            problem,
         }
     }
 }
@@ -106,36 +136,35 @@ impl MessageError {
 /// Decodes a code field or names it in the error.
 pub(crate) fn decode<T: TryFrom<u32, Error = crate::UnknownCode>>(
     message: &'static str,
-    field: &str,
+    field: &'static str,
     code: u32,
 ) -> Result<T, MessageError> {
-    T::try_from(code).map_err(|e| MessageError::new(message, field, e.to_string()))
+    T::try_from(code).map_err(|e| MessageError::new(message, field, e.into()))
 }
 
 /// Checks a text field decodes.
 pub(crate) fn text<const N: usize>(
     message: &'static str,
-    field: &str,
+    field: &'static str,
     value: &crate::FixedText<N>,
 ) -> Result<(), MessageError> {
     value
         .as_str()
         .map(|_| ())
-        .ok_or_else(|| MessageError::new(message, field, "length over capacity or not UTF-8"))
+        .ok_or_else(|| MessageError::new(message, field, MessageProblem::NotText))
 }
 
 /// Checks every value is finite.
 pub(crate) fn finite(
     message: &'static str,
-    field: &str,
+    field: &'static str,
     values: &[f64],
 ) -> Result<(), MessageError> {
     match values.iter().position(|v| !v.is_finite()) {
-        Some(i) => Err(MessageError::new(
-            message,
-            format!("{field}[{i}]"),
-            format!("{} is not finite", values[i]),
-        )),
+        Some(i) => Err(MessageError {
+            index: Some(i),
+            ..MessageError::new(message, field, MessageProblem::NotFinite(values[i]))
+        }),
         None => Ok(()),
     }
 }

@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{ARM_NAME_CAPACITY, MessageError, decode, finite, text};
+use super::{ARM_NAME_CAPACITY, MessageError, MessageProblem, decode, finite, text};
 use crate::{FixedText, SupportMode};
 
 /// Capacity of the object field: a built-in name or a mesh path (bytes).
@@ -51,14 +51,20 @@ impl PlacementRequest {
             return Err(MessageError::new(
                 M,
                 "object",
-                "is empty; name a built-in object or a mesh file",
+                MessageProblem::Empty {
+                    hint: "name a built-in object or a mesh file",
+                },
             ));
         }
         if !(self.object_scale.is_finite() && (0.1..=10.0).contains(&self.object_scale)) {
             return Err(MessageError::new(
                 M,
                 "object_scale",
-                format!("{} is outside [0.1, 10]", self.object_scale),
+                MessageProblem::OutOfRange {
+                    value: self.object_scale,
+                    min: 0.1,
+                    max: 10.0,
+                },
             ));
         }
         for (name, pose) in [("start", &self.start), ("goal", &self.goal)] {
@@ -101,21 +107,47 @@ mod tests {
     }
 
     #[test]
-    fn bad_fields_are_named() {
+    fn bad_fields_are_named_with_the_values_found() {
         let mut r = request();
         r.support = 7;
-        assert_eq!(r.validate().unwrap_err().field, "support");
+        let e = r.validate().unwrap_err();
+        assert_eq!((e.field, e.index), ("support", None));
+        assert!(
+            matches!(e.problem, MessageProblem::UnknownCode(c) if c.code == 7),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "invalid PlacementRequest: support: unknown support mode code 7"
+        );
 
         let mut r = request();
         r.goal.yaw_rad = f64::INFINITY;
-        assert_eq!(r.validate().unwrap_err().field, "goal[2]");
+        let e = r.validate().unwrap_err();
+        assert_eq!((e.field, e.index), ("goal", Some(2)));
+        assert_eq!(e.problem, MessageProblem::NotFinite(f64::INFINITY));
+        assert_eq!(
+            e.to_string(),
+            "invalid PlacementRequest: goal[2]: inf is not finite"
+        );
 
         let mut r = request();
         r.object = FixedText::empty();
-        assert_eq!(r.validate().unwrap_err().field, "object");
+        let e = r.validate().unwrap_err();
+        assert_eq!(e.field, "object");
+        assert!(matches!(e.problem, MessageProblem::Empty { .. }), "{e}");
 
         let mut r = request();
         r.object_scale = 0.0;
-        assert_eq!(r.validate().unwrap_err().field, "object_scale");
+        let e = r.validate().unwrap_err();
+        assert_eq!(e.field, "object_scale");
+        assert_eq!(
+            e.problem,
+            MessageProblem::OutOfRange {
+                value: 0.0,
+                min: 0.1,
+                max: 10.0
+            }
+        );
     }
 }

@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{MessageError, Pose, REASON_CAPACITY, decode, finite, text};
+use super::{MessageError, MessageProblem, Pose, REASON_CAPACITY, decode, finite, text};
 use crate::{FailureReason, FixedText, PlanEventKind};
 
 /// One step in the life of a placement request.
@@ -68,7 +68,11 @@ impl PlanEvent {
             return Err(MessageError::new(
                 M,
                 "progress",
-                format!("{} is outside [0, 1]", self.progress),
+                MessageProblem::OutOfRange {
+                    value: self.progress,
+                    min: 0.0,
+                    max: 1.0,
+                },
             ));
         }
         for (field, pose) in [
@@ -76,11 +80,7 @@ impl PlanEvent {
             ("part_final", &self.part_final),
         ] {
             if !pose.is_valid() {
-                return Err(MessageError::new(
-                    M,
-                    field,
-                    "not a finite pose with a unit quaternion",
-                ));
+                return Err(MessageError::new(M, field, MessageProblem::NotAPose));
             }
         }
         text(M, "text", &self.text)?;

@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{JOINTS, MessageError, Pose, decode, finite};
+use super::{JOINTS, MessageError, MessageProblem, Pose, decode, finite};
 use crate::{ExecutorMode, FailureReason};
 
 /// Control loop timing counters since the executor started.
@@ -90,11 +90,7 @@ impl JointState {
         )?;
         finite(M, "time_s", &[self.time_s, self.gripper_width_m])?;
         if !self.part_pose.is_valid() {
-            return Err(MessageError::new(
-                M,
-                "part_pose",
-                "not a finite pose with a unit quaternion",
-            ));
+            return Err(MessageError::new(M, "part_pose", MessageProblem::NotAPose));
         }
         decode::<FailureReason>(M, "last_abort", self.last_abort)?;
         decode(M, "mode", self.mode)
