@@ -29,6 +29,15 @@ use crate::clock::{add_ns, elapsed_ns, now};
 /// Lost messages in a row the trajectory keeps time over (the robot's cycles): 100 ms.
 const MAX_CATCH_UP_CYCLES: u32 = 25;
 
+/// Why the robot is not ready for the control loop yet.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum NotReady {
+    #[error("no EGM message yet on udp port {port} from {robot_ip}")]
+    Silent { port: u16, robot_ip: IpAddr },
+    #[error("the robot reports {0:?}")]
+    Robot(DriverHealth),
+}
+
 /// Where the robot's messages come from, and how long silence may last.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EgmSettings {
@@ -105,8 +114,8 @@ impl EgmDriver {
     pub fn wait_until_ready(
         &mut self,
         every: Duration,
-        mut waiting: impl FnMut(&str) -> bool,
-    ) -> Result<(), String> {
+        mut waiting: impl FnMut(&NotReady) -> bool,
+    ) -> Result<(), NotReady> {
         let mut next_word = add_ns(now(), every.as_nanos() as i64);
         loop {
             let deadline = add_ns(now(), 100_000_000);
@@ -129,11 +138,11 @@ impl EgmDriver {
             if elapsed_ns(next_word, now()) >= 0 {
                 next_word = add_ns(now(), every.as_nanos() as i64);
                 let why = match (self.last, self.state().health) {
-                    (None, _) => format!(
-                        "no EGM message yet on udp port {} from {}",
-                        self.settings.port, self.settings.robot_ip
-                    ),
-                    (Some(_), health) => format!("the robot reports {health:?}"),
+                    (None, _) => NotReady::Silent {
+                        port: self.settings.port,
+                        robot_ip: self.settings.robot_ip,
+                    },
+                    (Some(_), health) => NotReady::Robot(health),
                 };
                 if !waiting(&why) {
                     return Err(why);

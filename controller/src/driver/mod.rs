@@ -11,7 +11,7 @@ pub mod egm;
 pub mod hand;
 mod sim;
 
-pub use egm::EgmDriver;
+pub use egm::{EgmDriver, NotReady};
 pub use sim::SimDriver;
 
 use nalgebra::Isometry3;

@@ -100,7 +100,7 @@ pub fn arm(
     robot: RobotModel,
     base: Isometry3<f64>,
     index: usize,
-    waiting: impl FnMut(&str) -> bool,
+    waiting: impl FnMut(&crate::driver::NotReady) -> bool,
 ) -> anyhow::Result<(Executor, Box<dyn RobotDriver>)> {
     if config.executor.driver != "egm" {
         let (executor, driver) = simulated_arm(config, robot, base);
@@ -119,9 +119,7 @@ pub fn arm(
             egm_settings.port
         )
     })?;
-    driver
-        .wait_until_ready(std::time::Duration::from_secs(3), waiting)
-        .map_err(anyhow::Error::msg)?;
+    driver.wait_until_ready(std::time::Duration::from_secs(3), waiting)?;
     let settings = executor_settings(config, driver.robot_model());
     let executor = Executor::new(settings, &driver.state());
     Ok((executor, Box::new(driver)))
