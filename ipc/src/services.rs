@@ -17,26 +17,28 @@
 use std::time::Duration;
 
 use iceoryx2::active_request::ActiveRequest;
-use iceoryx2::node::{Node, NodeView};
+use iceoryx2::node::Node;
 use iceoryx2::pending_response::PendingResponse;
 use iceoryx2::port::client::Client;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::{
-    CallbackProgression, EventId, LogLevel, NodeBuilder, NodeName, NodeState, WaitSet,
-    ZeroCopySend, set_log_level_from_env_or,
+    CallbackProgression, EventId, LogLevel, NodeBuilder, NodeName, WaitSet, ZeroCopySend,
+    set_log_level_from_env_or,
 };
-use iceoryx2::sample::Sample;
 use iceoryx2::service::ipc;
 use iceoryx2::waitset::WaitSetRunResult;
 
+mod root;
+mod state;
+
+pub use root::{Occupant, RootTaken, claim_root, occupants, remove_dead_nodes};
+pub use state::{StatePublisher, StateSubscriber, state_publisher, state_subscriber};
+
 use crate::messages::{
-    CommandAck, ExecutorCommand, JointState, PlacementRequest, PlanEvent, SegmentAck,
-    TrajectorySegment,
+    CommandAck, ExecutorCommand, PlacementRequest, PlanEvent, SegmentAck, TrajectorySegment,
 };
 
 /// The iceoryx2 service flavour of the cell: inter-process, shared memory.
@@ -392,200 +394,6 @@ pub fn command_server(
     arm: &str,
 ) -> Result<RequestServer<ExecutorCommand, CommandAck>, IpcError> {
     server(node, &names.command(arm), &COMMAND_QOS)
-}
-
-type StateFactory =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, JointState, ()>;
-
-fn state_service(node: &Node<Ipc>, name: &str) -> Result<StateFactory, IpcError> {
-    let service_name = name
-        .try_into()
-        .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
-    // Latest-value semantics: a slow reader sees the newest state, never a backlog, and a
-    // late subscriber gets the last published one at once.
-    node.service_builder(&service_name)
-        .publish_subscribe::<JointState>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(1)
-        .history_size(1)
-        .max_publishers(2)
-        .max_subscribers(16)
-        .open_or_create()
-        .map_err(|e| IpcError::new(format!("open service `{name}`"), e))
-}
-
-/// Publisher of `<root>/<arm>/state` (the executor).
-pub type StatePublisher = Endpoint<Publisher<Ipc, JointState, ()>>;
-/// Subscriber of `<root>/<arm>/state`.
-pub type StateSubscriber = Endpoint<Subscriber<Ipc, JointState, ()>>;
-
-pub fn state_publisher(
-    node: &Node<Ipc>,
-    names: &ServiceNames,
-    arm: &str,
-) -> Result<StatePublisher, IpcError> {
-    let name = names.state(arm);
-    let port = state_service(node, &name)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| IpcError::new(format!("create publisher on `{name}`"), e))?;
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, &name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
-}
-
-pub fn state_subscriber(
-    node: &Node<Ipc>,
-    names: &ServiceNames,
-    arm: &str,
-) -> Result<StateSubscriber, IpcError> {
-    let name = names.state(arm);
-    let port = state_service(node, &name)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, &name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
-}
-
-impl StatePublisher {
-    /// Publishes `state`; with `wake`, also notifies subscribers sleeping in a WaitSet
-    /// (a syscall: the control loop passes `false` and lets readers poll at their rate).
-    pub fn publish(&self, state: &JointState, wake: bool) -> Result<(), IpcError> {
-        self.port
-            .loan_uninit()
-            .map_err(|e| IpcError::new("loan a state sample", e))?
-            .write_payload(*state)
-            .send()
-            .map_err(|e| IpcError::new("publish a state sample", e))?;
-        if wake {
-            self.notify(EVENT_SENT);
-        }
-        Ok(())
-    }
-}
-
-impl StatePublisher {
-    /// Publishes `state` without waking anyone; false when no sample could be loaned or
-    /// sent. Builds no error value, so the control loop can call it every tick.
-    pub fn try_publish(&self, state: &JointState) -> bool {
-        match self.port.loan_uninit() {
-            Ok(sample) => sample.write_payload(*state).send().is_ok(),
-            Err(_) => false,
-        }
-    }
-}
-
-impl StateSubscriber {
-    /// The newest state, if one arrived since the last call. Validate before use.
-    pub fn latest(&self) -> Result<Option<Sample<Ipc, JointState, ()>>, IpcError> {
-        let _ = self.port.update_connections();
-        let mut newest = None;
-        while let Some(sample) = self
-            .port
-            .receive()
-            .map_err(|e| IpcError::new("receive a state sample", e))?
-        {
-            newest = Some(sample);
-        }
-        Ok(newest)
-    }
-}
-
-/// A live process with a node on a service root.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Occupant {
-    /// Its role on the root (`executor-arm1`, `planner`, `launcher`).
-    pub role: String,
-    pub pid: i32,
-}
-
-/// The live processes whose nodes serve `names`' root, found among iceoryx2's nodes.
-pub fn occupants(names: &ServiceNames) -> Result<Vec<Occupant>, IpcError> {
-    let prefix = names.node("");
-    let mut found = Vec::new();
-    Node::<Ipc>::list(iceoryx2::config::Config::global_config(), |state| {
-        if let NodeState::Alive(view) = state
-            && let Some(details) = view.details()
-            && let Some(role) = details.name().as_str().strip_prefix(&prefix)
-            && details.process_id().value() != std::process::id() as i32
-        {
-            found.push(Occupant {
-                role: role.to_string(),
-                pid: details.process_id().value(),
-            });
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| IpcError::new("list the iceoryx2 nodes", e))?;
-    Ok(found)
-}
-
-/// Fails, naming the processes and the way out, when any role of `roles` (all roles when
-/// empty) already has a live process on `names`' root.
-pub fn claim_root(names: &ServiceNames, roles: &[&str]) -> Result<(), RootTaken> {
-    let mut taken: Vec<Occupant> = occupants(names)
-        .map_err(RootTaken::Ipc)?
-        .into_iter()
-        .filter(|o| {
-            roles.is_empty()
-                || roles
-                    .iter()
-                    .any(|r| o.role == *r || o.role.starts_with(&format!("{r}-")))
-        })
-        .collect();
-    // One line per process, by its main role (an executor has a node for its state
-    // publisher too).
-    taken.sort_by_key(|o| (o.pid, o.role.len()));
-    taken.dedup_by_key(|o| o.pid);
-    if taken.is_empty() {
-        return Ok(());
-    }
-    Err(RootTaken::Served {
-        root: names.root().to_string(),
-        by: taken
-            .iter()
-            .map(|o| format!("{} (pid {})", o.role, o.pid))
-            .collect::<Vec<_>>()
-            .join(", "),
-    })
-}
-
-/// Why a process may not serve a root.
-#[derive(Debug, thiserror::Error)]
-pub enum RootTaken {
-    #[error(
-        "service root `{root}` is already served by {by}: stop that cell first, or give this one its own root with --root NAME"
-    )]
-    Served { root: String, by: String },
-    #[error(transparent)]
-    Ipc(IpcError),
-}
-
-/// Removes what dead processes' nodes left in shared memory (iceoryx2's own dead-node
-/// cleanup); returns how many nodes were dead. A launcher calls it before it starts its
-/// children, so a cell killed with SIGKILL leaves nothing in the way of the next one.
-pub fn remove_dead_nodes() -> Result<usize, IpcError> {
-    let mut removed = 0;
-    Node::<Ipc>::list(iceoryx2::config::Config::global_config(), |state| {
-        if let NodeState::Dead(view) = state
-            && view.try_remove_stale_resources().is_ok()
-        {
-            removed += 1;
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| IpcError::new("list the iceoryx2 nodes", e))?;
-    Ok(removed)
 }
 
 /// Calls `step` on every wake-up of `waitset` until `step` fails or SIGINT/SIGTERM

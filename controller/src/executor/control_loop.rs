@@ -18,6 +18,8 @@ use cell_ipc::{
 };
 use crossbeam::queue::ArrayQueue;
 
+pub use super::realtime::LatenessHistogram;
+use super::realtime::make_realtime;
 use super::{CommandRefusal, Executor};
 use crate::clock::{add_ns, elapsed_s, now, sleep_until};
 use crate::driver::{DriverCounters, RobotDriver, TickStart};
@@ -77,72 +79,6 @@ pub struct LoopReport {
     pub lateness: LatenessHistogram,
     /// What the driver counted of the robot's messages.
     pub driver: DriverCounters,
-}
-
-/// Wake-up lateness in 1 µs bins up to 50 ms (the last bin collects the rest). Allocated
-/// once, before the loop starts.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LatenessHistogram {
-    bins: Vec<u32>,
-}
-
-impl Default for LatenessHistogram {
-    fn default() -> Self {
-        Self {
-            bins: vec![0; 50_000],
-        }
-    }
-}
-
-impl LatenessHistogram {
-    fn record(&mut self, lateness_s: f64) {
-        let bin = ((lateness_s.max(0.0) * 1e6) as usize).min(self.bins.len() - 1);
-        self.bins[bin] = self.bins[bin].saturating_add(1);
-    }
-
-    /// Adds `count` samples of `lateness_us` (benchmarks merge runs and read cyclictest's
-    /// histogram into the same bins).
-    pub fn add(&mut self, lateness_us: u64, count: u64) {
-        let bin = (lateness_us as usize).min(self.bins.len() - 1);
-        self.bins[bin] = self.bins[bin].saturating_add(count.min(u32::MAX as u64) as u32);
-    }
-
-    /// Adds every sample of `other`.
-    pub fn merge(&mut self, other: &LatenessHistogram) {
-        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
-            *a = a.saturating_add(*b);
-        }
-    }
-
-    /// Number of samples.
-    pub fn count(&self) -> u64 {
-        self.bins.iter().map(|&c| c as u64).sum()
-    }
-
-    /// The `p`-quantile (0 … 1) in seconds, `None` without samples.
-    pub fn quantile(&self, p: f64) -> Option<f64> {
-        let total: u64 = self.bins.iter().map(|&c| c as u64).sum();
-        if total == 0 {
-            return None;
-        }
-        let target = ((total as f64) * p).ceil().max(1.0) as u64;
-        let mut seen = 0;
-        for (bin, &count) in self.bins.iter().enumerate() {
-            seen += count as u64;
-            if seen >= target {
-                return Some(bin as f64 * 1e-6);
-            }
-        }
-        None
-    }
-
-    /// The largest recorded lateness (s).
-    pub fn max(&self) -> Option<f64> {
-        self.bins
-            .iter()
-            .rposition(|&c| c > 0)
-            .map(|bin| bin as f64 * 1e-6)
-    }
 }
 
 /// How many inputs may be in flight between the threads.
@@ -494,82 +430,6 @@ fn joint_state(
     }
 }
 
-/// What real-time set-up achieved; holds the CPU latency request while the loop runs.
-struct Realtime {
-    scheduled: bool,
-    /// `/dev/cpu_dma_latency` open with 0 µs written: the kernel keeps the CPUs out of
-    /// deep idle states (and a VM's vCPUs polling rather than halting) while it is open.
-    /// Without it a CPU woken from idle adds tens of µs to every wake-up; cyclictest
-    /// requests the same by default, so the comparison is like for like.
-    _cpu_latency: Option<std::fs::File>,
-}
-
-/// Asks the kernel to keep wake-up latency low; `None` (with a warning) when not permitted.
-fn request_cpu_latency() -> Option<std::fs::File> {
-    use std::io::Write;
-    let open = std::fs::OpenOptions::new()
-        .write(true)
-        .open("/dev/cpu_dma_latency")
-        .and_then(|mut f| f.write_all(&0i32.to_ne_bytes()).map(|()| f));
-    match open {
-        Ok(f) => Some(f),
-        Err(e) => {
-            eprintln!(
-                "executor: warning: cannot request low CPU wake-up latency through /dev/cpu_dma_latency ({e}); wake-ups may be later"
-            );
-            None
-        }
-    }
-}
-
-/// SCHED_FIFO, locked memory, low CPU latency and CPU pinning when permitted; warns when not.
-fn make_realtime(settings: &LoopSettings) -> Realtime {
-    let mut ok = true;
-    let mut cpu_latency = None;
-    if settings.realtime_priority > 0 {
-        if settings.low_latency_idle {
-            cpu_latency = request_cpu_latency();
-        }
-        let param = libc::sched_param {
-            sched_priority: settings.realtime_priority as i32,
-        };
-        // SAFETY: plain syscalls on the calling thread with valid arguments.
-        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-        if rc != 0 {
-            ok = false;
-            eprintln!(
-                "executor: warning: SCHED_FIFO priority {} not permitted ({}); the control loop runs with normal priority and more jitter",
-                settings.realtime_priority,
-                std::io::Error::last_os_error()
-            );
-        }
-        // SAFETY: as above.
-        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
-            eprintln!(
-                "executor: warning: cannot lock memory ({}); page faults may add latency",
-                std::io::Error::last_os_error()
-            );
-        }
-    }
-    if settings.cpu >= 0 {
-        // SAFETY: a zeroed cpu_set_t is valid; CPU_SET writes within it.
-        unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(settings.cpu as usize, &mut set);
-            if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-                eprintln!(
-                    "executor: warning: cannot pin the control thread to CPU {}",
-                    settings.cpu
-                );
-            }
-        }
-    }
-    Realtime {
-        scheduled: ok,
-        _cpu_latency: cpu_latency,
-    }
-}
-
 /// Waits for the control and publisher threads to end after `stop` was set.
 pub fn join(running: RunningLoop) -> anyhow::Result<LoopReport> {
     let deadline = std::time::Instant::now() + Duration::from_secs(5);
@@ -588,79 +448,4 @@ pub fn join(running: RunningLoop) -> anyhow::Result<LoopReport> {
 }
 
 #[cfg(test)]
-mod tests {
-    use cell_config::CellConfig;
-    use cell_robot::RobotModel;
-    use nalgebra::Isometry3;
-
-    use super::*;
-    use crate::executor::setup;
-
-    /// A segment that starts where the simulated arm rests and moves J1 a little.
-    fn small_move(plan: u64) -> Box<TrajectorySegment> {
-        let mut s = Box::new(TrajectorySegment {
-            plan_id: plan,
-            waypoint_count: 2,
-            ..TrajectorySegment::default()
-        });
-        s.waypoints[0].positions_rad = setup::HOME;
-        s.waypoints[1].positions_rad = setup::HOME;
-        s.waypoints[1].positions_rad[0] += 0.01;
-        s.waypoints[1].time_from_start_s = 1.0;
-        s
-    }
-
-    #[test]
-    fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
-        let config = CellConfig::default();
-        let robot = RobotModel::builtin().unwrap();
-        let (mut executor, driver) = setup::simulated_arm(&config, robot, Isometry3::identity());
-        let channels = Channels::new(setup::channel_sizes());
-        let mut lost = 0;
-        // A segment runs; the segment queue is then filled to the brim.
-        executor.submit(small_move(1)).unwrap();
-        executor.tick(0.004, &driver.state());
-        let mut id = 0;
-        while let Some(mut slot) = channels.free.pop() {
-            *slot = *small_move(2);
-            id += 1;
-            if channels.segments.push((id, slot)).is_err() {
-                break;
-            }
-        }
-        assert!(channels.segments.is_full());
-        id += 1;
-        channels.commands.push((id, CommandKind::Stop)).unwrap();
-        serve_inputs(&mut executor, &driver, &channels, &mut lost);
-        assert_eq!(executor.mode(), ExecutorMode::Stopping);
-        let answered_stop = std::iter::from_fn(|| channels.results.pop()).any(|r| {
-            matches!(r, ControlResult::Command { id: i, result: Ok(ExecutorMode::Stopping) } if i == id)
-        });
-        assert!(answered_stop);
-        assert_eq!(lost, 0);
-
-        // The urgent flag, for a stop the IPC thread could not queue, works alike.
-        let (mut executor, driver) = setup::simulated_arm(
-            &config,
-            RobotModel::builtin().unwrap(),
-            Isometry3::identity(),
-        );
-        executor.submit(small_move(3)).unwrap();
-        executor.tick(0.004, &driver.state());
-        channels.urgent_stop.store(true, Ordering::Release);
-        serve_inputs(&mut executor, &driver, &channels, &mut lost);
-        assert_eq!(executor.mode(), ExecutorMode::Stopping);
-        assert!(!channels.urgent_stop.load(Ordering::Acquire));
-    }
-
-    #[test]
-    fn every_segment_box_has_room_in_the_free_list() {
-        let channels = Channels::new(setup::channel_sizes());
-        let boxes: Vec<_> = std::iter::from_fn(|| channels.free.pop()).collect();
-        assert!(boxes.len() > setup::channel_sizes().segments + setup::QUEUE_CAPACITY);
-        for b in boxes {
-            assert!(channels.free.push(b).is_ok());
-        }
-        assert!(channels.free.is_full());
-    }
-}
+mod tests;

@@ -1,12 +1,12 @@
 //! The control logic tick by tick against the simulated driver.
 
 use cell_config::{CellConfig, GripperConfig};
-use cell_ipc::{RejectReason, Waypoint};
+use cell_ipc::{GripperCommand, RejectReason, Waypoint};
 use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::*;
-use crate::driver::{RobotDriver, SimDriver};
+use crate::driver::{DriverHealth, RobotDriver, SimDriver};
 use crate::trajectory::{MotionLimits, check_segment};
 
 const DT: f64 = 0.004;

@@ -1,0 +1,308 @@
+//! One control period of the executor: follow the active segment on its clock, hand over
+//! at segment boundaries, apply gripper commands as their waypoints pass, watch the
+//! measurement, the path tolerance and the stream, and stop along the path when told to.
+
+use cell_ipc::{
+    ExecutorMode, FailureReason, GripperCommand, SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment,
+};
+
+use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause};
+use crate::driver::{DriverCommand, DriverHealth, DriverState, GripperTarget, Joints};
+use crate::trajectory::sample;
+
+impl Executor {
+    /// One control period of `dt_s`: returns the command to send.
+    pub fn tick(&mut self, dt_s: f64, measured: &DriverState) -> DriverCommand {
+        let finite = measured
+            .positions_rad
+            .iter()
+            .chain(&measured.velocities_rad_s)
+            .all(|v| v.is_finite());
+        if !finite {
+            if self.mode != ExecutorMode::Fault {
+                self.fault(FailureReason::InvalidMeasurement, None);
+            }
+        } else if let Some(why) = not_ready(measured.health) {
+            // The robot cannot follow: hold the last command until a reset.
+            if self.mode != ExecutorMode::Fault {
+                self.fault(why, None);
+            }
+        } else if measured.fresh {
+            // Path tolerance: the measurement against the path commanded over the last few
+            // ticks and carried on a few ahead along the commanded velocity, so a robot
+            // whose feedback comes a few milliseconds early or late (EGM over a network)
+            // is on its path; one that stops or strays is not.
+            let newest = self.recent[self.recent_head];
+            let velocity = self.command.velocities_rad_s;
+            let ahead = (1..=PATH_LOOKAHEAD_TICKS).map(|k| -> Joints {
+                std::array::from_fn(|j| newest[j] + velocity[j] * dt_s * k as f64)
+            });
+            let tracking = self
+                .recent
+                .iter()
+                .copied()
+                .chain(ahead)
+                .map(|c| {
+                    (0..6)
+                        .map(|j| (measured.positions_rad[j] - c[j]).abs())
+                        .fold(0.0, f64::max)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if tracking > self.settings.path_tolerance_rad && self.mode != ExecutorMode::Fault {
+                self.fault(FailureReason::PathTolerance, Some(measured.positions_rad));
+            }
+        }
+        match self.mode {
+            ExecutorMode::Fault => self.command.velocities_rad_s = [0.0; 6],
+            ExecutorMode::Holding => {
+                self.command.velocities_rad_s = [0.0; 6];
+                if self.pause == Pause::Underrun {
+                    self.wait_for_segment(dt_s);
+                }
+            }
+            ExecutorMode::Idle | ExecutorMode::Executing | ExecutorMode::Stopping => {
+                self.follow(dt_s)
+            }
+        }
+        self.recent_head = (self.recent_head + 1) % PATH_WINDOW_TICKS;
+        self.recent[self.recent_head] = self.command.positions_rad;
+        self.command
+    }
+
+    /// Drops everything and holds: at `hold_at` (the measured position), or at the last
+    /// command when the measurement cannot be trusted.
+    pub(super) fn fault(&mut self, reason: FailureReason, hold_at: Option<Joints>) {
+        self.drop_all(reason);
+        self.last_abort = reason;
+        if let Some(q) = hold_at {
+            self.command.positions_rad = q;
+        }
+        self.command.velocities_rad_s = [0.0; 6];
+        self.pause = Pause::None;
+        self.mode = ExecutorMode::Fault;
+    }
+
+    pub(super) fn wait_for_segment(&mut self, dt_s: f64) {
+        self.underrun_waited_s += dt_s;
+        if self.underrun_waited_s >= self.settings.underrun_timeout_s {
+            self.drop_all(FailureReason::Underrun);
+            self.pause = Pause::None;
+            self.time_scale = 1.0;
+            self.target_scale = 1.0;
+            self.mode = ExecutorMode::Idle;
+        }
+    }
+
+    pub(super) fn follow(&mut self, dt_s: f64) {
+        // The trajectory clock's speed ramps towards its target (time scaling).
+        let step = self.settings.time_scale_rate * dt_s;
+        self.time_scale += (self.target_scale - self.time_scale).clamp(-step, step);
+        if self.active.is_none() && !self.start_next(dt_s) {
+            return;
+        }
+        let Some(active) = self.active.as_mut() else {
+            return;
+        };
+        active.t += dt_s * self.time_scale;
+        self.apply_gripper();
+        self.hand_over();
+        let Some(active) = self.active.as_mut() else {
+            return;
+        };
+        let (q, qd, k) = sample(active.segment.waypoints(), active.t);
+        active.waypoint = k;
+        self.command.positions_rad = q;
+        self.command.velocities_rad_s = qd.map(|v| v * self.time_scale);
+        self.watch_underrun(dt_s);
+        if self.time_scale == 0.0 && self.target_scale == 0.0 {
+            self.clock_stopped();
+        }
+    }
+
+    /// Starts the next queued segment from rest; false when there is nothing to follow.
+    pub(super) fn start_next(&mut self, dt_s: f64) -> bool {
+        if self.braking(dt_s) {
+            return false;
+        }
+        if self.pause == Pause::Operator || self.queue.is_empty() {
+            self.command.velocities_rad_s = [0.0; 6];
+            self.mode = if self.pause == Pause::Operator {
+                ExecutorMode::Holding
+            } else {
+                ExecutorMode::Idle
+            };
+            return false;
+        }
+        if let Some(segment) = self.queue.pop_front() {
+            self.begin(segment, 0.0);
+        }
+        if self.mode == ExecutorMode::Idle {
+            self.mode = ExecutorMode::Executing;
+        }
+        true
+    }
+
+    pub(super) fn begin(&mut self, segment: Box<TrajectorySegment>, t: f64) {
+        if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
+            self.part_to_place = Some(segment.part_pose.to_isometry());
+        }
+        self.active = Some(Active::new(segment, t));
+    }
+
+    /// Applies the gripper commands of the waypoints the clock has passed.
+    pub(super) fn apply_gripper(&mut self) {
+        let Some(active) = self.active.as_mut() else {
+            return;
+        };
+        let waypoints = active.segment.waypoints();
+        while active.next_gripper < waypoints.len()
+            && waypoints[active.next_gripper].time_from_start_s <= active.t
+        {
+            let w = &waypoints[active.next_gripper];
+            match GripperCommand::try_from(w.gripper) {
+                Ok(GripperCommand::Open) => {
+                    self.command.gripper = GripperTarget {
+                        width_m: w.gripper_width_m.min(self.settings.stroke_m),
+                        close: false,
+                    }
+                }
+                Ok(GripperCommand::Close) => {
+                    self.command.gripper = GripperTarget {
+                        width_m: w.gripper_width_m,
+                        close: true,
+                    }
+                }
+                _ => {}
+            }
+            active.next_gripper += 1;
+        }
+    }
+
+    /// At a segment's end: the next segment of the plan takes over with the clock's
+    /// remainder; the plan's last segment finishes it; otherwise the arm waits at the end.
+    pub(super) fn hand_over(&mut self) {
+        loop {
+            let Some(active) = self.active.as_mut() else {
+                return;
+            };
+            let end = active.end_s();
+            if active.t < end {
+                return;
+            }
+            let (plan, index) = (active.segment.plan_id, active.segment.segment_index);
+            let continues = self
+                .queue
+                .front()
+                .is_some_and(|s| s.plan_id == plan && s.segment_index == index + 1);
+            if continues {
+                let carry = active.t - end;
+                if let Some(done) = self.active.take() {
+                    self.spent.push_back(done.segment);
+                }
+                if let Some(next) = self.queue.pop_front() {
+                    self.begin(next, carry);
+                }
+                self.apply_gripper();
+                continue;
+            }
+            if active.last_of_plan() {
+                self.plans_done += 1;
+                self.last_done_plan = plan;
+                if let Some(done) = self.active.take() {
+                    // The command stays at the end of the plan.
+                    let w = done.segment.waypoints();
+                    self.command.positions_rad = w[w.len() - 1].positions_rad;
+                    self.command.velocities_rad_s = [0.0; 6];
+                    self.spent.push_back(done.segment);
+                }
+                if self.queue.is_empty() && self.mode == ExecutorMode::Executing {
+                    self.mode = ExecutorMode::Idle;
+                }
+                return;
+            }
+            active.t = end;
+            let standing = self.command.velocities_rad_s.iter().all(|v| *v == 0.0);
+            if active.ends_at_rest() || standing {
+                self.time_scale = 0.0;
+                if self.pause == Pause::None {
+                    self.pause = Pause::Underrun;
+                    self.target_scale = 0.0;
+                }
+            } else {
+                // Too short to stop on: no path left, so brake and end the plan.
+                self.drop_all(FailureReason::Underrun);
+                self.pause = Pause::None;
+                self.target_scale = 1.0;
+                self.mode = ExecutorMode::Stopping;
+            }
+            return;
+        }
+    }
+
+    /// Ramps the clock down in time to stop at the segment's end when the plan's next
+    /// segment has not arrived.
+    pub(super) fn watch_underrun(&mut self, dt_s: f64) {
+        let Some(active) = self.active.as_ref() else {
+            return;
+        };
+        if self.pause != Pause::None || active.last_of_plan() || !self.queue.is_empty() {
+            return;
+        }
+        // Trajectory time the clock covers while ramping from its speed to zero, plus a
+        // tick of margin.
+        let s = self.time_scale;
+        let needed = s * s / (2.0 * self.settings.time_scale_rate) + s * dt_s;
+        if active.end_s() - active.t <= needed && !active.ends_at_rest() {
+            self.pause = Pause::Underrun;
+            self.target_scale = 0.0;
+            self.mode = ExecutorMode::Stopping;
+        }
+    }
+
+    pub(super) fn clock_stopped(&mut self) {
+        self.command.velocities_rad_s = [0.0; 6];
+        match self.pause {
+            Pause::Stop => {
+                self.drop_all(FailureReason::Stopped);
+                self.time_scale = 1.0;
+                self.target_scale = 1.0;
+                self.pause = Pause::None;
+            }
+            Pause::Underrun => self.underrun_waited_s = 0.0,
+            Pause::Operator | Pause::None => {}
+        }
+        self.mode = ExecutorMode::Holding;
+    }
+
+    /// Brakes along the current velocity when no path is left; true while still moving.
+    pub(super) fn braking(&mut self, dt_s: f64) -> bool {
+        if self.command.velocities_rad_s.iter().all(|v| *v == 0.0) {
+            return false;
+        }
+        for j in 0..6 {
+            let v = self.command.velocities_rad_s[j];
+            let dv = self.settings.stop_deceleration_rad_s2[j] * dt_s;
+            let slower = if v.abs() <= dv {
+                0.0
+            } else {
+                v - dv * v.signum()
+            };
+            let q = self.command.positions_rad[j] + 0.5 * (v + slower) * dt_s;
+            self.command.positions_rad[j] =
+                q.clamp(self.settings.lower_rad[j], self.settings.upper_rad[j]);
+            self.command.velocities_rad_s[j] = slower;
+        }
+        true
+    }
+}
+
+/// The fault a driver's health means, if any.
+pub(super) fn not_ready(health: DriverHealth) -> Option<FailureReason> {
+    match health {
+        DriverHealth::Ready => None,
+        DriverHealth::Silent => Some(FailureReason::RobotSilent),
+        DriverHealth::MotorsOff => Some(FailureReason::MotorsOff),
+        DriverHealth::EgmNotRunning => Some(FailureReason::EgmNotRunning),
+        DriverHealth::RapidStopped => Some(FailureReason::RapidStopped),
+    }
+}

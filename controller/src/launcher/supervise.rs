@@ -1,0 +1,373 @@
+//! Watching a running cell: submitting tasks as the service allows, following each
+//! task's plan events, restarting a child that died and resetting its robot, and
+//! reporting the task it was serving aborted.
+
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
+use cell_ipc::{
+    CommandKind, ExecutorCommand, FailureReason, PlacementRequest, PlanEvent, PlanEventKind,
+    ServiceNames,
+};
+
+use super::children::Supervised;
+use super::{
+    Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, Tracked,
+    placement_request, robot_label,
+};
+
+pub(super) fn supervise(
+    options: &RunOptions,
+    arm_names: &[String],
+    feed: &mut dyn TaskFeed,
+    processes: &mut [Supervised],
+) -> anyhow::Result<Supervision> {
+    let names = ServiceNames::new(&options.root);
+    let node = create_node(&names.node("launcher"))?;
+    let client = services::plan_client(&node, &names)?;
+    let states: Vec<StateSubscriber> = arm_names
+        .iter()
+        .map(|a| services::state_subscriber(&node, &names, a))
+        .collect::<Result<_, _>>()?;
+    let commands: Vec<RequestClient<ExecutorCommand, cell_ipc::CommandAck>> = arm_names
+        .iter()
+        .map(|a| services::command_client(&node, &names, a))
+        .collect::<Result<_, _>>()?;
+    let mut latest: Vec<Option<cell_ipc::JointState>> = vec![None; arm_names.len()];
+    let mut tracked: Vec<Tracked> = Vec::new();
+    let mut resets: Vec<RobotReset> = Vec::new();
+    let mut settled: Vec<(u64, TaskResult)> = Vec::new();
+    let mut next_id = 1;
+    let mut feed_open = true;
+    // Any event of any task: unplanned tasks wait in the planner's queue, and time out only
+    // when the whole cell has gone quiet for the task timeout.
+    let mut last_activity = Instant::now();
+    while feed_open || !tracked.is_empty() {
+        while feed_open {
+            match feed.next(tracked.len()) {
+                Next::Task(task) => {
+                    let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
+                    let request = placement_request(next_id, &arm, &task)?;
+                    next_id += 1;
+                    tracked.push(Tracked {
+                        task,
+                        arm,
+                        request,
+                        pending: None,
+                        result: None,
+                        planned: None,
+                        started: None,
+                    });
+                }
+                Next::Later => break,
+                Next::End => feed_open = false,
+            }
+        }
+        submit_more(&mut tracked, &client)?;
+        if node.wait(Duration::from_millis(10)).is_err() {
+            eprintln!("cell: interrupted: stopping the arms");
+            for (i, c) in commands.iter().enumerate() {
+                let _ = c.send(&ExecutorCommand::new(i as u64, CommandKind::Stop));
+            }
+            std::thread::sleep(Duration::from_millis(1500));
+            for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+                let result = aborted(t, "interrupted");
+                t.finish(result);
+            }
+            feed_open = false;
+        }
+        for (i, s) in states.iter().enumerate() {
+            if let Some(sample) = s.latest()? {
+                latest[i] = Some(*sample.payload());
+            }
+        }
+        for p in processes.iter_mut() {
+            p.pump();
+            if let Some(how) = p.died() {
+                let robot = arm_names.iter().position(|a| p.label == robot_label(a));
+                let restart = match robot {
+                    // A controller takes a while to come back, and comes back where its
+                    // arm stands: the executor meanwhile sees it gone.
+                    Some(arm) => Restart {
+                        after: ROBOT_REBOOT,
+                        extra: latest[arm].map_or_else(Vec::new, |s| {
+                            let q: Vec<String> =
+                                s.positions_rad.iter().map(|q| q.to_string()).collect();
+                            vec!["--initial-joints".to_string(), q.join(",")]
+                        }),
+                    },
+                    None => Restart::default(),
+                };
+                handle_death(p, &how, &mut tracked, &client, restart)?;
+                if let Some(arm) = robot {
+                    resets.push(RobotReset::new(arm));
+                }
+            }
+        }
+        resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
+        feed.watch(processes);
+        for t in tracked.iter_mut().filter(|t| t.in_flight()) {
+            if poll_task(t, options.progress)? {
+                last_activity = Instant::now();
+            }
+            let waited = match t.started {
+                Some(started) => started.elapsed(),
+                None => last_activity.elapsed(),
+            };
+            if t.result.is_none() && waited > options.task_timeout {
+                let mut result = aborted(t, "");
+                result.outcome = format!("{TIMED_OUT} {} s", options.task_timeout.as_secs());
+                t.finish(result);
+            }
+        }
+        for t in tracked.extract_if(.., |t| t.result.is_some()) {
+            let result = t.result.expect("extracted for its result");
+            feed.settled(&result);
+            settled.push((t.request.request_id, result));
+        }
+    }
+    settled.sort_by_key(|(id, _)| *id);
+    Ok((settled.into_iter().map(|(_, r)| r).collect(), latest))
+}
+
+/// An arm to reset once its restarted robot controller is heard from: its executor
+/// faulted (`robot_silent`) when the controller went, and refuses a reset until it is back.
+struct RobotReset {
+    arm: usize,
+    pending: Option<Pending<ExecutorCommand, cell_ipc::CommandAck>>,
+    next_try: Instant,
+    until: Instant,
+    sequence: u64,
+}
+
+impl RobotReset {
+    fn new(arm: usize) -> Self {
+        Self {
+            arm,
+            pending: None,
+            next_try: Instant::now(),
+            until: Instant::now() + Duration::from_secs(10),
+            sequence: 0,
+        }
+    }
+
+    /// Sends the reset, or takes its answer; true when done with (reset, not needed, or
+    /// given up). Only a faulted arm is reset: one that never noticed is left alone.
+    fn serve(
+        &mut self,
+        commands: &RequestClient<ExecutorCommand, cell_ipc::CommandAck>,
+        arm: &str,
+        state: Option<cell_ipc::JointState>,
+    ) -> bool {
+        let faulted = state.is_some_and(|s| s.mode == cell_ipc::ExecutorMode::Fault.code());
+        if self.pending.is_none() && !faulted {
+            return Instant::now() > self.until;
+        }
+        if let Some(pending) = &self.pending {
+            match pending.receive() {
+                Ok(Some(ack)) if ack.payload().accepted == 1 => {
+                    eprintln!("cell: {arm} reset: its robot controller is back");
+                    return true;
+                }
+                Ok(Some(ack)) => {
+                    if Instant::now() > self.until {
+                        eprintln!(
+                            "cell: {arm} could not be reset: {}",
+                            ack.payload().text.to_display()
+                        );
+                        return true;
+                    }
+                    self.pending = None;
+                    self.next_try = Instant::now() + Duration::from_millis(200);
+                }
+                Ok(None) => {}
+                Err(_) => self.pending = None,
+            }
+            return false;
+        }
+        if Instant::now() >= self.next_try {
+            self.sequence += 1;
+            self.pending = commands
+                .send(&ExecutorCommand::new(self.sequence, CommandKind::Reset))
+                .ok();
+            self.next_try = Instant::now() + Duration::from_millis(500);
+        }
+        false
+    }
+}
+
+/// Submits tasks in order while fewer than the plan service's window are open: a task
+/// list of any length runs through a bounded number of open requests.
+fn submit_more(
+    tracked: &mut [Tracked],
+    client: &RequestClient<PlacementRequest, PlanEvent>,
+) -> anyhow::Result<()> {
+    let open = tracked.iter().filter(|t| t.in_flight()).count();
+    let room = services::MAX_OPEN_PLAN_REQUESTS.saturating_sub(open);
+    for t in tracked
+        .iter_mut()
+        .filter(|t| t.pending.is_none() && t.result.is_none())
+        .take(room)
+    {
+        t.pending = Some(client.send(&t.request)?);
+        println!("submitted  {}", t.task.name);
+    }
+    Ok(())
+}
+
+fn aborted(t: &Tracked, why: &str) -> TaskResult {
+    TaskResult {
+        name: t.task.name.clone(),
+        outcome: format!("aborted: {why}"),
+        success: false,
+        regrasps: t.planned.map(|p| p.regrasps),
+        plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
+        execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
+        pose_error: None,
+    }
+}
+
+/// How a dead child is started again.
+#[derive(Default)]
+struct Restart {
+    after: Duration,
+    /// Arguments of this run only.
+    extra: Vec<String>,
+}
+
+/// How long a simulated robot controller takes to come back after it died.
+const ROBOT_REBOOT: Duration = Duration::from_millis(500);
+
+fn handle_death(
+    p: &mut Supervised,
+    how: &str,
+    tracked: &mut [Tracked],
+    client: &RequestClient<PlacementRequest, PlanEvent>,
+    restart: Restart,
+) -> anyhow::Result<()> {
+    let serving: Vec<&str> = tracked
+        .iter()
+        .filter(|t| t.result.is_none() && t.planned.is_some())
+        .map(|t| t.task.name.as_str())
+        .collect();
+    eprintln!(
+        "cell: {} (pid {}) {how} while {}",
+        p.label,
+        p.pid(),
+        if serving.is_empty() {
+            "idle".to_string()
+        } else {
+            format!("serving {}", serving.join(", "))
+        }
+    );
+    // The dead child's ports stay in shared memory until someone removes them; readers
+    // would keep getting its last state beside the new child's.
+    match services::remove_dead_nodes() {
+        Ok(n) if n > 0 => eprintln!("cell: removed what {n} dead iceoryx2 node(s) left behind"),
+        Ok(_) => {}
+        Err(e) => eprintln!("cell: warning: {e}"),
+    }
+    std::thread::sleep(restart.after);
+    p.restart(&restart.extra)
+        .with_context(|| format!("restarting {}", p.label))?;
+    eprintln!("cell: {} restarted", p.label);
+    let planner_died = p.label == PLANNER;
+    for t in tracked.iter_mut().filter(|t| t.in_flight()) {
+        let affected = planner_died || p.label == format!("executor {}", t.arm);
+        if !affected {
+            continue;
+        }
+        if t.planned.is_some() {
+            let mut result = aborted(t, &format!("{} {how}", p.label));
+            if !planner_died {
+                result.outcome = format!("aborted: {}", FailureReason::ExecutorGone.name());
+            }
+            t.finish(result);
+        } else if planner_died {
+            // Never planned: the new planner takes it.
+            t.pending = Some(client.send(&t.request)?);
+        }
+    }
+    Ok(())
+}
+
+/// Takes the task's new events; true when there was one.
+fn poll_task(t: &mut Tracked, progress: bool) -> anyhow::Result<bool> {
+    let mut heard = false;
+    loop {
+        let Some(pending) = &t.pending else {
+            return Ok(heard);
+        };
+        let Some(response) = pending.receive()? else {
+            return Ok(heard);
+        };
+        heard = true;
+        let event = *response.payload();
+        let Ok((kind, reason)) = event.validate() else {
+            continue;
+        };
+        match kind {
+            PlanEventKind::Accepted => {}
+            PlanEventKind::Planned => {
+                println!(
+                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments",
+                    t.task.name,
+                    event.regrasps,
+                    event.plan_time_s * 1e3,
+                    event.duration_s,
+                    event.segments
+                );
+                t.planned = Some(event);
+                t.started = Some(Instant::now());
+            }
+            PlanEventKind::Executing if progress => println!(
+                "executing  {}: {:.0} %",
+                t.task.name,
+                (event.progress * 100.0).max(0.0)
+            ),
+            PlanEventKind::Executing => {}
+            PlanEventKind::Done => {
+                // Where the executor had the part when it completed the plan: by now the
+                // arm's state may show the next task's part.
+                let error =
+                    event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
+                let pose_error = Some((
+                    error.translation.vector.norm(),
+                    error.rotation.angle().to_degrees(),
+                ));
+                println!("done       {}", t.task.name);
+                t.finish(TaskResult {
+                    name: t.task.name.clone(),
+                    outcome: "done".into(),
+                    success: pose_error.is_some_and(|(m, deg)| m < 1e-3 && deg < 1.0),
+                    regrasps: t.planned.map(|p| p.regrasps),
+                    plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
+                    execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
+                    pose_error,
+                });
+                return Ok(true);
+            }
+            PlanEventKind::Failed | PlanEventKind::Aborted => {
+                let verb = if kind == PlanEventKind::Failed {
+                    "failed"
+                } else {
+                    "aborted"
+                };
+                println!(
+                    "{verb:<10} {}: {} ({})",
+                    t.task.name,
+                    reason.name(),
+                    event.text.to_display()
+                );
+                let mut result = aborted(
+                    t,
+                    &format!("{} — {}", reason.name(), event.text.to_display()),
+                );
+                result.outcome = format!("{verb}: {}", reason.name());
+                t.finish(result);
+                return Ok(true);
+            }
+        }
+    }
+}

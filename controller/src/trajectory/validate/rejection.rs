@@ -1,0 +1,270 @@
+//! A refused segment as a value: the wire's reason code, where in the segment, and what
+//! was wrong with the numbers found; its text is made only where it is shown.
+
+use cell_ipc::{ExecutorMode, RejectReason, SEGMENT_CAPACITY};
+
+use super::KNOWN_SEGMENT_FLAGS;
+
+/// Which number of a waypoint was not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaypointField {
+    Time,
+    Position,
+    Velocity,
+    GripperWidth,
+}
+
+/// What was wrong, with the values involved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Problem {
+    WaypointCount {
+        count: u32,
+    },
+    SegmentIndex {
+        index: u32,
+        count: u32,
+    },
+    UnknownFlags {
+        flags: u32,
+    },
+    PartPoseInvalid,
+    PartOutOfReach {
+        distance_m: f64,
+        reach_m: f64,
+    },
+    NotFinite {
+        field: WaypointField,
+    },
+    FirstTimeNotZero {
+        time_s: f64,
+    },
+    TimeNotIncreasing {
+        time_s: f64,
+        previous_s: f64,
+    },
+    IntervalTooShort {
+        interval_s: f64,
+        min_s: f64,
+    },
+    TooLong {
+        duration_s: f64,
+        max_s: f64,
+    },
+    UnknownGripperCode {
+        code: u32,
+    },
+    GripperWidth {
+        width_m: f64,
+        stroke_m: f64,
+    },
+    /// At a waypoint (`at_s` = its time) or at the extremum of the motion after it.
+    PositionLimit {
+        value_rad: f64,
+        lower_rad: f64,
+        upper_rad: f64,
+        at_s: f64,
+    },
+    SpeedLimit {
+        value_rad_s: f64,
+        limit_rad_s: f64,
+        at_s: f64,
+    },
+    AccelerationLimit {
+        value_rad_s2: f64,
+        limit_rad_s2: f64,
+        at_s: f64,
+    },
+    NotReady {
+        mode: ExecutorMode,
+    },
+    QueueFull {
+        queued: u32,
+    },
+    OutOfSequence {
+        plan: u64,
+        expected: u32,
+        got: u32,
+    },
+    NewPlanNotAtZero {
+        got: u32,
+    },
+    PlanOpen {
+        plan: u64,
+        expected: u32,
+    },
+    PositionGap {
+        start_rad: f64,
+        arm_rad: f64,
+        tolerance_rad: f64,
+    },
+    EndsMoving {
+        velocity_rad_s: f64,
+        tolerance_rad_s: f64,
+    },
+    VelocityGap {
+        start_rad_s: f64,
+        arm_rad_s: f64,
+        tolerance_rad_s: f64,
+    },
+}
+
+/// Why a segment is refused.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rejection {
+    pub reason: RejectReason,
+    pub waypoint: Option<usize>,
+    pub joint: Option<usize>,
+    pub problem: Problem,
+}
+
+impl Rejection {
+    pub(super) fn new(reason: RejectReason, problem: Problem) -> Self {
+        Self {
+            reason,
+            waypoint: None,
+            joint: None,
+            problem,
+        }
+    }
+
+    pub(super) fn at(mut self, waypoint: usize, joint: Option<usize>) -> Self {
+        self.waypoint = Some(waypoint);
+        self.joint = joint;
+        self
+    }
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(k) = self.waypoint {
+            write!(f, "waypoint {k}: ")?;
+        }
+        let j = self.joint.map_or(0, |j| j + 1);
+        match self.problem {
+            Problem::WaypointCount { count } => {
+                write!(
+                    f,
+                    "waypoint_count {count} is outside 1 … {SEGMENT_CAPACITY}"
+                )
+            }
+            Problem::SegmentIndex { index, count } => {
+                write!(
+                    f,
+                    "segment_index {index} is not below segment_count {count}"
+                )
+            }
+            Problem::UnknownFlags { flags } => write!(
+                f,
+                "flags {flags:#x} carry unknown bits {:#x}",
+                flags & !KNOWN_SEGMENT_FLAGS
+            ),
+            Problem::PartPoseInvalid => {
+                write!(f, "part_pose is not a finite pose with a unit quaternion")
+            }
+            Problem::PartOutOfReach {
+                distance_m,
+                reach_m,
+            } => write!(
+                f,
+                "part_pose is {distance_m:.3e} m from the robot base, beyond the cell's {reach_m:.2} m"
+            ),
+            Problem::NotFinite { field } => {
+                let name = match field {
+                    WaypointField::Time => "time_from_start_s",
+                    WaypointField::Position => "positions_rad",
+                    WaypointField::Velocity => "velocities_rad_s",
+                    WaypointField::GripperWidth => "gripper_width_m",
+                };
+                write!(f, "{name} is not finite")
+            }
+            Problem::FirstTimeNotZero { time_s } => {
+                write!(f, "the first waypoint must be at 0 s, not {time_s} s")
+            }
+            Problem::TimeNotIncreasing { time_s, previous_s } => {
+                write!(f, "{time_s} s does not follow {previous_s} s")
+            }
+            Problem::IntervalTooShort { interval_s, min_s } => write!(
+                f,
+                "{interval_s:.3e} s after the previous waypoint, under the {min_s} s minimum"
+            ),
+            Problem::TooLong { duration_s, max_s } => write!(
+                f,
+                "the segment lasts {duration_s:.3e} s, over the {max_s} s maximum; split it"
+            ),
+            Problem::UnknownGripperCode { code } => write!(f, "unknown gripper code {code}"),
+            Problem::GripperWidth { width_m, stroke_m } => write!(
+                f,
+                "gripper width {width_m} m is outside 0 … {stroke_m} m (the stroke)"
+            ),
+            Problem::PositionLimit {
+                value_rad,
+                lower_rad,
+                upper_rad,
+                at_s,
+            } => write!(
+                f,
+                "J{j} reaches {value_rad:.4} rad at {at_s:.4} s, outside [{lower_rad:.4}, {upper_rad:.4}]"
+            ),
+            Problem::SpeedLimit {
+                value_rad_s,
+                limit_rad_s,
+                at_s,
+            } => write!(
+                f,
+                "J{j} moves at {value_rad_s:.4} rad/s at {at_s:.4} s, over its {limit_rad_s:.4} rad/s"
+            ),
+            Problem::AccelerationLimit {
+                value_rad_s2,
+                limit_rad_s2,
+                at_s,
+            } => write!(
+                f,
+                "J{j} accelerates at {value_rad_s2:.4} rad/s² at {at_s:.4} s, over its {limit_rad_s2:.4} rad/s²"
+            ),
+            Problem::NotReady { mode } => write!(
+                f,
+                "executor is {}: it takes no motion while stopping, after a stop (send resume or reset) or in a fault (send reset)",
+                mode.name()
+            ),
+            Problem::QueueFull { queued } => write!(
+                f,
+                "{queued} segments are queued already; wait for one to start"
+            ),
+            Problem::OutOfSequence {
+                plan,
+                expected,
+                got,
+            } => write!(f, "plan {plan}: expected segment {expected}, got {got}"),
+            Problem::NewPlanNotAtZero { got } => {
+                write!(f, "a new plan must start at segment 0, got {got}")
+            }
+            Problem::PlanOpen { plan, expected } => write!(
+                f,
+                "plan {plan} is open and expects its segment {expected}; finish it, or stop or reset the executor"
+            ),
+            Problem::EndsMoving {
+                velocity_rad_s,
+                tolerance_rad_s,
+            } => write!(
+                f,
+                "the plan's last segment ends with J{j} at {velocity_rad_s:.4} rad/s; it must end at rest (within {tolerance_rad_s} rad/s)"
+            ),
+            Problem::PositionGap {
+                start_rad,
+                arm_rad,
+                tolerance_rad,
+            } => write!(
+                f,
+                "J{j} starts at {start_rad:.4} rad but the arm will be at {arm_rad:.4} rad (tolerance {tolerance_rad} rad)"
+            ),
+            Problem::VelocityGap {
+                start_rad_s,
+                arm_rad_s,
+                tolerance_rad_s,
+            } => write!(
+                f,
+                "J{j} starts at {start_rad_s:.4} rad/s but the arm will move at {arm_rad_s:.4} rad/s (tolerance {tolerance_rad_s} rad/s)"
+            ),
+        }
+    }
+}
