@@ -6,17 +6,21 @@
 //!   intermediate placement × yaw at the intermediate spot; two nodes are adjacent when
 //!   their placements share a grasp (the first layer). The grasps shared along an edge
 //!   are the second layer.
-//! - [`RegraspGraph::shortest_path`]: breadth-first search over the edges still allowed,
-//!   for the lazy-repair loop of [`crate::plan`].
+//! - [`RegraspGraph::shortest_path`]: breadth-first search over the edges still allowed.
+//! - [`lazy_repair`]: the shortest path, then grasps along it that a caller's check of
+//!   each pick-up and put-down passes, removing the transitions that fail until a
+//!   sequence is found; [`crate::plan`] supplies the check (the arm's IK and motion).
 
 mod grasp_set;
 #[cfg(test)]
 mod mesh_tests;
 mod precompute;
+mod search;
 mod sequence;
 
 pub use grasp_set::GraspSet;
 pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings};
+pub use search::{MomentCache, NodeKey, Search, SearchFailure, TransferKey, lazy_repair};
 pub use sequence::{Moment, RegraspPlan, SearchStats, Transfer};
 
 use std::collections::{HashSet, VecDeque};

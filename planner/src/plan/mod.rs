@@ -5,22 +5,24 @@
 //!   kinematics, hand, fixtures.
 //! - [`RequestPlanner`]: the API the planner process serves: cached parts, one call per
 //!   request, sequence plus motion.
-//! - [`plan_sequence`]: shortest path in the regrasp graph, then grasps along it, with IK
-//!   and collision checks at every pick-up and place-down moment only for grasps on the
-//!   candidate path; infeasible transitions are removed and the search repeated (lazy
-//!   repair) until a sequence is found or the graph falls apart.
+//! - [`plan_sequence`]: the request's regrasp graph ([`build_graph`]), searched by the
+//!   graph's lazy repair ([`crate::graph::lazy_repair`]) with IK and collision checks
+//!   ([`moment`]) at every pick-up and place-down moment only for grasps on the candidate
+//!   path.
 
 mod moments;
 mod planner;
 mod sequence;
 
 pub use crate::cell::{CellModel, MotionParameters};
-pub use crate::graph::{Moment, RegraspPlan, SearchStats, Transfer};
+pub use crate::graph::{
+    Moment, MomentCache, NodeKey, RegraspPlan, Search, SearchStats, Transfer, TransferKey,
+};
 pub use moments::{MomentFailure, moment, moment_flanges};
 pub use planner::{PlanReport, RequestPlanner, RequestTimings};
 pub use sequence::{
-    InvalidRequest, MomentCache, NodeKey, PlanFailure, PlanRequest, RequestEnd, Search,
-    SupportMode, TablePose, TransferKey, build_graph, plan_sequence,
+    InvalidRequest, PlanFailure, PlanRequest, RequestEnd, SupportMode, TablePose, build_graph,
+    plan_sequence,
 };
 
 #[cfg(test)]

@@ -1,14 +1,15 @@
-//! The regrasp search with lazy repair.
+//! One placement request: its ends and support mode, what can be wrong with it, its
+//! regrasp graph, and the search for a sequence through that graph.
 
-use std::collections::{HashMap, HashSet};
 use std::time::Instant;
 
 use super::moment;
 use crate::cell::CellModel;
 use crate::collision::CollisionWorld;
 use crate::graph::{
-    Moment, Node, NodeRole, PartPlan, RegraspGraph, RegraspPlan, SearchStats, Transfer,
+    Node, NodeRole, PartPlan, RegraspGraph, RegraspPlan, Search, SearchFailure, lazy_repair,
 };
+use crate::grasp::Grasp;
 use crate::placement::PlacementKind;
 
 /// Which intermediate placements a request may use.
@@ -151,43 +152,23 @@ impl std::fmt::Display for PlanFailure {
     }
 }
 
-/// Checked moments of one request, kept across searches: (node, grasp) → moment or `None`.
-pub type MomentCache = HashMap<(NodeKey, usize), Option<Moment>>;
-
-/// A node named by what it is rather than its index, stable across graph rebuilds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct NodeKey {
-    kind: PlacementKind,
-    placement: usize,
-    spot_bits: [u64; 3],
-}
-
-impl NodeKey {
-    pub fn of(node: &Node) -> Self {
-        Self {
-            kind: node.kind,
-            placement: node.placement,
-            spot_bits: node.spot.map(f64::to_bits),
+impl From<SearchFailure> for PlanFailure {
+    fn from(failure: SearchFailure) -> Self {
+        match failure {
+            SearchFailure::StartUnreachable => PlanFailure::StartUnreachable,
+            SearchFailure::GoalUnreachable => PlanFailure::GoalUnreachable,
+            SearchFailure::NoCommonGrasp => PlanFailure::NoCommonGrasp,
+            SearchFailure::GraphDisconnected { removed_edges } => {
+                PlanFailure::GraphDisconnected { removed_edges }
+            }
         }
     }
 }
 
-/// A transfer (from, to, grasp) the motion stage could not connect.
-pub type TransferKey = (NodeKey, NodeKey, usize);
-
-/// What searches for one request share: the transfers the motion stage could not connect
-/// (never used again), the moments already checked (reused), and the last search's
-/// counters (filled in whether or not a sequence is found: the experiments time failed
-/// trials too). `Search::default()` for a fresh request.
-#[derive(Debug, Default)]
-pub struct Search {
-    pub banned: HashSet<TransferKey>,
-    pub moments: MomentCache,
-    pub stats: SearchStats,
-}
-
 /// Plans `request` for `part` in `cell`, against the obstacles of `world`, within what
-/// `search` carries from earlier searches of the same request.
+/// `search` carries from earlier searches of the same request: builds the request's graph,
+/// then runs the graph's lazy-repair search with the motion stage's check of each
+/// pick-up and put-down moment (IK, straight lines, collisions).
 pub fn plan_sequence(
     part: &PartPlan,
     cell: &CellModel,
@@ -196,140 +177,12 @@ pub fn plan_sequence(
     search: &mut Search,
 ) -> Result<RegraspPlan, PlanFailure> {
     let started = Instant::now();
-    let result = search_graph(
-        part,
-        cell,
-        world,
-        request,
-        &search.banned,
-        &mut search.moments,
-        &mut search.stats,
-    );
-    if result.is_err() {
-        search.stats.search_ms = ms(started) - search.stats.build_ms;
-    }
-    result
-}
-
-fn search_graph(
-    part: &PartPlan,
-    cell: &CellModel,
-    world: &CollisionWorld,
-    request: &PlanRequest,
-    banned: &HashSet<TransferKey>,
-    moments: &mut MomentCache,
-    stats: &mut SearchStats,
-) -> Result<RegraspPlan, PlanFailure> {
-    let t = Instant::now();
-    let mut graph = build_graph(part, cell, world, request)?;
-    *stats = SearchStats {
-        nodes: graph.nodes.len(),
-        edges: graph.edge_count(),
-        build_ms: ms(t),
-        ..Default::default()
+    let graph = build_graph(part, cell, world, request)?;
+    let build_ms = started.elapsed().as_secs_f64() * 1e3;
+    let check = |node: &Node, grasp: &Grasp| {
+        moment(cell, world, &part.object.solid, &node.world, grasp).ok()
     };
-    let t = Instant::now();
-    let mut feasible = |graph: &RegraspGraph,
-                        node: usize,
-                        grasp: usize,
-                        stats: &mut SearchStats|
-     -> Option<Moment> {
-        *moments
-            .entry((NodeKey::of(&graph.nodes[node]), grasp))
-            .or_insert_with(|| {
-                stats.moments_checked += 1;
-                moment(
-                    cell,
-                    world,
-                    &part.object.solid,
-                    &graph.nodes[node].world,
-                    &part.grasps[grasp],
-                )
-                .ok()
-            })
-    };
-    for (node, failure) in [
-        (graph.start, PlanFailure::StartUnreachable),
-        (graph.goal, PlanFailure::GoalUnreachable),
-    ] {
-        let n = &graph.nodes[node];
-        let any = part
-            .grasp_set(n.kind, n.placement)
-            .iter()
-            .any(|g| feasible(&graph, node, g, stats).is_some());
-        if !any {
-            return Err(failure);
-        }
-    }
-    if graph.shortest_path().is_none() {
-        return Err(PlanFailure::NoCommonGrasp);
-    }
-    loop {
-        stats.searches += 1;
-        let Some(path) = graph.shortest_path() else {
-            stats.removed_edges = graph.removed_edges();
-            return Err(PlanFailure::GraphDisconnected {
-                removed_edges: graph.removed_edges(),
-            });
-        };
-        let mut transfers = Vec::with_capacity(path.len() - 1);
-        for pair in path.windows(2) {
-            let (a, b) = (pair[0], pair[1]);
-            let (na, nb) = (&graph.nodes[a], &graph.nodes[b]);
-            let (ka, kb) = (NodeKey::of(na), NodeKey::of(nb));
-            let shared = preferred_grasps(part, na, nb);
-            let found = shared
-                .into_iter()
-                .filter(|g| !banned.contains(&(ka, kb, *g)))
-                .find_map(|g| {
-                    let pick = feasible(&graph, a, g, stats)?;
-                    let place = feasible(&graph, b, g, stats)?;
-                    Some(Transfer {
-                        grasp: g,
-                        pick,
-                        place,
-                    })
-                });
-            match found {
-                Some(transfer) => transfers.push(transfer),
-                None => {
-                    graph.remove_edge(a, b);
-                    break;
-                }
-            }
-        }
-        if transfers.len() == path.len() - 1 {
-            stats.removed_edges = graph.removed_edges();
-            stats.search_ms = ms(t);
-            let path = path.iter().map(|&i| graph.nodes[i].clone()).collect();
-            return Ok(RegraspPlan {
-                path,
-                transfers,
-                stats: *stats,
-            });
-        }
-    }
-}
-
-/// Grasps shared by two nodes, those approaching most steeply from above first: they keep
-/// the arm away from the table and give the shortest straight-line moves.
-fn preferred_grasps(part: &PartPlan, a: &Node, b: &Node) -> Vec<usize> {
-    let set_a = part.grasp_set(a.kind, a.placement);
-    let set_b = part.grasp_set(b.kind, b.placement);
-    let mut shared: Vec<(f64, usize)> = set_a
-        .intersection(set_b)
-        .map(|g| {
-            let approach = part.grasps[g].approach;
-            let down = (a.world.rotation * approach).z + (b.world.rotation * approach).z;
-            (down, g)
-        })
-        .collect();
-    shared.sort_by(|x, y| x.0.total_cmp(&y.0));
-    shared.into_iter().map(|(_, g)| g).collect()
-}
-
-fn ms(since: Instant) -> f64 {
-    since.elapsed().as_secs_f64() * 1e3
+    Ok(lazy_repair(part, graph, build_ms, search, check)?)
 }
 
 /// The regrasp graph of `request`: start, goal and intermediate nodes with their edges. Pin
