@@ -10,6 +10,7 @@
 //! - [`hermite`]: what waypoints mean between the knots (the cubic both sides use).
 //! - [`supervision`]: how a process started by `cell run` notices its launcher died.
 //! - [`FixedText`]: bounded UTF-8 text for names and reasons.
+//! - [`wire`]: the same messages as explicit, versioned bytes for links between hosts.
 
 pub mod codes;
 pub mod hermite;
@@ -17,6 +18,7 @@ pub mod messages;
 pub mod services;
 pub mod supervision;
 mod text;
+pub mod wire;
 
 pub use codes::*;
 pub use messages::*;
