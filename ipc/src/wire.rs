@@ -197,14 +197,18 @@ pub struct Reader<'a> {
 }
 
 impl Reader<'_> {
-    fn bytes<const K: usize>(&mut self) -> Result<[u8; K], WireError> {
-        let end = self.at + K;
+    /// The next `len` bytes.
+    fn slice(&mut self, len: usize) -> Result<&[u8], WireError> {
+        let end = self.at + len;
         let slice = self.bytes.get(self.at..end).ok_or(WireError::Short {
             needed: end,
             got: self.bytes.len(),
         })?;
         self.at = end;
-        Ok(slice.try_into().expect("K bytes"))
+        Ok(slice)
+    }
+    fn bytes<const K: usize>(&mut self) -> Result<[u8; K], WireError> {
+        Ok(self.slice(K)?.try_into().expect("K bytes"))
     }
     pub fn u32(&mut self) -> Result<u32, WireError> {
         self.bytes::<4>().map(u32::from_le_bytes)
@@ -231,13 +235,8 @@ impl Reader<'_> {
                 capacity: N,
             });
         }
-        let end = self.at + len;
-        let raw = self.bytes.get(self.at..end).ok_or(WireError::Short {
-            needed: end,
-            got: self.bytes.len(),
-        })?;
-        self.at = end;
-        let text = std::str::from_utf8(raw).map_err(|_| WireError::NotUtf8 { field })?;
+        let text =
+            std::str::from_utf8(self.slice(len)?).map_err(|_| WireError::NotUtf8 { field })?;
         Ok(FixedText::new(text).expect("length checked against the capacity"))
     }
     pub fn pose(&mut self) -> Result<Pose, WireError> {

@@ -45,13 +45,7 @@ pub fn state_publisher(
         .publisher_builder()
         .create()
         .map_err(|e| IpcError::new(format!("create publisher on `{name}`"), e))?;
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, &name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
+    with_events(node, &name, port)
 }
 
 pub fn state_subscriber(
@@ -64,8 +58,17 @@ pub fn state_subscriber(
         .subscriber_builder()
         .create()
         .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
+    with_events(node, &name, port)
+}
+
+/// `port`, connected, with the event pair of its service `name`.
+fn with_events<P: UpdateConnections>(
+    node: &Node<Ipc>,
+    name: &str,
+    port: P,
+) -> Result<Endpoint<P>, IpcError> {
     let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, &name)?;
+    let (notifier, listener) = event_pair(node, name)?;
     Ok(Endpoint {
         port,
         notifier,
