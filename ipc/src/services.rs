@@ -191,6 +191,21 @@ fn event_pair(node: &Node<Ipc>, name: &str) -> Result<(Notifier<Ipc>, Listener<I
     Ok((notifier, listener))
 }
 
+/// `port`, connected, with the event pair of its service `name`.
+fn with_events<P: UpdateConnections>(
+    node: &Node<Ipc>,
+    name: &str,
+    port: P,
+) -> Result<Endpoint<P>, IpcError> {
+    let _ = port.update_connections();
+    let (notifier, listener) = event_pair(node, name)?;
+    Ok(Endpoint {
+        port,
+        notifier,
+        listener,
+    })
+}
+
 /// QoS of one request-response conversation.
 struct RequestQos {
     max_active_requests_per_client: usize,
@@ -267,13 +282,7 @@ where
         .client_builder()
         .create()
         .map_err(|e| IpcError::new(format!("create client on `{name}`"), e))?;
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
+    with_events(node, name, port)
 }
 
 fn server<Req, Resp>(
@@ -290,13 +299,7 @@ where
         .server_builder()
         .create()
         .map_err(|e| IpcError::new(format!("create server on `{name}`"), e))?;
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
+    with_events(node, name, port)
 }
 
 impl<Req, Resp> RequestClient<Req, Resp>

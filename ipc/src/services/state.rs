@@ -7,7 +7,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::sample::Sample;
 
-use super::{EVENT_SENT, Endpoint, Ipc, IpcError, ServiceNames, event_pair};
+use super::{EVENT_SENT, Endpoint, Ipc, IpcError, ServiceNames, with_events};
 use crate::messages::JointState;
 
 type StateFactory =
@@ -59,21 +59,6 @@ pub fn state_subscriber(
         .create()
         .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
     with_events(node, &name, port)
-}
-
-/// `port`, connected, with the event pair of its service `name`.
-fn with_events<P: UpdateConnections>(
-    node: &Node<Ipc>,
-    name: &str,
-    port: P,
-) -> Result<Endpoint<P>, IpcError> {
-    let _ = port.update_connections();
-    let (notifier, listener) = event_pair(node, name)?;
-    Ok(Endpoint {
-        port,
-        notifier,
-        listener,
-    })
 }
 
 impl StatePublisher {
