@@ -1,6 +1,7 @@
 //! One-way latency (round trip / 2) of a `JointState` and a full `TrajectorySegment`
 //! between two threads with their own iceoryx2 nodes, against a Unix-domain-socket +
-//! serde (postcard) baseline in the same run. The iceoryx2 sides spin on receive(); the
+//! serde (postcard) baseline and the cell's cross-host frames (`cell_ipc::wire`, encoded
+//! and decoded with validation) over the same kind of socket, in the same run. The iceoryx2 sides spin on receive(); the
 //! socket sides block in read(), as a socket user would; messages go through the same
 //! loan-and-write path the cell uses (one copy into shared memory).
 //! Run with `cargo bench -p cell-ipc --bench latency`.
@@ -10,6 +11,7 @@ use std::os::unix::net::UnixStream;
 use std::time::Instant;
 
 use cell_ipc::services::{Ipc, create_node};
+use cell_ipc::wire::{self, WireMessage};
 use cell_ipc::{JointState, SEGMENT_CAPACITY, TrajectorySegment, Waypoint};
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Serialize};
@@ -313,24 +315,58 @@ fn socket_round_trips<M: Message>(iterations: usize) -> (f64, f64) {
     percentiles(times)
 }
 
+/// Unix stream socket, each message as a `cell_ipc::wire` frame both ways (encoded into a
+/// reused buffer, decoded in place and validated). Returns p50, p99 and the frame size.
+fn wire_round_trips<M: Message + WireMessage>(iterations: usize) -> (f64, f64, usize) {
+    let (mut a, mut b) = UnixStream::pair().expect("socket pair");
+    let echo = std::thread::spawn(move || {
+        let (mut frame, mut out) = (Vec::new(), Vec::new());
+        let mut value = M::sample(0);
+        for _ in 0..iterations {
+            read_frame(&mut b, &mut frame);
+            wire::decode_into(&frame, &mut value).expect("decode");
+            wire::encode(&value, &mut out);
+            write_frame(&mut b, &out);
+        }
+    });
+    let (mut frame, mut out) = (Vec::new(), Vec::new());
+    let mut back = M::sample(0);
+    let mut times = Vec::with_capacity(iterations);
+    for i in 0..iterations {
+        let message = M::sample(i as u64);
+        let t = Instant::now();
+        wire::encode(&message, &mut out);
+        write_frame(&mut a, &out);
+        read_frame(&mut a, &mut frame);
+        wire::decode_into(&frame, &mut back).expect("decode");
+        times.push(t.elapsed().as_secs_f64() * 1e6 / 2.0);
+        assert_eq!(back.sequence(), i as u64);
+    }
+    echo.join().expect("echo thread");
+    let (p50, p99) = percentiles(times);
+    (p50, p99, out.len())
+}
+
 fn main() {
     println!("one-way latency (round trip / 2) between two threads, µs");
     println!(
         "{:<20} {:>10} {:>12} {:>12} {:>12}",
         "message", "bytes", "transport", "p50", "p99"
     );
-    for (name, size, ice, uds) in [
+    for (name, size, ice, uds, frames) in [
         (
             "JointState",
             std::mem::size_of::<JointState>(),
             iceoryx2_round_trips::<JointState>("state", 20_000),
             socket_round_trips::<JointState>(20_000),
+            wire_round_trips::<JointState>(20_000),
         ),
         (
             "TrajectorySegment",
             std::mem::size_of::<TrajectorySegment>(),
             iceoryx2_round_trips::<TrajectorySegment>("segment", 5_000),
             socket_round_trips::<TrajectorySegment>(5_000),
+            wire_round_trips::<TrajectorySegment>(5_000),
         ),
     ] {
         println!(
@@ -342,12 +378,24 @@ fn main() {
             "", "", "uds+postcard", uds.0, uds.1
         );
         println!(
+            "{:<20} {:>10} {:>12} {:>12.2} {:>12.2}",
+            "", frames.2, "uds+wire", frames.0, frames.1
+        );
+        println!(
             "{:<20} {:>10} {:>12} {:>12.1}x {:>11.1}x  socket / iceoryx2",
             "",
             "",
             "ratio",
             uds.0 / ice.0,
             uds.1 / ice.1
+        );
+        println!(
+            "{:<20} {:>10} {:>12} {:>12.2}x {:>11.2}x  wire / postcard, same socket",
+            "",
+            "",
+            "ratio",
+            frames.0 / uds.0,
+            frames.1 / uds.1
         );
     }
 }
