@@ -160,7 +160,9 @@ impl MotionPlan {
     }
 }
 
-/// Motion for `plan`, starting and ending at `start` (usually the home pose).
+/// Motion for `plan`, starting and ending at `start` (usually the home pose). A start
+/// from which the first transit is blocked (the hand left at the part by an aborted task)
+/// first backs off along the hand's axis, and the motion then ends at home.
 pub fn generate_motion(
     plan: &RegraspPlan,
     part: &PartPlan,
@@ -172,6 +174,7 @@ pub fn generate_motion(
     let mut moves = Vec::new();
     let mut q = *start;
     let mut opening = cell.gripper.stroke_m();
+    let mut backed_off = false;
     for (k, transfer) in plan.transfers.iter().enumerate() {
         let grasp = &part.grasps[transfer.grasp];
         let (from, to) = (&plan.path[k].world, &plan.path[k + 1].world);
@@ -192,9 +195,25 @@ pub fn generate_motion(
             }
         };
 
-        let transit = builder
-            .joint_move(&q, &transfer.pick.retreat, &resting(from))
-            .map_err(fail(MoveKind::Transit))?;
+        let direct = builder.joint_move(&q, &transfer.pick.retreat, &resting(from));
+        let transit = match direct {
+            Ok(path) => path,
+            // Only the first move can start next to the part (where an aborted task left
+            // the hand): back off along the hand's axis first, then go.
+            Err(hit) if k == 0 => {
+                let away = builder
+                    .back_off(&q, &resting(from))
+                    .map_err(|_| fail(MoveKind::Transit)(hit.clone()))?;
+                let clear = *away.last().unwrap_or(&q);
+                let path = builder
+                    .joint_move(&clear, &transfer.pick.retreat, &resting(from))
+                    .map_err(|_| fail(MoveKind::Transit)(hit))?;
+                moves.push(builder.timed(MoveKind::Retreat, k, away, resting(from), None));
+                backed_off = true;
+                path
+            }
+            Err(hit) => return Err(fail(MoveKind::Transit)(hit)),
+        };
         moves.push(builder.timed(
             MoveKind::Transit,
             k,
@@ -270,8 +289,10 @@ pub fn generate_motion(
         part: PartState::Resting(*last),
         opening_m: opening,
     };
+    // Back where it started, or home when it started next to the part.
+    let end = if backed_off { &cell.home } else { start };
     let home = builder
-        .joint_move(&q, start, &context)
+        .joint_move(&q, end, &context)
         .map_err(|hit| MotionFailure::Blocked {
             transfer: n,
             kind: MoveKind::Transit,

@@ -167,6 +167,24 @@ impl<'a> MoveBuilder<'a> {
         }
     }
 
+    /// The way out for a hand left next to the part (a task aborted on its way in or out):
+    /// straight back along the hand's own approach axis by the approach distance, checked.
+    pub fn back_off(
+        &self,
+        from: &Joints,
+        context: &MoveContext,
+    ) -> Result<Vec<Joints>, LineFailure> {
+        let flange = self.cell.robot.flange(from);
+        let back =
+            flange * Translation3::from(-Vector3::z() * self.cell.params.approach_distance_m);
+        let to = self
+            .cell
+            .kinematics
+            .nearest(&back, from)
+            .ok_or(LineFailure::Unreachable)?;
+        self.straight(from, &to, context)
+    }
+
     /// IK points along the flange's straight line from FK(`from`) to FK(`to`), `step_m`
     /// apart, staying on one IK branch; no collision checks.
     pub fn straight_ik(

@@ -115,3 +115,100 @@ fn the_gripper_closes_once_and_opens_per_transfer() {
         assert_eq!(commands.len(), 3 * transfers, "{commands:?}");
     }
 }
+
+/// Arm poses an aborted task can leave behind: the hand open around the part at the start,
+/// in one of the start placement's grasps (the one the next plan takes, or another).
+fn aborted_at_the_part(object: &str) -> (PartPlan, CellModel, RegraspPlan, Vec<Joints>) {
+    let (part, cell) = setup(object);
+    let request = PlanRequest {
+        start: TablePose {
+            x_m: 0.45,
+            y_m: -0.1,
+            yaw_rad: 0.0,
+            placement: 0,
+        },
+        goal: TablePose {
+            x_m: 0.55,
+            y_m: 0.05,
+            yaw_rad: 0.3,
+            placement: part.planar.len() - 1,
+        },
+        support: SupportMode::Mixed,
+        planar_spot_xy: Some([0.6, -0.25]),
+    };
+    let plan = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
+        .expect("a plan");
+    let start = &plan.path[0];
+    let poses = part
+        .grasp_set(start.kind, start.placement)
+        .iter()
+        .filter_map(|g| {
+            crate::plan::moment(
+                &cell,
+                &cell.world,
+                &part.object.solid,
+                &start.world,
+                &part.grasps[g],
+            )
+            .ok()
+        })
+        .map(|m| m.grasp)
+        .collect();
+    (part, cell, plan, poses)
+}
+
+#[test]
+fn a_hand_left_at_the_part_backs_off_along_its_axis_and_the_motion_ends_at_home() {
+    for object in ["l", "t", "1t1p"] {
+        let (part, cell, plan, poses) = aborted_at_the_part(object);
+        assert!(poses.len() > 3, "{object}: few grasp poses to start from");
+        let fine = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
+        let mut backed_off = 0;
+        let mut failed = 0;
+        for q in &poses {
+            let Ok(motion) = generate_motion(&plan, &part, &cell, &cell.world, q) else {
+                failed += 1;
+                continue;
+            };
+            let first = &motion.moves[0];
+            assert_eq!(first.path[0], *q, "{object}: the motion starts elsewhere");
+            let last = motion.moves.last().expect("moves").path.last().copied();
+            if first.kind == MoveKind::Retreat {
+                backed_off += 1;
+                // Straight back: the flange keeps its orientation and moves along its z.
+                let (a, b) = (
+                    cell.robot.flange(q),
+                    cell.robot.flange(&first.path[first.path.len() - 1]),
+                );
+                let step = a.inverse() * b;
+                assert!(step.rotation.angle() < 1e-6, "{object}: the hand turned");
+                let t = step.translation.vector;
+                assert!(
+                    t.x.hypot(t.y) < 1e-6 && t.z < -0.01,
+                    "{object}: moved {t:?}"
+                );
+                assert_eq!(last, Some(cell.home), "{object}: ended away from home");
+            } else {
+                assert_eq!(last, Some(*q), "{object}: ended away from its start");
+            }
+            for m in &motion.moves {
+                for pair in m.path.windows(2) {
+                    assert_eq!(
+                        fine.check_segment(&pair[0], &pair[1], &m.context),
+                        None,
+                        "{object}: {} move",
+                        m.kind.name()
+                    );
+                }
+            }
+        }
+        eprintln!(
+            "{object}: {} poses at the part, {backed_off} backed off, {failed} still blocked",
+            poses.len()
+        );
+        assert!(backed_off > 0, "{object}: no pose needed backing off");
+        if object != "1t1p" {
+            assert_eq!(failed, 0, "{object}: a hand at the part could not get out");
+        }
+    }
+}
