@@ -65,6 +65,20 @@ fn trajectories_stay_within_joint_and_speed_limits() {
     }
 }
 
+/// Every move of `motion` re-checked with `fine`'s step.
+fn assert_collision_free(fine: &path::MoveBuilder, motion: &MotionPlan, object: &str) {
+    for m in &motion.moves {
+        for pair in m.path.windows(2) {
+            assert_eq!(
+                fine.check_segment(&pair[0], &pair[1], &m.context),
+                None,
+                "{object}: {} move",
+                m.kind.name()
+            );
+        }
+    }
+}
+
 #[test]
 fn trajectories_are_collision_free_at_1mm() {
     for object in ["1t1p", "l"] {
@@ -73,19 +87,9 @@ fn trajectories_are_collision_free_at_1mm() {
             !found.is_empty(),
             "no motion for {object}: nothing re-checked"
         );
-        for motion in found {
-            let fine =
-                path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
-            for m in &motion.moves {
-                for pair in m.path.windows(2) {
-                    assert_eq!(
-                        fine.check_segment(&pair[0], &pair[1], &m.context),
-                        None,
-                        "{object}: {} move",
-                        m.kind.name()
-                    );
-                }
-            }
+        let fine = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
+        for motion in &found {
+            assert_collision_free(&fine, motion, object);
         }
     }
 }
@@ -191,16 +195,7 @@ fn a_hand_left_at_the_part_backs_off_along_its_axis_and_the_motion_ends_at_home(
             } else {
                 assert_eq!(last, Some(*q), "{object}: ended away from its start");
             }
-            for m in &motion.moves {
-                for pair in m.path.windows(2) {
-                    assert_eq!(
-                        fine.check_segment(&pair[0], &pair[1], &m.context),
-                        None,
-                        "{object}: {} move",
-                        m.kind.name()
-                    );
-                }
-            }
+            assert_collision_free(&fine, &motion, object);
         }
         eprintln!(
             "{object}: {} poses at the part, {backed_off} backed off, {failed} still blocked",
