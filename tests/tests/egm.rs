@@ -18,6 +18,15 @@ use cell_tests::unique_root;
 /// The robot timeout of the tests' cells (ms).
 const TIMEOUT_MS: u64 = 100;
 
+/// One EGM cell at a time. Each test runs a whole cell (planner, executor, egm-sim) whose
+/// arm tracks a 250 Hz UDP stream within the path tolerance; four at once on a 2-core
+/// machine starve each other's loops (a CI run saw 57 overruns and an 18 ms stall, then
+/// a path-tolerance fault under 5 % loss), which tests the host, not the cell.
+fn one_cell_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static CELL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    CELL.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// A UDP port for test `k` of this run: distinct per test and per concurrent test run.
 fn port(k: u16) -> u16 {
     30_000 + (std::process::id() % 3000) as u16 * 8 + k
@@ -102,6 +111,7 @@ fn assert_all_done(out: &[String]) {
 
 #[test]
 fn the_default_tasks_run_over_egm_as_they_do_in_process() {
+    let _one = one_cell_at_a_time();
     let config = egm_cell("egm-default", port(0), true);
     let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
     let out: Vec<String> = lines.iter().collect();
@@ -116,6 +126,7 @@ fn the_default_tasks_run_over_egm_as_they_do_in_process() {
 
 #[test]
 fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
+    let _one = one_cell_at_a_time();
     // A controller the cell does not start: `cell run` waits for it and says so.
     let port = port(1);
     let config = egm_cell("egm-loss", port, false);
@@ -208,6 +219,7 @@ fn pid_of(program: &str, needle: &str) -> u32 {
 
 #[test]
 fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_the_next_task() {
+    let _one = one_cell_at_a_time();
     let config = egm_cell("egm-kill", port(2), true);
     let root = unique_root("egm-kill");
     let (mut run, lines) = cell_run(&config, &root);
@@ -270,6 +282,7 @@ fn robot_message(seqno: u32, joints: &[f64]) -> Vec<u8> {
 
 #[test]
 fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
+    let _one = one_cell_at_a_time();
     let port = port(3);
     let config = egm_cell("egm-garbage", port, true);
     let root = unique_root("egm-garbage");
