@@ -292,15 +292,15 @@ mod tests {
         );
         let mut search = Search::default();
         search.banned.insert(banned);
-        if let Ok(again) = lazy_repair(&part, graph_of("l").1, 0.0, &mut search, anything) {
-            for (k, t) in again.transfers.iter().enumerate() {
-                let key = (
-                    NodeKey::of(&again.path[k]),
-                    NodeKey::of(&again.path[k + 1]),
-                    t.grasp,
-                );
-                assert_ne!(key, banned);
-            }
+        let again = lazy_repair(&part, graph_of("l").1, 0.0, &mut search, anything)
+            .expect("another grasp or path serves the request");
+        for (k, t) in again.transfers.iter().enumerate() {
+            let key = (
+                NodeKey::of(&again.path[k]),
+                NodeKey::of(&again.path[k + 1]),
+                t.grasp,
+            );
+            assert_ne!(key, banned);
         }
     }
 }
