@@ -21,6 +21,7 @@ pub struct CellConfig {
     pub planner: PlannerConfig,
     pub executor: ExecutorConfig,
     pub logging: LoggingConfig,
+    pub bridge: BridgeConfig,
     /// The arms of the cell; each is served by one executor process addressed by its name.
     #[serde(rename = "arm")]
     pub arms: Vec<ArmConfig>,
@@ -214,6 +215,34 @@ pub struct LoggingConfig {
     pub queue_capacity: u32,
     /// Logged data rerun may hold before the logger waits for the sink (MiB).
     pub memory_limit_mib: u32,
+}
+
+/// Arms on other hosts: which they are, and how the hosts' bridges reach each other over
+/// Zenoh (`cell-bridge`; one per host).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeConfig {
+    /// Arms whose executors run on another host. On the planner's host `cell run` starts
+    /// no executor for them but a bridge; on their host `cell run --arms-only` starts their
+    /// executors and a bridge. Empty: everything runs on one host, no bridge.
+    pub remote_arms: Vec<String>,
+    /// Zenoh endpoints of the bridge on the planner's host.
+    pub planner_host: BridgeEndpoints,
+    /// Zenoh endpoints of the bridge on the arms' host.
+    pub arm_host: BridgeEndpoints,
+    /// Nothing heard from the other host's bridge for this long: the link is lost. The
+    /// arms stop on their paths and hold, the planner aborts their tasks with `link_lost`
+    /// (s).
+    pub link_timeout_s: f64,
+}
+
+/// Where one host's bridge listens and whom it connects to (Zenoh endpoints such as
+/// `tcp/10.0.0.1:7447`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeEndpoints {
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
 }
 
 /// One arm of the cell.

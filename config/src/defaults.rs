@@ -17,6 +17,7 @@ impl Default for CellConfig {
             planner: PlannerConfig::default(),
             executor: ExecutorConfig::default(),
             logging: LoggingConfig::default(),
+            bridge: BridgeConfig::default(),
             arms: vec![ArmConfig {
                 name: "arm1".into(),
                 base_position_m: [0.0; 3],
@@ -147,6 +148,23 @@ impl Default for LoggingConfig {
             state_rate_hz: 50.0,
             queue_capacity: 1024,
             memory_limit_mib: 64,
+        }
+    }
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        Self {
+            remote_arms: Vec::new(),
+            planner_host: BridgeEndpoints {
+                listen: vec!["tcp/0.0.0.0:7447".into()],
+                connect: Vec::new(),
+            },
+            arm_host: BridgeEndpoints {
+                listen: Vec::new(),
+                connect: vec!["tcp/127.0.0.1:7447".into()],
+            },
+            link_timeout_s: 0.5,
         }
     }
 }

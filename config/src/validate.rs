@@ -75,6 +75,7 @@ pub fn validate(config: &CellConfig) -> Vec<Problem> {
     check_planner(&mut c, config);
     check_executor_and_logging(&mut c, config);
     check_arms(&mut c, config);
+    check_bridge(&mut c, config);
     c.problems
 }
 
@@ -407,5 +408,73 @@ fn check_arms(c: &mut Checker, config: &CellConfig) {
                 "m",
             );
         }
+    }
+}
+
+fn check_bridge(c: &mut Checker, config: &CellConfig) {
+    let b = &config.bridge;
+    for (i, arm) in b.remote_arms.iter().enumerate() {
+        if !config.arms.iter().any(|a| &a.name == arm) {
+            let names: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
+            c.fail(
+                format!("bridge.remote_arms[{i}]"),
+                format!("\"{arm}\""),
+                format!("must name an [[arm]] of the cell: {}", names.join(", ")),
+            );
+        }
+        if b.remote_arms[..i].contains(arm) {
+            c.fail(
+                format!("bridge.remote_arms[{i}]"),
+                format!("\"{arm}\""),
+                "must not repeat an arm",
+            );
+        }
+    }
+    for (side, endpoints) in [("planner_host", &b.planner_host), ("arm_host", &b.arm_host)] {
+        for (kind, list) in [
+            ("listen", &endpoints.listen),
+            ("connect", &endpoints.connect),
+        ] {
+            for (i, e) in list.iter().enumerate() {
+                if let Err(why) = check_endpoint(e) {
+                    c.fail(
+                        format!("bridge.{side}.{kind}[{i}]"),
+                        format!("\"{e}\""),
+                        why,
+                    );
+                }
+            }
+        }
+    }
+    let connects = !b.planner_host.connect.is_empty() || !b.arm_host.connect.is_empty();
+    if !b.remote_arms.is_empty() && !connects {
+        c.fail(
+            "bridge.arm_host.connect",
+            "[]",
+            "must name the planner host's endpoint (or bridge.planner_host.connect the arm host's) when bridge.remote_arms is not empty",
+        );
+    }
+    c.range(
+        "bridge.link_timeout_s",
+        b.link_timeout_s,
+        0.05,
+        60.0,
+        false,
+        "s",
+    );
+}
+
+/// A Zenoh TCP endpoint: `tcp/HOST:PORT`.
+fn check_endpoint(endpoint: &str) -> Result<(), String> {
+    let shape = "must be a Zenoh TCP endpoint tcp/HOST:PORT, e.g. \"tcp/10.0.0.1:7447\"";
+    let Some(address) = endpoint.strip_prefix("tcp/") else {
+        return Err(shape.to_string());
+    };
+    let Some((host, port)) = address.rsplit_once(':') else {
+        return Err(shape.to_string());
+    };
+    match port.parse::<u16>() {
+        Ok(p) if p > 0 && !host.is_empty() => Ok(()),
+        _ => Err(shape.to_string()),
     }
 }

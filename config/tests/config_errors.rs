@@ -232,3 +232,46 @@ fn missing_file_names_the_path() {
         "{message}"
     );
 }
+
+#[test]
+fn a_split_cell_parses_and_keeps_the_other_endpoints() {
+    let config = parse_str(
+        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tcp/10.0.0.1:7447\"]\narm_host.connect = [\"tcp/10.0.0.1:7447\"]\n",
+        "split.toml",
+    )
+    .unwrap();
+    assert_eq!(config.bridge.remote_arms, ["arm1"]);
+    assert!(config.bridge.planner_host.connect.is_empty());
+    assert_eq!(config.bridge.link_timeout_s, 0.5);
+}
+
+#[test]
+fn bridge_mistakes_name_the_key_and_the_fix() {
+    assert_message(
+        "[bridge]\nremote_arms = [\"arm7\"]\n",
+        &[
+            "bridge.remote_arms[0]",
+            "\"arm7\"",
+            "must name an [[arm]] of the cell: arm1",
+        ],
+    );
+    assert_message(
+        "[bridge]\nplanner_host.listen = [\"10.0.0.1:7447\"]\n",
+        &["bridge.planner_host.listen[0]", "tcp/HOST:PORT"],
+    );
+    assert_message(
+        "[bridge]\narm_host.connect = [\"tcp/10.0.0.1:0\"]\n",
+        &["bridge.arm_host.connect[0]", "tcp/HOST:PORT"],
+    );
+    assert_message(
+        "[bridge]\nremote_arms = [\"arm1\"]\narm_host.connect = []\n",
+        &[
+            "bridge.arm_host.connect",
+            "must name the planner host's endpoint",
+        ],
+    );
+    assert_message(
+        "[bridge]\nlink_timeout_s = 0.0\n",
+        &["bridge.link_timeout_s", "[0.05, 60]"],
+    );
+}

@@ -121,6 +121,9 @@ wire_enum! {
         EgmNotRunning = 19,
         /// The robot controller's RAPID program is stopped.
         RapidStopped = 20,
+        /// The link to a remote arm's host was lost during the plan (the arm stops on its
+        /// path and holds).
+        LinkLost = 21,
     }
 }
 
@@ -171,6 +174,8 @@ wire_enum! {
         UnknownFlags = 14,
         /// A part pose outside the cell (beyond the robot's reach).
         PartPose = 15,
+        /// A bridge could not deliver the segment: the link to the arm's host is down.
+        LinkLost = 16,
     }
 }
 

@@ -6,6 +6,7 @@
 //! | `<root>/<arm>/trajectory` | request-response `TrajectorySegment` → `SegmentAck` | no overflow |
 //! | `<root>/<arm>/command` | request-response `ExecutorCommand` → `CommandAck` | no overflow |
 //! | `<root>/<arm>/state` | publish-subscribe `JointState` | latest value: buffer 1, history 1, overflow on |
+//! | `<root>/<arm>/link` | publish-subscribe `LinkState` (remote arms only) | latest value |
 //!
 //! Each service has an event service of the same name beside it. Whoever sends data
 //! notifies it, so the other side can sleep in a WaitSet on [`Endpoint::listener`] instead
@@ -35,7 +36,10 @@ mod root;
 mod state;
 
 pub use root::{Occupant, RootTaken, claim_root, occupants, remove_dead_nodes};
-pub use state::{StatePublisher, StateSubscriber, state_publisher, state_subscriber};
+pub use state::{
+    LatestPublisher, LatestSubscriber, LinkPublisher, LinkSubscriber, StatePublisher,
+    StateSubscriber, link_publisher, link_subscriber, state_publisher, state_subscriber,
+};
 
 use crate::messages::{
     CommandAck, ExecutorCommand, PlacementRequest, PlanEvent, SegmentAck, TrajectorySegment,
@@ -116,6 +120,10 @@ impl ServiceNames {
 
     pub fn command(&self, arm: &str) -> String {
         format!("{}/{arm}/command", self.root)
+    }
+
+    pub fn link(&self, arm: &str) -> String {
+        format!("{}/{arm}/link", self.root)
     }
 
     /// The node name of a process role on this root (`cell/executor-arm1`): whoever lists

@@ -2,12 +2,14 @@
 //! fixed size; every field states its unit. Receivers call `validate()` before use.
 
 mod command;
+mod link;
 mod placement;
 mod plan_event;
 mod state;
 mod trajectory;
 
 pub use command::{CommandAck, ExecutorCommand};
+pub use link::LinkState;
 pub use placement::{PlacementRequest, TablePose};
 pub use plan_event::PlanEvent;
 pub use state::{JointState, LoopTiming};

@@ -1,26 +1,30 @@
-//! `<root>/<arm>/state`: the executor publishes its `JointState`, anyone may read the
-//! newest one (latest-value semantics).
+//! Latest-value services: `<root>/<arm>/state`, where the executor publishes its
+//! `JointState`, and `<root>/<arm>/link`, where a bridge publishes the `LinkState` of a
+//! remote arm. Anyone may read the newest sample.
 
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::ZeroCopySend;
 use iceoryx2::sample::Sample;
 
 use super::{EVENT_SENT, Endpoint, Ipc, IpcError, ServiceNames, with_events};
-use crate::messages::JointState;
+use crate::messages::{JointState, LinkState};
 
-type StateFactory =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, JointState, ()>;
+type LatestFactory<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
 
-fn state_service(node: &Node<Ipc>, name: &str) -> Result<StateFactory, IpcError> {
+fn latest_service<T>(node: &Node<Ipc>, name: &str) -> Result<LatestFactory<T>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy,
+{
     let service_name = name
         .try_into()
         .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
     // Latest-value semantics: a slow reader sees the newest state, never a backlog, and a
     // late subscriber gets the last published one at once.
     node.service_builder(&service_name)
-        .publish_subscribe::<JointState>()
+        .publish_subscribe::<T>()
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(1)
         .history_size(1)
@@ -30,22 +34,47 @@ fn state_service(node: &Node<Ipc>, name: &str) -> Result<StateFactory, IpcError>
         .map_err(|e| IpcError::new(format!("open service `{name}`"), e))
 }
 
+/// Publisher of a latest-value service.
+pub type LatestPublisher<T> = Endpoint<Publisher<Ipc, T, ()>>;
+/// Subscriber of a latest-value service.
+pub type LatestSubscriber<T> = Endpoint<Subscriber<Ipc, T, ()>>;
 /// Publisher of `<root>/<arm>/state` (the executor).
-pub type StatePublisher = Endpoint<Publisher<Ipc, JointState, ()>>;
+pub type StatePublisher = LatestPublisher<JointState>;
 /// Subscriber of `<root>/<arm>/state`.
-pub type StateSubscriber = Endpoint<Subscriber<Ipc, JointState, ()>>;
+pub type StateSubscriber = LatestSubscriber<JointState>;
+/// Publisher of `<root>/<arm>/link` (the planner host's bridge).
+pub type LinkPublisher = LatestPublisher<LinkState>;
+/// Subscriber of `<root>/<arm>/link` (the planner).
+pub type LinkSubscriber = LatestSubscriber<LinkState>;
+
+fn latest_publisher<T>(node: &Node<Ipc>, name: &str) -> Result<LatestPublisher<T>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    let port = latest_service::<T>(node, name)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create publisher on `{name}`"), e))?;
+    with_events(node, name, port)
+}
+
+fn latest_subscriber<T>(node: &Node<Ipc>, name: &str) -> Result<LatestSubscriber<T>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + Copy,
+{
+    let port = latest_service::<T>(node, name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
+    with_events(node, name, port)
+}
 
 pub fn state_publisher(
     node: &Node<Ipc>,
     names: &ServiceNames,
     arm: &str,
 ) -> Result<StatePublisher, IpcError> {
-    let name = names.state(arm);
-    let port = state_service(node, &name)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| IpcError::new(format!("create publisher on `{name}`"), e))?;
-    with_events(node, &name, port)
+    latest_publisher(node, &names.state(arm))
 }
 
 pub fn state_subscriber(
@@ -53,18 +82,29 @@ pub fn state_subscriber(
     names: &ServiceNames,
     arm: &str,
 ) -> Result<StateSubscriber, IpcError> {
-    let name = names.state(arm);
-    let port = state_service(node, &name)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| IpcError::new(format!("create subscriber on `{name}`"), e))?;
-    with_events(node, &name, port)
+    latest_subscriber(node, &names.state(arm))
 }
 
-impl StatePublisher {
+pub fn link_publisher(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<LinkPublisher, IpcError> {
+    latest_publisher(node, &names.link(arm))
+}
+
+pub fn link_subscriber(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> Result<LinkSubscriber, IpcError> {
+    latest_subscriber(node, &names.link(arm))
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy> LatestPublisher<T> {
     /// Publishes `state`; with `wake`, also notifies subscribers sleeping in a WaitSet
     /// (a syscall: the control loop passes `false` and lets readers poll at their rate).
-    pub fn publish(&self, state: &JointState, wake: bool) -> Result<(), IpcError> {
+    pub fn publish(&self, state: &T, wake: bool) -> Result<(), IpcError> {
         self.port
             .loan_uninit()
             .map_err(|e| IpcError::new("loan a state sample", e))?
@@ -89,9 +129,9 @@ impl StatePublisher {
     }
 }
 
-impl StateSubscriber {
-    /// The newest state, if one arrived since the last call. Validate before use.
-    pub fn latest(&self) -> Result<Option<Sample<Ipc, JointState, ()>>, IpcError> {
+impl<T: std::fmt::Debug + ZeroCopySend + Copy> LatestSubscriber<T> {
+    /// The newest sample, if one arrived since the last call. Validate before use.
+    pub fn latest(&self) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
         let _ = self.port.update_connections();
         let mut newest = None;
         while let Some(sample) = self

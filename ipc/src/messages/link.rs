@@ -1,0 +1,61 @@
+//! `cell/<arm>/link`: what the bridge on the planner's host knows of the link to a remote
+//! arm's host. Only for arms the cell file names in `bridge.remote_arms`.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use super::{MessageError, MessageProblem, finite};
+
+/// The link to one remote arm, published by the local bridge many times a second.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("cell::LinkState.v1")]
+pub struct LinkState {
+    /// Counts up with every sample: a reader whose count stops has lost the bridge itself.
+    pub sequence: u64,
+    /// 1 while the other host's bridge is heard from, 0 when the link is lost.
+    pub up: u32,
+    /// The bridge's process id (same host as its readers).
+    pub bridge_pid: u32,
+    /// Times the link was lost since the bridge started.
+    pub losses: u64,
+    /// How long since the other host was last heard from (s); −1 before it ever was.
+    pub silent_s: f64,
+}
+
+impl LinkState {
+    /// Checks the flag and the number; returns whether the link is up.
+    pub fn validate(&self) -> Result<bool, MessageError> {
+        const M: &str = "LinkState";
+        if self.up > 1 {
+            return Err(MessageError::new(
+                M,
+                "up",
+                MessageProblem::NotAFlag(self.up),
+            ));
+        }
+        finite(M, "silent_s", &[self.silent_s])?;
+        Ok(self.up == 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_flag_and_the_silence_are_checked() {
+        let up = LinkState {
+            up: 1,
+            ..LinkState::default()
+        };
+        assert_eq!(up.validate(), Ok(true));
+        assert_eq!(LinkState::default().validate(), Ok(false));
+        let bad_flag = LinkState { up: 2, ..up };
+        assert!(bad_flag.validate().is_err());
+        let bad_time = LinkState {
+            silent_s: f64::NAN,
+            ..up
+        };
+        assert!(bad_time.validate().is_err());
+    }
+}
