@@ -1,0 +1,318 @@
+//! The arms' host: the local executor reached for the planner's host.
+
+use std::time::{Duration, Instant};
+
+use cell_ipc::services::{self, Ipc, Pending, RequestClient, StateSubscriber};
+use cell_ipc::wire::decode_into;
+use cell_ipc::{
+    CommandAck, CommandKind, ExecutorCommand, ExecutorMode, JointState, RejectReason, SegmentAck,
+    ServiceNames, TrajectorySegment,
+};
+use iceoryx2::node::Node;
+
+use crate::frame::{self, Envelope};
+use crate::link::{Heard, Link};
+use crate::planner_side::command_refused;
+use crate::{
+    Counters, Keys, Options, Pub, Step, Sub, hear, next_bytes, publisher, say_lost, subscriber,
+};
+
+/// A request the executor has not answered in this long is given up (its answer could only
+/// be for a plan the planner has ended by now).
+const ANSWER_WITHIN: Duration = Duration::from_secs(10);
+
+/// A request handed to the executor, and the correlation id of the one it came from.
+struct Open<P> {
+    correlation: u64,
+    sent: Instant,
+    pending: P,
+}
+
+pub(crate) struct LocalArm {
+    name: String,
+    link: Link,
+    timeout: Duration,
+    trajectory: RequestClient<TrajectorySegment, SegmentAck>,
+    commands: RequestClient<ExecutorCommand, CommandAck>,
+    state: StateSubscriber,
+    latest: Option<JointState>,
+    open_segments: Vec<Open<Pending<TrajectorySegment, SegmentAck>>>,
+    open_commands: Vec<Open<Pending<ExecutorCommand, CommandAck>>>,
+    stop_sequence: u64,
+    segment: Box<TrajectorySegment>,
+    segments_in: Sub,
+    commands_in: Sub,
+    beats: Sub,
+    segment_acks: Pub,
+    command_acks: Pub,
+    state_out: Pub,
+    beat_out: Pub,
+    out: Vec<u8>,
+    scratch: Vec<u8>,
+}
+
+impl LocalArm {
+    pub(crate) fn new(
+        node: &Node<Ipc>,
+        names: &ServiceNames,
+        session: &zenoh::Session,
+        arm: &str,
+        keys: Keys,
+        options: &Options,
+    ) -> anyhow::Result<Self> {
+        Ok(Self {
+            name: arm.to_string(),
+            link: Link::new(options.link_timeout),
+            timeout: options.link_timeout,
+            trajectory: services::trajectory_client(node, names, arm)?,
+            commands: services::command_client(node, names, arm)?,
+            state: services::state_subscriber(node, names, arm)?,
+            latest: None,
+            open_segments: Vec::new(),
+            open_commands: Vec::new(),
+            stop_sequence: 0,
+            segment: Box::default(),
+            segments_in: subscriber(session, &keys.segment)?,
+            commands_in: subscriber(session, &keys.command)?,
+            beats: subscriber(session, &keys.beat_planner)?,
+            segment_acks: publisher(session, &keys.segment_ack)?,
+            command_acks: publisher(session, &keys.command_ack)?,
+            state_out: publisher(session, &keys.state)?,
+            beat_out: publisher(session, &keys.beat_arms)?,
+            out: Vec::with_capacity(32 * 1024),
+            scratch: Vec::with_capacity(32 * 1024),
+        })
+    }
+
+    /// The link is gone: nothing in flight will be answered on it, and the arm must not
+    /// go on with a plan the planner can no longer follow. Stop it on its path.
+    fn end_in_flight(&mut self) {
+        self.open_segments.clear();
+        self.open_commands.clear();
+        let busy = self.latest.is_some_and(|s| {
+            s.queued_segments > 0
+                || s.mode == ExecutorMode::Executing.code()
+                || s.mode == ExecutorMode::Stopping.code()
+        });
+        if busy {
+            self.stop_sequence += 1;
+            match self
+                .commands
+                .send(&ExecutorCommand::new(self.stop_sequence, CommandKind::Stop))
+            {
+                Ok(_) => eprintln!("bridge: {}: stopping the arm on its path", self.name),
+                Err(e) => eprintln!("bridge: {}: cannot stop the arm: {e}", self.name),
+            }
+        }
+    }
+
+    fn hear_message<'a>(
+        &mut self,
+        bytes: &'a [u8],
+        now: Instant,
+        counters: &mut Counters,
+    ) -> Option<(u64, &'a [u8])> {
+        match frame::open(bytes) {
+            Ok(Envelope::Message {
+                generation,
+                correlation,
+                frame,
+            }) => match hear(&mut self.link, &self.name, generation, None, now, counters) {
+                Heard::Current => Some((correlation, frame)),
+                Heard::LostThenCurrent => {
+                    self.end_in_flight();
+                    Some((correlation, frame))
+                }
+                Heard::Stale | Heard::LostStale => None,
+            },
+            _ => {
+                counters.malformed += 1;
+                None
+            }
+        }
+    }
+
+    fn take_from_other_host(&mut self, now: Instant, counters: &mut Counters) {
+        while let Some(bytes) = next_bytes(&self.beats) {
+            match frame::open(&bytes) {
+                Ok(Envelope::Heartbeat {
+                    generation,
+                    session,
+                }) => {
+                    let heard = hear(
+                        &mut self.link,
+                        &self.name,
+                        generation,
+                        Some(session),
+                        now,
+                        counters,
+                    );
+                    if matches!(heard, Heard::LostThenCurrent | Heard::LostStale) {
+                        self.end_in_flight();
+                    }
+                }
+                _ => counters.malformed += 1,
+            }
+        }
+        while let Some(bytes) = next_bytes(&self.segments_in) {
+            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+                continue;
+            };
+            let answer = match decode_into(wire, &mut *self.segment) {
+                Ok(()) => {
+                    counters.received += 1;
+                    match self.trajectory.send(&self.segment) {
+                        Ok(pending) => {
+                            self.open_segments.push(Open {
+                                correlation,
+                                sent: now,
+                                pending,
+                            });
+                            None
+                        }
+                        Err(e) => Some(SegmentAck::rejected(
+                            &self.segment,
+                            RejectReason::Capacity,
+                            &format!("the bridge could not hand the segment to the executor: {e}"),
+                        )),
+                    }
+                }
+                Err(e) => {
+                    counters.malformed += 1;
+                    Some(SegmentAck::rejected(
+                        &TrajectorySegment::default(),
+                        RejectReason::Malformed,
+                        &format!("the segment did not decode on the arm's host: {e}"),
+                    ))
+                }
+            };
+            if let Some(ack) = answer {
+                self.send(correlation, &ack, counters, Channel::SegmentAck);
+            }
+        }
+        while let Some(bytes) = next_bytes(&self.commands_in) {
+            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+                continue;
+            };
+            let mut command = ExecutorCommand::new(0, CommandKind::Stop);
+            let answer = match decode_into(wire, &mut command) {
+                Ok(()) => {
+                    counters.received += 1;
+                    match self.commands.send(&command) {
+                        Ok(pending) => {
+                            self.open_commands.push(Open {
+                                correlation,
+                                sent: now,
+                                pending,
+                            });
+                            None
+                        }
+                        Err(e) => Some(command_refused(
+                            &command,
+                            &format!("the bridge could not hand the command to the executor: {e}"),
+                        )),
+                    }
+                }
+                Err(e) => {
+                    counters.malformed += 1;
+                    Some(command_refused(
+                        &ExecutorCommand::new(0, CommandKind::Stop),
+                        &format!("the command did not decode on the arm's host: {e}"),
+                    ))
+                }
+            };
+            if let Some(ack) = answer {
+                self.send(correlation, &ack, counters, Channel::CommandAck);
+            }
+        }
+    }
+
+    fn send<M: cell_ipc::wire::WireMessage>(
+        &mut self,
+        correlation: u64,
+        message: &M,
+        counters: &mut Counters,
+        channel: Channel,
+    ) {
+        frame::message(
+            &mut self.out,
+            self.link.generation(),
+            correlation,
+            message,
+            &mut self.scratch,
+        );
+        let publisher = match channel {
+            Channel::SegmentAck => &self.segment_acks,
+            Channel::CommandAck => &self.command_acks,
+            Channel::State => &self.state_out,
+        };
+        counters.put(publisher, &self.out);
+    }
+
+    fn take_from_executor(&mut self, now: Instant, counters: &mut Counters) -> anyhow::Result<()> {
+        let mut answers: Vec<(u64, SegmentAck)> = Vec::new();
+        self.open_segments
+            .retain(|open| match open.pending.receive() {
+                Ok(Some(ack)) => {
+                    answers.push((open.correlation, *ack.payload()));
+                    false
+                }
+                _ => now.duration_since(open.sent) < ANSWER_WITHIN,
+            });
+        for (correlation, ack) in answers {
+            self.send(correlation, &ack, counters, Channel::SegmentAck);
+        }
+        let mut answers: Vec<(u64, CommandAck)> = Vec::new();
+        self.open_commands
+            .retain(|open| match open.pending.receive() {
+                Ok(Some(ack)) => {
+                    answers.push((open.correlation, *ack.payload()));
+                    false
+                }
+                _ => now.duration_since(open.sent) < ANSWER_WITHIN,
+            });
+        for (correlation, ack) in answers {
+            self.send(correlation, &ack, counters, Channel::CommandAck);
+        }
+        if let Some(sample) = self.state.latest()? {
+            let state = *sample.payload();
+            let new = self
+                .latest
+                .is_none_or(|s| s.tick != state.tick || s.executor_pid != state.executor_pid);
+            // A state that does not validate here would not validate there either.
+            if new && state.validate().is_ok() {
+                self.latest = Some(state);
+                self.send(0, &state, counters, Channel::State);
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Channel {
+    SegmentAck,
+    CommandAck,
+    State,
+}
+
+impl Step for LocalArm {
+    fn step(
+        &mut self,
+        now: Instant,
+        beat: Option<u64>,
+        counters: &mut Counters,
+    ) -> anyhow::Result<()> {
+        self.take_from_other_host(now, counters);
+        if self.link.tick(now) {
+            say_lost(&self.name, &self.link, self.timeout);
+            self.end_in_flight();
+        }
+        self.take_from_executor(now, counters)?;
+        if let Some(session) = beat {
+            frame::heartbeat(&mut self.out, self.link.generation(), session);
+            counters.put(&self.beat_out, &self.out);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,319 @@
+//! The planner's host: a remote arm's services served locally, carried to its host.
+
+use std::time::Instant;
+
+use cell_ipc::services::{self, Active, Ipc, LinkPublisher, RequestServer, StatePublisher};
+use cell_ipc::wire::decode_into;
+use cell_ipc::{
+    CommandAck, ExecutorCommand, ExecutorMode, FixedText, JointState, LinkState, RejectReason,
+    SegmentAck, ServiceNames, TrajectorySegment,
+};
+use iceoryx2::node::Node;
+
+use crate::frame::{self, Envelope};
+use crate::link::{Heard, Link};
+use crate::{
+    Counters, Keys, LINK_STATE_PERIOD, Options, Pub, Step, Sub, hear, next_bytes, publisher,
+    say_lost, subscriber,
+};
+
+type SegmentRequest = Active<TrajectorySegment, SegmentAck>;
+type CommandRequest = Active<ExecutorCommand, CommandAck>;
+
+pub(crate) struct RemoteArm {
+    name: String,
+    link: Link,
+    timeout: std::time::Duration,
+    trajectory: RequestServer<TrajectorySegment, SegmentAck>,
+    commands: RequestServer<ExecutorCommand, CommandAck>,
+    state: StatePublisher,
+    link_state: LinkPublisher,
+    link_sequence: u64,
+    link_published: Instant,
+    /// Requests sent to the other host, by correlation id, waiting for their answers.
+    open_segments: Vec<(u64, SegmentRequest)>,
+    open_commands: Vec<(u64, CommandRequest)>,
+    next_correlation: u64,
+    segment_out: Pub,
+    command_out: Pub,
+    beat_out: Pub,
+    segment_acks: Sub,
+    command_acks: Sub,
+    states: Sub,
+    beats: Sub,
+    out: Vec<u8>,
+    scratch: Vec<u8>,
+}
+
+impl RemoteArm {
+    pub(crate) fn new(
+        node: &Node<Ipc>,
+        names: &ServiceNames,
+        session: &zenoh::Session,
+        arm: &str,
+        keys: Keys,
+        options: &Options,
+    ) -> anyhow::Result<Self> {
+        Ok(Self {
+            name: arm.to_string(),
+            link: Link::new(options.link_timeout),
+            timeout: options.link_timeout,
+            trajectory: services::trajectory_server(node, names, arm)?,
+            commands: services::command_server(node, names, arm)?,
+            state: services::state_publisher(node, names, arm)?,
+            link_state: services::link_publisher(node, names, arm)?,
+            link_sequence: 0,
+            link_published: Instant::now(),
+            open_segments: Vec::new(),
+            open_commands: Vec::new(),
+            next_correlation: 1,
+            segment_out: publisher(session, &keys.segment)?,
+            command_out: publisher(session, &keys.command)?,
+            beat_out: publisher(session, &keys.beat_planner)?,
+            segment_acks: subscriber(session, &keys.segment_ack)?,
+            command_acks: subscriber(session, &keys.command_ack)?,
+            states: subscriber(session, &keys.state)?,
+            beats: subscriber(session, &keys.beat_arms)?,
+            out: Vec::with_capacity(32 * 1024),
+            scratch: Vec::with_capacity(32 * 1024),
+        })
+    }
+
+    fn lost_text(&self) -> String {
+        format!(
+            "link to arm `{}`'s host lost: its bridge was not heard for {:.2} s",
+            self.name,
+            self.timeout.as_secs_f64()
+        )
+    }
+
+    /// Answers every request in flight: the link they went out on is gone.
+    fn end_in_flight(&mut self) {
+        let text = self.lost_text();
+        for (_, request) in self.open_segments.drain(..) {
+            let ack = SegmentAck::rejected(request.payload(), RejectReason::LinkLost, &text);
+            let _ = self.trajectory.respond(&request, &ack);
+        }
+        for (_, request) in self.open_commands.drain(..) {
+            let ack = command_refused(request.payload(), &text);
+            let _ = self.commands.respond(&request, &ack);
+        }
+    }
+
+    /// Reads one envelope: the message inside when it is current.
+    fn hear_message<'a>(
+        &mut self,
+        bytes: &'a [u8],
+        now: Instant,
+        counters: &mut Counters,
+    ) -> Option<(u64, &'a [u8])> {
+        match frame::open(bytes) {
+            Ok(Envelope::Message {
+                generation,
+                correlation,
+                frame,
+            }) => match hear(&mut self.link, &self.name, generation, None, now, counters) {
+                Heard::Current => Some((correlation, frame)),
+                Heard::LostThenCurrent => {
+                    self.end_in_flight();
+                    Some((correlation, frame))
+                }
+                Heard::Stale | Heard::LostStale => None,
+            },
+            _ => {
+                counters.malformed += 1;
+                None
+            }
+        }
+    }
+
+    fn take_from_other_host(&mut self, now: Instant, counters: &mut Counters) {
+        while let Some(bytes) = next_bytes(&self.beats) {
+            match frame::open(&bytes) {
+                Ok(Envelope::Heartbeat {
+                    generation,
+                    session,
+                }) => {
+                    let heard = hear(
+                        &mut self.link,
+                        &self.name,
+                        generation,
+                        Some(session),
+                        now,
+                        counters,
+                    );
+                    if matches!(heard, Heard::LostThenCurrent | Heard::LostStale) {
+                        self.end_in_flight();
+                    }
+                }
+                _ => counters.malformed += 1,
+            }
+        }
+        while let Some(bytes) = next_bytes(&self.segment_acks) {
+            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+                continue;
+            };
+            let Some(at) = self
+                .open_segments
+                .iter()
+                .position(|(c, _)| *c == correlation)
+            else {
+                // Answered already (link lost meanwhile): nothing waits for it.
+                continue;
+            };
+            let (_, request) = self.open_segments.swap_remove(at);
+            let mut ack = SegmentAck::accepted(request.payload());
+            let ack = match decode_into(wire, &mut ack) {
+                Ok(()) => {
+                    counters.received += 1;
+                    ack
+                }
+                Err(e) => {
+                    counters.malformed += 1;
+                    let text = format!("the executor's answer did not decode: {e}");
+                    SegmentAck::rejected(request.payload(), RejectReason::Malformed, &text)
+                }
+            };
+            let _ = self.trajectory.respond(&request, &ack);
+        }
+        while let Some(bytes) = next_bytes(&self.command_acks) {
+            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+                continue;
+            };
+            let Some(at) = self
+                .open_commands
+                .iter()
+                .position(|(c, _)| *c == correlation)
+            else {
+                continue;
+            };
+            let (_, request) = self.open_commands.swap_remove(at);
+            let mut ack = command_refused(request.payload(), "");
+            let ack = match decode_into(wire, &mut ack) {
+                Ok(()) => {
+                    counters.received += 1;
+                    ack
+                }
+                Err(e) => {
+                    counters.malformed += 1;
+                    command_refused(
+                        request.payload(),
+                        &format!("the executor's answer did not decode: {e}"),
+                    )
+                }
+            };
+            let _ = self.commands.respond(&request, &ack);
+        }
+        // Only the newest state matters; older ones still count as heard.
+        let mut newest = None;
+        while let Some(bytes) = next_bytes(&self.states) {
+            if let Some((_, wire)) = self.hear_message(&bytes, now, counters) {
+                newest = Some(wire.to_vec());
+            }
+        }
+        if let Some(wire) = newest {
+            match cell_ipc::wire::decode::<JointState>(&wire) {
+                Ok(state) => {
+                    counters.received += 1;
+                    let _ = self.state.publish(&state, true);
+                }
+                Err(_) => counters.malformed += 1,
+            }
+        }
+    }
+
+    fn take_from_planner(&mut self, counters: &mut Counters) -> anyhow::Result<()> {
+        while let Some(request) = self.trajectory.receive()? {
+            if !self.link.is_up() {
+                let text = self.lost_text();
+                let ack = SegmentAck::rejected(request.payload(), RejectReason::LinkLost, &text);
+                let _ = self.trajectory.respond(&request, &ack);
+                continue;
+            }
+            let correlation = self.take_correlation();
+            frame::message(
+                &mut self.out,
+                self.link.generation(),
+                correlation,
+                request.payload(),
+                &mut self.scratch,
+            );
+            counters.put(&self.segment_out, &self.out);
+            self.open_segments.push((correlation, request));
+        }
+        while let Some(request) = self.commands.receive()? {
+            if !self.link.is_up() {
+                let ack = command_refused(request.payload(), &self.lost_text());
+                let _ = self.commands.respond(&request, &ack);
+                continue;
+            }
+            let correlation = self.take_correlation();
+            frame::message(
+                &mut self.out,
+                self.link.generation(),
+                correlation,
+                request.payload(),
+                &mut self.scratch,
+            );
+            counters.put(&self.command_out, &self.out);
+            self.open_commands.push((correlation, request));
+        }
+        Ok(())
+    }
+
+    fn take_correlation(&mut self) -> u64 {
+        let c = self.next_correlation;
+        self.next_correlation += 1;
+        c
+    }
+
+    fn publish_link_state(&mut self, now: Instant) {
+        if now.duration_since(self.link_published) < LINK_STATE_PERIOD {
+            return;
+        }
+        self.link_published = now;
+        self.link_sequence += 1;
+        let state = LinkState {
+            sequence: self.link_sequence,
+            up: u32::from(self.link.is_up()),
+            bridge_pid: std::process::id(),
+            losses: self.link.losses(),
+            silent_s: self.link.silent_for(now).map_or(-1.0, |d| d.as_secs_f64()),
+        };
+        let _ = self.link_state.publish(&state, false);
+    }
+}
+
+impl Step for RemoteArm {
+    fn step(
+        &mut self,
+        now: Instant,
+        beat: Option<u64>,
+        counters: &mut Counters,
+    ) -> anyhow::Result<()> {
+        self.take_from_other_host(now, counters);
+        if self.link.tick(now) {
+            say_lost(&self.name, &self.link, self.timeout);
+            self.end_in_flight();
+        }
+        self.trajectory.drain_wakeups();
+        self.commands.drain_wakeups();
+        self.take_from_planner(counters)?;
+        if let Some(session) = beat {
+            frame::heartbeat(&mut self.out, self.link.generation(), session);
+            counters.put(&self.beat_out, &self.out);
+        }
+        self.publish_link_state(now);
+        Ok(())
+    }
+}
+
+/// A command the bridge answers itself: refused, for `why`.
+pub(crate) fn command_refused(command: &ExecutorCommand, why: &str) -> CommandAck {
+    CommandAck {
+        sequence: command.sequence,
+        accepted: 0,
+        mode: ExecutorMode::Fault.code(),
+        text: FixedText::truncated(why),
+    }
+}
