@@ -9,17 +9,18 @@ use cell_config::CellConfig;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber};
 use cell_ipc::{
     AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PlanEvent, PlanEventKind,
-    SegmentAck, ServiceNames, SupportMode as WireSupport, TrajectorySegment,
+    RejectReason, SegmentAck, ServiceNames, TrajectorySegment,
 };
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
+use super::watch::{Progress, RemoteLink, process_alive};
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
     event, failed, segments,
 };
 use crate::graph::PartPlan;
-use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, SupportMode, TablePose};
+use crate::plan::{PlanFailure, PlanRequest, RequestPlanner};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
@@ -38,32 +39,10 @@ struct Execution {
     progress_at: Instant,
 }
 
-/// What changes while an executor makes progress on a plan: the segment and waypoint it
-/// is at and where it commands the arm (a dwell moves the jaws, not the arm, but ends in
-/// about a second).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Progress {
-    plan: u64,
-    segment: u32,
-    waypoint: u32,
-    mode: u32,
-    commanded_rad: [f64; 6],
-}
-
-impl Progress {
-    fn of(state: &JointState) -> Self {
-        Self {
-            plan: state.active_plan_id,
-            segment: state.active_segment,
-            waypoint: state.active_waypoint,
-            mode: state.mode,
-            commanded_rad: state.commanded_positions_rad,
-        }
-    }
-}
-
 pub(super) struct Arm {
     pub(super) name: String,
+    /// For an arm on another host (`bridge.remote_arms`): its link.
+    link: Option<RemoteLink>,
     planner: RequestPlanner,
     trajectory: RequestClient<TrajectorySegment, SegmentAck>,
     commands: RequestClient<cell_ipc::ExecutorCommand, cell_ipc::CommandAck>,
@@ -79,21 +58,6 @@ pub(super) struct Arm {
     stall_timeout: Duration,
 }
 
-/// Whether process `pid` exists and has not exited (a zombie has exited).
-fn process_alive(pid: u32) -> bool {
-    if pid == 0 {
-        return false;
-    }
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        // The state letter follows the command name in parentheses.
-        Ok(stat) => stat
-            .rsplit_once(')')
-            .and_then(|(_, rest)| rest.trim_start().chars().next())
-            .is_some_and(|state| state != 'Z' && state != 'X'),
-        Err(_) => false,
-    }
-}
-
 impl Arm {
     /// The arm `arm` of `config`, with its clients of the executor's services.
     pub(super) fn new(
@@ -103,8 +67,15 @@ impl Arm {
         names: &ServiceNames,
         arm: &cell_config::ArmConfig,
     ) -> anyhow::Result<Self> {
+        let link = config
+            .bridge
+            .remote_arms
+            .contains(&arm.name)
+            .then(|| RemoteLink::new(config, node, names, &arm.name))
+            .transpose()?;
         Ok(Arm {
             name: arm.name.clone(),
+            link,
             planner: RequestPlanner::new(config, robot.clone(), arm),
             trajectory: services::trajectory_client(node, names, &arm.name)?,
             commands: services::command_client(node, names, &arm.name)?,
@@ -124,10 +95,12 @@ impl Arm {
             let state = *sample.payload();
             // A dead executor's last sample can linger beside its successor's until its
             // resources are cleaned; only a live process's state counts.
-            // (The process check reads /proc: only when the sample's process changes.)
-            let live = self
-                .latest
-                .is_some_and(|s| s.executor_pid == state.executor_pid)
+            // (The process check reads /proc: only when the sample's process changes.) A
+            // remote executor's process is on its own host: its bridge vouches for it.
+            let live = self.link.is_some()
+                || self
+                    .latest
+                    .is_some_and(|s| s.executor_pid == state.executor_pid)
                 || process_alive(state.executor_pid);
             if state.validate().is_ok() && live {
                 let same = |s: &JointState| s.executor_pid == state.executor_pid;
@@ -138,7 +111,32 @@ impl Arm {
             }
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
-        let alive = self.latest.is_some() && self.advanced_at.elapsed() < EXECUTOR_TIMEOUT;
+        let mut silent_after = EXECUTOR_TIMEOUT;
+        if let Some(link) = &mut self.link {
+            let lost_meanwhile = link.poll()?;
+            silent_after = silent_after.max(link.timeout);
+            let down = link.lost();
+            let why = down.clone().or_else(|| {
+                lost_meanwhile.then(|| "the link to its host was lost and is back".to_string())
+            });
+            if let Some(why) = why
+                && self.execution.is_some()
+            {
+                let text = format!(
+                    "arm `{}`: {why}; the arm stops on its path and holds",
+                    self.name
+                );
+                // The arm's bridge stops it when it sees the loss; this stop also reaches
+                // it when only the planner's side saw one (refused at once while down).
+                self.stop_executor();
+                self.abort(plans, log, FailureReason::LinkLost, &text);
+            }
+            if down.is_some() {
+                // Requests wait for the link (up to the launcher's task timeout).
+                return Ok(());
+            }
+        }
+        let alive = self.latest.is_some() && self.advanced_at.elapsed() < silent_after;
         if let Some(exe) = &self.execution {
             let now_pid = self.latest.map_or(0, |s| s.executor_pid);
             if now_pid != exe.executor_pid {
@@ -220,7 +218,7 @@ impl Arm {
     /// one that is frozen (SIGSTOP, a debugger) or starved gets the stall timeout.
     fn executor_silent(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
         let pid = self.latest.map_or(0, |s| s.executor_pid);
-        if !process_alive(pid) {
+        if self.link.is_none() && !process_alive(pid) {
             let text = format!("the executor (pid {pid}) is gone: its state stopped");
             self.abort(plans, log, FailureReason::ExecutorGone, &text);
         } else if self.advanced_at.elapsed() > self.stall_timeout {
@@ -228,10 +226,7 @@ impl Arm {
                 "the executor (pid {pid}) is alive but has published nothing for {:.1} s; stopped it",
                 self.advanced_at.elapsed().as_secs_f64()
             );
-            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
-                0,
-                cell_ipc::CommandKind::Stop,
-            ));
+            self.stop_executor();
             self.abort(plans, log, FailureReason::ExecutorStalled, &text);
         }
         Ok(())
@@ -239,23 +234,7 @@ impl Arm {
 
     fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
         let r = *request.payload();
-        let support = match WireSupport::try_from(r.support) {
-            Ok(WireSupport::Planar) => SupportMode::Planar,
-            Ok(WireSupport::Pin) => SupportMode::Pin,
-            _ => SupportMode::Mixed,
-        };
-        let pose = |p: &cell_ipc::TablePose| TablePose {
-            x_m: p.x_m,
-            y_m: p.y_m,
-            yaw_rad: p.yaw_rad,
-            placement: p.placement_id as usize,
-        };
-        let plan_request = PlanRequest {
-            start: pose(&r.start),
-            goal: pose(&r.goal),
-            support,
-            planar_spot_xy: None,
-        };
+        let plan_request = segments::plan_request(&r);
         let start_q = self
             .latest
             .map(|s| s.commanded_positions_rad)
@@ -383,19 +362,30 @@ impl Arm {
         exe.pending.retain(|pending| match pending.receive() {
             Ok(Some(ack)) => {
                 let ack = *ack.payload();
-                if !matches!(ack.validate(), Ok((AckStatus::Accepted, _))) {
-                    rejected = Some(format!(
+                let reason = match ack.validate() {
+                    Ok((AckStatus::Accepted, _)) => None,
+                    // The bridge answered: the segment never reached the executor.
+                    Ok((_, RejectReason::LinkLost)) => Some(FailureReason::LinkLost),
+                    _ => Some(FailureReason::ExecutorRejected),
+                };
+                if let Some(reason) = reason {
+                    let text = format!(
                         "segment {} rejected: {}",
                         ack.segment_index,
                         ack.text.to_display()
-                    ));
+                    );
+                    rejected = Some((reason, text));
                 }
                 false
             }
             _ => true,
         });
-        if let Some(text) = rejected {
-            self.abort(plans, log, FailureReason::ExecutorRejected, &text);
+        if let Some((reason, text)) = rejected {
+            if reason == FailureReason::LinkLost {
+                // Segments before it may have reached the arm: nothing of the plan may run.
+                self.stop_executor();
+            }
+            self.abort(plans, log, reason, &text);
             return Ok(());
         }
         if state.last_completed_plan_id == exe.plan_id {
@@ -435,11 +425,7 @@ impl Arm {
                 self.stall_timeout.as_secs_f64(),
                 mode.name()
             );
-            // Nothing of an abandoned plan may run later: stop drops what is queued.
-            let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
-                0,
-                cell_ipc::CommandKind::Stop,
-            ));
+            self.stop_executor();
             self.abort(plans, log, FailureReason::ExecutorStalled, &text);
             return Ok(());
         }
@@ -479,6 +465,14 @@ impl Arm {
             );
         }
         Ok(())
+    }
+
+    /// Nothing of an abandoned plan may run later: a stop drops what the executor queued.
+    fn stop_executor(&self) {
+        let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+            0,
+            cell_ipc::CommandKind::Stop,
+        ));
     }
 
     fn abort(&mut self, plans: &PlanServer, log: &mut PlanLog, reason: FailureReason, text: &str) {

@@ -7,6 +7,7 @@
 
 mod arm;
 pub mod segments;
+mod watch;
 
 use std::time::Duration;
 

@@ -1,9 +1,35 @@
-//! A motion plan as the executor's trajectory segments.
+//! Between the messages and the planner: a placement request as the planner's request,
+//! and a motion plan as the executor's trajectory segments.
 
-use cell_ipc::{Pose, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment, Waypoint};
+use cell_ipc::{
+    PlacementRequest, Pose, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SupportMode as Wire,
+    TrajectorySegment, Waypoint,
+};
 use nalgebra::Isometry3;
 
 use crate::motion::MotionPlan;
+use crate::plan::{PlanRequest, SupportMode, TablePose};
+
+/// What a (validated) placement request asks the planner.
+pub fn plan_request(r: &PlacementRequest) -> PlanRequest {
+    let support = match Wire::try_from(r.support) {
+        Ok(Wire::Planar) => SupportMode::Planar,
+        Ok(Wire::Pin) => SupportMode::Pin,
+        _ => SupportMode::Mixed,
+    };
+    let pose = |p: &cell_ipc::TablePose| TablePose {
+        x_m: p.x_m,
+        y_m: p.y_m,
+        yaw_rad: p.yaw_rad,
+        placement: p.placement_id as usize,
+    };
+    PlanRequest {
+        start: pose(&r.start),
+        goal: pose(&r.goal),
+        support,
+        planar_spot_xy: None,
+    }
+}
 
 /// One segment per move (moves longer than a segment's capacity are split, the next
 /// chunk starting at the previous one's last waypoint). The first segment tells the
