@@ -26,8 +26,13 @@ enum Command {
         #[arg(long)]
         config: Option<PathBuf>,
         /// Task list (TOML, [[task]] entries); the embedded default tasks when omitted.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "arms_only")]
         tasks: Option<PathBuf>,
+        /// On the arms' host of a split cell: run only the executors of the cell file's
+        /// `bridge.remote_arms` and the bridge the planner's host reaches them through,
+        /// until Ctrl-C.
+        #[arg(long)]
+        arms_only: bool,
         /// Service name root.
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
@@ -104,6 +109,7 @@ fn main() -> ExitCode {
             connect,
             rrd,
             no_log,
+            arms_only,
         } => {
             let sink = if no_log {
                 Some("none")
@@ -126,10 +132,19 @@ fn main() -> ExitCode {
                     recording_id: None,
                 },
                 progress: true,
+                arms_only,
             };
             return report(launcher::run(&options).map(|report| {
                 let ok = report.tasks.iter().all(|r| r.success);
-                (launcher::summary(&report), ok)
+                let text = if arms_only {
+                    std::iter::once("cell: the remote arms are stopped".to_string())
+                        .chain(report.logging.iter().cloned())
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                } else {
+                    launcher::summary(&report)
+                };
+                (text, ok)
             }));
         }
         Command::Soak {
@@ -204,6 +219,7 @@ fn soak(
                 ..Default::default()
             },
             progress: false,
+            arms_only: false,
         },
         duration: std::time::Duration::from_secs_f64(minutes * 60.0),
         seed,

@@ -29,6 +29,10 @@ pub struct RunOptions {
     pub log: LogOverrides,
     /// Print each task's progress as the planner reports it (`executing  NAME: 40 %`).
     pub progress: bool,
+    /// Run only the executors of the cell's remote arms (`bridge.remote_arms`) and their
+    /// bridge, for the planner's host to reach: the arms' host of a split cell. No tasks;
+    /// runs until SIGINT/SIGTERM.
+    pub arms_only: bool,
 }
 
 /// What `cell run` did: one result per task, and lines about the recording.
@@ -99,9 +103,18 @@ fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<Pl
     })
 }
 
-/// Runs the tasks on the cell.
+/// Runs the tasks on the cell (or, with `arms_only`, serves the remote arms until
+/// stopped).
 pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     let cell = Cell::load(options.config.as_deref())?;
+    if options.arms_only {
+        if cell.config.bridge.remote_arms.is_empty() {
+            bail!(
+                "--arms-only runs the cell's remote arms, but the cell file names none: list them in [bridge] remote_arms"
+            );
+        }
+        return launch(options, &cell, &mut NoTasks);
+    }
     let tasks = match &options.tasks {
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -125,13 +138,28 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     launch(options, &cell, &mut TaskList(tasks.into_iter()))
 }
 
+/// The arms whose executors run on this host, and the arms this host's supervision loop
+/// watches (on the planner's host: all, the remote ones through the bridge).
+fn arms_of_host(cell: &Cell, arms_only: bool) -> (Vec<String>, Vec<String>) {
+    let remote = &cell.config.bridge.remote_arms;
+    let (here, there): (Vec<String>, Vec<String>) = cell
+        .arm_names()
+        .into_iter()
+        .partition(|a| remote.contains(a) == arms_only);
+    if arms_only {
+        (here.clone(), here)
+    } else {
+        (here.clone(), here.into_iter().chain(there).collect())
+    }
+}
+
 /// Starts the cell's children, runs what `feed` gives on them, stops them.
 pub(crate) fn launch(
     options: &RunOptions,
     cell: &Cell,
     feed: &mut dyn TaskFeed,
 ) -> anyhow::Result<RunReport> {
-    let arm_names = cell.arm_names();
+    let (local_arms, arm_names) = arms_of_host(cell, options.arms_only);
     // Arms in each other's way would collide before the first task: refuse the cell.
     let robot = cell_robot::RobotModel::for_cell(cell).context("loading the robot model")?;
     if let Some(problem) = cell_robot::arms_in_each_others_way(&cell.config, &robot) {
@@ -152,7 +180,16 @@ pub(crate) fn launch(
         );
     }
     let recording = LaunchRecording::start(&cell.config.logging, &options.log, &options.root)?;
-    let (mut processes, roles) = start_children(cell, &common, &recording)?;
+    let host = Host {
+        arms: &local_arms,
+        planner: !options.arms_only,
+        bridge: (!cell.config.bridge.remote_arms.is_empty()).then_some(if options.arms_only {
+            "arms"
+        } else {
+            "planner"
+        }),
+    };
+    let (mut processes, roles) = start_children(cell, &common, &recording, &host)?;
     let outcome = supervise::supervise(options, &arm_names, feed, &mut processes);
     for p in processes.iter_mut().rev() {
         match p.terminate() {
@@ -189,13 +226,27 @@ fn robot_label(arm: &str) -> String {
     format!("egm-sim {arm}")
 }
 
-/// Starts the launch's children, each ready before the next: per arm its simulated robot
-/// controller (with EGM and `simulate_robot`) and its executor, then the planner. Returns
-/// them with the recording role of each that logs.
+/// What runs on this host.
+struct Host<'a> {
+    /// Arms whose executors (and simulated controllers) run here.
+    arms: &'a [String],
+    planner: bool,
+    /// The bridge's side (`planner` or `arms`) when the cell has remote arms.
+    bridge: Option<&'static str>,
+}
+
+/// Label of the bridge child.
+const BRIDGE: &str = "bridge";
+
+/// Starts the launch's children, each ready before the next: per arm of this host its
+/// simulated robot controller (with EGM and `simulate_robot`) and its executor, then the
+/// bridge and the planner when this host has them. Returns them with the recording role of
+/// each that logs.
 fn start_children(
     cell: &Cell,
     common: &[String],
     recording: &LaunchRecording,
+    host: &Host<'_>,
 ) -> anyhow::Result<(Vec<Supervised>, Vec<Option<String>>)> {
     let run_args = |role: &str| -> children::RunArgs {
         let (recording, role) = (recording.clone(), role.to_string());
@@ -205,7 +256,7 @@ fn start_children(
     let over_egm = cell.config.executor.driver == "egm";
     let mut processes = Vec::new();
     let mut roles = Vec::new();
-    for arm in cell.arm_names() {
+    for arm in host.arms {
         if over_egm && egm.simulate_robot {
             // egm-sim takes the cell file, not the service root.
             let sim_args: Vec<String> = ["--arm".to_string(), arm.clone()]
@@ -213,7 +264,7 @@ fn start_children(
                 .chain(config_args(common))
                 .collect();
             processes.push(Supervised::spawn(
-                &robot_label(&arm),
+                &robot_label(arm),
                 sibling("egm-sim")?,
                 sim_args,
                 Box::new(|_| Vec::new()),
@@ -237,6 +288,25 @@ fn start_children(
             ready_within,
         )?);
         roles.push(Some(role));
+    }
+    if let Some(side) = host.bridge {
+        let args: Vec<String> = ["--side", side]
+            .into_iter()
+            .map(str::to_string)
+            .chain(common.iter().cloned())
+            .collect();
+        processes.push(Supervised::spawn(
+            BRIDGE,
+            sibling("cell-bridge")?,
+            args,
+            Box::new(|_| Vec::new()),
+            "bridge: serving",
+            Some(READY_WITHIN),
+        )?);
+        roles.push(None);
+    }
+    if !host.planner {
+        return Ok((processes, roles));
     }
     let mut planner_args = vec!["serve".to_string()];
     planner_args.extend(common.iter().cloned());
@@ -284,6 +354,15 @@ pub(crate) trait TaskFeed {
     fn watch(&mut self, _processes: &[Supervised]) {}
     /// A task has its result.
     fn settled(&mut self, _result: &TaskResult) {}
+}
+
+/// `cell run --arms-only`: no tasks; the loop serves until SIGINT/SIGTERM.
+struct NoTasks;
+
+impl TaskFeed for NoTasks {
+    fn next(&mut self, _unsettled: usize) -> Next {
+        Next::Later
+    }
 }
 
 /// `cell run`'s task list, all queued at once.
