@@ -1,6 +1,8 @@
 //! Helpers for the cross-process tests: sample messages both sides build identically, and
 //! unique service roots so tests never meet each other or a running cell.
 
+pub mod hosts;
+pub mod latency;
 pub mod meshes;
 pub mod samples;
 

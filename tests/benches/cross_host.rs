@@ -1,0 +1,254 @@
+//! The bridge's latency against local, in one run, on two "hosts" of this machine (network
+//! namespaces joined by a veth pair, each with its own shared memory; see
+//! `cell_tests::hosts`):
+//!
+//! - request → planned event and → first motion tick, as `first_motion` measures them:
+//!   planner and executor on one host, then the planner on one and the executor on the
+//!   other (`cell run --arms-only` there, a planner-side `cell-bridge` here);
+//! - `JointState` one-way: a publisher stamps each state with the wall clock (both hosts
+//!   share this machine's clock) and a subscriber on the other side reads it, through
+//!   iceoryx2 alone, then through both bridges and the veth link.
+//!
+//! Run as root: `cargo bench -p cell-tests --bench cross_host` (after `cargo build
+//! --release --workspace`, which builds the binaries it spawns).
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cell_ipc::services::{self, create_node};
+use cell_ipc::{JointState, ServiceNames};
+use cell_tests::hosts::{Host, TwoHosts, split_cell};
+use cell_tests::latency::{first_motion, summary, wall_clock_s};
+use cell_tests::{Terminated, scratch_dir, workspace_binary};
+
+/// What a re-started copy of this bench does, and the cell file it uses.
+const ROLE: &str = "CELL_CROSS_HOST_ROLE";
+const CELL_FILE: &str = "CELL_CROSS_HOST_CELL";
+const RUNS: u64 = 10;
+const STATES: usize = 2000;
+/// The root of the split cell (the bridges' keys carry it).
+const ROOT: &str = "cell";
+
+fn main() {
+    match std::env::var(ROLE).as_deref() {
+        Ok("motion") => motion(),
+        Ok("states") => states(),
+        Ok("stamp") => stamp(&std::env::var("CELL_STAMP_ROOT").expect("stamp root")),
+        _ => outer(),
+    }
+}
+
+fn me() -> std::path::PathBuf {
+    std::env::current_exe().expect("bench executable")
+}
+
+/// Waits for `what` on `child`'s stderr (piped), forwarding nothing; panics after 60 s.
+fn wait_ready(child: &mut Child, what: &str) {
+    use std::io::{BufRead, BufReader};
+    let stderr = child.stderr.take().expect("piped stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let what = what.to_string();
+    std::thread::spawn(move || {
+        let mut said = false;
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if !said && line.contains(&what) {
+                said = true;
+                let _ = tx.send(());
+            }
+        }
+    });
+    rx.recv_timeout(Duration::from_secs(60))
+        .expect("the child did not become ready");
+}
+
+fn outer() {
+    let hosts = TwoHosts::create().unwrap_or_else(|e| {
+        panic!("this bench needs root for its two network namespaces: {e}");
+    });
+    let dir = scratch_dir("cross-host");
+    let cell_file = split_cell(&dir);
+    let config = cell_file.display().to_string();
+    let cell = workspace_binary("cell");
+    let in_planner_host = |role: &str| {
+        let status = hosts
+            .command(Host::Planner, &me())
+            .env(ROLE, role)
+            .env(CELL_FILE, &config)
+            .current_dir(&dir)
+            .status()
+            .expect("run the planner host's part");
+        assert!(status.success(), "the planner host's part ({role}) failed");
+    };
+
+    // The arm host runs its cell, as an operator would start it there.
+    let mut arm = hosts
+        .command(Host::Arm, &cell)
+        .args(["run", "--arms-only", "--no-log", "--config", &config])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the arm host");
+    wait_ready(&mut arm, "bridge: serving");
+    let arm_cell = Terminated(vec![arm]);
+    in_planner_host("motion");
+    drop(arm_cell);
+
+    // States: the arm host has only its bridge and a stamping publisher.
+    let mut bridge = hosts
+        .command(Host::Arm, &workspace_binary("cell-bridge"))
+        .args(["--side", "arms", "--config", &config])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the arm host's bridge");
+    wait_ready(&mut bridge, "bridge: serving");
+    let stamp = hosts
+        .beside(bridge.id(), &me())
+        .env(ROLE, "stamp")
+        .env("CELL_STAMP_ROOT", ROOT)
+        .spawn()
+        .expect("start the stamping publisher");
+    let _arm_side = Terminated(vec![stamp, bridge]);
+    in_planner_host("states");
+}
+
+/// On the planner host: first motion with a local executor, then with the remote one.
+fn motion() {
+    let config = std::env::var(CELL_FILE).expect("cell file");
+    let local = cell_tests::unique_root("cross-host-local");
+    let processes = Terminated(vec![
+        cell_tests::spawn_executor(&local),
+        cell_tests::spawn_planner(&local),
+    ]);
+    std::thread::sleep(Duration::from_millis(800));
+    let (local_planned, local_motion) = first_motion(&local, RUNS);
+    drop(processes);
+
+    let spawn = |program: &str, args: &[&str]| -> Child {
+        Command::new(workspace_binary(program))
+            .args(args)
+            .args(["--config", &config, "--root", ROOT])
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("spawn")
+    };
+    let processes = Terminated(vec![
+        spawn("cell-bridge", &["--side", "planner"]),
+        spawn("planner", &["serve"]),
+    ]);
+    wait_for_link();
+    let (remote_planned, remote_motion) = first_motion(ROOT, RUNS);
+    drop(processes);
+    println!(
+        "request → planned event, local:      {}",
+        summary(local_planned, "ms")
+    );
+    println!(
+        "request → planned event, bridged:    {}",
+        summary(remote_planned, "ms")
+    );
+    println!(
+        "request → first motion tick, local:   {}",
+        summary(local_motion, "ms")
+    );
+    println!(
+        "request → first motion tick, bridged: {}",
+        summary(remote_motion, "ms")
+    );
+}
+
+/// Until the planner-side bridge says the link to arm1's host is up.
+fn wait_for_link() {
+    let names = ServiceNames::new(ROOT);
+    let node = create_node("cross-host-bench-link").expect("node");
+    let link = services::link_subscriber(&node, &names, "arm1").expect("link");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline {
+        if let Some(s) = link.latest().expect("link state")
+            && s.payload().up == 1
+        {
+            // And the executor's state comes across.
+            std::thread::sleep(Duration::from_millis(300));
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("the link to the arm host did not come up within 30 s");
+}
+
+/// One-way delays (µs) of `STATES` stamped states on `root`'s arm1.
+fn one_way(root: &str) -> Vec<f64> {
+    let names = ServiceNames::new(root);
+    let node = create_node("cross-host-bench-states").expect("node");
+    let state = services::state_subscriber(&node, &names, "arm1").expect("state");
+    let mut delays = Vec::with_capacity(STATES);
+    let mut last_tick = 0;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while delays.len() < STATES && Instant::now() < deadline {
+        if let Some(s) = state.latest().expect("state") {
+            let arrived = wall_clock_s();
+            let s = *s.payload();
+            if s.tick != last_tick {
+                last_tick = s.tick;
+                delays.push((arrived - s.time_s) * 1e6);
+            }
+        }
+        std::hint::spin_loop();
+    }
+    delays
+}
+
+/// On the planner host: state delays from a local publisher, then across the bridges.
+fn states() {
+    let config = std::env::var(CELL_FILE).expect("cell file");
+    let local = cell_tests::unique_root("cross-host-states");
+    let publisher = Terminated(vec![
+        Command::new(me())
+            .env(ROLE, "stamp")
+            .env("CELL_STAMP_ROOT", &local)
+            .spawn()
+            .expect("start the local publisher"),
+    ]);
+    std::thread::sleep(Duration::from_millis(300));
+    let local_delays = one_way(&local);
+    drop(publisher);
+    let bridge = Terminated(vec![
+        Command::new(workspace_binary("cell-bridge"))
+            .args(["--side", "planner", "--config", &config, "--root", ROOT])
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start the planner host's bridge"),
+    ]);
+    wait_for_link();
+    let bridged_delays = one_way(ROOT);
+    drop(bridge);
+    println!(
+        "JointState one-way, local (iceoryx2):          {}",
+        summary(local_delays, "µs")
+    );
+    println!(
+        "JointState one-way, bridged (Zenoh over veth): {}",
+        summary(bridged_delays, "µs")
+    );
+}
+
+/// Publishes a `JointState` every 4 ms (the executor's rate) whose `time_s` is the wall
+/// clock at publishing, until killed.
+fn stamp(root: &str) {
+    let names = ServiceNames::new(root);
+    let node = create_node("cross-host-bench-stamp").expect("node");
+    let publisher = services::state_publisher(&node, &names, "arm1").expect("publisher");
+    let mut state = JointState {
+        executor_pid: std::process::id(),
+        ..JointState::default()
+    };
+    state.part_pose = cell_ipc::Pose::IDENTITY;
+    loop {
+        state.tick += 1;
+        state.time_s = wall_clock_s();
+        publisher.publish(&state, true).expect("publish");
+        if node.wait(Duration::from_millis(4)).is_err() {
+            return;
+        }
+    }
+}

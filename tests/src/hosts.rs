@@ -1,0 +1,148 @@
+//! Two hosts on one machine: a network namespace each, joined by a veth pair, and every
+//! process run in a private mount namespace with its own tmpfs on `/dev/shm` and
+//! `/tmp/iceoryx2` (iceoryx2's shared memory and its node and service files). Processes of
+//! one "host" cannot see the other's shared memory; they meet only over the veth link.
+//!
+//! Only `/tmp/iceoryx2` of `/tmp` is replaced, so the test binaries and scratch folders,
+//! which may live under `/tmp`, stay reachable. Needs root, iproute2 (`ip netns`) and
+//! util-linux (`unshare`, `nsenter`).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+/// Which of the two hosts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Host {
+    Planner,
+    Arm,
+}
+
+pub struct TwoHosts {
+    tag: String,
+}
+
+/// The planner host's address on the veth link.
+pub const PLANNER_IP: &str = "10.77.0.1";
+/// The arm host's address.
+pub const ARM_IP: &str = "10.77.0.2";
+
+/// Writes the default cell with arm1 on the arm host, its bridges on the veth link, to
+/// `dir`; returns the file's path.
+pub fn split_cell(dir: &Path) -> std::path::PathBuf {
+    let path = dir.join("split-cell.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tcp/{PLANNER_IP}:7447\"]\narm_host.connect = [\"tcp/{PLANNER_IP}:7447\"]\nlink_timeout_s = 0.5\n"
+        ),
+    )
+    .expect("write the cell file");
+    path
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("cannot run `ip` (install iproute2): {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "`ip {}` failed: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+impl TwoHosts {
+    /// Creates the two namespaces and the link; `Err` says what is missing (run as root).
+    pub fn create() -> Result<Self, String> {
+        let tag = format!("rgc{}", std::process::id() % 1_000_000);
+        let hosts = TwoHosts { tag };
+        let (p, a) = (hosts.ns(Host::Planner), hosts.ns(Host::Arm));
+        let (vp, va) = (hosts.veth(Host::Planner), hosts.veth(Host::Arm));
+        ip(&["netns", "add", &p])?;
+        ip(&["netns", "add", &a])?;
+        ip(&["link", "add", &vp, "type", "veth", "peer", "name", &va])?;
+        ip(&["link", "set", &vp, "netns", &p])?;
+        ip(&["link", "set", &va, "netns", &a])?;
+        for (ns, dev, addr) in [(&p, &vp, PLANNER_IP), (&a, &va, ARM_IP)] {
+            ip(&["-n", ns, "addr", "add", &format!("{addr}/24"), "dev", dev])?;
+            ip(&["-n", ns, "link", "set", dev, "up"])?;
+            ip(&["-n", ns, "link", "set", "lo", "up"])?;
+        }
+        Ok(hosts)
+    }
+
+    /// The network namespace of `host`.
+    pub fn ns(&self, host: Host) -> String {
+        match host {
+            Host::Planner => format!("{}p", self.tag),
+            Host::Arm => format!("{}a", self.tag),
+        }
+    }
+
+    fn veth(&self, host: Host) -> String {
+        match host {
+            Host::Planner => format!("{}vp", self.tag),
+            Host::Arm => format!("{}va", self.tag),
+        }
+    }
+
+    /// `program` to run on `host`, in a mount namespace of its own with fresh tmpfs
+    /// shared memory. Add its arguments; its pid is the program's own.
+    pub fn command(&self, host: Host, program: &Path) -> Command {
+        let mut command = Command::new("ip");
+        command.args([
+            "netns",
+            "exec",
+            &self.ns(host),
+            "unshare",
+            "--mount",
+            "--propagation",
+            "private",
+            "sh",
+            "-c",
+            "mount -t tmpfs none /dev/shm && mkdir -p /tmp/iceoryx2 && mount -t tmpfs none /tmp/iceoryx2 && exec \"$0\" \"$@\"",
+        ]);
+        command.arg(program);
+        command
+    }
+
+    /// `program` run beside process `pid` of a host: in its network and mount namespaces,
+    /// so it sees that host's shared memory.
+    pub fn beside(&self, pid: u32, program: &Path) -> Command {
+        let mut command = Command::new("nsenter");
+        command.args(["-t", &pid.to_string(), "-m", "-n"]);
+        command.arg(program);
+        command
+    }
+
+    /// Brings the arm host's end of the link down or up.
+    pub fn set_link(&self, up: bool) {
+        let state = if up { "up" } else { "down" };
+        ip(&[
+            "-n",
+            &self.ns(Host::Arm),
+            "link",
+            "set",
+            &self.veth(Host::Arm),
+            state,
+        ])
+        .expect("set the link");
+    }
+}
+
+impl Drop for TwoHosts {
+    fn drop(&mut self) {
+        // Deleting a namespace deletes its end of the veth pair, and with it the other.
+        for host in [Host::Planner, Host::Arm] {
+            let _ = Command::new("ip")
+                .args(["netns", "del", &self.ns(host)])
+                .stderr(Stdio::null())
+                .status();
+        }
+    }
+}
