@@ -109,24 +109,63 @@ fn assert_all_done(out: &[String]) {
     }
 }
 
+/// A larger cycle jitter than this (ms) says the host stalled the real-time processes.
+const HOST_STALL_MS: f64 = 5.0;
+
+/// The executor's largest cycle jitter in a run's stderr (ms), when it reported one.
+fn max_jitter_ms(stderr: &str) -> Option<f64> {
+    stderr
+        .lines()
+        .filter_map(|l| l.split("max jitter ").nth(1))
+        .filter_map(|rest| rest.split_whitespace().next()?.parse::<f64>().ok())
+        .map(|us| us / 1e3)
+        .reduce(f64::max)
+}
+
+/// Whether a failed accuracy run may be run once more: only when the host demonstrably
+/// stalled the cycle (a shared 2-core VM now and then holds every process for over
+/// 10 ms, SCHED_FIFO or not; the placement bar assumes a cycle that held). Says so.
+fn host_stalled(attempt: u32, stderr: &str) -> bool {
+    match max_jitter_ms(stderr) {
+        Some(ms) if attempt == 1 && ms > HOST_STALL_MS => {
+            eprintln!(
+                "the host stalled the cycle by {ms:.1} ms (over {HOST_STALL_MS} ms): this run tests the host, not the cell; running it once more"
+            );
+            true
+        }
+        _ => false,
+    }
+}
+
 #[test]
 fn the_default_tasks_run_over_egm_as_they_do_in_process() {
     let _one = one_cell_at_a_time();
-    let config = egm_cell("egm-default", port(0), true);
-    let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
-    let out: Vec<String> = lines.iter().collect();
-    assert!(
-        run.wait().unwrap().success(),
-        "{}\n{}",
-        out.join("\n"),
-        stderr_of(&config)
-    );
-    assert_all_done(&out);
+    for attempt in 1..=2 {
+        let config = egm_cell("egm-default", port(0), true);
+        let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
+        let out: Vec<String> = lines.iter().collect();
+        let ok = run.wait().unwrap().success();
+        if !ok && host_stalled(attempt, &stderr_of(&config)) {
+            continue;
+        }
+        assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+        assert_all_done(&out);
+        return;
+    }
 }
 
 #[test]
 fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
     let _one = one_cell_at_a_time();
+    for attempt in 1..=2 {
+        if loss_run(attempt) {
+            return;
+        }
+    }
+}
+
+/// One run of the loss test; false when the host stalled and the run may be repeated.
+fn loss_run(attempt: u32) -> bool {
     // A controller the cell does not start: `cell run` waits for it and says so.
     let port = port(1);
     let config = egm_cell("egm-loss", port, false);
@@ -175,7 +214,13 @@ fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
     cell_tests::signal(&mut sim, "-TERM");
     let sim_out = sim.wait_with_output().unwrap();
     let sim_log = String::from_utf8_lossy(&sim_out.stderr);
-    assert!(out.status.success(), "{stdout}\n{sim_log}");
+    // The reader thread ends with the pipe; give it the last lines.
+    std::thread::sleep(Duration::from_millis(200));
+    let cell_log: String = waited.try_iter().collect::<Vec<_>>().join("\n");
+    if !out.status.success() && host_stalled(attempt, &cell_log) {
+        return false;
+    }
+    assert!(out.status.success(), "{stdout}\n{cell_log}\n{sim_log}");
     let lines: Vec<String> = stdout.lines().map(str::to_string).collect();
     assert_all_done(&lines);
     // The loss really happened, both ways.
@@ -195,6 +240,7 @@ fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
     let lost_in = dropped_in as f64 / (received + dropped_in) as f64;
     assert!((0.03..0.07).contains(&lost_out), "{last}");
     assert!((0.03..0.07).contains(&lost_in), "{last}");
+    true
 }
 
 /// Pid of the process whose command line holds `needle` and starts with `program`.
@@ -344,4 +390,13 @@ fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
     let out: Vec<String> = lines.iter().collect();
     assert!(run.wait().unwrap().success(), "{}", out.join("\n"));
     assert_all_done(&out);
+}
+
+#[test]
+fn the_stall_guard_reads_the_executors_jitter_line() {
+    let log = "[executor arm1] executor: stopped after 5081 ticks, 11 overruns, max jitter 12173.7 µs; logged 0 samples";
+    assert_eq!(max_jitter_ms(log), Some(12.1737));
+    assert!(!host_stalled(2, log), "a second stalled run is a failure");
+    assert!(!host_stalled(1, "max jitter 900.0 µs"));
+    assert_eq!(max_jitter_ms("no such line"), None);
 }

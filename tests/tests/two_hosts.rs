@@ -158,24 +158,7 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
     );
     std::thread::sleep(Duration::from_secs(1));
     hosts.set_link(true);
-    let deadline = Instant::now() + Duration::from_secs(400);
-    let code = loop {
-        while let Ok(line) = lines.try_recv() {
-            seen.push(line);
-        }
-        if let Some(status) = planner_host.try_wait().expect("poll the planner host") {
-            break status.code();
-        }
-        if Instant::now() > deadline {
-            let _ = planner_host.kill();
-            panic!("the planner host did not finish:\n{}", seen.join("\n"));
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    std::thread::sleep(Duration::from_millis(200));
-    while let Ok(line) = lines.try_recv() {
-        seen.push(line);
-    }
+    let code = wait_until_done(&mut planner_host, &lines, &mut seen);
     let context = format!(
         "{}\nplanner host:\n{}\narm host:\n{}",
         seen.join("\n"),
@@ -193,4 +176,73 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
         "the arm host's bridge saw no loss and return: {context}"
     );
     eprintln!("{context}");
+
+    // 3. The arm host's bridge is killed mid-task: its launcher restarts it, the arm holds
+    // once its queued segments run out (the executor's underrun stop), the planner ends
+    // the task with LinkLost, and the next tasks run over the new bridge.
+    let mut command = planner_run();
+    command.stderr(Stdio::null());
+    let (mut planner_host, lines) = cell_tests::spawn_with_lines(&mut command);
+    let mut seen = Vec::new();
+    read_until(
+        &lines,
+        "executing  lid flip on the pin",
+        Duration::from_secs(120),
+        &mut seen,
+    );
+    let bridge_pid = child_pid(arm_pid, "cell-bridge");
+    let killed = std::process::Command::new("kill")
+        .args(["-KILL", &bridge_pid.to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let code = wait_until_done(&mut planner_host, &lines, &mut seen);
+    let context = format!("{}\narm host:\n{}", seen.join("\n"), arm_text());
+    assert_eq!(code, Some(1), "{context}");
+    assert_first_task_ended_and_the_rest_done(&seen, "aborted: LinkLost");
+    assert!(
+        arm_text().contains("bridge (pid") && arm_text().contains("bridge restarted"),
+        "the arm host's launcher did not restart its bridge: {context}"
+    );
+}
+
+/// The pid of `parent`'s child running `name`.
+fn child_pid(parent: u32, name: &str) -> u32 {
+    let out = std::process::Command::new("pgrep")
+        .args(["-P", &parent.to_string(), "-x", name])
+        .output()
+        .expect("pgrep");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .next()
+        .and_then(|l| l.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no child `{name}` of pid {parent}"))
+}
+
+/// Waits up to 400 s for `child` to exit, collecting its stdout lines; its exit code.
+fn wait_until_done(
+    child: &mut std::process::Child,
+    lines: &Receiver<String>,
+    seen: &mut Vec<String>,
+) -> Option<i32> {
+    let deadline = Instant::now() + Duration::from_secs(400);
+    let code = loop {
+        while let Ok(line) = lines.try_recv() {
+            seen.push(line);
+        }
+        if let Some(status) = child.try_wait().expect("poll the child") {
+            break status.code();
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the planner host did not finish:\n{}", seen.join("\n"));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    // The reader thread may still hold the last lines.
+    std::thread::sleep(Duration::from_millis(200));
+    while let Ok(line) = lines.try_recv() {
+        seen.push(line);
+    }
+    code
 }

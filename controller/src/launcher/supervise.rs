@@ -38,7 +38,12 @@ pub(super) fn supervise(
     let mut tracked: Vec<Tracked> = Vec::new();
     let mut resets: Vec<RobotReset> = Vec::new();
     let mut settled: Vec<(u64, TaskResult)> = Vec::new();
-    let mut next_id = 1;
+    // Request ids are plan ids on the executors, and an executor on another host outlives
+    // this run and remembers the plans it finished or ended by id: start past any earlier
+    // run's (microseconds since the epoch).
+    let mut next_id = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64);
     let mut feed_open = true;
     // Any event of any task: unplanned tasks wait in the planner's queue, and time out only
     // when the whole cell has gone quiet for the task timeout.

@@ -14,7 +14,7 @@ use cell_ipc::{
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
-use super::watch::{Progress, RemoteLink, process_alive};
+use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
     event, failed, segments,
@@ -126,8 +126,7 @@ impl Arm {
                     "arm `{}`: {why}; the arm stops on its path and holds",
                     self.name
                 );
-                // The arm's bridge stops it when it sees the loss; this stop also reaches
-                // it when only the planner's side saw one (refused at once while down).
+                // Also for a loss only this side saw (while down, refused at once).
                 self.stop_executor();
                 self.abort(plans, log, FailureReason::LinkLost, &text);
             }
@@ -234,6 +233,17 @@ impl Arm {
 
     fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
         let r = *request.payload();
+        if let Some(text) = reused_plan_id(self.latest, r.request_id, &self.name) {
+            end_with_failure(
+                plans,
+                log,
+                Some(&self.name),
+                &request,
+                (PlanEventKind::Failed, FailureReason::InvalidRequest),
+                &text,
+            );
+            return;
+        }
         let plan_request = segments::plan_request(&r);
         let start_q = self
             .latest

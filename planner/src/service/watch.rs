@@ -113,3 +113,42 @@ pub(super) fn process_alive(pid: u32) -> bool {
         Err(_) => false,
     }
 }
+
+/// Why `id` cannot be a new plan on the executor that published `state`: it already ran
+/// one by that id, which would read as done (or ended) at once.
+pub(super) fn reused_plan_id(state: Option<JointState>, id: u64, arm: &str) -> Option<String> {
+    let s = state?;
+    // 0 is "none" in these fields.
+    [s.active_plan_id, s.last_completed_plan_id, s.last_aborted_plan_id]
+        .iter()
+        .any(|&used| used != 0 && used == id)
+        .then(|| {
+            format!(
+                "request id {id} was already used with arm `{arm}`'s executor (pid {}); give every request a new id",
+                s.executor_pid
+            )
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_id_the_executor_already_ran_is_refused_with_its_reason() {
+        let state = JointState {
+            last_completed_plan_id: 7,
+            last_aborted_plan_id: 9,
+            executor_pid: 42,
+            ..JointState::default()
+        };
+        for used in [7, 9] {
+            let text = reused_plan_id(Some(state), used, "arm1").expect("refused");
+            assert!(text.contains(&format!("request id {used}")), "{text}");
+            assert!(text.contains("pid 42"), "{text}");
+        }
+        assert_eq!(reused_plan_id(Some(state), 8, "arm1"), None);
+        assert_eq!(reused_plan_id(None, 7, "arm1"), None);
+        assert_eq!(reused_plan_id(Some(state), 0, "arm1"), None);
+    }
+}
