@@ -311,7 +311,7 @@ impl Step for LocalArm {
         self.take_from_executor(now, counters)?;
         if let Some(session) = beat {
             frame::heartbeat(&mut self.out, self.link.generation(), session);
-            counters.put(&self.beat_out, &self.out);
+            counters.beat(&self.beat_out, &self.out);
         }
         Ok(())
     }

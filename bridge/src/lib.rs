@@ -64,8 +64,14 @@ pub struct Options {
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(50);
 /// How often the planner's side publishes a `LinkState`.
 const LINK_STATE_PERIOD: Duration = Duration::from_millis(20);
-/// The loop's sleep between looks at both sides (it also wakes on SIGINT/SIGTERM).
+/// The loop's sleep between looks at both sides while messages flow (it also wakes on
+/// SIGINT/SIGTERM): an executor's state is there to be polled, not announced.
 const POLL: Duration = Duration::from_micros(200);
+/// The sleep when no message has passed for [`IDLE_AFTER`]: an idle bridge costs about a
+/// tenth of the CPU of a busy one, and the first message after a pause waits this long
+/// at most.
+const IDLE_POLL: Duration = Duration::from_millis(2);
+const IDLE_AFTER: Duration = Duration::from_millis(200);
 /// Zenoh's own transport lease: a TCP connection silent this long is closed, dropping what
 /// it still buffered, and reconnected when the network is back.
 const TRANSPORT_LEASE_MS: u32 = 1000;
@@ -171,11 +177,24 @@ pub struct Counters {
 }
 
 impl Counters {
+    /// Sends a message's envelope.
     pub(crate) fn put(&mut self, publisher: &Pub, bytes: &[u8]) {
         match publisher.put(bytes.to_vec()).wait() {
             Ok(()) => self.sent += 1,
             Err(_) => self.send_failures += 1,
         }
+    }
+
+    /// Sends a heartbeat (not counted as a message).
+    pub(crate) fn beat(&mut self, publisher: &Pub, bytes: &[u8]) {
+        if publisher.put(bytes.to_vec()).wait().is_err() {
+            self.send_failures += 1;
+        }
+    }
+
+    /// Messages carried either way so far.
+    fn messages(&self) -> u64 {
+        self.sent + self.received
     }
 }
 
@@ -214,8 +233,14 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
     );
     let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     let mut last_beat = Instant::now() - HEARTBEAT_PERIOD;
+    let (mut messages, mut last_message) = (0, Instant::now());
     loop {
-        if node.wait(POLL).is_err() {
+        if counters.messages() != messages {
+            messages = counters.messages();
+            last_message = Instant::now();
+        }
+        let idle = last_message.elapsed() > IDLE_AFTER;
+        if node.wait(if idle { IDLE_POLL } else { POLL }).is_err() {
             break;
         }
         if let Some(watch) = launcher.filter(|w| w.launcher_gone()) {

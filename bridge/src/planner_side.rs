@@ -301,7 +301,7 @@ impl Step for RemoteArm {
         self.take_from_planner(counters)?;
         if let Some(session) = beat {
             frame::heartbeat(&mut self.out, self.link.generation(), session);
-            counters.put(&self.beat_out, &self.out);
+            counters.beat(&self.beat_out, &self.out);
         }
         self.publish_link_state(now);
         Ok(())

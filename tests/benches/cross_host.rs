@@ -139,6 +139,13 @@ fn motion() {
     wait_for_link();
     let (remote_planned, remote_motion) = first_motion(ROOT, RUNS);
     drop(processes);
+    // Planning time varies from run to run by more than the link costs: the gap between
+    // the planned event and the plan's first tick, per run, is what streaming adds.
+    let gap = |planned: &[f64], motion: &[f64]| -> Vec<f64> {
+        planned.iter().zip(motion).map(|(p, m)| m - p).collect()
+    };
+    let local_gap = gap(&local_planned, &local_motion);
+    let remote_gap = gap(&remote_planned, &remote_motion);
     println!(
         "request → planned event, local:      {}",
         summary(local_planned, "ms")
@@ -154,6 +161,14 @@ fn motion() {
     println!(
         "request → first motion tick, bridged: {}",
         summary(remote_motion, "ms")
+    );
+    println!(
+        "planned → first motion, local:   {}",
+        summary(local_gap, "ms")
+    );
+    println!(
+        "planned → first motion, bridged: {}",
+        summary(remote_gap, "ms")
     );
 }
 
