@@ -10,11 +10,12 @@ use cell_ipc::{
 };
 use iceoryx2::node::Node;
 
-use crate::frame::{self, Envelope};
-use crate::link::{Heard, Link};
+use crate::frame;
+use crate::link::Link;
 use crate::planner_side::command_refused;
 use crate::{
-    Counters, Keys, Options, Pub, Step, Sub, hear, next_bytes, publisher, say_lost, subscriber,
+    Counters, Keys, Options, Pub, Step, Sub, hear_beats, hear_message, next_bytes, publisher,
+    say_lost, subscriber,
 };
 
 /// A request the executor has not answered in this long is given up (its answer could only
@@ -106,53 +107,24 @@ impl LocalArm {
         }
     }
 
+    /// The message in `bytes` when it is current (ending what was in flight first when
+    /// hearing it ended the link as it was).
     fn hear_message<'a>(
         &mut self,
         bytes: &'a [u8],
         now: Instant,
         counters: &mut Counters,
     ) -> Option<(u64, &'a [u8])> {
-        match frame::open(bytes) {
-            Ok(Envelope::Message {
-                generation,
-                correlation,
-                frame,
-            }) => match hear(&mut self.link, &self.name, generation, None, now, counters) {
-                Heard::Current => Some((correlation, frame)),
-                Heard::LostThenCurrent => {
-                    self.end_in_flight();
-                    Some((correlation, frame))
-                }
-                Heard::Stale | Heard::LostStale => None,
-            },
-            _ => {
-                counters.malformed += 1;
-                None
-            }
+        let (message, lost) = hear_message(&mut self.link, &self.name, bytes, now, counters);
+        if lost {
+            self.end_in_flight();
         }
+        message
     }
 
     fn take_from_other_host(&mut self, now: Instant, counters: &mut Counters) {
-        while let Some(bytes) = next_bytes(&self.beats) {
-            match frame::open(&bytes) {
-                Ok(Envelope::Heartbeat {
-                    generation,
-                    session,
-                }) => {
-                    let heard = hear(
-                        &mut self.link,
-                        &self.name,
-                        generation,
-                        Some(session),
-                        now,
-                        counters,
-                    );
-                    if matches!(heard, Heard::LostThenCurrent | Heard::LostStale) {
-                        self.end_in_flight();
-                    }
-                }
-                _ => counters.malformed += 1,
-            }
+        if hear_beats(&self.beats, &mut self.link, &self.name, now, counters) {
+            self.end_in_flight();
         }
         while let Some(bytes) = next_bytes(&self.segments_in) {
             let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {

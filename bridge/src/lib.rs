@@ -317,6 +317,57 @@ pub(crate) fn hear(
     heard
 }
 
+/// One message envelope from `bytes`: its correlation id and wire frame when it counts,
+/// and whether hearing it ended the link as it was (the caller ends what was in flight).
+pub(crate) fn hear_message<'a>(
+    link: &mut link::Link,
+    arm: &str,
+    bytes: &'a [u8],
+    now: Instant,
+    counters: &mut Counters,
+) -> (Option<(u64, &'a [u8])>, bool) {
+    match frame::open(bytes) {
+        Ok(frame::Envelope::Message {
+            generation,
+            correlation,
+            frame,
+        }) => match hear(link, arm, generation, None, now, counters) {
+            link::Heard::Current => (Some((correlation, frame)), false),
+            link::Heard::LostThenCurrent => (Some((correlation, frame)), true),
+            link::Heard::Stale => (None, false),
+            link::Heard::LostStale => (None, true),
+        },
+        _ => {
+            counters.malformed += 1;
+            (None, false)
+        }
+    }
+}
+
+/// Takes every heartbeat waiting on `beats`; true when one ended the link as it was.
+pub(crate) fn hear_beats(
+    beats: &Sub,
+    link: &mut link::Link,
+    arm: &str,
+    now: Instant,
+    counters: &mut Counters,
+) -> bool {
+    let mut lost = false;
+    while let Some(bytes) = next_bytes(beats) {
+        match frame::open(&bytes) {
+            Ok(frame::Envelope::Heartbeat {
+                generation,
+                session,
+            }) => {
+                let heard = hear(link, arm, generation, Some(session), now, counters);
+                lost |= matches!(heard, link::Heard::LostThenCurrent | link::Heard::LostStale);
+            }
+            _ => counters.malformed += 1,
+        }
+    }
+    lost
+}
+
 /// A lost link, said once.
 pub(crate) fn say_lost(arm: &str, link: &link::Link, timeout: Duration) {
     eprintln!(

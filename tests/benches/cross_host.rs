@@ -81,14 +81,7 @@ fn outer() {
     };
 
     // The arm host runs its cell, as an operator would start it there.
-    let mut arm = hosts
-        .command(Host::Arm, &cell)
-        .args(["run", "--arms-only", "--no-log", "--config", &config])
-        .current_dir(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the arm host");
+    let mut arm = hosts.start_arm_cell(&cell, &cell_file, &dir);
     wait_ready(&mut arm, "bridge: serving");
     let arm_cell = Terminated(vec![arm]);
     in_planner_host("motion");

@@ -111,6 +111,19 @@ impl TwoHosts {
         command
     }
 
+    /// `cell run --arms-only` on the arm host, as an operator starts it there, its stderr
+    /// piped (`cell` is the binary, `config` the split cell file).
+    pub fn start_arm_cell(&self, cell: &Path, config: &Path, dir: &Path) -> std::process::Child {
+        self.command(Host::Arm, cell)
+            .args(["run", "--arms-only", "--no-log", "--config"])
+            .arg(config)
+            .current_dir(dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start the arm host's cell")
+    }
+
     /// `program` run beside process `pid` of a host: in its network and mount namespaces,
     /// so it sees that host's shared memory.
     pub fn beside(&self, pid: u32, program: &Path) -> Command {

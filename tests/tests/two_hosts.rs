@@ -74,14 +74,7 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
     let config = cell_file.display().to_string();
     let cell = cell_tests::workspace_binary("cell");
 
-    let mut arm_host = hosts
-        .command(Host::Arm, &cell)
-        .args(["run", "--arms-only", "--no-log", "--config", &config])
-        .current_dir(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the arm host");
+    let mut arm_host = hosts.start_arm_cell(&cell, &cell_file, &dir);
     let arm_pid = arm_host.id();
     let arm_log = keep_lines(arm_host.stderr.take().expect("piped stderr"));
     let _arm_host = Terminated(vec![arm_host]);
