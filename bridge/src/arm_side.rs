@@ -222,28 +222,10 @@ impl LocalArm {
     }
 
     fn take_from_executor(&mut self, now: Instant, counters: &mut Counters) -> anyhow::Result<()> {
-        let mut answers: Vec<(u64, SegmentAck)> = Vec::new();
-        self.open_segments
-            .retain(|open| match open.pending.receive() {
-                Ok(Some(ack)) => {
-                    answers.push((open.correlation, *ack.payload()));
-                    false
-                }
-                _ => now.duration_since(open.sent) < ANSWER_WITHIN,
-            });
-        for (correlation, ack) in answers {
+        for (correlation, ack) in answered(&mut self.open_segments, now) {
             self.send(correlation, &ack, counters, Channel::SegmentAck);
         }
-        let mut answers: Vec<(u64, CommandAck)> = Vec::new();
-        self.open_commands
-            .retain(|open| match open.pending.receive() {
-                Ok(Some(ack)) => {
-                    answers.push((open.correlation, *ack.payload()));
-                    false
-                }
-                _ => now.duration_since(open.sent) < ANSWER_WITHIN,
-            });
-        for (correlation, ack) in answers {
+        for (correlation, ack) in answered(&mut self.open_commands, now) {
             self.send(correlation, &ack, counters, Channel::CommandAck);
         }
         if let Some(sample) = self.state.latest()? {
@@ -259,6 +241,24 @@ impl LocalArm {
         }
         Ok(())
     }
+}
+
+/// The executor's answers that came, by correlation id; requests it left unanswered for
+/// [`ANSWER_WITHIN`] are given up.
+fn answered<Req, Resp>(open: &mut Vec<Open<Pending<Req, Resp>>>, now: Instant) -> Vec<(u64, Resp)>
+where
+    Req: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy,
+    Resp: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy,
+{
+    let mut answers = Vec::new();
+    open.retain(|o| match o.pending.receive() {
+        Ok(Some(answer)) => {
+            answers.push((o.correlation, *answer.payload()));
+            false
+        }
+        _ => now.duration_since(o.sent) < ANSWER_WITHIN,
+    });
+    answers
 }
 
 #[derive(Clone, Copy)]
