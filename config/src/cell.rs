@@ -22,6 +22,8 @@ pub struct CellConfig {
     pub executor: ExecutorConfig,
     pub logging: LoggingConfig,
     pub bridge: BridgeConfig,
+    pub physics: PhysicsConfig,
+    pub tasks: TaskSettings,
     /// The arms of the cell; each is served by one executor process addressed by its name.
     #[serde(rename = "arm")]
     pub arms: Vec<ArmConfig>,
@@ -89,6 +91,62 @@ pub struct PinConfig {
     pub radius_m: f64,
     /// Where the pin stands on the table, x and y in the robot base frame (m).
     pub position_m: [f64; 2],
+    /// The pin's top: `"flat"` (a cut cylinder: a part leaning on it touches its rim) or
+    /// `"round"` (a hemisphere of the pin's radius ending at `length_m`).
+    pub tip: String,
+}
+
+/// The simulated cell's physics (rapier3d): frictions, the part's density, the step and
+/// the contact model, and when a released part counts as at rest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhysicsConfig {
+    /// Simulate the hand and the part in a physics world. False: the part attaches when
+    /// the jaws close near it and stays exactly where it is released (no measurement).
+    pub enabled: bool,
+    /// Coulomb friction coefficients; a contact uses the smaller of its two bodies'.
+    pub table_friction: f64,
+    pub pin_friction: f64,
+    pub part_friction: f64,
+    /// Jaw pads' friction (a held part is welded; this acts while the jaws close).
+    pub pad_friction: f64,
+    /// Uniform density of the part (kg/m³); 1,050 is printed ABS or PLA at full infill.
+    pub part_density_kg_m3: f64,
+    /// Physics steps per second at least: each control tick runs the smallest whole number
+    /// of equal steps that reaches this rate (Hz).
+    pub rate_hz: f64,
+    /// Solver substeps per physics step.
+    pub substeps: u32,
+    /// Contact stiffness as a natural frequency (Hz), between two moving bodies and
+    /// against the fixed table and pin.
+    pub contact_frequency_hz: f64,
+    pub static_contact_frequency_hz: f64,
+    /// A grasp is made when both pads are this close to the part (m); the jaws stop there.
+    pub grasp_contact_m: f64,
+    /// A part is at rest when slower than both speeds for `rest_time_s`.
+    pub rest_speed_m_s: f64,
+    pub rest_angular_speed_rad_s: f64,
+    pub rest_time_s: f64,
+    /// After a plan's last motion the executor waits this long at most for the part to
+    /// come to rest before it reports the plan complete (s).
+    pub settle_timeout_s: f64,
+    /// Fault injection: the simulated part is set this far from where its task says (a
+    /// feeder's or an operator's error), x, y, z in the world frame (m).
+    pub part_offset_m: [f64; 3],
+    /// Fault injection: the simulated table top (and the pin on it, and the parts set on
+    /// it) stands this far above the cell file's `table.surface_z_m`; negative is below (a
+    /// height calibration error) (m).
+    pub table_offset_m: f64,
+}
+
+/// How a task's outcome is judged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskSettings {
+    /// A task is done when its part rests this close to its goal (mm, degrees);
+    /// otherwise it fails with `part_off_goal`.
+    pub goal_tolerance_mm: f64,
+    pub goal_tolerance_deg: f64,
 }
 
 /// The workspace grid of the experiments (paper §IV-A).
@@ -117,6 +175,9 @@ pub struct PlannerConfig {
     pub stability_margin: f64,
     /// Friction coefficient at the pin and at the jaw pads.
     pub friction_mu: f64,
+    /// Keep only pin placements that stay put in a physics check (as placed under the
+    /// planner's model and the cell's, and disturbed by 1 mm and 1° each way).
+    pub robust_placements: bool,
     /// Rotations sampled about each grasp's jaw axis.
     pub grasp_density: u32,
     /// Grid step of grasp contact centres on each face pair's overlap (m).

@@ -18,6 +18,8 @@ impl Default for CellConfig {
             executor: ExecutorConfig::default(),
             logging: LoggingConfig::default(),
             bridge: BridgeConfig::default(),
+            physics: PhysicsConfig::default(),
+            tasks: TaskSettings::default(),
             arms: vec![ArmConfig {
                 name: "arm1".into(),
                 base_position_m: [0.0; 3],
@@ -73,6 +75,40 @@ impl Default for PinConfig {
             length_m: 0.03,
             radius_m: 0.003,
             position_m: [0.45, 0.30],
+            tip: "flat".into(),
+        }
+    }
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            table_friction: 0.4,
+            pin_friction: 0.5,
+            part_friction: 0.5,
+            pad_friction: 1.0,
+            part_density_kg_m3: 1050.0,
+            rate_hz: 1000.0,
+            substeps: 8,
+            contact_frequency_hz: 240.0,
+            static_contact_frequency_hz: 480.0,
+            grasp_contact_m: 0.0002,
+            rest_speed_m_s: 0.001,
+            rest_angular_speed_rad_s: 0.01,
+            rest_time_s: 0.2,
+            settle_timeout_s: 3.0,
+            part_offset_m: [0.0; 3],
+            table_offset_m: 0.0,
+        }
+    }
+}
+
+impl Default for TaskSettings {
+    fn default() -> Self {
+        Self {
+            goal_tolerance_mm: 2.0,
+            goal_tolerance_deg: 2.0,
         }
     }
 }
@@ -95,6 +131,7 @@ impl Default for PlannerConfig {
             edge_margin_m: 0.005,
             stability_margin: 0.1,
             friction_mu: 0.5,
+            robust_placements: true,
             grasp_density: 8,
             grasp_sample_step_m: 0.01,
             yaw_samples: 8,

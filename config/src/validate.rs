@@ -76,6 +76,7 @@ pub fn validate(config: &CellConfig) -> Vec<Problem> {
     check_executor_and_logging(&mut c, config);
     check_arms(&mut c, config);
     check_bridge(&mut c, config);
+    check_physics_and_tasks(&mut c, config);
     c.problems
 }
 
@@ -136,6 +137,13 @@ fn check_table_pin_workspace(c: &mut Checker, config: &CellConfig) {
     let p = &config.pin;
     c.positive("pin.length_m", p.length_m, crate::PIN_LENGTH_MAX_M, "m");
     c.positive("pin.radius_m", p.radius_m, 0.05, "m");
+    if p.tip != "flat" && p.tip != "round" {
+        c.fail(
+            "pin.tip",
+            format!("{:?}", p.tip),
+            "must be \"flat\" or \"round\"",
+        );
+    }
     let [px, py] = p.position_m;
     let on_table = (t.x_range_m[0]..=t.x_range_m[1]).contains(&px)
         && (t.y_range_m[0]..=t.y_range_m[1]).contains(&py);
@@ -477,4 +485,78 @@ fn check_endpoint(endpoint: &str) -> Result<(), String> {
         Ok(p) if p > 0 && !host.is_empty() => Ok(()),
         _ => Err(shape.to_string()),
     }
+}
+
+fn check_physics_and_tasks(c: &mut Checker, config: &CellConfig) {
+    let p = &config.physics;
+    for (key, value) in [
+        ("physics.table_friction", p.table_friction),
+        ("physics.pin_friction", p.pin_friction),
+        ("physics.part_friction", p.part_friction),
+        ("physics.pad_friction", p.pad_friction),
+    ] {
+        c.range(key, value, 0.0, 5.0, false, "(a friction coefficient)");
+    }
+    c.range(
+        "physics.part_density_kg_m3",
+        p.part_density_kg_m3,
+        10.0,
+        30_000.0,
+        false,
+        "kg/m³",
+    );
+    c.range("physics.rate_hz", p.rate_hz, 100.0, 20_000.0, false, "Hz");
+    c.count("physics.substeps", p.substeps, 1, 64);
+    c.range(
+        "physics.contact_frequency_hz",
+        p.contact_frequency_hz,
+        1.0,
+        10_000.0,
+        false,
+        "Hz",
+    );
+    c.range(
+        "physics.static_contact_frequency_hz",
+        p.static_contact_frequency_hz,
+        1.0,
+        10_000.0,
+        false,
+        "Hz",
+    );
+    c.positive("physics.grasp_contact_m", p.grasp_contact_m, 0.005, "m");
+    c.positive("physics.rest_speed_m_s", p.rest_speed_m_s, 1.0, "m/s");
+    c.positive(
+        "physics.rest_angular_speed_rad_s",
+        p.rest_angular_speed_rad_s,
+        10.0,
+        "rad/s",
+    );
+    c.positive("physics.rest_time_s", p.rest_time_s, 10.0, "s");
+    c.positive("physics.settle_timeout_s", p.settle_timeout_s, 60.0, "s");
+    for (i, v) in p.part_offset_m.iter().enumerate() {
+        c.range(
+            &format!("physics.part_offset_m[{i}]"),
+            *v,
+            -0.1,
+            0.1,
+            false,
+            "m",
+        );
+    }
+    c.range(
+        "physics.table_offset_m",
+        p.table_offset_m,
+        -0.1,
+        0.1,
+        false,
+        "m",
+    );
+    let t = &config.tasks;
+    c.positive("tasks.goal_tolerance_mm", t.goal_tolerance_mm, 1000.0, "mm");
+    c.positive(
+        "tasks.goal_tolerance_deg",
+        t.goal_tolerance_deg,
+        180.0,
+        "degrees",
+    );
 }

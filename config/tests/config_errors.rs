@@ -275,3 +275,27 @@ fn bridge_mistakes_name_the_key_and_the_fix() {
         &["bridge.link_timeout_s", "[0.05, 60]"],
     );
 }
+
+#[test]
+fn physics_and_task_mistakes_name_their_keys_and_ranges() {
+    let e = error_of(
+        "[physics]\ntable_friction = -0.1\nsubsteps = 0\n[pin]\ntip = \"pointy\"\n[tasks]\ngoal_tolerance_mm = 0.0\n",
+    );
+    let keys: Vec<_> = e
+        .problems()
+        .iter()
+        .map(|p| (p.key.as_str(), p.line))
+        .collect();
+    for expected in [
+        ("physics.table_friction", Some(2)),
+        ("physics.substeps", Some(3)),
+        ("pin.tip", Some(5)),
+        ("tasks.goal_tolerance_mm", Some(7)),
+    ] {
+        assert!(keys.contains(&expected), "{expected:?} missing: {e}");
+    }
+    let text = e.to_string();
+    assert!(text.contains("\"flat\" or \"round\""), "{text}");
+    assert!(text.contains("from 1 to 64"), "{text}");
+    assert!(text.contains("(0, 1000] mm"), "{text}");
+}

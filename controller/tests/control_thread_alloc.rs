@@ -8,7 +8,8 @@
 //! continuity check, a bad command, a hold and a resume, a stop, a reset, a second plan,
 //! and logging through the tap. Not one allocation may happen on the control thread:
 //! with the simulated arm, and with the EGM driver against a simulated IRC5 on a thread
-//! (decoding, answering, counting). The two tests share the counters, so an allocation
+//! (decoding, answering, counting), each with the default cell's physics hand (a part in
+//! a rapier world stepped on a thread of its own). The two tests share the counters, so an allocation
 //! in either fails both.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -108,6 +109,16 @@ fn half_of_a_move(plan: u64, index: u32, from: f64, delta: f64) -> TrajectorySeg
             velocities_rad_s: v,
             ..Waypoint::default()
         };
+    }
+    if index == 0 {
+        // Each plan puts a part in the physics world: loaded and stepped on the physics
+        // thread; the control thread only hands the placement over.
+        s.flags = cell_ipc::SEGMENT_SETS_PART_POSE_FLAG;
+        s.part_pose = cell_ipc::Pose {
+            translation_m: [0.5, -0.3, 0.0],
+            ..cell_ipc::Pose::IDENTITY
+        };
+        s.object = cell_ipc::FixedText::truncated("3t2s");
     }
     s
 }

@@ -124,6 +124,12 @@ wire_enum! {
         /// The link to a remote arm's host was lost during the plan (the arm stops on its
         /// path and holds).
         LinkLost = 21,
+        /// The jaws closed where the plan expected the part and hold nothing (physics):
+        /// the grasp missed it. Reported at the lift, before the arm carries nothing away.
+        GraspMissed = 22,
+        /// The plan ran to its end but the part came to rest off its goal by more than the
+        /// cell's `[tasks]` tolerances (physics: a slip, a topple, a drop).
+        PartOffGoal = 23,
     }
 }
 

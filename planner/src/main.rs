@@ -59,6 +59,10 @@ enum Command {
         /// Friction coefficient at the pin tip; default from the cell file.
         #[arg(long, allow_hyphen_values = true)]
         mu: Option<f64>,
+        /// Set each placement in a physics world (rapier3d) for 3 s and report how far it
+        /// moves, under the planner's own model and under the cell file's pin and frictions.
+        #[arg(long)]
+        physics: bool,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -283,6 +287,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             support,
             pin_length,
             mu,
+            physics,
             json,
         } => cli::placements(
             &cell.config,
@@ -292,6 +297,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                 support,
                 pin_length_m: pin_length,
                 mu,
+                physics,
                 json,
             },
         )?,

@@ -78,6 +78,8 @@ pub fn segment() -> TrajectorySegment {
         waypoint_count: SEGMENT_CAPACITY as u32,
         flags: cell_ipc::messages::SEGMENT_SETS_PART_POSE_FLAG,
         part_pose: pose(),
+        object: cell_ipc::FixedText::truncated("3t2s"),
+        object_scale: 1.5,
         ..TrajectorySegment::default()
     };
     for (i, w) in segment.waypoints.iter_mut().enumerate() {

@@ -8,7 +8,7 @@
 //! counted and ignored: they never move the arm. With no message for the timeout the
 //! driver reports the robot silent; motors off, EGM not running and RAPID stopped are
 //! reported from the robot's own message. The gripper and the part are simulated beside
-//! the arm ([`SimHand`]). Nothing on the tick's path allocates.
+//! the arm ([`Hand`]). Nothing on the tick's path allocates.
 
 use std::io::ErrorKind;
 use std::net::{IpAddr, SocketAddr, UdpSocket};
@@ -17,10 +17,10 @@ use std::time::Duration;
 
 use cell_egm::wire::{RobotMessage, RobotReadiness, SensorReply};
 use cell_egm::{JOINTS, to_radians};
-use cell_robot::{GripperModel, RobotModel};
+use cell_robot::RobotModel;
 use nalgebra::Isometry3;
 
-use super::hand::SimHand;
+use super::hand::Hand;
 use super::{
     DriverCommand, DriverCounters, DriverHealth, DriverState, Joints, RobotDriver, TickStart,
 };
@@ -56,7 +56,7 @@ pub struct EgmDriver {
     timeout_ns: i64,
     robot_model: RobotModel,
     base: Isometry3<f64>,
-    hand: SimHand,
+    hand: Hand,
     /// Where answers go: the source of the last accepted message.
     robot: Option<SocketAddr>,
     last: Option<RobotMessage>,
@@ -80,7 +80,7 @@ impl EgmDriver {
     pub fn bind(
         settings: EgmSettings,
         robot_model: RobotModel,
-        gripper: GripperModel,
+        hand: Hand,
         base: Isometry3<f64>,
     ) -> std::io::Result<Self> {
         let socket = UdpSocket::bind(("0.0.0.0", settings.port))?;
@@ -91,7 +91,7 @@ impl EgmDriver {
             settings,
             robot_model,
             base,
-            hand: SimHand::new(gripper),
+            hand,
             robot: None,
             last: None,
             heard: None,
@@ -241,8 +241,8 @@ impl RobotDriver for EgmDriver {
         self.state()
     }
 
-    fn place_part(&mut self, pose: Isometry3<f64>) {
-        self.hand.place_part(pose);
+    fn place_part(&mut self, part: &cell_sim::PartPlacement) {
+        self.hand.place_part(part);
     }
 
     fn robot_paced(&self) -> bool {

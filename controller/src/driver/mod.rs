@@ -5,7 +5,8 @@
 //! - [`EgmDriver`]: a robot controller over ABB Externally Guided Motion (UDP), which
 //!   paces the loop with its messages.
 //!
-//! Both carry the simulated 2F-85 and part ([`hand::SimHand`]): the gripper is not on EGM.
+//! Both carry the simulated 2F-85 and part ([`hand::Hand`]: in a physics world, or
+//! attached by rule): the gripper is not on EGM.
 
 pub mod egm;
 pub mod hand;
@@ -45,6 +46,9 @@ pub struct DriverState {
     /// Where the part is (world), when the driver knows.
     pub part_pose: Option<Isometry3<f64>>,
     pub part_attached: bool,
+    /// How long the part has been at rest (not held, slower than the cell's rest speeds)
+    /// (s); infinite where nothing moves it but the hand (the exact hand, no part).
+    pub part_rest_s: f64,
     /// Whether the robot can be commanded; the executor faults when it cannot.
     pub health: DriverHealth,
     /// Measured this tick. False when a robot-paced tick ran without the robot's message:
@@ -99,9 +103,9 @@ pub trait RobotDriver: Send {
     /// Must not allocate, lock or block: it runs on the control thread.
     fn cycle(&mut self, command: &DriverCommand, dt_s: f64) -> DriverState;
 
-    /// Tells the driver where the part rests (a simulator puts it in its scene; a real
-    /// robot ignores it).
-    fn place_part(&mut self, _pose: Isometry3<f64>) {}
+    /// Tells the driver which part rests where (a simulator puts it in its world; a real
+    /// cell ignores it).
+    fn place_part(&mut self, _part: &cell_sim::PartPlacement) {}
 
     /// True when the robot paces the loop (a tick per robot message).
     fn robot_paced(&self) -> bool {

@@ -1,10 +1,10 @@
 //! A simulated IRB140 + 2F-85: rate-limited joint servos with one tick of delay, and the
-//! simulated hand ([`SimHand`]) on its flange.
+//! simulated hand ([`Hand`]) on its flange.
 
-use cell_robot::{GripperModel, RobotModel};
+use cell_robot::RobotModel;
 use nalgebra::Isometry3;
 
-use super::hand::SimHand;
+use super::hand::Hand;
 use super::{DriverCommand, DriverState, Joints, RobotDriver};
 
 /// The simulated cell.
@@ -16,12 +16,12 @@ pub struct SimDriver {
     qd: Joints,
     /// The command received last tick, applied this tick (one-tick delay).
     pending: Option<DriverCommand>,
-    hand: SimHand,
+    hand: Hand,
 }
 
 impl SimDriver {
-    /// A simulated arm at `q`, jaws fully open, no part.
-    pub fn new(robot: RobotModel, gripper: GripperModel, base: Isometry3<f64>, q: Joints) -> Self {
+    /// A simulated arm at `q` carrying `hand`, jaws fully open, no part.
+    pub fn new(robot: RobotModel, hand: Hand, base: Isometry3<f64>, q: Joints) -> Self {
         let speed = robot.velocity_limits();
         Self {
             robot,
@@ -30,12 +30,20 @@ impl SimDriver {
             q,
             qd: [0.0; 6],
             pending: None,
-            hand: SimHand::new(gripper),
+            hand,
         }
     }
 
     fn flange(&self) -> Isometry3<f64> {
         self.base * self.robot.flange(&self.q)
+    }
+
+    #[cfg(test)]
+    fn tcp(&self) -> Isometry3<f64> {
+        match &self.hand {
+            Hand::Exact(h) => self.flange() * h.gripper.tcp(),
+            Hand::Physics(_) => unreachable!("the unit tests use the exact hand"),
+        }
     }
 }
 
@@ -61,8 +69,8 @@ impl RobotDriver for SimDriver {
         self.state()
     }
 
-    fn place_part(&mut self, pose: Isometry3<f64>) {
-        self.hand.place_part(pose);
+    fn place_part(&mut self, part: &cell_sim::PartPlacement) {
+        self.hand.place_part(part);
     }
 }
 
@@ -70,16 +78,26 @@ impl RobotDriver for SimDriver {
 mod tests {
     use super::*;
     use crate::driver::GripperTarget;
+    use crate::driver::hand::ExactHand;
     use cell_config::GripperConfig;
+    use cell_robot::GripperModel;
 
     fn sim() -> SimDriver {
         let q = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
         SimDriver::new(
             RobotModel::builtin().unwrap(),
-            GripperModel::new(GripperConfig::default()),
+            Hand::Exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
             Isometry3::identity(),
             q,
         )
+    }
+
+    fn part_at(pose: Isometry3<f64>) -> cell_sim::PartPlacement {
+        cell_sim::PartPlacement {
+            name: cell_sim::PartName::new("l").unwrap(),
+            scale: 1.0,
+            pose,
+        }
     }
 
     fn hold(q: Joints, width: f64, close: bool) -> DriverCommand {
@@ -117,8 +135,8 @@ mod tests {
     fn holding_a_part() -> (SimDriver, Joints, Isometry3<f64>) {
         let mut s = sim();
         let q = s.state().positions_rad;
-        let tcp = s.flange() * s.hand.gripper.tcp();
-        s.place_part(tcp);
+        let tcp = s.tcp();
+        s.place_part(&part_at(tcp));
         for _ in 0..300 {
             s.cycle(&hold(q, 0.03, true), 0.004);
         }
@@ -138,7 +156,7 @@ mod tests {
             s.cycle(&hold(turned, 0.03, true), 0.004);
         }
         let carried = s.state().part_pose.unwrap();
-        let tcp_now = s.flange() * s.hand.gripper.tcp();
+        let tcp_now = s.tcp();
         assert!((carried.translation.vector - tcp_now.translation.vector).norm() < 1e-9);
         // Open: released where it is.
         for _ in 0..300 {
@@ -155,7 +173,7 @@ mod tests {
         // A new task's part, 5 cm from the jaws, which are still shut on the old grasp
         // (the plan that closed them was dropped): the arm moves away without it.
         let next = Isometry3::translation(0.05, 0.0, 0.0) * tcp;
-        s.place_part(next);
+        s.place_part(&part_at(next));
         let mut turned = q;
         turned[0] += 0.3;
         for _ in 0..300 {
@@ -164,8 +182,8 @@ mod tests {
         assert!(!s.state().part_attached);
         assert_eq!(s.state().part_pose, Some(next));
         // A close commanded after the placement grips it as usual.
-        let at_part = s.flange() * s.hand.gripper.tcp();
-        s.place_part(at_part);
+        let at_part = s.tcp();
+        s.place_part(&part_at(at_part));
         s.cycle(&hold(turned, 0.085, false), 0.004);
         for _ in 0..300 {
             s.cycle(&hold(turned, 0.03, true), 0.004);
@@ -177,7 +195,7 @@ mod tests {
     fn closing_far_from_the_part_grips_nothing() {
         let mut s = sim();
         let q = s.state().positions_rad;
-        s.place_part(Isometry3::translation(0.2, -0.5, 0.0));
+        s.place_part(&part_at(Isometry3::translation(0.2, -0.5, 0.0)));
         for _ in 0..400 {
             s.cycle(&hold(q, 0.03, true), 0.004);
         }

@@ -308,7 +308,7 @@ fn run_control(
         let measured = driver.state();
         let command = executor.tick(dt, &measured);
         if let Some(part) = executor.take_part_to_place() {
-            driver.place_part(part);
+            driver.place_part(&part);
         }
         let measured = driver.cycle(&command, dt);
         while let Some(spent) = executor.take_spent() {

@@ -6,6 +6,8 @@ use cell_ipc::{
     ExecutorMode, FailureReason, GripperCommand, SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment,
 };
 
+use cell_sim::{PartName, PartPlacement};
+
 use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause};
 use crate::driver::{DriverCommand, DriverHealth, DriverState, GripperTarget, Joints};
 use crate::trajectory::sample;
@@ -13,6 +15,17 @@ use crate::trajectory::sample;
 impl Executor {
     /// One control period of `dt_s`: returns the command to send.
     pub fn tick(&mut self, dt_s: f64, measured: &DriverState) -> DriverCommand {
+        self.part_attached = measured.part_attached;
+        self.part_rest_s = measured.part_rest_s;
+        if let Some(settling) = self.settling.as_mut() {
+            settling.waited_s += dt_s;
+            let plan = settling.plan;
+            if self.part_rest_s >= self.settings.rest_time_s
+                || settling.waited_s >= self.settings.settle_timeout_s
+            {
+                self.complete(plan);
+            }
+        }
         let finite = measured
             .positions_rad
             .iter()
@@ -124,6 +137,11 @@ impl Executor {
         if self.braking(dt_s) {
             return false;
         }
+        if self.settling.is_some() {
+            // The plan's part is still moving: the arm stands at the plan's end.
+            self.command.velocities_rad_s = [0.0; 6];
+            return false;
+        }
         if self.pause == Pause::Operator || self.queue.is_empty() {
             self.command.velocities_rad_s = [0.0; 6];
             self.mode = if self.pause == Pause::Operator {
@@ -143,8 +161,17 @@ impl Executor {
     }
 
     pub(super) fn begin(&mut self, segment: Box<TrajectorySegment>, t: f64) {
+        if segment.segment_index == 0 {
+            self.expect_grip = false;
+        }
         if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
-            self.part_to_place = Some(segment.part_pose.to_isometry());
+            // Validated: the name is text (a copy into a fixed buffer, no allocation).
+            let name = segment.object.as_str().and_then(PartName::new);
+            self.part_to_place = name.map(|name| PartPlacement {
+                name,
+                scale: segment.object_scale,
+                pose: segment.part_pose.to_isometry(),
+            });
         }
         self.active = Some(Active::new(segment, t));
     }
@@ -161,12 +188,14 @@ impl Executor {
             let w = &waypoints[active.next_gripper];
             match GripperCommand::try_from(w.gripper) {
                 Ok(GripperCommand::Open) => {
+                    self.expect_grip = false;
                     self.command.gripper = GripperTarget {
                         width_m: w.gripper_width_m.min(self.settings.stroke_m),
                         close: false,
                     }
                 }
                 Ok(GripperCommand::Close) => {
+                    self.expect_grip = true;
                     self.command.gripper = GripperTarget {
                         width_m: w.gripper_width_m,
                         close: true,
@@ -194,6 +223,14 @@ impl Executor {
                 .queue
                 .front()
                 .is_some_and(|s| s.plan_id == plan && s.segment_index == index + 1);
+            if continues && self.expect_grip && !self.part_attached {
+                // The jaws closed and hold nothing: the lift would carry nothing away.
+                self.drop_all(FailureReason::GraspMissed);
+                self.command.velocities_rad_s = [0.0; 6];
+                self.pause = Pause::None;
+                self.mode = ExecutorMode::Idle;
+                return;
+            }
             if continues {
                 let carry = active.t - end;
                 if let Some(done) = self.active.take() {
@@ -206,8 +243,6 @@ impl Executor {
                 continue;
             }
             if active.last_of_plan() {
-                self.plans_done += 1;
-                self.last_done_plan = plan;
                 if let Some(done) = self.active.take() {
                     // The command stays at the end of the plan.
                     let w = done.segment.waypoints();
@@ -215,8 +250,14 @@ impl Executor {
                     self.command.velocities_rad_s = [0.0; 6];
                     self.spent.push_back(done.segment);
                 }
-                if self.queue.is_empty() && self.mode == ExecutorMode::Executing {
-                    self.mode = ExecutorMode::Idle;
+                // Complete once the part rests where the plan left it (at once when it
+                // already does).
+                self.settling = Some(super::Settling {
+                    plan,
+                    waited_s: 0.0,
+                });
+                if self.part_rest_s >= self.settings.rest_time_s {
+                    self.complete(plan);
                 }
                 return;
             }
@@ -236,6 +277,16 @@ impl Executor {
                 self.mode = ExecutorMode::Stopping;
             }
             return;
+        }
+    }
+
+    /// A plan's motion has ended and its part rests (or the wait for it ran out).
+    pub(super) fn complete(&mut self, plan: u64) {
+        self.settling = None;
+        self.plans_done += 1;
+        self.last_done_plan = plan;
+        if self.active.is_none() && self.queue.is_empty() && self.mode == ExecutorMode::Executing {
+            self.mode = ExecutorMode::Idle;
         }
     }
 

@@ -26,7 +26,7 @@ pub mod setup;
 use std::collections::VecDeque;
 
 use cell_ipc::{CommandKind, ExecutorMode, FailureReason, TrajectorySegment};
-use nalgebra::Isometry3;
+use cell_sim::PartPlacement;
 
 use follow::not_ready;
 
@@ -51,6 +51,11 @@ pub struct ExecutorSettings {
     pub queue_capacity: usize,
     /// How long the arm holds at an underrun for the plan's next segment (s).
     pub underrun_timeout_s: f64,
+    /// A plan is complete once its part has rested this long after its last motion (s)...
+    pub rest_time_s: f64,
+    /// ... or once this long has passed waiting for it (s); the planner then judges the
+    /// pose the part has.
+    pub settle_timeout_s: f64,
 }
 
 /// Ticks of commanded path the measurement is checked against (16 ms at 250 Hz)...
@@ -168,8 +173,23 @@ pub struct Executor {
     last_aborted_plan: u64,
     plans_done: u64,
     last_done_plan: u64,
-    /// Where the part rests when the next segment starts, for the driver.
-    part_to_place: Option<Isometry3<f64>>,
+    /// Which part rests where when the next segment starts, for the driver.
+    part_to_place: Option<PartPlacement>,
+    /// A plan whose motion has ended, waiting for its part to come to rest.
+    settling: Option<Settling>,
+    /// The jaws were told to close on the part; the next move expects it held.
+    expect_grip: bool,
+    /// From the last measurement: whether the hand holds the part, and how long the part
+    /// has rested.
+    part_attached: bool,
+    part_rest_s: f64,
+}
+
+/// A plan's motion has ended; it completes when its part rests.
+#[derive(Debug, Clone, Copy)]
+struct Settling {
+    plan: u64,
+    waited_s: f64,
 }
 
 impl Executor {
@@ -201,6 +221,10 @@ impl Executor {
             plans_done: 0,
             last_done_plan: 0,
             part_to_place: None,
+            settling: None,
+            expect_grip: false,
+            part_attached: measured.part_attached,
+            part_rest_s: measured.part_rest_s,
         }
     }
 
@@ -386,8 +410,8 @@ impl Executor {
         Ok(self.mode)
     }
 
-    /// A part pose the driver should place before this tick's command, if any.
-    pub fn take_part_to_place(&mut self) -> Option<Isometry3<f64>> {
+    /// A part the driver should place before this tick's command, if any.
+    pub fn take_part_to_place(&mut self) -> Option<PartPlacement> {
         self.part_to_place.take()
     }
 
@@ -403,7 +427,10 @@ impl Executor {
             .as_ref()
             .map(|a| a.segment.plan_id)
             .or(self.queue.front().map(|s| s.plan_id))
-            .or(self.open_plan.map(|(plan, _)| plan));
+            .or(self.open_plan.map(|(plan, _)| plan))
+            .or(self.settling.map(|s| s.plan));
+        self.settling = None;
+        self.expect_grip = false;
         if let Some(a) = self.active.take() {
             self.spent.push_back(a.segment);
         }

@@ -9,6 +9,7 @@ use nalgebra::Isometry3;
 use super::control_loop::ChannelSizes;
 use super::{Executor, ExecutorSettings};
 use crate::driver::egm::EgmSettings;
+use crate::driver::hand::{ExactHand, Hand};
 use crate::driver::{EgmDriver, RobotDriver, SimDriver};
 use crate::trajectory::{Continuity, MotionLimits};
 
@@ -66,6 +67,8 @@ pub fn executor_settings(config: &CellConfig, robot: &RobotModel) -> ExecutorSet
         upper_rad: robot.upper_limits(),
         queue_capacity: QUEUE_CAPACITY,
         underrun_timeout_s: e.underrun_timeout_s,
+        rest_time_s: config.physics.rest_time_s,
+        settle_timeout_s: config.physics.settle_timeout_s,
     }
 }
 
@@ -85,10 +88,19 @@ pub fn simulated_arm(
     base: Isometry3<f64>,
 ) -> (Executor, SimDriver) {
     let settings = executor_settings(config, &robot);
-    let gripper = GripperModel::new(config.gripper.clone());
-    let driver = SimDriver::new(robot, gripper, base, HOME);
+    let driver = SimDriver::new(robot, hand(config), base, HOME);
     let executor = Executor::new(settings, &driver.state());
     (executor, driver)
+}
+
+/// The hand the cell file asks for. The physics hand's thread only fails to start when the
+/// process cannot make threads at all; the exact hand stands in then, and says so.
+fn hand(config: &CellConfig) -> Hand {
+    let tick_s = 1.0 / config.executor.rate_hz;
+    Hand::for_cell(config, tick_s).unwrap_or_else(|e| {
+        eprintln!("executor: cannot start the physics thread ({e}); the part attaches by rule");
+        Hand::Exact(ExactHand::new(GripperModel::new(config.gripper.clone())))
+    })
 }
 
 /// The control logic and the `index`-th arm's driver as `executor.driver` says: the
@@ -112,8 +124,7 @@ pub fn arm(
         robot_ip: egm.robot_address.parse()?,
         timeout: std::time::Duration::from_millis(u64::from(egm.timeout_ms)),
     };
-    let gripper = GripperModel::new(config.gripper.clone());
-    let mut driver = EgmDriver::bind(egm_settings.clone(), robot, gripper, base).map_err(|e| {
+    let mut driver = EgmDriver::bind(egm_settings.clone(), robot, hand(config), base).map_err(|e| {
         anyhow::anyhow!(
             "cannot listen for EGM on udp port {}: {e} (another process on the port? set [executor.egm] port)",
             egm_settings.port

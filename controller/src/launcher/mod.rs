@@ -190,7 +190,11 @@ pub(crate) fn launch(
         }),
     };
     let (mut processes, roles) = start_children(cell, &common, &recording, &host)?;
-    let outcome = supervise::supervise(options, &arm_names, feed, &mut processes);
+    let tolerance = supervise::Tolerance {
+        position_m: cell.config.tasks.goal_tolerance_mm * 1e-3,
+        angle_deg: cell.config.tasks.goal_tolerance_deg,
+    };
+    let outcome = supervise::supervise(options, &arm_names, tolerance, feed, &mut processes);
     for p in processes.iter_mut().rev() {
         match p.terminate() {
             Some(status) if status.success() => {}
@@ -385,7 +389,7 @@ pub fn summary(report: &RunReport) -> String {
         let opt =
             |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
         let error = r.pose_error.map_or("-".to_string(), |(m, deg)| {
-            format!("{:.2} mm {:.2}°", m * 1e3, deg)
+            format!("{:.3} mm {:.2}°", m * 1e3, deg)
         });
         out.push_str(&format!(
             "{:<24} {:>8} {:>9} {:>10} {:>14}  {}\n",

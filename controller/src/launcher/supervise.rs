@@ -17,9 +17,18 @@ use super::{
     placement_request, robot_label,
 };
 
+/// How far from its goal a done task's part may rest (the cell's `[tasks]` tolerances):
+/// the planner judges a completion by them, and the launcher checks its word.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Tolerance {
+    pub(super) position_m: f64,
+    pub(super) angle_deg: f64,
+}
+
 pub(super) fn supervise(
     options: &RunOptions,
     arm_names: &[String],
+    tolerance: Tolerance,
     feed: &mut dyn TaskFeed,
     processes: &mut [Supervised],
 ) -> anyhow::Result<Supervision> {
@@ -113,7 +122,7 @@ pub(super) fn supervise(
         resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
-            if poll_task(t, options.progress)? {
+            if poll_task(t, options.progress, tolerance)? {
                 last_activity = Instant::now();
             }
             let waited = match t.started {
@@ -298,7 +307,7 @@ fn handle_death(
 }
 
 /// Takes the task's new events; true when there was one.
-fn poll_task(t: &mut Tracked, progress: bool) -> anyhow::Result<bool> {
+fn poll_task(t: &mut Tracked, progress: bool, tolerance: Tolerance) -> anyhow::Result<bool> {
     let mut heard = false;
     loop {
         let Some(pending) = &t.pending else {
@@ -333,23 +342,28 @@ fn poll_task(t: &mut Tracked, progress: bool) -> anyhow::Result<bool> {
             ),
             PlanEventKind::Executing => {}
             PlanEventKind::Done => {
-                // Where the executor had the part when it completed the plan: by now the
-                // arm's state may show the next task's part.
-                let error =
-                    event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
-                let pose_error = Some((
-                    error.translation.vector.norm(),
-                    error.rotation.angle().to_degrees(),
-                ));
-                println!("done       {}", t.task.name);
+                // Where the part came to rest when the executor completed the plan (the
+                // planner judged it within the cell's tolerances): by now the arm's state
+                // may show the next task's part.
+                let (m, deg) = pose_error(&event);
+                let at = event.part_final.translation_m;
+                println!(
+                    "done       {}: the part rests {:.2} mm {:.2}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
+                    t.task.name,
+                    m * 1e3,
+                    deg,
+                    at[0],
+                    at[1],
+                    at[2]
+                );
                 t.finish(TaskResult {
                     name: t.task.name.clone(),
                     outcome: "done".into(),
-                    success: pose_error.is_some_and(|(m, deg)| m < 1e-3 && deg < 1.0),
+                    success: m <= tolerance.position_m && deg <= tolerance.angle_deg,
                     regrasps: t.planned.map(|p| p.regrasps),
                     plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
                     execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
-                    pose_error,
+                    pose_error: Some((m, deg)),
                 });
                 return Ok(true);
             }
@@ -370,9 +384,21 @@ fn poll_task(t: &mut Tracked, progress: bool) -> anyhow::Result<bool> {
                     &format!("{} — {}", reason.name(), event.text.to_display()),
                 );
                 result.outcome = format!("{verb}: {}", reason.name());
+                if reason == FailureReason::PartOffGoal {
+                    result.pose_error = Some(pose_error(&event));
+                }
                 t.finish(result);
                 return Ok(true);
             }
         }
     }
+}
+
+/// Where the part came to rest against its goal: (m, degrees).
+fn pose_error(event: &PlanEvent) -> (f64, f64) {
+    let error = event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
+    (
+        error.translation.vector.norm(),
+        error.rotation.angle().to_degrees(),
+    )
 }

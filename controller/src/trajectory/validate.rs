@@ -121,6 +121,14 @@ fn check_part_pose(segment: &TrajectorySegment, limits: &MotionLimits) -> Result
             Problem::PartPoseInvalid,
         ));
     }
+    let named = segment.object.as_str().is_some_and(|name| !name.is_empty());
+    let scale = segment.object_scale;
+    if !named || !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
+        return Err(Rejection::new(
+            RejectReason::PartPose,
+            Problem::PartObjectInvalid { scale },
+        ));
+    }
     let t = segment.part_pose.translation_m;
     let distance_m = (0..3)
         .map(|i| (t[i] - limits.base_m[i]).powi(2))

@@ -10,7 +10,7 @@ mod trajectory;
 
 pub use command::{CommandAck, ExecutorCommand};
 pub use link::LinkState;
-pub use placement::{PlacementRequest, TablePose};
+pub use placement::{OBJECT_CAPACITY, PlacementRequest, TablePose};
 pub use plan_event::PlanEvent;
 pub use state::{JointState, LoopTiming};
 pub use trajectory::{

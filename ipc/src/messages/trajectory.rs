@@ -2,6 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+use super::placement::OBJECT_CAPACITY;
 use super::{JOINTS, MessageError, Pose, REASON_CAPACITY, decode, text};
 use crate::{AckStatus, FixedText, RejectReason};
 
@@ -24,14 +25,14 @@ pub struct Waypoint {
     pub gripper_width_m: f64,
 }
 
-/// Flag: `part_pose` says where the part rests when this segment starts (the simulated
-/// driver uses it to place the part in its scene).
+/// Flag: `part_pose`, `object` and `object_scale` say which part rests where when this
+/// segment starts (the simulated cell puts that part in its world there).
 pub const SEGMENT_SETS_PART_POSE_FLAG: u32 = 1;
 
 /// A piece of a plan's motion.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::TrajectorySegment.v1")]
+#[type_name("cell::TrajectorySegment.v2")]
 pub struct TrajectorySegment {
     /// The placement request this motion serves.
     pub plan_id: u64,
@@ -45,6 +46,10 @@ pub struct TrajectorySegment {
     pub flags: u32,
     /// Where the part rests at the segment start (world frame), when flagged.
     pub part_pose: Pose,
+    /// The part, when flagged: a built-in name or a mesh path, as the request named it.
+    pub object: FixedText<OBJECT_CAPACITY>,
+    /// Its scale (1.0 = 100 %), when flagged.
+    pub object_scale: f64,
     pub waypoints: [Waypoint; SEGMENT_CAPACITY],
 }
 
@@ -57,6 +62,8 @@ impl Default for TrajectorySegment {
             waypoint_count: 0,
             flags: 0,
             part_pose: Pose::IDENTITY,
+            object: FixedText::empty(),
+            object_scale: 1.0,
             waypoints: [Waypoint::default(); SEGMENT_CAPACITY],
         }
     }

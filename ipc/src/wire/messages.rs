@@ -96,6 +96,8 @@ impl WireMessage for TrajectorySegment {
             out.u32(v);
         }
         out.pose(&self.part_pose);
+        out.text(&self.object);
+        out.f64(self.object_scale);
         // A count over the capacity is sent as it is and refused by the receiver.
         for w in self.waypoints() {
             out.f64(w.time_from_start_s);
@@ -112,6 +114,8 @@ impl WireMessage for TrajectorySegment {
         self.waypoint_count = input.u32()?;
         self.flags = input.u32()?;
         self.part_pose = input.pose()?;
+        self.object = input.text("object")?;
+        self.object_scale = input.f64()?;
         let count = self.waypoint_count as usize;
         if count == 0 || count > SEGMENT_CAPACITY {
             return Err(WireError::WaypointCount(self.waypoint_count));

@@ -12,7 +12,10 @@ use super::progress::slow;
 use crate::geometry::surface_samples;
 use crate::grasp::{GraspParameters, plan_grasps};
 use crate::object::{ObjectModel, mesh_file};
-use crate::placement::{PinParameters, Placement, pin_placements, planar_placements};
+use crate::placement::{
+    PhysicsCheck, PhysicsModels, PinParameters, Placement, check_placement, holds_when_disturbed,
+    keep_robust, pin_placements, planar_placements,
+};
 
 /// Which placements `planner placements` lists.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -41,8 +44,12 @@ fn quaternion(q: &UnitQuaternion<f64>) -> Value {
     json!([q.i, q.j, q.k, q.w])
 }
 
-fn placement_json(p: &Placement) -> Value {
-    json!({
+fn drift_json(d: &cell_sim::Drift) -> Value {
+    json!({ "drift_mm": d.drift_mm, "drift_deg": d.drift_deg, "stable": d.stable })
+}
+
+fn placement_json(p: &Placement, physics: Option<&(PhysicsCheck, bool)>) -> Value {
+    let mut value = json!({
         "id": p.id,
         "kind": p.kind.name(),
         "rotation_xyzw": quaternion(&p.pose.rotation),
@@ -52,7 +59,15 @@ fn placement_json(p: &Placement) -> Value {
         "pin_base_m": p.pin.map(|(base, _)| point(&base)),
         "pin_tip_m": p.pin.map(|(_, tip)| point(&tip)),
         "stability_margin": p.stability_margin,
-    })
+    });
+    if let Some((check, disturbed)) = physics {
+        value["physics"] = json!({
+            "planner_model": drift_json(&check.planner_model),
+            "cell": drift_json(&check.cell),
+            "holds_when_disturbed": disturbed,
+        });
+    }
+    value
 }
 
 /// Options of `planner placements`.
@@ -62,6 +77,8 @@ pub struct PlacementsCommand<'a> {
     pub support: SupportArg,
     pub pin_length_m: Option<f64>,
     pub mu: Option<f64>,
+    /// Set each placement in a physics world and report its drift.
+    pub physics: bool,
     pub json: bool,
 }
 
@@ -96,6 +113,8 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
                 &PinParameters {
                     length_m: pin_length,
                     mu,
+                    radius_m: config.pin.radius_m,
+                    tip: cell_sim::PinTip::of_cell(config),
                 },
             )
         }
@@ -104,12 +123,52 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         SupportArg::Planar => "planar",
         SupportArg::Pin => "pin",
     };
+    // The planner's model is the one these placements were made under.
+    let models = PhysicsModels::of_cell(config, mu);
+    let robust = command.support == SupportArg::Pin && config.planner.robust_placements;
+    let shape = if command.physics || robust {
+        Some(
+            cell_sim::PartShape::load(command.object, scale)
+                .with_context(|| format!("putting `{}` in the physics world", command.object))?,
+        )
+    } else {
+        None
+    };
+    let found = list.len();
+    let list = match (&shape, robust) {
+        (Some(shape), true) => slow("keeping the placements that hold in physics", || {
+            keep_robust(&models, shape, list, pin_length)
+        }),
+        _ => list,
+    };
+    let checks: Option<Vec<(PhysicsCheck, bool)>> =
+        if let (true, Some(shape)) = (command.physics, &shape) {
+            Some(slow("checking placements in the physics world", || {
+                use rayon::prelude::*;
+                list.par_iter()
+                    .map(|p| {
+                        let check = check_placement(&models, shape, p, pin_length);
+                        let disturbed = holds_when_disturbed(&models, shape, p, pin_length);
+                        (check, disturbed)
+                    })
+                    .collect()
+            }))
+        } else {
+            None
+        };
+    let check = |i: usize| checks.as_ref().map(|c| &c[i]);
     if command.json {
         return Ok(json!({
             "object": command.object,
             "support": support,
             "pin_length_m": pin_length,
-            "placements": list.iter().map(placement_json).collect::<Vec<_>>(),
+            "found": found,
+            "robust_only": robust,
+            "placements": list
+                .iter()
+                .enumerate()
+                .map(|(i, p)| placement_json(p, check(i)))
+                .collect::<Vec<_>>(),
         })
         .to_string());
     }
@@ -118,17 +177,63 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         list.len(),
         command.object
     );
-    out.push_str("  id  up (object frame)          COM height  d/h\n");
-    for p in &list {
+    if robust {
+        out.push_str(&format!(
+            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's: [planner] robust_placements)\n",
+            list.len()
+        ));
+    }
+    out.push_str("  id  up (object frame)          COM height  d/h");
+    if checks.is_some() {
+        out.push_str("    drift, planner model    drift, cell             disturbed");
+    }
+    out.push('\n');
+    let drift = |d: &cell_sim::Drift| {
+        let verdict = if d.stable { "stable" } else { "moves" };
+        format!("{:>6.2} mm {:>5.2}° {verdict:<6}", d.drift_mm, d.drift_deg)
+    };
+    for (i, p) in list.iter().enumerate() {
         let up = p.pose.rotation.inverse() * Vector3::z();
         out.push_str(&format!(
-            "  {:>2}  [{:>6.3}, {:>6.3}, {:>6.3}]   {:>6.1} mm  {:.3}\n",
+            "  {:>2}  [{:>6.3}, {:>6.3}, {:>6.3}]   {:>6.1} mm  {:.3}",
             p.id,
             up.x,
             up.y,
             up.z,
             p.com.z * 1e3,
             p.stability_margin
+        ));
+        if let Some((c, disturbed)) = check(i) {
+            out.push_str(&format!(
+                "  {}  {}  {}",
+                drift(&c.planner_model),
+                drift(&c.cell),
+                if *disturbed {
+                    "holds disturbed"
+                } else {
+                    "moves disturbed"
+                }
+            ));
+        }
+        out.push('\n');
+    }
+    if let Some(checks) = &checks {
+        let stable = |f: fn(&PhysicsCheck) -> bool| checks.iter().filter(|c| f(&c.0)).count();
+        out.push_str(&format!(
+            "physics ({:.0} s each, moved < {} mm and {}°): {} of {} stable under the planner's model (frictionless table, pin μ {}), {} under the cell's (table μ {}, part μ {}, pin μ {}); the {} pin of {:.1} mm radius in both; {} hold when disturbed by 1 mm and 1° under the planner's model\n",
+            cell_sim::CHECK_DURATION_S,
+            cell_sim::STABLE_MM,
+            cell_sim::STABLE_DEG,
+            stable(|c| c.planner_model.stable),
+            checks.len(),
+            mu,
+            stable(|c| c.cell.stable),
+            config.physics.table_friction,
+            config.physics.part_friction,
+            config.physics.pin_friction,
+            config.pin.tip,
+            config.pin.radius_m * 1e3,
+            checks.iter().filter(|c| c.1).count(),
         ));
     }
     Ok(out.trim_end().to_string())

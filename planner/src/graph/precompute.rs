@@ -13,7 +13,9 @@ use crate::collision::hand_clear_of_fixtures;
 use crate::geometry::surface_samples;
 use crate::grasp::{Grasp, GraspParameters, plan_grasps};
 use crate::object::{ObjectError, ObjectModel};
-use crate::placement::{PinParameters, Placement, pin_placements, planar_placements};
+use crate::placement::{
+    PhysicsModels, PinParameters, Placement, keep_robust, pin_placements, planar_placements,
+};
 
 /// Hand opening beyond the part on each side when approaching (m).
 pub const GRASP_CLEARANCE_M: f64 = 0.002;
@@ -28,6 +30,8 @@ pub struct PartSettings {
     pub sample_step_m: f64,
     pub edge_margin_m: f64,
     pub stability_margin: f64,
+    /// Keep only the pin placements that hold in these physics models.
+    pub robust: Option<PhysicsModels>,
 }
 
 impl PartSettings {
@@ -46,11 +50,16 @@ impl PartSettings {
             pin: PinParameters {
                 length_m: config.pin.length_m,
                 mu: p.friction_mu,
+                radius_m: config.pin.radius_m,
+                tip: cell_sim::PinTip::of_cell(config),
             },
             pin_radius_m: config.pin.radius_m,
             sample_step_m: p.sample_step_m,
             edge_margin_m: p.edge_margin_m,
             stability_margin: p.stability_margin,
+            robust: p
+                .robust_placements
+                .then(|| PhysicsModels::of_cell(config, p.friction_mu)),
         }
     }
 }
@@ -100,7 +109,16 @@ impl PartPlan {
             settings.sample_step_m,
             settings.edge_margin_m,
         );
-        let pin = pin_placements(&model, &samples, &settings.pin);
+        let mut pin = pin_placements(&model, &samples, &settings.pin);
+        if let Some(models) = &settings.robust {
+            let shape = cell_sim::PartShape::load(object, settings.scale).map_err(|e| {
+                ObjectError::Read {
+                    path: object.to_string(),
+                    detail: format!("cannot put it in the physics world: {e}"),
+                }
+            })?;
+            pin = keep_robust(models, &shape, pin, settings.pin.length_m);
+        }
         let placements_ms = ms(t);
 
         let t = Instant::now();

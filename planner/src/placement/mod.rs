@@ -4,14 +4,20 @@
 //!   projects inside the facet with margin d/h ≥ the configured stability margin.
 //! - [`pin_placements`]: resting on a hull edge and leaning on the support pin's tip
 //!   (§III-A.2), one per hull edge: the valid one with the highest centre of mass.
+//! - [`check_placement`]: a placement set in a physics world, under the planner's model
+//!   and the cell's: how far it drifts.
 //!
 //! A placement's `pose` maps object-frame points into the *table frame*: table plane
 //! z = 0, z up, and the placement spot at the origin (the centre of mass's projection
 //! for planar placements, the pin base for pin placements).
 
+mod physics;
 mod pin;
 mod planar;
 
+pub use physics::{
+    PhysicsCheck, PhysicsModels, check_placement, holds_when_disturbed, keep_robust,
+};
 pub use pin::{PinParameters, pin_placements};
 pub use planar::planar_placements;
 

@@ -1,5 +1,14 @@
 //! Pin placements (paper §III-A.2): a hull edge on the table, a surface point on the pin tip.
+//!
+//! The paper's pin touches at a point on its axis. The cell's pin has a radius and a tip
+//! ([`PinTip`]): a round tip's centre lies `r` off the face along its normal, so the
+//! paper's construction holds for that centre and a pin `r` shorter; a flat tip touches at
+//! its rim, so the tip's centre lies `r` off the contact along the face normal's
+//! horizontal part, which depends on the table plane the construction finds: a few
+//! fixed-point rounds settle it. The contact point, the friction cone and the support
+//! triangle stay the paper's.
 
+use cell_sim::PinTip;
 use nalgebra::{Point2, Point3, Vector3};
 
 use super::{Placement, PlacementKind, placement_pose, table_rotation};
@@ -16,13 +25,21 @@ pub struct PinParameters {
     pub length_m: f64,
     /// Friction coefficient between pin tip and part.
     pub mu: f64,
+    pub radius_m: f64,
+    pub tip: PinTip,
 }
+
+/// Fixed-point rounds that place a flat tip's centre (each moves it by far less than the
+/// last; 8 leave it within 1e-12 m for the parts here).
+const FLAT_TIP_ROUNDS: usize = 8;
 
 /// A candidate before stability ranking.
 struct Candidate {
     /// Unit table normal (up) in the object frame.
     up: Vector3<f64>,
     base: Point3<f64>,
+    /// The pin's top on its axis.
+    top: Point3<f64>,
     com_height: f64,
     margin: f64,
     sample: Point3<f64>,
@@ -51,7 +68,7 @@ pub fn pin_placements(
                 pose,
                 com: pose * object.com,
                 contacts: vec![pose * e1, pose * e2, pose * c.sample],
-                pin: Some((pose * c.base, pose * c.sample)),
+                pin: Some((pose * c.base, pose * c.top)),
                 stability_margin: c.margin,
             });
         }
@@ -59,7 +76,7 @@ pub fn pin_placements(
     out
 }
 
-/// The placement of `edge` with the pin tip at `sample`, if one is valid.
+/// The placement of `edge` with the pin touching at `sample`, if one is valid.
 fn candidate(
     object: &ObjectModel,
     edge: [usize; 2],
@@ -68,29 +85,61 @@ fn candidate(
 ) -> Option<Candidate> {
     let (e1, e2) = (object.mesh.vertices[edge[0]], object.mesh.vertices[edge[1]]);
     let x = sample.point;
-    let l = pin.length_m;
-    let d = (e2 - e1).normalize();
-    let along = x - e1;
-    let h = along - d * along.dot(&d);
-    let r = h.norm();
-    // §III-A.2: the pin cannot reach a point closer to the edge's line than its length.
-    if r < l {
-        return None;
-    }
-    let u = h / r;
-    let w = d.cross(&u);
-    let cos = l / r;
-    let sin = (1.0 - cos * cos).max(0.0).sqrt();
-    // The two roots of |x − b| = l, (x − b)·(e1 − b) = 0, (x − b)·(e2 − b) = 0: the table
-    // plane contains the edge and lies at distance l from x, below it.
+    let (l, r) = (pin.length_m, pin.radius_m);
     for sign in [1.0, -1.0] {
-        let up = u * cos + w * (sign * sin);
-        let base = x - up * l;
-        if let Some(c) = check(object, edge, sample, pin, up, base) {
+        let solved = match pin.tip {
+            PinTip::Point => table_plane(&e1, &e2, &x, l, sign).map(|up| (up, x)),
+            PinTip::Round => {
+                // The tip sphere's centre, tangent to the face at x.
+                let centre = x + sample.normal * r;
+                table_plane(&e1, &e2, &centre, l - r, sign).map(|up| (up, centre + up * r))
+            }
+            PinTip::Flat => {
+                let mut solved = table_plane(&e1, &e2, &x, l, sign).map(|up| (up, x));
+                for _ in 0..FLAT_TIP_ROUNDS {
+                    let Some((up, _)) = solved else { break };
+                    let across = sample.normal - up * sample.normal.dot(&up);
+                    let top = if across.norm() > 1e-12 {
+                        x + across.normalize() * r
+                    } else {
+                        x
+                    };
+                    solved = table_plane(&e1, &e2, &top, l, sign).map(|up| (up, top));
+                }
+                solved
+            }
+        };
+        let Some((up, top)) = solved else { continue };
+        let base = top - up * l;
+        if let Some(c) = check(object, edge, sample, pin, up, base, top) {
             return Some(c);
         }
     }
     None
+}
+
+/// The up direction of a table plane that contains the edge (e1, e2) and lies `length`
+/// below `top` (§III-A.2: |top − b| = l, (top − b)·(e1 − b) = 0, (top − b)·(e2 − b) = 0),
+/// for one of its two roots; none when `top` is closer to the edge's line than `length`.
+fn table_plane(
+    e1: &Point3<f64>,
+    e2: &Point3<f64>,
+    top: &Point3<f64>,
+    length: f64,
+    sign: f64,
+) -> Option<Vector3<f64>> {
+    let d = (e2 - e1).normalize();
+    let along = top - e1;
+    let h = along - d * along.dot(&d);
+    let r = h.norm();
+    if r < length || length <= 0.0 {
+        return None;
+    }
+    let u = h / r;
+    let w = d.cross(&u);
+    let cos = length / r;
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    Some(u * cos + w * (sign * sin))
 }
 
 fn check(
@@ -100,6 +149,7 @@ fn check(
     pin: &PinParameters,
     up: Vector3<f64>,
     base: Point3<f64>,
+    top: Point3<f64>,
 ) -> Option<Candidate> {
     let e1 = object.mesh.vertices[edge[0]];
     // The whole part above the table plane.
@@ -112,8 +162,8 @@ fn check(
     if cos_angle < (1.0 / (1.0 + pin.mu * pin.mu)).sqrt() {
         return None;
     }
-    // The pin segment from the base up to the tip must not pass through the part.
-    let start = sample.point - up * 1e-6;
+    // The pin's axis from its top down to the base must not pass through the part.
+    let start = top - up * 1e-6;
     if object
         .solid
         .cast_ray(&start, &-up, pin.length_m - 2e-6)
@@ -121,7 +171,8 @@ fn check(
     {
         return None;
     }
-    // Stability: the centre of mass projects inside triangle (e1, e2, base).
+    // Stability: the centre of mass projects inside triangle (e1, e2, contact); the pin
+    // pushes straight up (a frictionless table takes no sideways force), at the contact.
     let helper = if up.x.abs() < 0.9 {
         Vector3::x()
     } else {
@@ -131,7 +182,7 @@ fn check(
     let b = up.cross(&a);
     let flat = |p: &Point3<f64>| Point2::new(p.coords.dot(&a), p.coords.dot(&b));
     let e2 = object.mesh.vertices[edge[1]];
-    let (p1, p2, pb, pc) = (flat(&e1), flat(&e2), flat(&base), flat(&object.com));
+    let (p1, p2, pb, pc) = (flat(&e1), flat(&e2), flat(&sample.point), flat(&object.com));
     if barycentric(&pc, &p1, &p2, &pb).iter().any(|w| *w <= 1e-9) {
         return None;
     }
@@ -144,6 +195,7 @@ fn check(
     Some(Candidate {
         up,
         base,
+        top,
         com_height,
         margin,
         sample: sample.point,

@@ -8,9 +8,12 @@ use crate::geometry::surface_samples;
 use crate::object::{ObjectModel, catalogue};
 
 const TOL: f64 = 1e-9;
+/// The paper's pin: a point contact on the axis at its length.
 const PIN: PinParameters = PinParameters {
     length_m: 0.03,
     mu: 0.5,
+    radius_m: 0.003,
+    tip: cell_sim::PinTip::Point,
 };
 
 fn all_placements(name: &str) -> (ObjectModel, Vec<Placement>, Vec<Placement>) {
@@ -183,7 +186,7 @@ fn a_longer_pin_changes_the_placements() {
         &samples,
         &PinParameters {
             length_m: 0.06,
-            mu: 0.5,
+            ..PIN
         },
     );
     assert!(long.iter().all(|p| (p.pin.unwrap().1.z - 0.06).abs() < TOL));

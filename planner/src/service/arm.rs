@@ -17,7 +17,7 @@ use iceoryx2::node::Node;
 use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
-    event, failed, segments,
+    event, failed, goal, segments,
 };
 use crate::graph::PartPlan;
 use crate::plan::{PlanFailure, PlanRequest, RequestPlanner};
@@ -56,6 +56,7 @@ pub(super) struct Arm {
     advanced_at: Instant,
     /// A plan whose executor shows no progress for this long is aborted.
     stall_timeout: Duration,
+    goal_tolerance: goal::GoalTolerance,
 }
 
 impl Arm {
@@ -87,6 +88,7 @@ impl Arm {
             latest: None,
             advanced_at: Instant::now(),
             stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
+            goal_tolerance: goal::GoalTolerance::of_cell(config),
         })
     }
 
@@ -304,7 +306,12 @@ impl Arm {
         };
         let goal = plan.path.last().map_or(part_start, |n| n.world);
         let part_goal = cell_ipc::Pose::from_isometry(&goal);
-        let segments = segments::to_segments(r.request_id, motion, &part_start);
+        let part = segments::PartAt {
+            object: r.object,
+            scale: r.object_scale,
+            pose: part_start,
+        };
+        let segments = segments::to_segments(r.request_id, motion, &part);
         let durations = segments::durations(&segments);
         let planned = PlanEvent {
             regrasps: plan.regrasps() as u32,
@@ -399,28 +406,27 @@ impl Arm {
             return Ok(());
         }
         if state.last_completed_plan_id == exe.plan_id {
-            let done = PlanEvent {
-                progress: 1.0,
-                part_goal: exe.part_goal,
-                part_final: state.part_pose,
-                ..event(&r, PlanEventKind::Done)
+            let end = goal::completion(&r, exe.part_goal, state.part_pose, self.goal_tolerance);
+            let _ = plans.respond(&exe.request, &end);
+            let (text, level) = match end.kind == PlanEventKind::Done.code() {
+                true => (format!("request {} done", r.request_id), Level::Info),
+                false => (end.text.to_display().to_string(), Level::Warn),
             };
-            let _ = plans.respond(&exe.request, &done);
-            log.event(
-                Some(&self.name),
-                &format!("request {} done", r.request_id),
-                Level::Info,
-            );
+            log.event(Some(&self.name), &text, level);
             self.execution = None;
             return Ok(());
         }
         let mode = ExecutorMode::try_from(state.mode).unwrap_or(ExecutorMode::Fault);
         let reason = FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
         if state.last_aborted_plan_id == exe.plan_id || mode == ExecutorMode::Fault {
+            let at = state.part_pose.translation_m;
             let text = format!(
-                "the executor ended the plan: {} ({})",
+                "the executor ended the plan: {} ({}); the part is at [{:.4}, {:.4}, {:.4}] m",
                 reason.name(),
-                mode.name()
+                mode.name(),
+                at[0],
+                at[1],
+                at[2]
             );
             self.abort(plans, log, reason, &text);
             return Ok(());

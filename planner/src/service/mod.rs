@@ -6,6 +6,7 @@
 //! after the other; arms are independent.
 
 mod arm;
+mod goal;
 pub mod segments;
 mod watch;
 

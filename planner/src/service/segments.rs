@@ -2,8 +2,8 @@
 //! and a motion plan as the executor's trajectory segments.
 
 use cell_ipc::{
-    PlacementRequest, Pose, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SupportMode as Wire,
-    TrajectorySegment, Waypoint,
+    FixedText, OBJECT_CAPACITY, PlacementRequest, Pose, SEGMENT_CAPACITY,
+    SEGMENT_SETS_PART_POSE_FLAG, SupportMode as Wire, TrajectorySegment, Waypoint,
 };
 use nalgebra::Isometry3;
 
@@ -31,13 +31,20 @@ pub fn plan_request(r: &PlacementRequest) -> PlanRequest {
     }
 }
 
+/// The part a plan starts from: which (as the request named it) and where it rests.
+pub struct PartAt {
+    pub object: FixedText<OBJECT_CAPACITY>,
+    pub scale: f64,
+    pub pose: Isometry3<f64>,
+}
+
 /// One segment per move (moves longer than a segment's capacity are split, the next
 /// chunk starting at the previous one's last waypoint). The first segment tells the
 /// executor where the part rests.
 pub fn to_segments(
     plan_id: u64,
     motion: &MotionPlan,
-    part_start: &Isometry3<f64>,
+    part: &PartAt,
 ) -> Vec<Box<TrajectorySegment>> {
     let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
     for m in &motion.moves {
@@ -75,7 +82,9 @@ pub fn to_segments(
     }
     if let Some(first) = out.first_mut() {
         first.flags |= SEGMENT_SETS_PART_POSE_FLAG;
-        first.part_pose = Pose::from_isometry(part_start);
+        first.part_pose = Pose::from_isometry(&part.pose);
+        first.object = part.object;
+        first.object_scale = part.scale;
     }
     out
 }

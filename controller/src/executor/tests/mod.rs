@@ -6,6 +6,7 @@ use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::*;
+use crate::driver::hand::{ExactHand, Hand};
 use crate::driver::{DriverHealth, RobotDriver, SimDriver};
 use crate::trajectory::{MotionLimits, check_segment};
 
@@ -23,7 +24,7 @@ fn setup() -> (Executor, SimDriver) {
     settings.queue_capacity = 8;
     let sim = SimDriver::new(
         robot,
-        GripperModel::new(GripperConfig::default()),
+        Hand::Exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
         Isometry3::identity(),
         HOME,
     );
@@ -82,7 +83,7 @@ fn run(executor: &mut Executor, sim: &mut SimDriver, ticks: usize) {
         let measured = sim.state();
         let command = executor.tick(DT, &measured);
         if let Some(part) = executor.take_part_to_place() {
-            sim.place_part(part);
+            sim.place_part(&part);
         }
         sim.cycle(&command, DT);
     }
@@ -399,6 +400,7 @@ fn following(command: &DriverCommand) -> DriverState {
         gripper_width_m: command.gripper.width_m,
         part_pose: None,
         part_attached: false,
+        part_rest_s: f64::INFINITY,
         health: crate::driver::DriverHealth::Ready,
         fresh: true,
     }

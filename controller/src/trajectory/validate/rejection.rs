@@ -28,6 +28,10 @@ pub enum Problem {
         flags: u32,
     },
     PartPoseInvalid,
+    /// The flagged part's name is not text, or is empty, or its scale is not in 0.1 … 10.
+    PartObjectInvalid {
+        scale: f64,
+    },
     PartOutOfReach {
         distance_m: f64,
         reach_m: f64,
@@ -161,6 +165,10 @@ impl std::fmt::Display for Rejection {
             Problem::PartPoseInvalid => {
                 write!(f, "part_pose is not a finite pose with a unit quaternion")
             }
+            Problem::PartObjectInvalid { scale } => write!(
+                f,
+                "the placed part needs an object name (UTF-8, not empty) and an object_scale in 0.1 … 10 (got {scale})"
+            ),
             Problem::PartOutOfReach {
                 distance_m,
                 reach_m,

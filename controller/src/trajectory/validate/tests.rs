@@ -194,6 +194,14 @@ fn gripper_flags_and_part_pose_are_checked() {
     };
     assert_eq!(rejection(&s).reason, RejectReason::PartPose);
     s.part_pose.translation_m = [0.5, 0.1, 0.02];
+    // A placed part needs its name and a sane scale.
+    let e = rejection(&s);
+    assert_eq!(e.reason, RejectReason::PartPose);
+    assert!(e.to_string().contains("object name"), "{e}");
+    s.object = cell_ipc::FixedText::truncated("l");
+    s.object_scale = 0.0;
+    assert!(rejection(&s).to_string().contains("got 0"));
+    s.object_scale = 1.0;
     assert_eq!(check_segment(&s, &limits()), Ok(()));
     s.part_pose.rotation_xyzw = [0.0; 4];
     assert_eq!(rejection(&s).reason, RejectReason::NonFinite);

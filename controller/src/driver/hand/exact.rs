@@ -1,19 +1,19 @@
-//! The simulated 2F-85 and the part, beside any arm: a jaw of finite speed, and a part
-//! that attaches when the jaws close on it and stays where it is released. The arm (the
-//! simulated servos or a real controller over EGM) only supplies the flange pose; the
-//! hand is the same either way, so `cell run`'s part tracking works over both.
+//! The exact hand (`[physics] enabled = false`): a jaw of finite speed, and a part that
+//! attaches when the jaws close near it and stays exactly where it is released. Nothing is
+//! measured: a task's pose error is zero by construction. Tests that need an exact attach
+//! use it; the cell runs the physics hand by default.
 
 use cell_robot::GripperModel;
 use nalgebra::Isometry3;
 
-use super::{DriverHealth, DriverState, GripperTarget, Joints};
+use crate::driver::{DriverHealth, DriverState, GripperTarget, Joints};
 
 /// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
 /// smaller than the stroke, so a grasp centre this far away misses them.
 const GRIP_REACH_M: f64 = 0.15;
 
-/// The simulated gripper and part.
-pub struct SimHand {
+/// The simulated gripper and part, attached by rule.
+pub struct ExactHand {
     pub(crate) gripper: GripperModel,
     width: f64,
     target: GripperTarget,
@@ -26,7 +26,7 @@ pub struct SimHand {
     closing_on_part: bool,
 }
 
-impl SimHand {
+impl ExactHand {
     /// Jaws fully open, no part.
     pub fn new(gripper: GripperModel) -> Self {
         let stroke = gripper.stroke_m();
@@ -63,6 +63,8 @@ impl SimHand {
             gripper_width_m: self.width,
             part_pose: self.part,
             part_attached: self.held.is_some(),
+            // Placed parts never move on their own here.
+            part_rest_s: f64::INFINITY,
             health: DriverHealth::Ready,
             fresh: true,
         }

@@ -1,0 +1,115 @@
+//! Is a completed plan's part at its goal? The executor reports where the part came to
+//! rest (with physics, the measured pose); the task is done only within the cell's
+//! `[tasks]` tolerances.
+
+use cell_config::CellConfig;
+use cell_ipc::{FailureReason, PlanEvent, PlanEventKind, Pose};
+
+/// How far from its goal a part may rest for its task to be done.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalTolerance {
+    pub position_m: f64,
+    pub angle_deg: f64,
+}
+
+impl GoalTolerance {
+    pub fn of_cell(config: &CellConfig) -> Self {
+        Self {
+            position_m: config.tasks.goal_tolerance_mm * 1e-3,
+            angle_deg: config.tasks.goal_tolerance_deg,
+        }
+    }
+}
+
+/// The part's error at rest against its goal: position (m) and angle (degrees).
+pub fn pose_error(goal: &Pose, rest: &Pose) -> (f64, f64) {
+    let error = goal.to_isometry().inverse() * rest.to_isometry();
+    (
+        error.translation.vector.norm(),
+        error.rotation.angle().to_degrees(),
+    )
+}
+
+/// The terminal event of a plan whose motion completed with the part at `rest`: done
+/// within `tolerance`, else failed `part_off_goal` with the error.
+pub fn completion(
+    request: &cell_ipc::PlacementRequest,
+    goal: Pose,
+    rest: Pose,
+    tolerance: GoalTolerance,
+) -> PlanEvent {
+    let (m, deg) = pose_error(&goal, &rest);
+    let event = PlanEvent {
+        progress: 1.0,
+        part_goal: goal,
+        part_final: rest,
+        ..super::event(request, PlanEventKind::Done)
+    };
+    // NaN-safe: only errors known to be within the tolerances are done.
+    if m <= tolerance.position_m && deg <= tolerance.angle_deg {
+        return event;
+    }
+    let text = format!(
+        "the part came to rest {:.2} mm and {:.2}° from its goal (tolerance {:.2} mm, {:.2}°: [tasks] goal_tolerance_mm/_deg)",
+        m * 1e3,
+        deg,
+        tolerance.position_m * 1e3,
+        tolerance.angle_deg
+    );
+    PlanEvent {
+        progress: 1.0,
+        part_goal: goal,
+        part_final: rest,
+        ..super::failed(
+            request,
+            PlanEventKind::Failed,
+            FailureReason::PartOffGoal,
+            &text,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_ipc::PlacementRequest;
+
+    #[test]
+    fn a_part_within_tolerance_is_done_and_one_beyond_fails_with_its_error() {
+        let tol = GoalTolerance {
+            position_m: 0.002,
+            angle_deg: 2.0,
+        };
+        let request = PlacementRequest::default();
+        let goal = Pose {
+            translation_m: [0.5, 0.1, 0.0],
+            ..Pose::IDENTITY
+        };
+        let near = Pose {
+            translation_m: [0.5015, 0.1, 0.0],
+            ..goal
+        };
+        let done = completion(&request, goal, near, tol);
+        assert_eq!(done.kind, PlanEventKind::Done.code());
+        assert_eq!(done.part_final, near);
+        let far = Pose {
+            translation_m: [0.5, 0.106, 0.0],
+            ..goal
+        };
+        let off = completion(&request, goal, far, tol);
+        assert_eq!(off.kind, PlanEventKind::Failed.code());
+        assert_eq!(off.reason, FailureReason::PartOffGoal.code());
+        assert_eq!(off.part_final, far);
+        let text = off.text.as_str().unwrap();
+        assert!(text.contains("6.00 mm"), "{text}");
+        // A tilt alone fails too.
+        let tilted = Pose::from_isometry(
+            &(goal.to_isometry()
+                * nalgebra::Isometry3::rotation(nalgebra::Vector3::x() * 3f64.to_radians())),
+        );
+        assert_eq!(
+            completion(&request, goal, tilted, tol).reason,
+            FailureReason::PartOffGoal.code()
+        );
+    }
+}

@@ -1,0 +1,149 @@
+//! The world against facts a physics engine must get right at the cell's scale.
+
+use cell_config::CellConfig;
+use cell_robot::GripperModel;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use crate::{JawCommand, PartShape, Scene, World, WorldSettings, placement_drift};
+
+fn cell() -> CellConfig {
+    CellConfig::default()
+}
+
+fn world(cell: &CellConfig) -> World {
+    World::new(&Scene::of_cell(cell, [0.0; 3]), WorldSettings::cell(cell))
+}
+
+#[test]
+fn a_part_resting_flat_stays_put_and_one_dropped_lands_on_the_table() {
+    let cell = cell();
+    let l = PartShape::load("l", 1.0).unwrap();
+    let at = Isometry3::translation(0.5, -0.2, 0.0);
+    let drift = placement_drift(
+        &Scene::of_cell(&cell, [0.0; 3]),
+        WorldSettings::cell(&cell),
+        &l,
+        &at,
+        2.0,
+    );
+    assert!(drift.drift_mm < 0.05 && drift.drift_deg < 0.05, "{drift:?}");
+
+    let mut w = world(&cell);
+    w.place_part(&l, &Isometry3::translation(0.5, -0.2, 0.01));
+    for _ in 0..1000 {
+        w.step();
+    }
+    let rest = w.part_pose().unwrap();
+    assert!(rest.translation.z.abs() < 2e-4, "{}", rest.translation.z);
+    assert!((rest.translation.x - 0.5).abs() < 1e-3);
+    let (v, _) = w.part_motion().unwrap();
+    assert!(v < 1e-3, "{v}");
+    // 5 cubes of 30 mm at 1050 kg/m³.
+    let mass = w.part_mass_kg().unwrap();
+    assert!(
+        (mass - 5.0 * 0.03f64.powi(3) * 1050.0).abs() < 1e-4,
+        "{mass}"
+    );
+}
+
+#[test]
+fn a_part_on_an_incline_steeper_than_its_friction_slides_and_a_shallower_one_holds() {
+    // The table tilted by turning gravity: tan(25°) = 0.47 < 0.5 holds, tan(30°) = 0.58
+    // slides (table 0.4 vs part 0.5: the contact takes 0.4 -> 21.8°).
+    let cell = cell();
+    let cube = PartShape::load("cross", 1.0).unwrap();
+    let mut slid = Vec::new();
+    for deg in [15.0f64, 30.0] {
+        let mut w = world(&cell);
+        let g = 9.81;
+        w.physics.gravity = rapier3d::prelude::Vector::new(
+            (g * deg.to_radians().sin()) as f32,
+            0.0,
+            (-g * deg.to_radians().cos()) as f32,
+        );
+        w.place_part(&cube, &Isometry3::translation(0.5, 0.0, 0.0));
+        for _ in 0..1000 {
+            w.step();
+        }
+        slid.push((w.part_pose().unwrap().translation.x - 0.5) * 1e3);
+    }
+    assert!(slid[0].abs() < 0.1, "held at 15°: moved {} mm", slid[0]);
+    assert!(slid[1] > 50.0, "slid at 30°: moved only {} mm", slid[1]);
+}
+
+/// A hand above a 30 mm-wide part standing at the origin's x: the flange pose whose grasp
+/// centre is `offset` from the part's middle cube centre, approach pointing down.
+fn flange_over(cell: &CellConfig, part_centre: Vector3<f64>, offset: f64) -> Isometry3<f64> {
+    let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+    let tcp = Isometry3::from_parts(
+        Translation3::from(part_centre + Vector3::new(offset, 0.0, 0.0)),
+        down,
+    );
+    tcp * Isometry3::translation(0.0, 0.0, -cell.gripper.tcp_offset_m)
+}
+
+fn run(w: &mut World, flange: &Isometry3<f64>, jaw: JawCommand, steps: usize) {
+    for _ in 0..steps {
+        w.step_hand(flange, jaw);
+    }
+}
+
+const OPEN: JawCommand = JawCommand {
+    width_m: 0.085,
+    close: false,
+};
+const CLOSE: JawCommand = JawCommand {
+    width_m: 0.03,
+    close: true,
+};
+
+#[test]
+fn pads_that_touch_the_part_grasp_it_lift_it_and_drop_it_when_they_open() {
+    let cell = cell();
+    let mut w = world(&cell);
+    w.add_hand(GripperModel::new(cell.gripper.clone()));
+    // The `cross`'s top cube is 30 mm wide; grasped 20 mm from its top, the pads (37.5 mm
+    // tall) stay clear of the 90 mm-wide middle layer below it.
+    let cross = PartShape::load("cross", 1.0).unwrap();
+    let at = Isometry3::translation(0.5, -0.045, 0.0);
+    w.place_part(&cross, &at);
+    let centre = Vector3::new(0.545, 0.0, 0.08);
+    let grasp = flange_over(&cell, centre, 0.0);
+    run(&mut w, &grasp, OPEN, 50);
+    run(&mut w, &grasp, CLOSE, 800);
+    assert!(w.part_held(), "not grasped; jaw {}", w.jaw_width_m());
+    assert!((w.jaw_width_m() - 0.03).abs() < 1e-3, "{}", w.jaw_width_m());
+    let lifted = Isometry3::translation(0.0, 0.0, 0.05) * grasp;
+    for k in 1..=500 {
+        let at = grasp.lerp_slerp(&lifted, f64::from(k) / 500.0);
+        w.step_hand(&at, CLOSE);
+    }
+    let up = w.part_pose().unwrap();
+    assert!(
+        (up.translation.z - 0.05).abs() < 1e-3,
+        "{}",
+        up.translation.z
+    );
+    run(&mut w, &lifted, OPEN, 1500);
+    assert!(!w.part_held());
+    let down = w.part_pose().unwrap();
+    assert!(down.translation.z.abs() < 1e-3, "{}", down.translation.z);
+}
+
+#[test]
+fn jaws_closing_beside_the_part_close_on_nothing_and_leave_it() {
+    let cell = cell();
+    let mut w = world(&cell);
+    w.add_hand(GripperModel::new(cell.gripper.clone()));
+    let cross = PartShape::load("cross", 1.0).unwrap();
+    let at = Isometry3::translation(0.5, -0.045, 0.0);
+    w.place_part(&cross, &at);
+    // 60 mm off along x: the pads close in the air beside the part.
+    let grasp = flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.06);
+    run(&mut w, &grasp, OPEN, 50);
+    run(&mut w, &grasp, CLOSE, 1000);
+    assert!(!w.part_held());
+    assert!(w.jaw_width_m() < 1e-6, "{}", w.jaw_width_m());
+    let still = w.part_pose().unwrap();
+    assert!((still.translation.vector - at.translation.vector).norm() < 1e-4);
+}
