@@ -198,9 +198,14 @@ fn a_foreign_header_is_named() {
         Err(WireError::Magic(_))
     ));
     let mut bad = frame.clone();
-    bad[4] = 2;
+    bad[4] = WIRE_VERSION + 1;
     let error = decode_into(&bad, &mut into).unwrap_err();
-    assert_eq!(error, WireError::Version { got: 2 });
+    assert_eq!(
+        error,
+        WireError::Version {
+            got: WIRE_VERSION + 1
+        }
+    );
     assert!(error.to_string().contains("same release"), "{error}");
     let mut bad = frame.clone();
     bad[5] = 99;

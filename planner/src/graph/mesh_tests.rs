@@ -70,7 +70,13 @@ fn other_diagonals(mesh: &TriMesh) -> TriMesh {
 #[test]
 fn every_built_in_part_is_the_same_part_from_its_exported_mesh() {
     let config = CellConfig::default();
-    let settings = PartSettings::from_config(&config);
+    // The geometry must match exactly. The physics filter does not take part: a mesh
+    // file's physics body is a convex decomposition, not the built-in exact box compound,
+    // so its drifts differ by the decomposition's error.
+    let settings = PartSettings {
+        robust: None,
+        ..PartSettings::from_config(&config)
+    };
     let gripper = GripperModel::new(GripperConfig::default());
     let dir = std::env::temp_dir().join(format!("cell-planner-roundtrip-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
