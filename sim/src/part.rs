@@ -140,11 +140,15 @@ impl PartShape {
                 })
             }));
         }
+        // Robotics-grade fit (parry's guide: concavity 0.001–0.005), finer voxels, and
+        // hulls from the exact mesh points rather than a downsampled approximation.
         let params = VHACDParameters {
-            resolution: 64,
+            resolution: 128,
+            concavity: 0.002,
+            convex_hull_approximation: false,
             ..VHACDParameters::default()
         };
-        let hulls = VHACD::decompose(&params, &vertices, &triangles, false).compute_convex_hulls(4);
+        let hulls = VHACD::decompose(&params, &vertices, &triangles, false).compute_convex_hulls(1);
         let mut pieces_volume = 0.0;
         let pieces: Vec<Piece> = hulls
             .into_iter()

@@ -123,7 +123,7 @@ fn check_part_pose(segment: &TrajectorySegment, limits: &MotionLimits) -> Result
     }
     let named = segment.object.as_str().is_some_and(|name| !name.is_empty());
     let scale = segment.object_scale;
-    if !named || !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
+    if !(named && scale.is_finite() && (0.1..=10.0).contains(&scale)) {
         return Err(Rejection::new(
             RejectReason::PartPose,
             Problem::PartObjectInvalid { scale },

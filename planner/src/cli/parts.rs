@@ -217,6 +217,18 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         }
         out.push('\n');
     }
+    if let (Some(_), Some(shape)) = (&checks, &shape) {
+        out.push_str(&format!(
+            "physics body: {} convex piece(s) holding {:.1} % of the solid's volume{}\n",
+            shape.pieces.len(),
+            shape.decomposition_volume_ratio * 100.0,
+            if shape.decomposition_volume_ratio == 1.0 {
+                " (exact)"
+            } else {
+                " (a mesh file's convex decomposition: its drifts carry that error)"
+            }
+        ));
+    }
     if let Some(checks) = &checks {
         let stable = |f: fn(&PhysicsCheck) -> bool| checks.iter().filter(|c| f(&c.0)).count();
         out.push_str(&format!(

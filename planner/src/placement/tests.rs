@@ -214,3 +214,49 @@ fn placements_come_out_bit_for_bit_the_same_every_time() {
         );
     }
 }
+
+/// The planner's leans, built for the cell's flat 3 mm pin and kept by the physics check,
+/// hold on that pin under both models; built for the paper's point contact, most of them
+/// do not (the defect the pin's real tip fixed).
+#[test]
+fn emitted_placements_hold_in_physics_and_the_pin_tip_model_is_what_makes_them() {
+    use crate::graph::{PartPlan, PartSettings};
+    let config = cell_config::CellConfig::default();
+    let models = PhysicsModels::of_cell(&config, config.planner.friction_mu);
+    let gripper = cell_robot::GripperModel::new(config.gripper.clone());
+    let (mut kept, mut found, mut point_held) = (0, 0, 0);
+    for name in ["l", "3t2s", "t", "1t1p"] {
+        let settings = PartSettings::from_config(&config);
+        let part = PartPlan::compute(name, &settings, &gripper).unwrap();
+        let shape = cell_sim::PartShape::load(name, 1.0).unwrap();
+        let length = config.pin.length_m;
+        for p in part.planar.iter().chain(&part.pin) {
+            let check = check_placement(&models, &shape, p, length);
+            assert!(
+                check.planner_model.stable && check.cell.stable,
+                "{name} {} {}: {check:?}",
+                p.kind.name(),
+                p.id
+            );
+        }
+        kept += part.pin.len();
+        let samples = surface_samples(
+            &part.object.mesh,
+            &part.object.faces,
+            config.planner.sample_step_m,
+            config.planner.edge_margin_m,
+        );
+        let flat = pin_placements(&part.object, &samples, &settings.pin);
+        found += flat.len();
+        let point = pin_placements(&part.object, &samples, &PIN);
+        point_held += point
+            .iter()
+            .filter(|p| check_placement(&models, &shape, p, length).cell.stable)
+            .count();
+    }
+    // 15 + 16 + 16 + 14 found; the filter keeps most of them, the point model's leans
+    // mostly fail on the real pin.
+    assert_eq!(found, 61);
+    assert!(kept >= 45, "only {kept} of {found} kept");
+    assert!(point_held <= 15, "{point_held} point-contact leans held");
+}

@@ -21,7 +21,9 @@ use nalgebra::Isometry3;
 
 use super::{DriverState, GripperTarget, Joints};
 
-/// The hand an arm's driver carries.
+/// The hand an arm's driver carries. One per driver for the process's life, so the
+/// variants' sizes (the physics hand keeps a placement in a fixed buffer) do not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Hand {
     Exact(ExactHand),
     Physics(PhysicsHand),
