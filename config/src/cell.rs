@@ -175,8 +175,9 @@ pub struct PlannerConfig {
     pub stability_margin: f64,
     /// Friction coefficient at the pin and at the jaw pads.
     pub friction_mu: f64,
-    /// Keep only pin placements that stay put in a physics check (as placed under the
-    /// planner's model and the cell's, and disturbed by 1 mm and 1° each way).
+    /// Keep only pin placements that stay put in a physics check: as placed, under the
+    /// planner's model and the cell's, and disturbed by 1 mm and 1° each way under the
+    /// cell's frictions.
     pub robust_placements: bool,
     /// Rotations sampled about each grasp's jaw axis.
     pub grasp_density: u32,

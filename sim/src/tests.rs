@@ -97,16 +97,23 @@ const CLOSE: JawCommand = JawCommand {
     close: true,
 };
 
-#[test]
-fn pads_that_touch_the_part_grasp_it_lift_it_and_drop_it_when_they_open() {
-    let cell = cell();
-    let mut w = world(&cell);
+/// The default cell's world with the hand in it and a `cross` resting with its top cube
+/// centred at (0.545, 0, 0.075); the cross's pose.
+fn hand_over_a_cross(cell: &CellConfig) -> (World, Isometry3<f64>) {
+    let mut w = world(cell);
     w.add_hand(GripperModel::new(cell.gripper.clone()));
-    // The `cross`'s top cube is 30 mm wide; grasped 20 mm from its top, the pads (37.5 mm
-    // tall) stay clear of the 90 mm-wide middle layer below it.
     let cross = PartShape::load("cross", 1.0).unwrap();
     let at = Isometry3::translation(0.5, -0.045, 0.0);
     w.place_part(&cross, &at);
+    (w, at)
+}
+
+#[test]
+fn pads_that_touch_the_part_grasp_it_lift_it_and_drop_it_when_they_open() {
+    let cell = cell();
+    // The `cross`'s top cube is 30 mm wide; grasped 20 mm from its top, the pads (37.5 mm
+    // tall) stay clear of the 90 mm-wide middle layer below it.
+    let (mut w, _) = hand_over_a_cross(&cell);
     let centre = Vector3::new(0.545, 0.0, 0.08);
     let grasp = flange_over(&cell, centre, 0.0);
     run(&mut w, &grasp, OPEN, 50);
@@ -133,11 +140,7 @@ fn pads_that_touch_the_part_grasp_it_lift_it_and_drop_it_when_they_open() {
 #[test]
 fn jaws_closing_beside_the_part_close_on_nothing_and_leave_it() {
     let cell = cell();
-    let mut w = world(&cell);
-    w.add_hand(GripperModel::new(cell.gripper.clone()));
-    let cross = PartShape::load("cross", 1.0).unwrap();
-    let at = Isometry3::translation(0.5, -0.045, 0.0);
-    w.place_part(&cross, &at);
+    let (mut w, at) = hand_over_a_cross(&cell);
     // 60 mm off along x: the pads close in the air beside the part.
     let grasp = flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.06);
     run(&mut w, &grasp, OPEN, 50);

@@ -1,5 +1,5 @@
 //! The simulated cell obeys physics, through `cell run` with its supervised children: a
-//! grasp that misses the part closes on nothing, a part released above the table drops
+//! grasp 50 mm off the part closes on nothing, a part released above the table drops
 //! and is judged where it lands, a lean on a slippery pin slides, and the same task run
 //! twice ends with the part at the same place.
 
@@ -89,7 +89,9 @@ fn the_same_task_run_twice_leaves_the_part_at_the_same_place() {
 fn a_part_set_off_its_pose_is_missed_at_the_lift_and_left_where_it_was() {
     // The simulated part (an L, 30 mm thick across y) is set 50 mm from where the task
     // says, along the table's y; the plan grasps where it expects the part, closes on
-    // nothing and stops at the lift.
+    // nothing and stops at the lift. (At 20 mm the grasp misses too, but a descending
+    // finger lands on the L and, being kinematic, presses it into the table: the hand
+    // feels no contact force. Not modelled yet.)
     let (code, stdout, stderr) = cell_run(
         "physics-miss",
         "[physics]\npart_offset_m = [0.0, 0.05, 0.0]\n",
@@ -129,11 +131,12 @@ fn a_part_released_above_the_table_drops_and_fails_off_its_goal_by_the_fall() {
 }
 
 #[test]
-fn a_lean_past_its_friction_angle_slides_and_robust_placements_avoid_it() {
+fn a_lean_past_its_friction_angle_slides_and_robust_placements_refuse_it() {
     // Pin and table at μ 0.05: the planner's leans are made for its μ 0.5, so most are
     // past their friction angle. Without the robustness filter the plan leans the lid on
-    // the pin, the lean slides, and the regrasp closes where the lid no longer is; with it
-    // the planner keeps only leans that hold in physics under the cell's frictions.
+    // the pin, the lean slides, and the regrasp closes where the lid no longer is. With
+    // it, no lean of the lid holds when nudged on so slippery a cell, and the planner
+    // refuses the request before anything moves.
     let lid = "[[task]]\nname = \"lid flip\"\nobject = \"1t1p\"\nfrom = [0.45, -0.1, 0.0, 0]\nto = [0.5, 0.05, 0.5, 5]\nsupport = \"pin\"\n";
     let slippery = "[physics]\npin_friction = 0.05\ntable_friction = 0.05\n";
     let (code, stdout, stderr) = cell_run(
@@ -148,6 +151,11 @@ fn a_lean_past_its_friction_angle_slides_and_robust_placements_avoid_it() {
     );
     assert!(stdout.contains("0 of 1 tasks succeeded"), "{stdout}");
     let (code, stdout, stderr) = cell_run("physics-slippery-robust", slippery, lid);
-    assert_eq!(code, 0, "{stdout}\n{stderr}");
-    assert!(stdout.contains("1 of 1 tasks succeeded"), "{stdout}");
+    assert_eq!(code, 1, "{stdout}\n{stderr}");
+    let failed = line_starting(&stdout, "failed     lid flip");
+    assert!(
+        failed.contains("NoCommonGrasp") || failed.contains("GraphDisconnected"),
+        "{failed}"
+    );
+    assert!(!stdout.contains("executing  lid flip"), "{stdout}");
 }

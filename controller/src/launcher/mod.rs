@@ -214,10 +214,15 @@ pub(crate) fn launch(
         .collect();
     let arms: Vec<(String, Option<cell_ipc::JointState>)> =
         arm_names.into_iter().zip(latest).collect();
-    Ok(RunReport {
-        tasks,
-        logging: recording.finish(&runs, &arms),
-    })
+    // Say how the pose errors above came about: measured, or true by construction.
+    let measured = if cell.config.physics.enabled {
+        "pose errors measured in the physics world (rapier3d): where each part came to rest"
+    } else {
+        "physics off ([physics] enabled = false): the part attaches by rule and stays where it is released, so the pose errors are not measured"
+    };
+    let mut logging = vec![measured.to_string()];
+    logging.extend(recording.finish(&runs, &arms));
+    Ok(RunReport { tasks, logging })
 }
 
 const PLANNER: &str = "planner";

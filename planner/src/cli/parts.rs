@@ -48,7 +48,7 @@ fn drift_json(d: &cell_sim::Drift) -> Value {
     json!({ "drift_mm": d.drift_mm, "drift_deg": d.drift_deg, "stable": d.stable })
 }
 
-fn placement_json(p: &Placement, physics: Option<&(PhysicsCheck, bool)>) -> Value {
+fn placement_json(p: &Placement, physics: Option<&(PhysicsCheck, [bool; 2])>) -> Value {
     let mut value = json!({
         "id": p.id,
         "kind": p.kind.name(),
@@ -64,7 +64,7 @@ fn placement_json(p: &Placement, physics: Option<&(PhysicsCheck, bool)>) -> Valu
         value["physics"] = json!({
             "planner_model": drift_json(&check.planner_model),
             "cell": drift_json(&check.cell),
-            "holds_when_disturbed": disturbed,
+            "holds_when_disturbed": {"planner_model": disturbed[0], "cell": disturbed[1]},
         });
     }
     value
@@ -141,14 +141,15 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         }),
         _ => list,
     };
-    let checks: Option<Vec<(PhysicsCheck, bool)>> =
+    let checks: Option<Vec<(PhysicsCheck, [bool; 2])>> =
         if let (true, Some(shape)) = (command.physics, &shape) {
             Some(slow("checking placements in the physics world", || {
                 use rayon::prelude::*;
                 list.par_iter()
                     .map(|p| {
                         let check = check_placement(&models, shape, p, pin_length);
-                        let disturbed = holds_when_disturbed(&models, shape, p, pin_length);
+                        let disturbed = [models.planner, models.cell]
+                            .map(|m| holds_when_disturbed(m, &models, shape, p, pin_length));
                         (check, disturbed)
                     })
                     .collect()
@@ -179,7 +180,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
     );
     if robust {
         out.push_str(&format!(
-            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's: [planner] robust_placements)\n",
+            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's, and nudged by 1 mm and 1° under the cell's: [planner] robust_placements)\n",
             list.len()
         ));
     }
@@ -208,10 +209,11 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
                 "  {}  {}  {}",
                 drift(&c.planner_model),
                 drift(&c.cell),
-                if *disturbed {
-                    "holds disturbed"
-                } else {
-                    "moves disturbed"
+                match disturbed {
+                    [true, true] => "holds disturbed",
+                    [false, true] => "holds disturbed (cell only)",
+                    [true, false] => "holds disturbed (planner model only)",
+                    [false, false] => "moves disturbed",
                 }
             ));
         }
@@ -232,7 +234,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
     if let Some(checks) = &checks {
         let stable = |f: fn(&PhysicsCheck) -> bool| checks.iter().filter(|c| f(&c.0)).count();
         out.push_str(&format!(
-            "physics ({:.0} s each, moved < {} mm and {}°): {} of {} stable under the planner's model (frictionless table, pin μ {}), {} under the cell's (table μ {}, part μ {}, pin μ {}); the {} pin of {:.1} mm radius in both; {} hold when disturbed by 1 mm and 1° under the planner's model\n",
+            "physics ({:.0} s each, moved < {} mm and {}°): {} of {} stable under the planner's model (frictionless table, pin μ {}), {} under the cell's (table μ {}, part μ {}, pin μ {}); the {} pin of {:.1} mm radius in both; disturbed by 1 mm and 1°, {} hold under the planner's model and {} under the cell's\n",
             cell_sim::CHECK_DURATION_S,
             cell_sim::STABLE_MM,
             cell_sim::STABLE_DEG,
@@ -245,7 +247,8 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
             config.physics.pin_friction,
             config.pin.tip,
             config.pin.radius_m * 1e3,
-            checks.iter().filter(|c| c.1).count(),
+            checks.iter().filter(|c| c.1[0]).count(),
+            checks.iter().filter(|c| c.1[1]).count(),
         ));
     }
     Ok(out.trim_end().to_string())

@@ -3,11 +3,11 @@
 //! cell's pin, a frictionless table, the planner's μ) and under the cell's (its frictions).
 //!
 //! - [`check_placement`]: the drift of a placement as placed, under both models.
-//! - [`keep_robust`]: the placements stable as placed under both: what the planner keeps
-//!   of its pin placements (`[planner] robust_placements`).
-//! - [`holds_when_disturbed`]: still at rest near its pose under the planner's model when
-//!   displaced by 1 mm and tilted by 1° each way (reported, not yet required: few of the
-//!   paper's leans pass it).
+//! - [`holds_when_disturbed`]: still at rest near its pose when displaced by 1 mm and
+//!   tilted by 1° each way.
+//! - [`keep_robust`]: the placements stable as placed under both models and holding when
+//!   disturbed under the cell's frictions: what the planner keeps of its pin placements
+//!   (`[planner] robust_placements`). A real release is never exact to a millimetre.
 //!
 //! The world is the placement's table frame: the table plane at z = 0 and, for pin
 //! placements, the pin standing at the origin.
@@ -99,9 +99,10 @@ pub fn check_placement(
 }
 
 /// Disturbed each way (1 mm along ±x and ±y, 1° about ±x and ±y through the centre of
-/// mass) under the planner's model, the part comes to rest within the disturbance plus
+/// mass) under `settings` (one of `models`), the part comes to rest within the disturbance plus
 /// the stability bound of where it started.
 pub fn holds_when_disturbed(
+    settings: WorldSettings,
     models: &PhysicsModels,
     shape: &PartShape,
     placement: &Placement,
@@ -136,13 +137,14 @@ pub fn holds_when_disturbed(
     ];
     disturbances.iter().all(|nudge| {
         let start = nudge * placement.pose;
-        let moved = placement_drift(&scene, models.planner, shape, &start, DISTURBED_WATCH_S);
+        let moved = placement_drift(&scene, settings, shape, &start, DISTURBED_WATCH_S);
         // From the disturbed start; the start itself is 1 mm or 1° off the placement.
         moved.drift_mm < STABLE_MM + NUDGE_M * 1e3 && moved.drift_deg < STABLE_DEG + 1.0
     })
 }
 
-/// The ones of `placements` stable as placed under both models, renumbered in order.
+/// The ones of `placements` stable as placed under both models and holding when disturbed
+/// under the cell's frictions, renumbered in order.
 pub fn keep_robust(
     models: &PhysicsModels,
     shape: &PartShape,
@@ -154,7 +156,9 @@ pub fn keep_robust(
         .par_iter()
         .map(|p| {
             let check = check_placement(models, shape, p, pin_length_m);
-            check.planner_model.stable && check.cell.stable
+            check.planner_model.stable
+                && check.cell.stable
+                && holds_when_disturbed(models.cell, models, shape, p, pin_length_m)
         })
         .collect();
     placements

@@ -238,6 +238,12 @@ fn emitted_placements_hold_in_physics_and_the_pin_tip_model_is_what_makes_them()
                 p.kind.name(),
                 p.id
             );
+            assert!(
+                holds_when_disturbed(models.cell, &models, &shape, p, length),
+                "{name} {} {} does not hold when nudged",
+                p.kind.name(),
+                p.id
+            );
         }
         kept += part.pin.len();
         let samples = surface_samples(
@@ -254,9 +260,9 @@ fn emitted_placements_hold_in_physics_and_the_pin_tip_model_is_what_makes_them()
             .filter(|p| check_placement(&models, &shape, p, length).cell.stable)
             .count();
     }
-    // 15 + 16 + 16 + 14 found; the filter keeps most of them, the point model's leans
-    // mostly fail on the real pin.
+    // 15 + 16 + 16 + 14 found; the filter keeps a third of them (22 when measured), the
+    // point model's leans mostly fail on the real pin even undisturbed.
     assert_eq!(found, 61);
-    assert!(kept >= 45, "only {kept} of {found} kept");
+    assert!(kept >= 18, "only {kept} of {found} kept");
     assert!(point_held <= 15, "{point_held} point-contact leans held");
 }
