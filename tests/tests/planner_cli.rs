@@ -77,7 +77,13 @@ fn bad_input_exits_1_and_says_what_is_expected() {
 
 #[test]
 fn placements_json_has_the_documented_fields() {
+    // Every lean the construction finds for a 40 mm pin, not only the ones physics keeps
+    // (none of the `l`'s holds nudged on a 40 mm pin).
+    let cell = cell_tests::scratch_dir("placements-json").join("cell.toml");
+    std::fs::write(&cell, "[planner]\nrobust_placements = false\n").unwrap();
     let (code, stdout, stderr) = planner(&[
+        "--config",
+        cell.to_str().unwrap(),
         "placements",
         "--object",
         "l",
