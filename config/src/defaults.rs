@@ -94,6 +94,7 @@ impl Default for PhysicsConfig {
             contact_frequency_hz: 240.0,
             static_contact_frequency_hz: 480.0,
             grasp_contact_m: 0.0002,
+            hand_collision_force_n: 20.0,
             rest_speed_m_s: 0.001,
             rest_angular_speed_rad_s: 0.01,
             rest_time_s: 0.2,

@@ -524,6 +524,12 @@ fn check_physics_and_tasks(c: &mut Checker, config: &CellConfig) {
         "Hz",
     );
     c.positive("physics.grasp_contact_m", p.grasp_contact_m, 0.005, "m");
+    c.positive(
+        "physics.hand_collision_force_n",
+        p.hand_collision_force_n,
+        10_000.0,
+        "N",
+    );
     c.positive("physics.rest_speed_m_s", p.rest_speed_m_s, 1.0, "m/s");
     c.positive(
         "physics.rest_angular_speed_rad_s",

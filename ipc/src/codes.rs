@@ -130,6 +130,10 @@ wire_enum! {
         /// The plan ran to its end but the part came to rest off its goal by more than the
         /// cell's `[tasks]` tolerances (physics: a slip, a topple, a drop).
         PartOffGoal = 23,
+        /// The hand pushed a part it does not hold harder than the cell allows (a finger
+        /// landing on the part, physics): the arm stopped there and faults, as a robot's
+        /// collision detection stops it. Needs a reset.
+        HandCollision = 24,
     }
 }
 

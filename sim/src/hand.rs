@@ -7,6 +7,17 @@
 //! as a kinematic body at its grasp pose). Jaws that close where the part is not close
 //! on nothing, all the way; the part stays where it is. Opening ends the weld: the part
 //! is dynamic again, falls and settles where physics puts it.
+//!
+//! The hand is kinematic: it goes where the arm puts it, whatever is in the way. A real
+//! arm landing a finger on a part would crush it or stop on its collision detection; here
+//! the hand measures how hard it pushes a part it does not hold (the contact impulses of
+//! its boxes against the part over a step). Above `hand_collision_force_n` the step is
+//! undone for the part, the hand stops where the step began and a collision is counted,
+//! as the arm's collision detection would stop it within a millisecond. It stays
+//! stopped until the next part is placed (a new task), so the part is left where the
+//! finger found it, not pressed through the table. (A kinematic hand is infinitely stiff:
+//! the first step of a landing finger pushes with a thousand newtons, a sideways push of
+//! the closing jaws with well under one, so the rule does not hinge on the exact figure.)
 
 use cell_robot::GripperModel;
 use nalgebra::Isometry3;
@@ -31,6 +42,7 @@ const PADS: [usize; 2] = [3, 4];
 pub(crate) struct Hand {
     gripper: GripperModel,
     bodies: [RigidBodyHandle; 5],
+    colliders: [ColliderHandle; 5],
     pad_shape: SharedShape,
     width: f64,
     close: bool,
@@ -41,12 +53,24 @@ pub(crate) struct Hand {
     closing_on_part: bool,
     /// False until the bodies were put at a real flange pose (teleported, not swept there).
     placed: bool,
+    /// Where a collision stopped the flange; the hand stays there until the next part.
+    stopped_at: Option<Isometry3<f64>>,
+    /// The flange of the step before the last.
+    before: Isometry3<f64>,
+    /// Collisions since the world began.
+    collisions: u32,
+    /// How hard the hand pushed the part it does not hold over the last step (N).
+    push_n: f64,
 }
 
 impl Hand {
     pub(crate) fn part_placed(&mut self) {
         self.held = None;
         self.closing_on_part = false;
+        if self.stopped_at.take().is_some() {
+            // The arm has moved on since the stop: go to it, not through what is between.
+            self.placed = false;
+        }
     }
 }
 
@@ -56,29 +80,34 @@ impl World {
         let stroke = gripper.stroke_m();
         let boxes = gripper.boxes(stroke);
         let pad_friction = self.settings.friction.pad as f32;
-        let bodies = boxes.map(|b| {
+        let handles = boxes.map(|b| {
             let body = self
                 .physics
                 .insert_body(RigidBodyBuilder::kinematic_position_based());
             let h = b.half_extents_m;
-            self.physics.insert_collider(
+            let collider = self.physics.insert_collider(
                 ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
                     .friction(pad_friction)
                     .friction_combine_rule(CoefficientCombineRule::Min),
                 Some(body),
             );
-            body
+            (body, collider)
         });
         let h = boxes[PADS[0]].half_extents_m;
         self.hand = Some(Hand {
             gripper,
-            bodies,
+            bodies: handles.map(|(body, _)| body),
+            colliders: handles.map(|(_, collider)| collider),
             pad_shape: SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32),
             width: stroke,
             close: false,
             held: None,
             closing_on_part: false,
             placed: false,
+            stopped_at: None,
+            before: Isometry3::identity(),
+            collisions: 0,
+            push_n: 0.0,
         });
     }
 
@@ -100,6 +129,8 @@ impl World {
                 self.physics.bodies[part.body].set_body_type(RigidBodyType::Dynamic, true);
             }
         }
+        // A collision stopped the arm: the hand stays there, whatever the flange does.
+        let flange = &hand.stopped_at.unwrap_or(*flange);
         if hand.held.is_none() {
             // Closing goes all the way until the pads touch; opening to the commanded width.
             let goal = if command.close {
@@ -123,11 +154,46 @@ impl World {
         if let (Some(held), Some(part)) = (hand.held, &self.part) {
             self.physics.bodies[part.body].set_next_kinematic_position(pose(&(flange * held)));
         }
+        let flange = *flange;
+        let before = std::mem::replace(&mut hand.before, flange);
+        // The free part's state, to undo a step that crashed the hand into it.
+        let free_part = match (&hand.held, &self.part) {
+            (None, Some(part)) => {
+                let body = &self.physics.bodies[part.body];
+                Some((*body.position(), body.linvel(), body.angvel()))
+            }
+            _ => None,
+        };
         self.physics.step();
 
         let (Some(hand), Some(part)) = (self.hand.as_mut(), &self.part) else {
             return;
         };
+        hand.push_n = 0.0;
+        if let Some((at, linvel, angvel)) = free_part {
+            let impulse: f32 = hand
+                .colliders
+                .iter()
+                .filter_map(|&c| self.physics.narrow_phase.contact_pair(c, part.collider))
+                .map(|pair| pair.total_impulse_magnitude())
+                .sum();
+            hand.push_n = f64::from(impulse) / dt;
+            if hand.push_n > self.settings.hand_collision_force_n && hand.stopped_at.is_none() {
+                // The arm stops on the contact, not in it: the step is undone for the part
+                // and the hand stays where the step began.
+                hand.stopped_at = Some(before);
+                hand.before = before;
+                hand.collisions += 1;
+                let body = &mut self.physics.bodies[part.body];
+                body.set_position(at, true);
+                body.set_linvel(linvel, true);
+                body.set_angvel(angvel, true);
+                for (b, handle) in hand.gripper.boxes(hand.width).iter().zip(hand.bodies) {
+                    self.physics.bodies[handle].set_position(pose(&(before * b.pose())), true);
+                }
+                return;
+            }
+        }
         if !(hand.close && hand.closing_on_part && hand.held.is_none()) {
             return;
         }
@@ -150,6 +216,16 @@ impl World {
     /// The jaw opening (m); fully open without a hand.
     pub fn jaw_width_m(&self) -> f64 {
         self.hand.as_ref().map_or(0.0, |h| h.width)
+    }
+
+    /// Collisions of the hand with the part since the world began (see the module notes).
+    pub fn hand_collisions(&self) -> u32 {
+        self.hand.as_ref().map_or(0, |h| h.collisions)
+    }
+
+    /// How hard the hand pushed the part it does not hold over the last step (N).
+    pub fn hand_push_n(&self) -> f64 {
+        self.hand.as_ref().map_or(0.0, |h| h.push_n)
     }
 
     /// Whether the pads hold the part.

@@ -150,3 +150,62 @@ fn jaws_closing_beside_the_part_close_on_nothing_and_leave_it() {
     let still = w.part_pose().unwrap();
     assert!((still.translation.vector - at.translation.vector).norm() < 1e-4);
 }
+
+/// The hand coming down from 50 mm above `grasp` to it over 0.5 s, jaws at `width_m`.
+fn descend(w: &mut World, grasp: &Isometry3<f64>, width_m: f64) {
+    let open = JawCommand {
+        width_m,
+        close: false,
+    };
+    let above = Isometry3::translation(0.0, 0.0, 0.05) * grasp;
+    run(w, &above, open, 300);
+    for k in 1..=500 {
+        w.step_hand(&above.lerp_slerp(grasp, f64::from(k) / 500.0), open);
+    }
+}
+
+#[test]
+fn a_finger_landing_on_the_part_stops_the_hand_and_leaves_the_part_where_it_was() {
+    let cell = cell();
+    // The cross's 30 mm top cube with the jaws 34 mm open, the hand 20 mm off along the
+    // closing axis (world y): the -y finger comes down on the cube.
+    let (mut w, at) = hand_over_a_cross(&cell);
+    let off = Isometry3::translation(0.0, 0.02, 0.0)
+        * flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.0);
+    descend(&mut w, &off, 0.034);
+    assert_eq!(w.hand_collisions(), 1);
+    let still = w.part_pose().unwrap();
+    let moved = (still.translation.vector - at.translation.vector).norm();
+    assert!(moved < 2e-4, "the part moved {moved} m");
+    // The hand stayed where it stopped: 50 more steps told to go lower do not press on.
+    let lower = Isometry3::translation(0.0, 0.0, -0.01) * off;
+    run(&mut w, &lower, OPEN, 50);
+    assert_eq!(w.hand_collisions(), 1);
+    let still = w.part_pose().unwrap();
+    assert!((still.translation.vector - at.translation.vector).norm() < 2e-4);
+
+    // Centred, the same descent goes past the cube untouched and the grasp holds.
+    let (mut w, _) = hand_over_a_cross(&cell);
+    let grasp = flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.0);
+    descend(&mut w, &grasp, 0.034);
+    run(&mut w, &grasp, CLOSE, 800);
+    assert_eq!(w.hand_collisions(), 0);
+    assert!(w.part_held());
+}
+
+#[test]
+fn jaws_closing_off_centre_push_the_part_across_the_table_without_a_collision() {
+    let cell = cell();
+    // Wide open and 8 mm off along the closing axis: one pad reaches the cube first and
+    // slides the cross until the other touches. A push, not a crash.
+    let (mut w, at) = hand_over_a_cross(&cell);
+    let off = Isometry3::translation(0.0, 0.008, 0.0)
+        * flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.0);
+    descend(&mut w, &off, 0.085);
+    run(&mut w, &off, CLOSE, 1500);
+    assert_eq!(w.hand_collisions(), 0);
+    assert!(w.part_held(), "jaw {}", w.jaw_width_m());
+    let pushed = w.part_pose().unwrap().translation.y - at.translation.y;
+    // Towards the hand's centre (not the whole 8 mm: the cross turns a little as it goes).
+    assert!(pushed > 0.003 && pushed < 0.01, "pushed {pushed} m");
+}

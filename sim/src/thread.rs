@@ -84,6 +84,11 @@ pub struct TickOutput {
     pub part_angular_speed_rad_s: f64,
     /// How long the part has been at rest (slower than the rest speeds, not held) (s).
     pub part_rest_s: f64,
+    /// Collisions of the hand with the part since the world began: the hand pushed a part
+    /// it does not hold harder than the cell allows, and stopped there.
+    pub hand_collisions: u32,
+    /// The hardest the hand pushed the part it does not hold in this tick (N).
+    pub hand_push_n: f64,
     /// The last placement's part could not be loaded: the world has no part.
     pub part_missing: bool,
     /// Wall time the physics thread spent on this tick (ns).
@@ -234,9 +239,11 @@ fn run(
         }
         let from = flange.unwrap_or(input.flange);
         let n = lockstep.steps_per_tick.max(1);
+        let mut push_n: f64 = 0.0;
         for k in 1..=n {
             let at = from.lerp_slerp(&input.flange, f64::from(k) / f64::from(n));
             world.step_hand(&at, input.jaw);
+            push_n = push_n.max(world.hand_push_n());
         }
         flange = Some(input.flange);
         let (speed, angular) = world.part_motion().unwrap_or((0.0, 0.0));
@@ -256,6 +263,8 @@ fn run(
             part_speed_m_s: speed,
             part_angular_speed_rad_s: angular,
             part_rest_s: rest_s,
+            hand_collisions: world.hand_collisions(),
+            hand_push_n: push_n,
             part_missing: missing,
             step_ns: started.elapsed().as_nanos() as u64,
         };

@@ -41,6 +41,9 @@ pub struct WorldSettings {
     pub part_density_kg_m3: f64,
     /// Both pads this close to the part make a grasp (m).
     pub grasp_contact_m: f64,
+    /// The hand pushing the part it does not hold this hard is a collision (N): the hand
+    /// stops where it is, as a robot's collision detection stops the arm.
+    pub hand_collision_force_n: f64,
     /// The pin's top as this model has it.
     pub pin_tip: PinTip,
 }
@@ -89,6 +92,7 @@ impl WorldSettings {
             },
             part_density_kg_m3: p.part_density_kg_m3,
             grasp_contact_m: p.grasp_contact_m,
+            hand_collision_force_n: p.hand_collision_force_n,
             pin_tip: PinTip::of_cell(cell),
         }
     }
@@ -143,6 +147,7 @@ impl Scene {
 /// The part's body and the shape queries use.
 pub(crate) struct PartBody {
     pub(crate) body: RigidBodyHandle,
+    pub(crate) collider: ColliderHandle,
     pub(crate) shape: SharedShape,
 }
 
@@ -273,7 +278,7 @@ impl World {
                 .can_sleep(false)
                 .ccd_enabled(true),
         );
-        self.physics.insert_collider(
+        let collider = self.physics.insert_collider(
             ColliderBuilder::new(compound.clone())
                 .density(self.settings.part_density_kg_m3 as f32)
                 .friction(f.part as f32)
@@ -282,6 +287,7 @@ impl World {
         );
         self.part = Some(PartBody {
             body,
+            collider,
             shape: compound,
         });
         if let Some(hand) = self.hand.as_mut() {

@@ -1,5 +1,6 @@
 //! The simulated cell obeys physics, through `cell run` with its supervised children: a
-//! grasp 50 mm off the part closes on nothing, a part released above the table drops
+//! grasp 50 mm off the part closes on nothing, one 20 mm off lands a finger on the part
+//! and stops the arm there, a part released above the table drops
 //! and is judged where it lands, a lean on a slippery pin slides, and the same task run
 //! twice ends with the part at the same place.
 
@@ -52,15 +53,15 @@ fn a_transfer_under_physics_is_judged_from_where_the_part_came_to_rest() {
     let (code, stdout, stderr) = cell_run("physics-transfer", "", L_TRANSFER);
     assert_eq!(code, 0, "{stdout}\n{stderr}");
     let done = line_starting(&stdout, "done       L transfer");
-    // The error is measured, not zero by construction: nonzero, and within the
-    // tolerance.
+    // The error is measured, not zero by construction: nonzero (the done line has it to
+    // 0.1 µm; physics leaves a few µm), and within the tolerance.
     let mm: f64 = done
         .split("rests ")
         .nth(1)
         .and_then(|r| r.split(" mm").next())
         .and_then(|v| v.parse().ok())
         .unwrap();
-    assert!(mm < 2.0, "{done}");
+    assert!(mm > 0.0 && mm < 1.0, "{done}");
     let at = part_position(done);
     assert!(
         (at[0] - 0.55).abs() < 0.1 && (at[1] + 0.1).abs() < 0.1,
@@ -89,9 +90,7 @@ fn the_same_task_run_twice_leaves_the_part_at_the_same_place() {
 fn a_part_set_off_its_pose_is_missed_at_the_lift_and_left_where_it_was() {
     // The simulated part (an L, 30 mm thick across y) is set 50 mm from where the task
     // says, along the table's y; the plan grasps where it expects the part, closes on
-    // nothing and stops at the lift. (At 20 mm the grasp misses too, but a descending
-    // finger lands on the L and, being kinematic, presses it into the table: the hand
-    // feels no contact force. Not modelled yet.)
+    // nothing and stops at the lift. (At 20 mm a finger lands on the L: the next test.)
     let (code, stdout, stderr) = cell_run(
         "physics-miss",
         "[physics]\npart_offset_m = [0.0, 0.05, 0.0]\n",
@@ -108,6 +107,38 @@ fn a_part_set_off_its_pose_is_missed_at_the_lift_and_left_where_it_was() {
         "{failed}"
     );
     assert!(stdout.contains("0 of 1 tasks succeeded"), "{stdout}");
+}
+
+#[test]
+fn a_finger_landing_on_a_part_set_20_mm_off_stops_the_arm_and_leaves_the_part_in_place() {
+    // The grasp opens 2 mm wider than the L on each side, so a part 20 mm off along the
+    // closing axis is under a descending finger, either way: the hand pushes it into the
+    // table far harder than `hand_collision_force_n`, the arm stops there and faults
+    // HandCollision. Set 20 mm one way and then the other, the part is left where it was
+    // set each time: the two rest 40 mm apart along y, level on the table (not pressed
+    // into it, not shoved aside).
+    let run = |test: &str, dy: f64| {
+        let (code, stdout, stderr) = cell_run(
+            test,
+            &format!("[physics]\npart_offset_m = [0.0, {dy}, 0.0]\n"),
+            L_TRANSFER,
+        );
+        assert_eq!(code, 1, "{stdout}\n{stderr}");
+        let aborted = line_starting(&stdout, "aborted    L transfer");
+        assert!(aborted.contains("HandCollision"), "{aborted}");
+        part_position(aborted)
+    };
+    let plus = run("physics-crash-plus", 0.02);
+    let minus = run("physics-crash-minus", -0.02);
+    let apart = [plus[0] - minus[0], plus[1] - minus[1], plus[2] - minus[2]];
+    assert!(
+        apart[0].abs() < 5e-4 && (apart[1] - 0.04).abs() < 5e-4 && apart[2].abs() < 5e-4,
+        "{plus:?} and {minus:?} are {apart:?} apart, not [0, 0.04, 0]"
+    );
+    assert!(
+        plus[2].abs() < 5e-4 && minus[2].abs() < 5e-4,
+        "{plus:?} {minus:?}"
+    );
 }
 
 #[test]
@@ -134,7 +165,8 @@ fn a_part_released_above_the_table_drops_and_fails_off_its_goal_by_the_fall() {
 fn a_lean_past_its_friction_angle_slides_and_robust_placements_refuse_it() {
     // Pin and table at μ 0.05: the planner's leans are made for its μ 0.5, so most are
     // past their friction angle. Without the robustness filter the plan leans the lid on
-    // the pin, the lean slides, and the regrasp closes where the lid no longer is. With
+    // the pin, the lean slides, and the regrasp closes where the lid no longer is (or
+    // lands a finger on where it went). With
     // it, no lean of the lid holds when nudged on so slippery a cell, and the planner
     // refuses the request before anything moves.
     let lid = "[[task]]\nname = \"lid flip\"\nobject = \"1t1p\"\nfrom = [0.45, -0.1, 0.0, 0]\nto = [0.5, 0.05, 0.5, 5]\nsupport = \"pin\"\n";
@@ -146,7 +178,9 @@ fn a_lean_past_its_friction_angle_slides_and_robust_placements_refuse_it() {
     );
     assert_eq!(code, 1, "{stdout}\n{stderr}");
     assert!(
-        stdout.contains("lid flip: GraspMissed") || stdout.contains("lid flip: PartOffGoal"),
+        ["GraspMissed", "PartOffGoal", "HandCollision"]
+            .iter()
+            .any(|why| stdout.contains(&format!("lid flip: {why}"))),
         "{stdout}\n{stderr}"
     );
     assert!(stdout.contains("0 of 1 tasks succeeded"), "{stdout}");

@@ -219,6 +219,14 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         "Mesh3D:vertex_positions"
     ));
     assert!(has_component(&chunks, "/world/pin", "Cylinders3D:lengths"));
+    // The grasp weld while held, and the part's speed as it settles.
+    assert!(has_component(
+        &chunks,
+        "/world/arm1/gripper/weld",
+        "LineStrips3D:strips"
+    ));
+    let speeds = sample_times(&chunks, "/series/arm1/part_speed_mm_s", TIMELINE);
+    assert!(speeds.len() > 100, "{} part speed samples", speeds.len());
     assert!(has_component(&chunks, "/log/arm1", "TextLog:text"));
 
     // The joint series: the rate limit (50 Hz) over the run, plus the samples sent at once

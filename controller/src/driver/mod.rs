@@ -49,6 +49,9 @@ pub struct DriverState {
     /// How long the part has been at rest (not held, slower than the cell's rest speeds)
     /// (s); infinite where nothing moves it but the hand (the exact hand, no part).
     pub part_rest_s: f64,
+    /// Collisions of the hand with a part it does not hold since the driver began
+    /// (physics); the executor faults on each new one.
+    pub hand_collisions: u32,
     /// Whether the robot can be commanded; the executor faults when it cannot.
     pub health: DriverHealth,
     /// Measured this tick. False when a robot-paced tick ran without the robot's message:

@@ -35,6 +35,12 @@ impl Executor {
             if self.mode != ExecutorMode::Fault {
                 self.fault(FailureReason::InvalidMeasurement, None);
             }
+        } else if measured.hand_collisions != self.hand_collisions {
+            // The hand ran into the part: the driver stopped it there; stop the arm with it.
+            self.hand_collisions = measured.hand_collisions;
+            if self.mode != ExecutorMode::Fault {
+                self.fault(FailureReason::HandCollision, Some(measured.positions_rad));
+            }
         } else if let Some(why) = not_ready(measured.health) {
             // The robot cannot follow: hold the last command until a reset.
             if self.mode != ExecutorMode::Fault {

@@ -183,6 +183,8 @@ pub struct Executor {
     /// has rested.
     part_attached: bool,
     part_rest_s: f64,
+    /// The driver's hand collisions counted so far: a new one faults.
+    hand_collisions: u32,
 }
 
 /// A plan's motion has ended; it completes when its part rests.
@@ -225,6 +227,7 @@ impl Executor {
             expect_grip: false,
             part_attached: measured.part_attached,
             part_rest_s: measured.part_rest_s,
+            hand_collisions: measured.hand_collisions,
         }
     }
 

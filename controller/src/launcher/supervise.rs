@@ -348,7 +348,7 @@ fn poll_task(t: &mut Tracked, progress: bool, tolerance: Tolerance) -> anyhow::R
                 let (m, deg) = pose_error(&event);
                 let at = event.part_final.translation_m;
                 println!(
-                    "done       {}: the part rests {:.2} mm {:.2}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
+                    "done       {}: the part rests {:.4} mm {:.3}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
                     t.task.name,
                     m * 1e3,
                     deg,

@@ -3,9 +3,13 @@
 //! Entities (world frame = the cell's; the arm's base transform sits on `world/<arm>`):
 //! - `world/<arm>/robot/<link>`: each link's pose from the URDF, its shapes as children;
 //! - `world/<arm>/gripper`: the flange pose, the 2F-85 boxes at the measured opening;
-//! - `world/parts/<arm>`: the part's pose (the planner logs its mesh there);
-//! - `series/<arm>/…`: joints measured and commanded, jaw opening, loop period and jitter,
-//!   logger drops;
+//! - `world/<arm>/gripper/weld`: while the hand holds the part, a bar between the pads'
+//!   centres (the grasp weld of the physics world), cleared when it lets go;
+//! - `world/parts/<arm>`: the part's pose as the driver measures it (physics: where the
+//!   world put it; the planner logs its mesh there);
+//! - `series/<arm>/…`: joints measured and commanded, jaw opening, the part's speed (from
+//!   its measured poses: how a released part settles), loop period and jitter, logger
+//!   drops;
 //! - `log/<arm>`: mode, plan and grip transitions as text.
 //!
 //! Everything is on the `executor_time` timeline (the executor's clock).
@@ -33,6 +37,9 @@ pub struct ArmScene {
 
 const LINK_COLOR: [u8; 4] = [230, 120, 30, 255];
 const GRIPPER_COLOR: [u8; 4] = [70, 70, 80, 255];
+const WELD_COLOR: [u8; 4] = [240, 200, 40, 255];
+/// Palm, finger +y, finger -y, pad +y, pad -y, as `GripperModel::boxes` orders them.
+const PADS: [usize; 2] = [3, 4];
 
 /// Starts the logger thread; it ends when the control thread drops its [`super::LogTap`].
 pub fn spawn(
@@ -79,7 +86,9 @@ struct Logger {
 /// The per-sample entities, parsed once.
 struct Paths {
     gripper: EntityPath,
+    weld: EntityPath,
     part: EntityPath,
+    part_speed: EntityPath,
     measured: EntityPath,
     commanded: EntityPath,
     width: EntityPath,
@@ -101,7 +110,9 @@ impl Logger {
         let series = |name: &str| EntityPath::from(format!("series/{arm}/{name}"));
         let paths = Paths {
             gripper: EntityPath::from(format!("world/{arm}/gripper")),
+            weld: EntityPath::from(format!("world/{arm}/gripper/weld")),
             part: EntityPath::from(format!("world/parts/{arm}")),
+            part_speed: series("part_speed_mm_s"),
             measured: series("joints_measured_rad"),
             commanded: series("joints_commanded_rad"),
             width: series("gripper_width_m"),
@@ -201,8 +212,36 @@ impl Logger {
             .with_colors([GRIPPER_COLOR])
             .with_fill_mode(rerun::FillMode::Solid),
         )?;
+        if self
+            .previous
+            .is_none_or(|prev| prev.part_attached != state.part_attached)
+        {
+            if state.part_attached == 1 {
+                let centre = |k: usize| <[f32; 3]>::from(boxes[k].center_m.cast::<f32>());
+                s.log(
+                    p.weld.clone(),
+                    &rerun::LineStrips3D::new([[centre(PADS[0]), centre(PADS[1])]])
+                        .with_radii([0.002])
+                        .with_colors([WELD_COLOR]),
+                )?;
+            } else {
+                s.log(p.weld.clone(), &rerun::Clear::flat())?;
+            }
+        }
         if state.part_pose != Pose::IDENTITY {
             s.log(p.part.clone(), &transform(&state.part_pose.to_isometry()))?;
+            if let Some(prev) = self
+                .previous
+                .filter(|prev| prev.part_pose != Pose::IDENTITY && state.time_s > prev.time_s)
+            {
+                let moved = (state.part_pose.to_isometry().translation.vector
+                    - prev.part_pose.to_isometry().translation.vector)
+                    .norm();
+                s.log(
+                    p.part_speed.clone(),
+                    &rerun::Scalars::single(moved * 1e3 / (state.time_s - prev.time_s)),
+                )?;
+            }
         }
         s.log(
             p.measured.clone(),

@@ -65,6 +65,8 @@ impl ExactHand {
             part_attached: self.held.is_some(),
             // Placed parts never move on their own here.
             part_rest_s: f64::INFINITY,
+            // The exact hand goes through parts.
+            hand_collisions: 0,
             health: DriverHealth::Ready,
             fresh: true,
         }

@@ -83,6 +83,7 @@ impl PhysicsHand {
             } else {
                 f64::INFINITY
             },
+            hand_collisions: self.out.hand_collisions,
             health: DriverHealth::Ready,
             fresh: true,
         }

@@ -401,6 +401,7 @@ fn following(command: &DriverCommand) -> DriverState {
         part_pose: None,
         part_attached: false,
         part_rest_s: f64::INFINITY,
+        hand_collisions: 0,
         health: crate::driver::DriverHealth::Ready,
         fresh: true,
     }
