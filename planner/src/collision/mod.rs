@@ -100,6 +100,29 @@ impl SolidShape {
         })
     }
 
+    /// Whether a cylinder (axis along `axis_pose`'s y, centred on its origin) in the
+    /// object frame overlaps the part's solid.
+    pub fn intersects_cylinder(
+        &self,
+        axis_pose: &Isometry3<f64>,
+        half_length: f64,
+        radius: f64,
+    ) -> bool {
+        self.mesh.intersects(&solid::Convex::Cylinder {
+            pose: *axis_pose,
+            half_length,
+            radius,
+        })
+    }
+
+    /// Whether a ball in the object frame overlaps the part's solid.
+    pub fn intersects_ball(&self, center: &Point3<f64>, radius: f64) -> bool {
+        self.mesh.intersects(&solid::Convex::Ball {
+            center: *center,
+            radius,
+        })
+    }
+
     /// Whether `point` (object frame) lies inside the part.
     pub fn contains(&self, point: &Point3<f64>) -> bool {
         self.mesh.contains(point)

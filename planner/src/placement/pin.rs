@@ -9,7 +9,9 @@
 //! triangle stay the paper's.
 
 use cell_sim::PinTip;
-use nalgebra::{Point2, Point3, Vector3};
+use std::f64::consts::PI;
+
+use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::{Placement, PlacementKind, placement_pose, table_rotation};
 use crate::geometry::polygon::{barycentric, signed_distance_to_convex_border};
@@ -162,13 +164,8 @@ fn check(
     if cos_angle < (1.0 / (1.0 + pin.mu * pin.mu)).sqrt() {
         return None;
     }
-    // The pin's axis from its top down to the base must not pass through the part.
-    let start = top - up * 1e-6;
-    if object
-        .solid
-        .cast_ray(&start, &-up, pin.length_m - 2e-6)
-        .is_some()
-    {
+    // The pin's body, from its base to its tip, must not pass through the part.
+    if !pin_clear_of_part(object, pin, &up, &base, &top) {
         return None;
     }
     // Stability: the centre of mass projects inside triangle (e1, e2, contact); the pin
@@ -200,6 +197,44 @@ fn check(
         margin,
         sample: sample.point,
     })
+}
+
+/// How far the pin's body is shrunk at its tip for the collision test (m), so the tip
+/// contact itself does not count; anything of the part closer to the pin than this
+/// elsewhere is missed, which the physics check of robust placements still sees.
+const PIN_CONTACT_CLEARANCE_M: f64 = 2e-4;
+
+/// Whether the pin standing on `base` (axis `up`, tip touching at `top`) stays clear of the
+/// part everywhere but at the contact: as the cell's pin is, a cylinder of its radius with
+/// a flat or round tip; the paper's point-contact pin is its axis.
+pub(super) fn pin_clear_of_part(
+    object: &ObjectModel,
+    pin: &PinParameters,
+    up: &Vector3<f64>,
+    base: &Point3<f64>,
+    top: &Point3<f64>,
+) -> bool {
+    let (l, r, gap) = (pin.length_m, pin.radius_m, PIN_CONTACT_CLEARANCE_M);
+    let rod = |length: f64| {
+        let rotation = UnitQuaternion::rotation_between(&Vector3::y(), up)
+            .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI));
+        let centre = base + up * (length / 2.0);
+        let pose = Isometry3::from_parts(Translation3::from(centre.coords), rotation);
+        !object.solid.intersects_cylinder(&pose, length / 2.0, r)
+    };
+    match pin.tip {
+        PinTip::Point => object
+            .solid
+            .cast_ray(&(top - up * 1e-6), &-up, l - 2e-6)
+            .is_none(),
+        // The tip's centre is `top`'s axis point; the rim contact is `gap` above the rod.
+        PinTip::Flat => rod(l - gap),
+        // The rod up to the hemisphere's centre, and the hemisphere a hair smaller.
+        PinTip::Round => {
+            let centre = base + up * (l - r);
+            rod(l - r - gap) && !object.solid.intersects_ball(&centre, r - gap)
+        }
+    }
 }
 
 fn above_plane(mesh: &TriMesh, on_plane: &Point3<f64>, up: &Vector3<f64>) -> bool {

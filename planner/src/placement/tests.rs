@@ -266,3 +266,46 @@ fn emitted_placements_hold_in_physics_and_the_pin_tip_model_is_what_makes_them()
     assert!(kept >= 18, "only {kept} of {found} kept");
     assert!(point_held <= 15, "{point_held} point-contact leans held");
 }
+
+#[test]
+fn the_pin_collision_test_is_the_pins_body_not_its_axis() {
+    // The cell's flat-tipped pin, 3 mm in radius: every lean the construction emits keeps
+    // the pin's body clear of the part, and the same pin stood where the paper's point
+    // contact has its axis (through the contact point) cuts into the part, though its axis
+    // alone passes: the test sees the radius. (Not every time: a contact on the lower edge
+    // of its face has nothing of the part below it within the radius.)
+    let flat = PinParameters {
+        tip: cell_sim::PinTip::Flat,
+        ..PIN
+    };
+    let (mut leans, mut cut) = (0, 0);
+    for name in catalogue::NAMES {
+        let object = ObjectModel::load(name, 1.0).unwrap();
+        let samples = surface_samples(&object.mesh, &object.faces, 0.005, 0.005);
+        for p in pin_placements(&object, &samples, &flat) {
+            let to_object = p.pose.inverse();
+            let (base, top) = p.pin.unwrap();
+            let (base, top) = (to_object * base, to_object * top);
+            let up = (top - base).normalize();
+            assert!(
+                pin::pin_clear_of_part(&object, &flat, &up, &base, &top),
+                "{name} {}",
+                p.id
+            );
+            let contact = to_object * p.contacts[2];
+            let through = contact - top;
+            if !pin::pin_clear_of_part(&object, &flat, &up, &(base + through), &contact) {
+                cut += 1;
+            }
+            assert!(
+                pin::pin_clear_of_part(&object, &PIN, &up, &(base + through), &contact),
+                "{name} {}: its axis alone cuts the part",
+                p.id
+            );
+            leans += 1;
+        }
+    }
+    assert!(leans > 100, "{leans}");
+    // 119 of 137 here.
+    assert!(cut * 5 >= leans * 4, "only {cut} of {leans} cut");
+}
