@@ -181,9 +181,13 @@ pub struct PlannerConfig {
     /// Friction coefficient at the pin and at the jaw pads.
     pub friction_mu: f64,
     /// Keep only pin placements that stay put in a physics check: as placed, under the
-    /// planner's model and the cell's, and disturbed by 1 mm and 1° each way under the
-    /// cell's frictions.
+    /// planner's model and the cell's, and disturbed by 1 mm and 1° each way under
+    /// `robust_model`.
     pub robust_placements: bool,
+    /// The contact model of the disturbed check: "cell" (the cell file's frictions, the
+    /// default) or "planner" (the planner's own: a frictionless table, `friction_mu` at
+    /// the pin; keeps about half as many leans).
+    pub robust_model: String,
     /// Rotations sampled about each grasp's jaw axis.
     pub grasp_density: u32,
     /// Grid step of grasp contact centres on each face pair's overlap (m).

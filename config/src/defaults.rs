@@ -133,6 +133,7 @@ impl Default for PlannerConfig {
             stability_margin: 0.1,
             friction_mu: 0.5,
             robust_placements: true,
+            robust_model: "cell".to_string(),
             grasp_density: 8,
             grasp_sample_step_m: 0.01,
             yaw_samples: 8,

@@ -198,6 +198,13 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
         "(d/h)",
     );
     c.positive("planner.friction_mu", p.friction_mu, 2.0, "");
+    if p.robust_model != "cell" && p.robust_model != "planner" {
+        c.fail(
+            "planner.robust_model",
+            format!("{:?}", p.robust_model),
+            "must be \"cell\" (the cell file's frictions) or \"planner\" (a frictionless table)",
+        );
+    }
     c.count("planner.grasp_density", p.grasp_density, 1, 64);
     c.range(
         "planner.grasp_sample_step_m",

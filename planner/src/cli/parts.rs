@@ -180,8 +180,9 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
     );
     if robust {
         out.push_str(&format!(
-            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's, and nudged by 1 mm and 1° under the cell's: [planner] robust_placements)\n",
-            list.len()
+            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's, and nudged by 1 mm and 1° under the {}'s: [planner] robust_placements, robust_model)\n",
+            list.len(),
+            config.planner.robust_model
         ));
     }
     out.push_str("  id  up (object frame)          COM height  d/h");

@@ -14,6 +14,7 @@
 mod physics;
 mod pin;
 mod planar;
+mod verdict_cache;
 
 pub use physics::{
     PhysicsCheck, PhysicsModels, check_placement, holds_when_disturbed, keep_robust,

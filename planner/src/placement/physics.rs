@@ -6,8 +6,12 @@
 //! - [`holds_when_disturbed`]: still at rest near its pose when displaced by 1 mm and
 //!   tilted by 1° each way.
 //! - [`keep_robust`]: the placements stable as placed under both models and holding when
-//!   disturbed under the cell's frictions: what the planner keeps of its pin placements
-//!   (`[planner] robust_placements`). A real release is never exact to a millimetre.
+//!   disturbed under the model `[planner] robust_model` names (the cell's frictions by
+//!   default): what the planner keeps of its pin placements (`[planner]
+//!   robust_placements`). A real release is never exact to a millimetre.
+//!
+//! The verdicts are kept on disk ([`super::verdict_cache`]): a planner meeting a part
+//! again reads them instead of stepping the worlds.
 //!
 //! The world is the placement's table frame: the table plane at z = 0 and, for pin
 //! placements, the pin standing at the origin.
@@ -19,7 +23,7 @@ use cell_sim::{
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use super::{Placement, PlacementKind};
+use super::{Placement, PlacementKind, verdict_cache};
 
 /// Solver substeps per 1 ms step for resting checks: enough for a lean to hold still
 /// within 0.005 mm when it is stable.
@@ -39,6 +43,8 @@ pub struct PhysicsModels {
     pub planner: WorldSettings,
     pub cell: WorldSettings,
     pub pin_radius_m: f64,
+    /// The model robust placements must hold disturbed under (one of the two).
+    pub disturbed: WorldSettings,
 }
 
 impl PhysicsModels {
@@ -52,10 +58,16 @@ impl PhysicsModels {
         let mut planner = WorldSettings::planner_model(config);
         planner.friction.pin = mu;
         planner.friction.part = mu;
+        let (planner, cell) = (resting(planner), resting(WorldSettings::cell(config)));
         Self {
-            planner: resting(planner),
-            cell: resting(WorldSettings::cell(config)),
+            planner,
+            cell,
             pin_radius_m: config.pin.radius_m,
+            disturbed: if config.planner.robust_model == "planner" {
+                planner
+            } else {
+                cell
+            },
         }
     }
 }
@@ -144,7 +156,7 @@ pub fn holds_when_disturbed(
 }
 
 /// The ones of `placements` stable as placed under both models and holding when disturbed
-/// under the cell's frictions, renumbered in order.
+/// under `models.disturbed`, renumbered in order.
 pub fn keep_robust(
     models: &PhysicsModels,
     shape: &PartShape,
@@ -152,19 +164,43 @@ pub fn keep_robust(
     pin_length_m: f64,
 ) -> Vec<Placement> {
     use rayon::prelude::*;
+    let poses: Vec<_> = placements.iter().map(|p| (p.kind, p.pose, p.com)).collect();
+    let key = verdict_cache::key(&[
+        models,
+        &pin_length_m,
+        &shape.pieces,
+        &poses,
+        &(CHECK_SUBSTEPS, NUDGE_M, TILT_RAD, DISTURBED_WATCH_S),
+        &(CHECK_DURATION_S, STABLE_MM, STABLE_DEG),
+    ]);
+    let cache = verdict_cache::folder();
+    if let Some(keep) = cache
+        .as_deref()
+        .and_then(|dir| verdict_cache::load(dir, &key, placements.len()))
+    {
+        return kept(placements, &keep);
+    }
     let keep: Vec<bool> = placements
         .par_iter()
         .map(|p| {
             let check = check_placement(models, shape, p, pin_length_m);
             check.planner_model.stable
                 && check.cell.stable
-                && holds_when_disturbed(models.cell, models, shape, p, pin_length_m)
+                && holds_when_disturbed(models.disturbed, models, shape, p, pin_length_m)
         })
         .collect();
+    if let Some(dir) = &cache {
+        verdict_cache::store(dir, &key, &keep);
+    }
+    kept(placements, &keep)
+}
+
+/// The placements whose verdict is true, renumbered in order.
+fn kept(placements: Vec<Placement>, keep: &[bool]) -> Vec<Placement> {
     placements
         .into_iter()
         .zip(keep)
-        .filter(|(_, keep)| *keep)
+        .filter(|(_, keep)| **keep)
         .enumerate()
         .map(|(id, (p, _))| Placement { id, ..p })
         .collect()
