@@ -208,9 +208,22 @@ fn loss_run(attempt: u32) -> bool {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let mut sim = sim;
+    // A controller that dies (a bad cell file, say) would leave the cell waiting for it
+    // to the task timeout: fail at once instead, with what it said.
+    while run.try_wait().unwrap().is_none() {
+        if let Some(status) = sim.try_wait().unwrap() {
+            cell_tests::signal(&mut run, "-TERM");
+            let sim_out = sim.wait_with_output().unwrap();
+            panic!(
+                "egm-sim ended ({status}) before the cell did:\n{}",
+                String::from_utf8_lossy(&sim_out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
     let out = run.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    let mut sim = sim;
     cell_tests::signal(&mut sim, "-TERM");
     let sim_out = sim.wait_with_output().unwrap();
     let sim_log = String::from_utf8_lossy(&sim_out.stderr);

@@ -1,0 +1,17 @@
+//! The Robotiq 2F-85 gripper's interface, as its manual publishes it: Modbus frames and the
+//! gripper's registers.
+//!
+//! - [`modbus`]: a sans-I/O codec for the two function codes the gripper uses (3, read
+//!   holding registers; 16, write multiple registers) over RTU (serial, CRC-16) and TCP
+//!   (the MBAP header), both ways (the driver's requests and the gripper's answers). It
+//!   never allocates or panics: frames live in fixed buffers, and any byte string decodes
+//!   to a frame, "need more bytes" or a named error.
+//! - [`robotiq`]: the action request (rACT, rGTO, rATR, rPR, rSP, rFR) written from
+//!   register 0x03E8 and the status (gACT, gGTO, gSTA, gOBJ, gFLT, gPR, gPO, gCU) read
+//!   from 0x07D0, to and from register values.
+//!
+//! The I/O (serial port, socket, the thread that polls) is the driver's; this crate only
+//! turns values into bytes and bytes into values.
+
+pub mod modbus;
+pub mod robotiq;
