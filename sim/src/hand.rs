@@ -18,6 +18,11 @@
 //! finger found it, not pressed through the table. (A kinematic hand is infinitely stiff:
 //! the first step of a landing finger pushes with a thousand newtons, a sideways push of
 //! the closing jaws with well under one, so the rule does not hinge on the exact figure.)
+//!
+//! A new part is set in the world by fiat (a new task's part where its task says). Where
+//! that overlaps the hand (an arm left standing at the last task's grasp, say), the part
+//! passes through the hand until the hand has moved clear of it, as an operator would
+//! set it down only once the hand is out of the way; from then on they touch as usual.
 
 use cell_robot::GripperModel;
 use nalgebra::Isometry3;
@@ -39,10 +44,20 @@ pub struct JawCommand {
 /// Palm, finger +y, finger -y, pad +y, pad -y, as `GripperModel::boxes` orders them.
 const PADS: [usize; 2] = [3, 4];
 
+/// The collision group of the hand's bodies.
+pub(crate) const HAND_GROUP: Group = Group::GROUP_2;
+
 pub(crate) struct Hand {
     gripper: GripperModel,
     bodies: [RigidBodyHandle; 5],
     colliders: [ColliderHandle; 5],
+    shapes: [SharedShape; 5],
+    /// The part was just placed and may overlap the hand: they do not touch until the
+    /// hand is clear of it.
+    phased: bool,
+    /// A part was placed while the jaws were closed: they stay as they are until they are
+    /// told something else, so a close meant for the last part does not squeeze this one.
+    jaws_kept: bool,
     pad_shape: SharedShape,
     width: f64,
     close: bool,
@@ -65,6 +80,8 @@ pub(crate) struct Hand {
 
 impl Hand {
     pub(crate) fn part_placed(&mut self) {
+        self.phased = true;
+        self.jaws_kept = self.close;
         self.held = None;
         self.closing_on_part = false;
         if self.stopped_at.take().is_some() {
@@ -88,16 +105,24 @@ impl World {
             let collider = self.physics.insert_collider(
                 ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
                     .friction(pad_friction)
-                    .friction_combine_rule(CoefficientCombineRule::Min),
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .collision_groups(InteractionGroups::all().with_memberships(HAND_GROUP)),
                 Some(body),
             );
             (body, collider)
+        });
+        let shapes = boxes.map(|b| {
+            let h = b.half_extents_m;
+            SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32)
         });
         let h = boxes[PADS[0]].half_extents_m;
         self.hand = Some(Hand {
             gripper,
             bodies: handles.map(|(body, _)| body),
             colliders: handles.map(|(_, collider)| collider),
+            shapes,
+            phased: false,
+            jaws_kept: false,
             pad_shape: SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32),
             width: stroke,
             close: false,
@@ -131,7 +156,8 @@ impl World {
         }
         // A collision stopped the arm: the hand stays there, whatever the flange does.
         let flange = &hand.stopped_at.unwrap_or(*flange);
-        if hand.held.is_none() {
+        hand.jaws_kept &= command.close;
+        if hand.held.is_none() && !hand.jaws_kept {
             // Closing goes all the way until the pads touch; opening to the commanded width.
             let goal = if command.close {
                 0.0
@@ -141,8 +167,31 @@ impl World {
             let speed = hand.gripper.config.jaw_speed_m_s * dt;
             hand.width += (goal - hand.width).clamp(-speed, speed);
         }
-        for (b, handle) in hand.gripper.boxes(hand.width).iter().zip(hand.bodies) {
-            let at = pose(&(flange * b.pose()));
+        let targets = hand
+            .gripper
+            .boxes(hand.width)
+            .map(|b| pose(&(flange * b.pose())));
+        if let (true, Some(part)) = (hand.phased, &self.part) {
+            let part_at = *self.physics.bodies[part.body].position();
+            let overlaps = targets.iter().zip(&hand.shapes).any(|(at, shape)| {
+                match rapier3d::parry::query::intersection_test(
+                    at,
+                    &**shape,
+                    &part_at,
+                    &*part.shape,
+                ) {
+                    Ok(test) => test.intersecting,
+                    // Not a pair parry can test: keep them apart.
+                    Err(_) => true,
+                }
+            });
+            if !overlaps {
+                hand.phased = false;
+                self.physics.colliders[part.collider]
+                    .set_collision_groups(InteractionGroups::all());
+            }
+        }
+        for (at, handle) in targets.into_iter().zip(hand.bodies) {
             let body = &mut self.physics.bodies[handle];
             if hand.placed {
                 body.set_next_kinematic_position(at);

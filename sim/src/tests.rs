@@ -209,3 +209,51 @@ fn jaws_closing_off_centre_push_the_part_across_the_table_without_a_collision() 
     // Towards the hand's centre (not the whole 8 mm: the cross turns a little as it goes).
     assert!(pushed > 0.003 && pushed < 0.01, "pushed {pushed} m");
 }
+
+#[test]
+fn a_part_set_down_inside_the_hand_passes_through_it_until_the_hand_is_clear() {
+    let cell = cell();
+    // The hand stands closed where the next part is set, as an arm left at the last
+    // task's grasp: the part appears around the jaws, the hand lifts away, nothing is
+    // pushed. Then a finger coming down on it is a collision again.
+    let mut w = world(&cell);
+    w.add_hand(GripperModel::new(cell.gripper.clone()));
+    let grasp = flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.0);
+    run(&mut w, &grasp, CLOSE, 200);
+    let cross = PartShape::load("cross", 1.0).unwrap();
+    let at = Isometry3::translation(0.5, -0.045, 0.0);
+    w.place_part(&cross, &at);
+    let above = Isometry3::translation(0.0, 0.0, 0.06) * grasp;
+    for k in 1..=300 {
+        w.step_hand(&grasp.lerp_slerp(&above, f64::from(k) / 300.0), CLOSE);
+    }
+    run(&mut w, &above, OPEN, 300);
+    assert_eq!(w.hand_collisions(), 0);
+    let still = w.part_pose().unwrap();
+    assert!((still.translation.vector - at.translation.vector).norm() < 2e-4);
+    let off = Isometry3::translation(0.0, 0.02, 0.0) * grasp;
+    descend(&mut w, &off, 0.034);
+    assert_eq!(w.hand_collisions(), 1);
+}
+
+#[test]
+fn a_part_set_between_jaws_closed_on_the_last_one_is_not_squeezed() {
+    let cell = cell();
+    // The last task's part held at its grasp, then a new task's part set in its place:
+    // the jaws stay where the old part stopped them until they are told to open.
+    let (mut w, at) = hand_over_a_cross(&cell);
+    let grasp = flange_over(&cell, Vector3::new(0.545, 0.0, 0.08), 0.0);
+    run(&mut w, &grasp, OPEN, 50);
+    run(&mut w, &grasp, CLOSE, 800);
+    assert!(w.part_held());
+    let width = w.jaw_width_m();
+    w.place_part(&PartShape::load("cross", 1.0).unwrap(), &at);
+    run(&mut w, &grasp, CLOSE, 500);
+    assert_eq!(w.hand_collisions(), 0);
+    assert!(!w.part_held());
+    assert_eq!(w.jaw_width_m(), width);
+    let still = w.part_pose().unwrap();
+    assert!((still.translation.vector - at.translation.vector).norm() < 2e-4);
+    run(&mut w, &grasp, OPEN, 300);
+    assert!(w.jaw_width_m() > width);
+}

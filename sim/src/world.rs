@@ -278,11 +278,15 @@ impl World {
                 .can_sleep(false)
                 .ccd_enabled(true),
         );
+        // Through the hand until the hand is clear of it (see `crate::hand`).
         let collider = self.physics.insert_collider(
             ColliderBuilder::new(compound.clone())
                 .density(self.settings.part_density_kg_m3 as f32)
                 .friction(f.part as f32)
-                .friction_combine_rule(CoefficientCombineRule::Min),
+                .friction_combine_rule(CoefficientCombineRule::Min)
+                .collision_groups(
+                    InteractionGroups::all().with_filter(Group::ALL ^ crate::hand::HAND_GROUP),
+                ),
             Some(body),
         );
         self.part = Some(PartBody {

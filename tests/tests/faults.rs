@@ -38,9 +38,11 @@ fn events_until(
 /// After a restart: a new task runs to done; then both processes are stopped.
 fn next_task_completes(
     client: &RequestClient<PlacementRequest, PlanEvent>,
-    mut exec: Child,
-    mut plan: Child,
+    exec: Child,
+    plan: Child,
 ) {
+    // Stopped and reaped however this ends, a failed assertion too.
+    let _children = cell_tests::Terminated(vec![exec, plan]);
     std::thread::sleep(Duration::from_millis(800));
     let pending = client.send(&request(2)).unwrap();
     let mut events = Vec::new();
@@ -50,8 +52,6 @@ fn next_task_completes(
         PlanEventKind::Done,
         "{events:?}"
     );
-    signal(&mut exec, "-TERM");
-    signal(&mut plan, "-TERM");
 }
 
 fn kind(e: &PlanEvent) -> PlanEventKind {
