@@ -154,10 +154,13 @@ fn a_part_released_above_the_table_drops_and_fails_off_its_goal_by_the_fall() {
     let failed = line_starting(&stdout, "failed     L transfer");
     assert!(failed.contains("PartOffGoal"), "{failed}");
     let row = line_starting(&stdout, "L transfer ");
-    let mm: f64 = row
-        .split_whitespace()
-        .find_map(|w| w.parse::<f64>().ok().filter(|v| *v > 5.0 && *v < 20.0))
-        .unwrap_or_else(|| panic!("no error near 10 mm in {row:?}"));
+    // The pose error column: the number before "mm".
+    let words: Vec<&str> = row.split_whitespace().collect();
+    let mm: f64 = words
+        .windows(2)
+        .find(|w| w[1] == "mm")
+        .and_then(|w| w[0].parse().ok())
+        .unwrap_or_else(|| panic!("no pose error in {row:?}"));
     assert!((mm - 10.0).abs() < 1.5, "{row}");
 }
 
