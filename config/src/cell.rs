@@ -123,10 +123,11 @@ pub struct PhysicsConfig {
     pub static_contact_frequency_hz: f64,
     /// A grasp is made when both pads are this close to the part (m); the jaws stop there.
     pub grasp_contact_m: f64,
-    /// The simulated hand pushing a part it does not hold harder than this is a collision
-    /// (N): the arm stops where it touched and faults `hand_collision`, as a robot's
-    /// collision detection would. Closing jaws push a part across the table with well
-    /// under 1 N; a finger landing on a part presses it with hundreds.
+    /// The simulated hand pushing a part it does not hold harder than this, as a mean over
+    /// 20 ms, is a collision (N): the arm stops where it touched and faults
+    /// `hand_collision`, as a robot's collision detection would. Closing jaws push a part
+    /// across the table with well under 1 N; a finger landing on a part presses it with
+    /// hundreds; a light part falling onto the fingers, a few.
     pub hand_collision_force_n: f64,
     /// A part is at rest when slower than both speeds for `rest_time_s`.
     pub rest_speed_m_s: f64,

@@ -10,10 +10,14 @@
 //!
 //! The hand is kinematic: it goes where the arm puts it, whatever is in the way. A real
 //! arm landing a finger on a part would crush it or stop on its collision detection; here
-//! the hand measures how hard it pushes a part it does not hold (the contact impulses of
-//! its boxes against the part over a step). Above `hand_collision_force_n` the step is
-//! undone for the part, the hand stops where the step began and a collision is counted,
-//! as the arm's collision detection would stop it within a millisecond. It stays
+//! the hand measures how hard it pushes a part it does not hold: the contact impulses of
+//! its boxes against the part over the last 20 ms, as a mean force. Above
+//! `hand_collision_force_n` the step is undone for the part, the hand stops where the
+//! step began and a collision is counted, as the arm's collision detection would stop
+//! it. (A mean over 20 ms, not one step's force: a lid sliding off the pin onto the
+//! retreating fingers hits them with 100 N for two steps, 0.2 N·s, which no robot's
+//! collision detection would call a crash; a landing finger's first step alone is
+//! 1.6 N·s, over the 0.4 N·s that 20 N for 20 ms allows.) It stays
 //! stopped until the next part is placed (a new task), so the part is left where the
 //! finger found it, not pressed through the table. (A kinematic hand is infinitely stiff:
 //! the first step of a landing finger pushes with a thousand newtons, a sideways push of
@@ -74,13 +78,22 @@ pub(crate) struct Hand {
     before: Isometry3<f64>,
     /// Collisions since the world began.
     collisions: u32,
-    /// How hard the hand pushed the part it does not hold over the last step (N).
+    /// How hard the hand pushed the part it does not hold: the mean force over the last
+    /// [`PUSH_WINDOW_S`] (N), from the impulses of each step in `impulses`.
     push_n: f64,
+    impulses: [f64; PUSH_WINDOW_STEPS_MAX],
+    next_impulse: usize,
 }
+
+/// The span the hand's push is averaged over (s).
+pub const PUSH_WINDOW_S: f64 = 0.02;
+/// The most steps that span holds (20 ms at 3.2 kHz).
+const PUSH_WINDOW_STEPS_MAX: usize = 64;
 
 impl Hand {
     pub(crate) fn part_placed(&mut self) {
         self.phased = true;
+        self.impulses = [0.0; PUSH_WINDOW_STEPS_MAX];
         self.jaws_kept = self.close;
         self.held = None;
         self.closing_on_part = false;
@@ -133,6 +146,8 @@ impl World {
             before: Isometry3::identity(),
             collisions: 0,
             push_n: 0.0,
+            impulses: [0.0; PUSH_WINDOW_STEPS_MAX],
+            next_impulse: 0,
         });
     }
 
@@ -218,15 +233,20 @@ impl World {
         let (Some(hand), Some(part)) = (self.hand.as_mut(), &self.part) else {
             return;
         };
-        hand.push_n = 0.0;
-        if let Some((at, linvel, angvel)) = free_part {
-            let impulse: f32 = hand
+        let window = ((PUSH_WINDOW_S / dt).round() as usize).clamp(1, PUSH_WINDOW_STEPS_MAX);
+        let impulse: f32 = match free_part {
+            Some(_) => hand
                 .colliders
                 .iter()
                 .filter_map(|&c| self.physics.narrow_phase.contact_pair(c, part.collider))
                 .map(|pair| pair.total_impulse_magnitude())
-                .sum();
-            hand.push_n = f64::from(impulse) / dt;
+                .sum(),
+            None => 0.0,
+        };
+        hand.impulses[hand.next_impulse % window] = f64::from(impulse);
+        hand.next_impulse = (hand.next_impulse + 1) % window;
+        hand.push_n = hand.impulses[..window].iter().sum::<f64>() / (window as f64 * dt);
+        if let Some((at, linvel, angvel)) = free_part {
             if hand.push_n > self.settings.hand_collision_force_n && hand.stopped_at.is_none() {
                 // The arm stops on the contact, not in it: the step is undone for the part
                 // and the hand stays where the step began.
@@ -272,7 +292,8 @@ impl World {
         self.hand.as_ref().map_or(0, |h| h.collisions)
     }
 
-    /// How hard the hand pushed the part it does not hold over the last step (N).
+    /// How hard the hand pushes the part it does not hold: the mean force over the last
+    /// [`PUSH_WINDOW_S`] (N).
     pub fn hand_push_n(&self) -> f64 {
         self.hand.as_ref().map_or(0.0, |h| h.push_n)
     }

@@ -1,7 +1,8 @@
 //! The simulated cell obeys physics, through `cell run` with its supervised children: a
 //! grasp 50 mm off the part closes on nothing, one 20 mm off lands a finger on the part
 //! and stops the arm there, a part released above the table drops
-//! and is judged where it lands, a lean on a slippery pin slides, and the same task run
+//! and is judged where it lands, a lean on a slippery pin slides and is caught before the
+//! regrasp, and the same task run
 //! twice ends with the part at the same place.
 
 use cell_tests::{run_to_end, scratch_dir, unique_root};
@@ -168,8 +169,8 @@ fn a_part_released_above_the_table_drops_and_fails_off_its_goal_by_the_fall() {
 fn a_lean_past_its_friction_angle_slides_and_robust_placements_refuse_it() {
     // Pin and table at μ 0.05: the planner's leans are made for its μ 0.5, so most are
     // past their friction angle. Without the robustness filter the plan leans the lid on
-    // the pin, the lean slides, and the regrasp closes where the lid no longer is (or
-    // lands a finger on where it went). With
+    // the pin, the lean slides, and the planner, checking the lean where the arm comes
+    // back for the lid, stops the task there with the error (PartOffGoal). With
     // it, no lean of the lid holds when nudged on so slippery a cell, and the planner
     // refuses the request before anything moves.
     let lid = "[[task]]\nname = \"lid flip\"\nobject = \"1t1p\"\nfrom = [0.45, -0.1, 0.0, 0]\nto = [0.5, 0.05, 0.5, 5]\nsupport = \"pin\"\n";
@@ -181,9 +182,7 @@ fn a_lean_past_its_friction_angle_slides_and_robust_placements_refuse_it() {
     );
     assert_eq!(code, 1, "{stdout}\n{stderr}");
     assert!(
-        ["GraspMissed", "PartOffGoal", "HandCollision"]
-            .iter()
-            .any(|why| stdout.contains(&format!("lid flip: {why}"))),
+        stdout.contains("lid flip: PartOffGoal (regrasp 1: the part rests"),
         "{stdout}\n{stderr}"
     );
     assert!(stdout.contains("0 of 1 tasks succeeded"), "{stdout}");

@@ -26,6 +26,9 @@ use crate::viz::{Level, PlanLog, PlanView};
 struct Execution {
     request: Request,
     part_goal: cell_ipc::Pose,
+    /// Where each intermediate placement should have left the part, checked when the
+    /// segment that comes back for it starts, in plan order.
+    rest_checks: VecDeque<RestCheck>,
     plan_id: u64,
     segments: Vec<Box<TrajectorySegment>>,
     durations: Vec<f64>,
@@ -37,6 +40,15 @@ struct Execution {
     /// What the executor's state last showed of the plan, and since when.
     progress: Progress,
     progress_at: Instant,
+}
+
+/// An intermediate placement the plan expects the part to rest on.
+struct RestCheck {
+    /// The segment that begins the approach to pick it up again.
+    segment: usize,
+    /// Which transfer picks it up (1 = after the first regrasp).
+    transfer: usize,
+    pose: cell_ipc::Pose,
 }
 
 pub(super) struct Arm {
@@ -311,7 +323,23 @@ impl Arm {
             scale: r.object_scale,
             pose: part_start,
         };
-        let segments = segments::to_segments(r.request_id, motion, &part);
+        let (segments, firsts) = segments::to_segments(r.request_id, motion, &part);
+        // Each regrasp's placement is checked where the arm comes back for the part: a
+        // lean that slid fails there, with its error, not at a grasp that closes on air.
+        let rest_checks = motion
+            .moves
+            .iter()
+            .zip(&firsts)
+            .filter(|(m, _)| m.kind == crate::motion::MoveKind::Approach && m.transfer >= 1)
+            .filter_map(|(m, &segment)| {
+                let node = plan.path.get(m.transfer)?;
+                Some(RestCheck {
+                    segment,
+                    transfer: m.transfer,
+                    pose: cell_ipc::Pose::from_isometry(&node.world),
+                })
+            })
+            .collect();
         let durations = segments::durations(&segments);
         let planned = PlanEvent {
             regrasps: plan.regrasps() as u32,
@@ -326,6 +354,7 @@ impl Arm {
         self.execution = Some(Execution {
             request,
             part_goal,
+            rest_checks,
             plan_id: r.request_id,
             segments,
             durations,
@@ -430,6 +459,27 @@ impl Arm {
             );
             self.abort(plans, log, reason, &text);
             return Ok(());
+        }
+        if let Some(check) = exe.rest_checks.front()
+            && state.active_plan_id == exe.plan_id
+            && state.active_segment as usize >= check.segment
+        {
+            let (m, deg) = goal::pose_error(&check.pose, &state.part_pose);
+            let (transfer, tolerance) = (check.transfer, self.goal_tolerance);
+            exe.rest_checks.pop_front();
+            // NaN-safe: only errors known to be within the tolerances go on.
+            if !(m <= tolerance.position_m && deg <= tolerance.angle_deg) {
+                let text = format!(
+                    "regrasp {transfer}: the part rests {:.2} mm and {:.2}° from the placement the plan set it on (tolerance {:.2} mm, {:.2}°): it slid or toppled; stopped before going back for it",
+                    m * 1e3,
+                    deg,
+                    tolerance.position_m * 1e3,
+                    tolerance.angle_deg
+                );
+                self.stop_executor();
+                self.abort(plans, log, FailureReason::PartOffGoal, &text);
+                return Ok(());
+            }
         }
         let progress = Progress::of(&state);
         if progress != exe.progress {

@@ -40,14 +40,16 @@ pub struct PartAt {
 
 /// One segment per move (moves longer than a segment's capacity are split, the next
 /// chunk starting at the previous one's last waypoint). The first segment tells the
-/// executor where the part rests.
+/// executor where the part rests. Also: the index of each move's first segment.
 pub fn to_segments(
     plan_id: u64,
     motion: &MotionPlan,
     part: &PartAt,
-) -> Vec<Box<TrajectorySegment>> {
+) -> (Vec<Box<TrajectorySegment>>, Vec<usize>) {
     let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
+    let mut firsts = Vec::with_capacity(motion.moves.len());
     for m in &motion.moves {
+        firsts.push(out.len());
         let mut start = 0;
         while start + 1 < m.waypoints.len() || (start == 0 && !m.waypoints.is_empty()) {
             let end = (start + SEGMENT_CAPACITY).min(m.waypoints.len());
@@ -86,7 +88,7 @@ pub fn to_segments(
         first.object = part.object;
         first.object_scale = part.scale;
     }
-    out
+    (out, firsts)
 }
 
 /// Duration of each segment (s).
