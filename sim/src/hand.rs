@@ -246,22 +246,23 @@ impl World {
         hand.impulses[hand.next_impulse % window] = f64::from(impulse);
         hand.next_impulse = (hand.next_impulse + 1) % window;
         hand.push_n = hand.impulses[..window].iter().sum::<f64>() / (window as f64 * dt);
-        if let Some((at, linvel, angvel)) = free_part {
-            if hand.push_n > self.settings.hand_collision_force_n && hand.stopped_at.is_none() {
-                // The arm stops on the contact, not in it: the step is undone for the part
-                // and the hand stays where the step began.
-                hand.stopped_at = Some(before);
-                hand.before = before;
-                hand.collisions += 1;
-                let body = &mut self.physics.bodies[part.body];
-                body.set_position(at, true);
-                body.set_linvel(linvel, true);
-                body.set_angvel(angvel, true);
-                for (b, handle) in hand.gripper.boxes(hand.width).iter().zip(hand.bodies) {
-                    self.physics.bodies[handle].set_position(pose(&(before * b.pose())), true);
-                }
-                return;
+        if let Some((at, linvel, angvel)) = free_part
+            && hand.push_n > self.settings.hand_collision_force_n
+            && hand.stopped_at.is_none()
+        {
+            // The arm stops on the contact, not in it: the step is undone for the part
+            // and the hand stays where the step began.
+            hand.stopped_at = Some(before);
+            hand.before = before;
+            hand.collisions += 1;
+            let body = &mut self.physics.bodies[part.body];
+            body.set_position(at, true);
+            body.set_linvel(linvel, true);
+            body.set_angvel(angvel, true);
+            for (b, handle) in hand.gripper.boxes(hand.width).iter().zip(hand.bodies) {
+                self.physics.bodies[handle].set_position(pose(&(before * b.pose())), true);
             }
+            return;
         }
         if !(hand.close && hand.closing_on_part && hand.held.is_none()) {
             return;
