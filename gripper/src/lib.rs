@@ -10,8 +10,12 @@
 //!   register 0x03E8 and the status (gACT, gGTO, gSTA, gOBJ, gFLT, gPR, gPO, gCU) read
 //!   from 0x07D0, to and from register values.
 //!
+//! - [`simulated`]: a 2F-85 behind those registers (activation time, finger motion at the
+//!   requested speed, stopping on an object, faults), for the gripper simulator to serve.
+//!
 //! The I/O (serial port, socket, the thread that polls) is the driver's; this crate only
 //! turns values into bytes and bytes into values.
 
 pub mod modbus;
 pub mod robotiq;
+pub mod simulated;
