@@ -467,8 +467,7 @@ impl Arm {
             let (m, deg) = goal::pose_error(&check.pose, &state.part_pose);
             let (transfer, tolerance) = (check.transfer, self.goal_tolerance);
             exe.rest_checks.pop_front();
-            // NaN-safe: only errors known to be within the tolerances go on.
-            if !(m <= tolerance.position_m && deg <= tolerance.angle_deg) {
+            if !tolerance.holds(m, deg) {
                 let text = format!(
                     "regrasp {transfer}: the part rests {:.2} mm and {:.2}° from the placement the plan set it on (tolerance {:.2} mm, {:.2}°): it slid or toppled; stopped before going back for it",
                     m * 1e3,

@@ -13,6 +13,12 @@ pub struct GoalTolerance {
 }
 
 impl GoalTolerance {
+    /// Whether an error of `m` metres and `deg` degrees is within; NaN-safe: only errors
+    /// known to be within are.
+    pub fn holds(&self, m: f64, deg: f64) -> bool {
+        m <= self.position_m && deg <= self.angle_deg
+    }
+
     pub fn of_cell(config: &CellConfig) -> Self {
         Self {
             position_m: config.tasks.goal_tolerance_mm * 1e-3,
@@ -45,8 +51,7 @@ pub fn completion(
         part_final: rest,
         ..super::event(request, PlanEventKind::Done)
     };
-    // NaN-safe: only errors known to be within the tolerances are done.
-    if m <= tolerance.position_m && deg <= tolerance.angle_deg {
+    if tolerance.holds(m, deg) {
         return event;
     }
     let text = format!(
