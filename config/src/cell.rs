@@ -65,6 +65,48 @@ pub struct GripperConfig {
     pub pad_offset_m: f64,
     /// Jaw closing/opening speed (m/s).
     pub jaw_speed_m_s: f64,
+    /// `"sim"`: the jaws simulated in the executor beside the part; `"robotiq"`: a
+    /// Robotiq 2F-85 over Modbus (`[gripper.robotiq]`).
+    pub driver: String,
+    pub robotiq: RobotiqConfig,
+}
+
+/// A Robotiq 2F-85 over Modbus RTU (RS-485) or Modbus TCP.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotiqConfig {
+    /// `"tcp"` (a gateway or robot-side bridge) or `"rtu"` (RS-485 through a serial port).
+    pub transport: String,
+    /// Modbus TCP server of the first arm's gripper, `host:port`; the i-th `[[arm]]` uses
+    /// port + i.
+    pub address: String,
+    /// Serial device for RTU (one arm: one gripper on the line).
+    pub device: String,
+    /// RTU line speed (8N1).
+    pub baud: u32,
+    /// Modbus unit (slave) id of the gripper.
+    pub unit_id: u8,
+    /// No valid answer for this long faults the arm with `gripper_silent` (ms).
+    pub timeout_ms: u32,
+    /// Status reads per second.
+    pub poll_hz: f64,
+    /// Grip force request, rFR (0 … 255).
+    pub force: u8,
+    /// Longest wait for the activation (and the stroke calibration after it) (s).
+    pub activation_timeout_s: f64,
+    /// `cell run` starts one `gripper-sim` per arm; false: a real gripper answers.
+    pub simulate: bool,
+}
+
+impl RobotiqConfig {
+    /// The Modbus TCP address of the `index`-th arm's gripper (port + index), if
+    /// `address` is `host:port`.
+    pub fn address_of(&self, index: usize) -> Option<String> {
+        let (host, port) = self.address.rsplit_once(':')?;
+        let port: u16 = port.parse().ok()?;
+        let port = port.checked_add(u16::try_from(index).ok()?)?;
+        Some(format!("{host}:{port}"))
+    }
 }
 
 /// The flat table. The world frame is the robot base frame; the table top is at `surface_z_m`.

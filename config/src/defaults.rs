@@ -54,6 +54,25 @@ impl Default for GripperConfig {
             pad_center_z_m: 0.130,
             pad_offset_m: 0.0032,
             jaw_speed_m_s: 0.1,
+            driver: "sim".into(),
+            robotiq: RobotiqConfig::default(),
+        }
+    }
+}
+
+impl Default for RobotiqConfig {
+    fn default() -> Self {
+        Self {
+            transport: "tcp".into(),
+            address: "127.0.0.1:5020".into(),
+            device: "/dev/ttyUSB0".into(),
+            baud: 115_200,
+            unit_id: 9,
+            timeout_ms: 100,
+            poll_hz: 100.0,
+            force: 100,
+            activation_timeout_s: 10.0,
+            simulate: true,
         }
     }
 }

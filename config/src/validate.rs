@@ -80,6 +80,71 @@ pub fn validate(config: &CellConfig) -> Vec<Problem> {
     c.problems
 }
 
+fn check_robotiq(c: &mut Checker, config: &CellConfig) {
+    let g = &config.gripper;
+    if !["sim", "robotiq"].contains(&g.driver.as_str()) {
+        c.fail(
+            "gripper.driver",
+            format!("\"{}\"", g.driver),
+            "must be \"sim\" (simulated jaws) or \"robotiq\" (a 2F-85 over Modbus, [gripper.robotiq])",
+        );
+    }
+    let r = &g.robotiq;
+    if !["tcp", "rtu"].contains(&r.transport.as_str()) {
+        c.fail(
+            "gripper.robotiq.transport",
+            format!("\"{}\"", r.transport),
+            "must be \"tcp\" (Modbus TCP) or \"rtu\" (Modbus RTU on a serial line)",
+        );
+    }
+    let arms = config.arms.len().max(1);
+    let tcp_ok = (0..arms).all(|i| {
+        r.address_of(i)
+            .and_then(|a| a.parse::<std::net::SocketAddr>().ok())
+            .is_some_and(|a| a.port() != 0)
+    });
+    if r.transport == "tcp" && !tcp_ok {
+        c.fail(
+            "gripper.robotiq.address",
+            format!("\"{}\"", r.address),
+            format!(
+                "must be host:port with an IP address and a port from 1 that leaves port + i for each of the {arms} arm(s), e.g. \"192.168.1.11:502\""
+            ),
+        );
+    }
+    if r.transport == "rtu" && config.gripper.driver == "robotiq" && arms > 1 {
+        c.fail(
+            "gripper.robotiq.transport",
+            "\"rtu\"",
+            format!("serves one arm (one serial device); this cell has {arms}: use \"tcp\" with a gateway per gripper"),
+        );
+    }
+    if r.transport == "rtu" && r.device.trim().is_empty() {
+        c.fail(
+            "gripper.robotiq.device",
+            "\"\"",
+            "must name the serial device, e.g. \"/dev/ttyUSB0\"",
+        );
+    }
+    const BAUDS: [u32; 8] = [9600, 19200, 38400, 57600, 115_200, 230_400, 460_800, 921_600];
+    if !BAUDS.contains(&r.baud) {
+        c.fail(
+            "gripper.robotiq.baud",
+            r.baud.to_string(),
+            "must be one of 9600, 19200, 38400, 57600, 115200 (the 2F-85's), 230400, 460800, 921600",
+        );
+    }
+    c.count("gripper.robotiq.unit_id", u32::from(r.unit_id), 1, 247);
+    c.count("gripper.robotiq.timeout_ms", r.timeout_ms, 10, 10_000);
+    c.range("gripper.robotiq.poll_hz", r.poll_hz, 1.0, 500.0, false, "Hz");
+    c.positive(
+        "gripper.robotiq.activation_timeout_s",
+        r.activation_timeout_s,
+        120.0,
+        "s",
+    );
+}
+
 fn check_robot_and_gripper(c: &mut Checker, config: &CellConfig) {
     if config.robot.urdf.trim().is_empty() {
         c.fail(
@@ -125,6 +190,7 @@ fn check_robot_and_gripper(c: &mut Checker, config: &CellConfig) {
         "m",
     );
     c.positive("gripper.jaw_speed_m_s", g.jaw_speed_m_s, 1.0, "m/s");
+    check_robotiq(c, config);
 }
 
 fn check_table_pin_workspace(c: &mut Checker, config: &CellConfig) {
