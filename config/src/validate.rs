@@ -126,7 +126,17 @@ fn check_robotiq(c: &mut Checker, config: &CellConfig) {
             "must name the serial device, e.g. \"/dev/ttyUSB0\"",
         );
     }
-    const BAUDS: [u32; 8] = [9600, 19200, 38400, 57600, 115_200, 230_400, 460_800, 921_600];
+    let simulated_rtu = r.transport == "rtu" && r.simulate && g.driver == "robotiq";
+    if simulated_rtu && r.device.starts_with("/dev/") {
+        c.fail(
+            "gripper.robotiq.device",
+            format!("\"{}\"", r.device),
+            "with simulate = true, gripper-sim links a pseudo-terminal at this path: give one outside /dev, e.g. \"/tmp/gripper-arm1\" (or simulate = false for a real adapter)",
+        );
+    }
+    const BAUDS: [u32; 8] = [
+        9600, 19200, 38400, 57600, 115_200, 230_400, 460_800, 921_600,
+    ];
     if !BAUDS.contains(&r.baud) {
         c.fail(
             "gripper.robotiq.baud",
@@ -136,7 +146,14 @@ fn check_robotiq(c: &mut Checker, config: &CellConfig) {
     }
     c.count("gripper.robotiq.unit_id", u32::from(r.unit_id), 1, 247);
     c.count("gripper.robotiq.timeout_ms", r.timeout_ms, 10, 10_000);
-    c.range("gripper.robotiq.poll_hz", r.poll_hz, 1.0, 500.0, false, "Hz");
+    c.range(
+        "gripper.robotiq.poll_hz",
+        r.poll_hz,
+        1.0,
+        500.0,
+        false,
+        "Hz",
+    );
     c.positive(
         "gripper.robotiq.activation_timeout_s",
         r.activation_timeout_s,

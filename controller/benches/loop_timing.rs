@@ -111,7 +111,8 @@ fn run_loop(rate_hz: f64, seconds: f64, logging: bool, low_latency_idle: bool) -
     };
     let gripper = GripperModel::new(config.gripper.clone());
     let limits = setup::motion_limits(&config, &robot, &gripper, &Isometry3::identity());
-    let (executor, driver) = simulated_arm(&config, robot, Isometry3::identity());
+    let (executor, driver) =
+        simulated_arm(&config, robot, Isometry3::identity()).expect("simulated arm");
     let channels = Channels::new(setup::channel_sizes());
     let names = ServiceNames::new(&format!("bench-{}", std::process::id()));
     let server = {

@@ -186,7 +186,8 @@ fn mode(state: &JointState) -> ExecutorMode {
 fn the_control_thread_never_allocates_through_a_whole_cell_session() {
     let config = CellConfig::default();
     let robot = RobotModel::builtin().unwrap();
-    let (executor, driver) = setup::simulated_arm(&config, robot, Isometry3::identity());
+    let (executor, driver) =
+        setup::simulated_arm(&config, robot, Isometry3::identity()).expect("simulated arm");
     session(&config, executor, Box::new(driver), "sim");
 }
 

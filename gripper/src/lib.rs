@@ -13,9 +13,17 @@
 //! - [`simulated`]: a 2F-85 behind those registers (activation time, finger motion at the
 //!   requested speed, stopping on an object, faults), for the gripper simulator to serve.
 //!
-//! The I/O (serial port, socket, the thread that polls) is the driver's; this crate only
-//! turns values into bytes and bytes into values.
+//! - [`port`]: the byte pipes (a TCP stream; a serial line set raw 8N1 with termios; a
+//!   pseudo-terminal pair for tests without an RS-485 adapter), with reads that wait at
+//!   most a given time.
+//! - [`client`]: one request, one answer within a timeout, over a port; garbage, bad
+//!   CRCs, foreign units and late answers counted and skipped.
+//!
+//! The thread that polls the gripper is the executor's driver's; the codec itself does no
+//! I/O.
 
+pub mod client;
 pub mod modbus;
+pub mod port;
 pub mod robotiq;
 pub mod simulated;

@@ -134,6 +134,12 @@ wire_enum! {
         /// landing on the part, physics): the arm stopped there and faults, as a robot's
         /// collision detection stops it. Needs a reset.
         HandCollision = 24,
+        /// The gripper reported a fault (the state's `gripper_fault` names the code), or
+        /// its activation did not complete: the arm holds; a reset re-activates it.
+        GripperFault = 25,
+        /// The gripper gave no valid answer within `[gripper.robotiq] timeout_ms`: the
+        /// arm holds; a reset re-activates it once it answers again.
+        GripperSilent = 26,
     }
 }
 

@@ -57,6 +57,7 @@ fn main() {
         let jaw = |close| JawCommand {
             width_m: if close { 0.03 } else { 0.085 },
             close,
+            driven: false,
         };
         // Bring the hand in and (when carrying) close it before timing.
         let approach = if carry { grasp } else { tcp_over(0.515, 0.2) };

@@ -43,6 +43,9 @@ pub struct JawCommand {
     pub width_m: f64,
     /// Close on the part.
     pub close: bool,
+    /// The jaws go to `width_m` (a gripper device says where its fingers are) instead of
+    /// closing on their own until they touch; a close still grips what the pads touch.
+    pub driven: bool,
 }
 
 /// Palm, finger +y, finger -y, pad +y, pad -y, as `GripperModel::boxes` orders them.
@@ -174,7 +177,7 @@ impl World {
         hand.jaws_kept &= command.close;
         if hand.held.is_none() && !hand.jaws_kept {
             // Closing goes all the way until the pads touch; opening to the commanded width.
-            let goal = if command.close {
+            let goal = if command.close && !command.driven {
                 0.0
             } else {
                 command.width_m.clamp(0.0, hand.gripper.stroke_m())
@@ -281,6 +284,36 @@ impl World {
             body.set_linvel(Vector::ZERO, false);
             body.set_angvel(Vector::ZERO, false);
         }
+    }
+
+    /// The opening at which the closing pads would meet the part as it lies now (m): each
+    /// pad swept along its closing direction onto the part; none unless both would touch
+    /// it before the jaws shut. While the part is held, the opening it is held at.
+    pub fn jaw_contact_width_m(&self) -> Option<f64> {
+        let (hand, part) = (self.hand.as_ref()?, self.part.as_ref()?);
+        if hand.held.is_some() {
+            return Some(hand.width);
+        }
+        let part_at = self.physics.bodies[part.body].position();
+        let reach = (hand.width / 2.0) as f32;
+        let mut travel = 0.0;
+        // Pad +y closes towards -y, pad -y towards +y (the flange frame's y).
+        for (k, sign) in [(PADS[0], -1.0_f32), (PADS[1], 1.0)] {
+            let pad_at = self.physics.bodies[hand.bodies[k]].position();
+            let direction = pad_at.rotation * Vector::new(0.0, sign, 0.0);
+            let hit = rapier3d::parry::query::cast_shapes(
+                pad_at,
+                direction,
+                &*hand.pad_shape,
+                part_at,
+                Vector::ZERO,
+                &*part.shape,
+                rapier3d::parry::query::ShapeCastOptions::with_max_time_of_impact(reach),
+            )
+            .ok()??;
+            travel += f64::from(hit.time_of_impact);
+        }
+        Some((hand.width - travel).max(0.0))
     }
 
     /// The jaw opening (m); fully open without a hand.

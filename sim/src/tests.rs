@@ -91,10 +91,12 @@ fn run(w: &mut World, flange: &Isometry3<f64>, jaw: JawCommand, steps: usize) {
 const OPEN: JawCommand = JawCommand {
     width_m: 0.085,
     close: false,
+    driven: false,
 };
 const CLOSE: JawCommand = JawCommand {
     width_m: 0.03,
     close: true,
+    driven: false,
 };
 
 /// The default cell's world with the hand in it and a `cross` resting with its top cube
@@ -156,6 +158,7 @@ fn descend(w: &mut World, grasp: &Isometry3<f64>, width_m: f64) {
     let open = JawCommand {
         width_m,
         close: false,
+        driven: false,
     };
     let above = Isometry3::translation(0.0, 0.0, 0.05) * grasp;
     run(w, &above, open, 300);

@@ -91,6 +91,9 @@ pub struct TickOutput {
     pub hand_push_n: f64,
     /// The last placement's part could not be loaded: the world has no part.
     pub part_missing: bool,
+    /// The opening at which closing jaws would meet the part (m), negative when no part
+    /// lies between the pads or it is not measured ([`Lockstep::contact_width`]).
+    pub jaw_contact_width_m: f64,
     /// Wall time the physics thread spent on this tick (ns).
     pub step_ns: u64,
 }
@@ -112,6 +115,9 @@ pub struct Lockstep {
     /// How long the control thread waits at most for the previous tick's answer before it
     /// goes on with the latest it has (counted in [`PhysicsLink::late`]).
     pub wait: Duration,
+    /// Measure each tick where closing jaws would meet the part
+    /// ([`TickOutput::jaw_contact_width_m`]), for a gripper simulator beside the cell.
+    pub contact_width: bool,
     pub rest: RestRule,
 }
 
@@ -266,6 +272,11 @@ fn run(
             hand_collisions: world.hand_collisions(),
             hand_push_n: push_n,
             part_missing: missing,
+            jaw_contact_width_m: if lockstep.contact_width {
+                world.jaw_contact_width_m().unwrap_or(-1.0)
+            } else {
+                -1.0
+            },
             step_ns: started.elapsed().as_nanos() as u64,
         };
         outputs.force_push(out);

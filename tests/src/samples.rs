@@ -123,6 +123,8 @@ pub fn joint_state() -> JointState {
         gripper_width_m: 0.042,
         part_pose: pose(),
         part_attached: 1,
+        jaw_contact_width_m: 0.031,
+        gripper_fault: 0x0E,
         mode: ExecutorMode::Executing.code(),
         active_plan_id: 77,
         active_segment: 3,

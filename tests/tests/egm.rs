@@ -163,8 +163,7 @@ fn the_default_tasks_run_over_egm_as_they_do_in_process() {
         let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
         let out: Vec<String> = lines.iter().collect();
         let ok = run.wait().unwrap().success();
-        if !ok && (host_stalled(attempt, &stderr_of(&config)) || physics_outcome(attempt, &out))
-        {
+        if !ok && (host_stalled(attempt, &stderr_of(&config)) || physics_outcome(attempt, &out)) {
             continue;
         }
         assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));

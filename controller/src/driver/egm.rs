@@ -245,6 +245,10 @@ impl RobotDriver for EgmDriver {
         self.hand.place_part(part);
     }
 
+    fn reset(&mut self) {
+        self.hand.reset();
+    }
+
     fn robot_paced(&self) -> bool {
         true
     }

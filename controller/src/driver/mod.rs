@@ -10,9 +10,11 @@
 
 pub mod egm;
 pub mod hand;
+pub mod robotiq;
 mod sim;
 
 pub use egm::{EgmDriver, NotReady};
+pub use robotiq::GripperHealth;
 pub use sim::SimDriver;
 
 use nalgebra::Isometry3;
@@ -54,6 +56,11 @@ pub struct DriverState {
     pub hand_collisions: u32,
     /// Whether the robot can be commanded; the executor faults when it cannot.
     pub health: DriverHealth,
+    /// Whether the gripper can be commanded (always ready when simulated beside the part).
+    pub gripper: GripperHealth,
+    /// The opening at which closing jaws would meet the part as the simulated world has
+    /// it (m); negative when none lies between them.
+    pub jaw_contact_width_m: f64,
     /// Measured this tick. False when a robot-paced tick ran without the robot's message:
     /// the values are the last ones, and say nothing of where the arm is now.
     pub fresh: bool,
@@ -109,6 +116,10 @@ pub trait RobotDriver: Send {
     /// Tells the driver which part rests where (a simulator puts it in its world; a real
     /// cell ignores it).
     fn place_part(&mut self, _part: &cell_sim::PartPlacement) {}
+
+    /// The operator reset the arm: devices that need it start anew (a Robotiq gripper is
+    /// activated again). Must not block.
+    fn reset(&mut self) {}
 
     /// True when the robot paces the loop (a tick per robot message).
     fn robot_paced(&self) -> bool {

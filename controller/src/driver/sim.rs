@@ -5,6 +5,8 @@ use cell_robot::RobotModel;
 use nalgebra::Isometry3;
 
 use super::hand::Hand;
+#[cfg(test)]
+use super::hand::HandModel;
 use super::{DriverCommand, DriverState, Joints, RobotDriver};
 
 /// The simulated cell.
@@ -40,9 +42,9 @@ impl SimDriver {
 
     #[cfg(test)]
     fn tcp(&self) -> Isometry3<f64> {
-        match &self.hand {
-            Hand::Exact(h) => self.flange() * h.gripper.tcp(),
-            Hand::Physics(_) => unreachable!("the unit tests use the exact hand"),
+        match &self.hand.model {
+            HandModel::Exact(h) => self.flange() * h.gripper.tcp(),
+            HandModel::Physics(_) => unreachable!("the unit tests use the exact hand"),
         }
     }
 }
@@ -72,6 +74,10 @@ impl RobotDriver for SimDriver {
     fn place_part(&mut self, part: &cell_sim::PartPlacement) {
         self.hand.place_part(part);
     }
+
+    fn reset(&mut self) {
+        self.hand.reset();
+    }
 }
 
 #[cfg(test)]
@@ -86,7 +92,7 @@ mod tests {
         let q = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
         SimDriver::new(
             RobotModel::builtin().unwrap(),
-            Hand::Exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
+            Hand::exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
             Isometry3::identity(),
             q,
         )

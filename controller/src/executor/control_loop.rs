@@ -22,7 +22,7 @@ pub use super::realtime::LatenessHistogram;
 use super::realtime::make_realtime;
 use super::{CommandRefusal, Executor};
 use crate::clock::{add_ns, elapsed_s, now, sleep_until};
-use crate::driver::{DriverCounters, RobotDriver, TickStart};
+use crate::driver::{DriverCounters, GripperHealth, RobotDriver, TickStart};
 use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
@@ -304,7 +304,7 @@ fn run_control(
             timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
         }
 
-        serve_inputs(&mut executor, driver.as_ref(), channels, &mut lost);
+        serve_inputs(&mut executor, driver.as_mut(), channels, &mut lost);
         let measured = driver.state();
         let command = executor.tick(dt, &measured);
         if let Some(part) = executor.take_part_to_place() {
@@ -357,7 +357,7 @@ fn run_control(
 /// segments (each only checked for continuity here; the IPC thread checked the rest).
 fn serve_inputs(
     executor: &mut Executor,
-    driver: &dyn RobotDriver,
+    driver: &mut dyn RobotDriver,
     channels: &Channels,
     lost: &mut u64,
 ) {
@@ -366,6 +366,9 @@ fn serve_inputs(
     }
     while let Some((id, kind)) = channels.commands.pop() {
         let result = executor.apply(kind, &driver.state());
+        if kind == CommandKind::Reset && result.is_ok() {
+            driver.reset();
+        }
         if channels
             .results
             .push(ControlResult::Command { id, result })
@@ -417,6 +420,12 @@ fn joint_state(
             .part_pose
             .map_or(Pose::IDENTITY, |p| Pose::from_isometry(&p)),
         part_attached: u32::from(measured.part_attached),
+        jaw_contact_width_m: measured.jaw_contact_width_m,
+        gripper_fault: match measured.gripper {
+            GripperHealth::Fault(code) => u32::from(code),
+            GripperHealth::ActivationFailed => cell_ipc::GRIPPER_ACTIVATION_FAILED,
+            _ => 0,
+        },
         mode: status.mode.code(),
         active_plan_id: status.plan_id,
         active_segment: status.segment,

@@ -9,7 +9,9 @@ use cell_ipc::{
 use cell_sim::{PartName, PartPlacement};
 
 use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause};
-use crate::driver::{DriverCommand, DriverHealth, DriverState, GripperTarget, Joints};
+use crate::driver::{
+    DriverCommand, DriverHealth, DriverState, GripperHealth, GripperTarget, Joints,
+};
 use crate::trajectory::sample;
 
 impl Executor {
@@ -17,6 +19,7 @@ impl Executor {
     pub fn tick(&mut self, dt_s: f64, measured: &DriverState) -> DriverCommand {
         self.part_attached = measured.part_attached;
         self.part_rest_s = measured.part_rest_s;
+        self.gripper_activating = measured.gripper == GripperHealth::Activating;
         if let Some(settling) = self.settling.as_mut() {
             settling.waited_s += dt_s;
             let plan = settling.plan;
@@ -45,6 +48,11 @@ impl Executor {
             // The robot cannot follow: hold the last command until a reset.
             if self.mode != ExecutorMode::Fault {
                 self.fault(why, None);
+            }
+        } else if let Some(why) = gripper_not_ready(measured.gripper) {
+            // The jaws cannot be trusted: the arm stops where it is until a reset.
+            if self.mode != ExecutorMode::Fault {
+                self.fault(why, Some(measured.positions_rad));
             }
         } else if measured.fresh {
             // Path tolerance: the measurement against the path commanded over the last few
@@ -145,6 +153,11 @@ impl Executor {
         }
         if self.settling.is_some() {
             // The plan's part is still moving: the arm stands at the plan's end.
+            self.command.velocities_rad_s = [0.0; 6];
+            return false;
+        }
+        if self.gripper_activating {
+            // Queued segments wait for the gripper.
             self.command.velocities_rad_s = [0.0; 6];
             return false;
         }
@@ -350,6 +363,17 @@ impl Executor {
             self.command.velocities_rad_s[j] = slower;
         }
         true
+    }
+}
+
+/// The fault a gripper's health means, if any (activating is a wait, not a fault).
+pub(super) fn gripper_not_ready(health: GripperHealth) -> Option<FailureReason> {
+    match health {
+        GripperHealth::Ready | GripperHealth::Activating => None,
+        GripperHealth::Silent => Some(FailureReason::GripperSilent),
+        GripperHealth::Fault(_) | GripperHealth::ActivationFailed => {
+            Some(FailureReason::GripperFault)
+        }
     }
 }
 

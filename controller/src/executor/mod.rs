@@ -30,7 +30,7 @@ use cell_sim::PartPlacement;
 
 use follow::not_ready;
 
-use crate::driver::{DriverCommand, DriverState, GripperTarget, Joints};
+use crate::driver::{DriverCommand, DriverState, GripperHealth, GripperTarget, Joints};
 use crate::trajectory::{Continuity, Problem, Rejection, SegmentStart, check_continuation};
 
 /// Settings of the control logic.
@@ -185,6 +185,8 @@ pub struct Executor {
     part_rest_s: f64,
     /// The driver's hand collisions counted so far: a new one faults.
     hand_collisions: u32,
+    /// The gripper is activating (at start or after a reset): no segment starts.
+    gripper_activating: bool,
 }
 
 /// A plan's motion has ended; it completes when its part rests.
@@ -228,6 +230,7 @@ impl Executor {
             part_attached: measured.part_attached,
             part_rest_s: measured.part_rest_s,
             hand_collisions: measured.hand_collisions,
+            gripper_activating: measured.gripper == GripperHealth::Activating,
         }
     }
 

@@ -82,25 +82,42 @@ pub fn channel_sizes() -> ChannelSizes {
 }
 
 /// The control logic and a simulated IRB140 + 2F-85 at `base`, resting at [`HOME`].
+/// (With `[gripper] driver = "robotiq"`, the first arm's gripper; see [`arm`].)
 pub fn simulated_arm(
     config: &CellConfig,
     robot: RobotModel,
     base: Isometry3<f64>,
-) -> (Executor, SimDriver) {
-    let settings = executor_settings(config, &robot);
-    let driver = SimDriver::new(robot, hand(config), base, HOME);
-    let executor = Executor::new(settings, &driver.state());
-    (executor, driver)
+) -> anyhow::Result<(Executor, SimDriver)> {
+    simulated_arm_with(config, robot, base, hand(config, 0)?)
 }
 
-/// The hand the cell file asks for. The physics hand's thread only fails to start when the
-/// process cannot make threads at all; the exact hand stands in then, and says so.
-fn hand(config: &CellConfig) -> Hand {
+fn simulated_arm_with(
+    config: &CellConfig,
+    robot: RobotModel,
+    base: Isometry3<f64>,
+    hand: Hand,
+) -> anyhow::Result<(Executor, SimDriver)> {
+    let settings = executor_settings(config, &robot);
+    let driver = SimDriver::new(robot, hand, base, HOME);
+    let executor = Executor::new(settings, &driver.state());
+    Ok((executor, driver))
+}
+
+/// The hand the cell file asks for, for the `index`-th arm. The physics hand's thread
+/// only fails to start when the process cannot make threads at all; the exact hand stands
+/// in then, and says so. A Robotiq gripper that does not activate is an error.
+fn hand(config: &CellConfig, index: usize) -> anyhow::Result<Hand> {
     let tick_s = 1.0 / config.executor.rate_hz;
-    Hand::for_cell(config, tick_s).unwrap_or_else(|e| {
-        eprintln!("executor: cannot start the physics thread ({e}); the part attaches by rule");
-        Hand::Exact(ExactHand::new(GripperModel::new(config.gripper.clone())))
-    })
+    match Hand::for_cell(config, tick_s, index) {
+        Ok(hand) => Ok(hand),
+        Err(e) if config.gripper.driver == "robotiq" => Err(e),
+        Err(e) => {
+            eprintln!("executor: cannot start the physics thread ({e}); the part attaches by rule");
+            Ok(Hand::exact(ExactHand::new(GripperModel::new(
+                config.gripper.clone(),
+            ))))
+        }
+    }
 }
 
 /// The control logic and the `index`-th arm's driver as `executor.driver` says: the
@@ -114,8 +131,9 @@ pub fn arm(
     index: usize,
     waiting: impl FnMut(&crate::driver::NotReady) -> bool,
 ) -> anyhow::Result<(Executor, Box<dyn RobotDriver>)> {
+    let hand = hand(config, index)?;
     if config.executor.driver != "egm" {
-        let (executor, driver) = simulated_arm(config, robot, base);
+        let (executor, driver) = simulated_arm_with(config, robot, base, hand)?;
         return Ok((executor, Box::new(driver)));
     }
     let egm = &config.executor.egm;
@@ -124,7 +142,7 @@ pub fn arm(
         robot_ip: egm.robot_address.parse()?,
         timeout: std::time::Duration::from_millis(u64::from(egm.timeout_ms)),
     };
-    let mut driver = EgmDriver::bind(egm_settings.clone(), robot, hand(config), base).map_err(|e| {
+    let mut driver = EgmDriver::bind(egm_settings.clone(), robot, hand, base).map_err(|e| {
         anyhow::anyhow!(
             "cannot listen for EGM on udp port {}: {e} (another process on the port? set [executor.egm] port)",
             egm_settings.port

@@ -235,6 +235,11 @@ fn robot_label(arm: &str) -> String {
     format!("egm-sim {arm}")
 }
 
+/// The label of arm `arm`'s simulated gripper.
+fn gripper_label(arm: &str) -> String {
+    format!("gripper-sim {arm}")
+}
+
 /// What runs on this host.
 struct Host<'a> {
     /// Arms whose executors (and simulated controllers) run here.
@@ -278,6 +283,24 @@ fn start_children(
                 sim_args,
                 Box::new(|_| Vec::new()),
                 "streaming",
+                Some(READY_WITHIN),
+            )?);
+            roles.push(None);
+        }
+        let g = &cell.config.gripper;
+        if g.driver == "robotiq" && g.robotiq.simulate {
+            // The gripper answers before its executor activates it; beside the cell it
+            // takes the part from the executor's world (the service root).
+            let sim_args: Vec<String> = ["--arm".to_string(), arm.clone()]
+                .into_iter()
+                .chain(common.iter().cloned())
+                .collect();
+            processes.push(Supervised::spawn(
+                &gripper_label(arm),
+                sibling("gripper-sim")?,
+                sim_args,
+                Box::new(|_| Vec::new()),
+                "on Modbus",
                 Some(READY_WITHIN),
             )?);
             roles.push(None);

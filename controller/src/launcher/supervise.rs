@@ -14,7 +14,7 @@ use cell_ipc::{
 use super::children::Supervised;
 use super::{
     Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, Tracked,
-    placement_request, robot_label,
+    gripper_label, placement_request, robot_label,
 };
 
 /// How far from its goal a done task's part may rest (the cell's `[tasks]` tolerances):
@@ -100,6 +100,7 @@ pub(super) fn supervise(
             p.pump();
             if let Some(how) = p.died() {
                 let robot = arm_names.iter().position(|a| p.label == robot_label(a));
+                let gripper = arm_names.iter().position(|a| p.label == gripper_label(a));
                 let restart = match robot {
                     // A controller takes a while to come back, and comes back where its
                     // arm stands: the executor meanwhile sees it gone.
@@ -115,7 +116,12 @@ pub(super) fn supervise(
                 };
                 handle_death(p, &how, &mut tracked, &client, restart)?;
                 if let Some(arm) = robot {
-                    resets.push(RobotReset::new(arm));
+                    resets.push(RobotReset::new(arm, "its robot controller is back"));
+                }
+                if let Some(arm) = gripper {
+                    // The executor faulted gripper_silent; a reset activates the gripper
+                    // anew once it answers.
+                    resets.push(RobotReset::new(arm, "its gripper is re-activated"));
                 }
             }
         }
@@ -149,6 +155,8 @@ pub(super) fn supervise(
 /// faulted (`robot_silent`) when the controller went, and refuses a reset until it is back.
 struct RobotReset {
     arm: usize,
+    /// Said when the reset took.
+    back: &'static str,
     pending: Option<Pending<ExecutorCommand, cell_ipc::CommandAck>>,
     next_try: Instant,
     until: Instant,
@@ -156,9 +164,10 @@ struct RobotReset {
 }
 
 impl RobotReset {
-    fn new(arm: usize) -> Self {
+    fn new(arm: usize, back: &'static str) -> Self {
         Self {
             arm,
+            back,
             pending: None,
             next_try: Instant::now(),
             until: Instant::now() + Duration::from_secs(10),
@@ -181,7 +190,7 @@ impl RobotReset {
         if let Some(pending) = &self.pending {
             match pending.receive() {
                 Ok(Some(ack)) if ack.payload().accepted == 1 => {
-                    eprintln!("cell: {arm} reset: its robot controller is back");
+                    eprintln!("cell: {arm} reset: {}", self.back);
                     return true;
                 }
                 Ok(Some(ack)) => {

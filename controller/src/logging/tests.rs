@@ -132,7 +132,8 @@ mod slow_sink {
         // longer per sample than a tick.
         let (tap, samples) = LogTap::new(16, 4.0 * rate_hz);
         let logger = rerun_logger::spawn(stream, scene, samples).expect("logger");
-        let (executor, driver) = simulated_arm(&config, robot, Isometry3::identity());
+        let (executor, driver) =
+            simulated_arm(&config, robot, Isometry3::identity()).expect("simulated arm");
         let channels = Channels::new(crate::executor::setup::channel_sizes());
         let settings = LoopSettings {
             rate_hz,

@@ -54,6 +54,13 @@ pub struct JointState {
     pub part_pose: Pose,
     /// 1 when the part moves with the gripper.
     pub part_attached: u32,
+    /// The opening at which closing jaws would meet the part where the simulated world
+    /// has it now (m), what a gripper simulator beside the cell stops its fingers at;
+    /// negative when no part lies between the pads, or nothing simulates the part.
+    pub jaw_contact_width_m: f64,
+    /// The gripper's fault, 0 when none: a Robotiq gFLT code, or
+    /// [`GRIPPER_ACTIVATION_FAILED`] when the activation did not complete.
+    pub gripper_fault: u32,
     /// `ExecutorMode` code.
     pub mode: u32,
     /// Plan being executed, 0 when none.
@@ -76,6 +83,10 @@ pub struct JointState {
     pub timing: LoopTiming,
 }
 
+/// [`JointState::gripper_fault`] of an activation that did not complete in time (beyond
+/// the gripper's own 4-bit codes).
+pub const GRIPPER_ACTIVATION_FAILED: u32 = 0x100;
+
 impl JointState {
     /// Checks codes and numbers; returns the decoded mode.
     pub fn validate(&self) -> Result<ExecutorMode, MessageError> {
@@ -88,7 +99,11 @@ impl JointState {
             "commanded_velocities_rad_s",
             &self.commanded_velocities_rad_s,
         )?;
-        finite(M, "time_s", &[self.time_s, self.gripper_width_m])?;
+        finite(
+            M,
+            "time_s",
+            &[self.time_s, self.gripper_width_m, self.jaw_contact_width_m],
+        )?;
         if !self.part_pose.is_valid() {
             return Err(MessageError::new(M, "part_pose", MessageProblem::NotAPose));
         }

@@ -225,6 +225,8 @@ impl WireMessage for JointState {
         out.f64(self.gripper_width_m);
         out.pose(&self.part_pose);
         out.u32(self.part_attached);
+        out.f64(self.jaw_contact_width_m);
+        out.u32(self.gripper_fault);
         out.u32(self.mode);
         out.u64(self.active_plan_id);
         for v in [
@@ -271,6 +273,8 @@ impl WireMessage for JointState {
             gripper_width_m: input.f64()?,
             part_pose: input.pose()?,
             part_attached: input.u32()?,
+            jaw_contact_width_m: input.f64()?,
+            gripper_fault: input.u32()?,
             mode: input.u32()?,
             active_plan_id: input.u64()?,
             active_segment: input.u32()?,

@@ -6,7 +6,7 @@
 use cell_robot::GripperModel;
 use nalgebra::Isometry3;
 
-use crate::driver::{DriverHealth, DriverState, GripperTarget, Joints};
+use crate::driver::{DriverHealth, DriverState, GripperHealth, GripperTarget, Joints};
 
 /// The jaws only grip a part whose frame is this close to the grasp centre (m): parts are
 /// smaller than the stroke, so a grasp centre this far away misses them.
@@ -24,6 +24,8 @@ pub struct ExactHand {
     /// that begins with the part in the scene grips it. Jaws still shut from an abandoned
     /// task do not snatch a new task's part placed near them.
     closing_on_part: bool,
+    /// The part's frame lay within the jaws' reach at the last step.
+    within_reach: bool,
 }
 
 impl ExactHand {
@@ -40,6 +42,7 @@ impl ExactHand {
             part: None,
             held: None,
             closing_on_part: false,
+            within_reach: false,
         }
     }
 
@@ -55,6 +58,15 @@ impl ExactHand {
         self.held.is_some()
     }
 
+    /// Where closing jaws meet the part: held, the opening they hold it at; closing on a
+    /// part within reach, the width the close expects (this model has no geometry).
+    pub fn contact_width_m(&self) -> Option<f64> {
+        if self.held.is_some() {
+            return Some(self.width);
+        }
+        (self.target.close && self.within_reach).then_some(self.target.width_m)
+    }
+
     /// The measurement of an arm at `q` moving at `qd` with this hand: ready and fresh.
     pub fn with_arm(&self, q: Joints, qd: Joints) -> DriverState {
         DriverState {
@@ -68,6 +80,8 @@ impl ExactHand {
             // The exact hand goes through parts.
             hand_collisions: 0,
             health: DriverHealth::Ready,
+            gripper: GripperHealth::Ready,
+            jaw_contact_width_m: self.contact_width_m().unwrap_or(-1.0),
             fresh: true,
         }
     }
@@ -87,6 +101,7 @@ impl ExactHand {
         let within_reach = self.part.is_some_and(|p| {
             (p.translation.vector - tcp.translation.vector).norm() <= GRIP_REACH_M
         });
+        self.within_reach = within_reach;
         // Closing on a part stops at the part; closing on nothing goes all the way.
         let goal = if self.target.close && !within_reach {
             0.0

@@ -13,10 +13,11 @@ use cell_sim::{
 };
 use nalgebra::Isometry3;
 
-use crate::driver::{DriverHealth, DriverState, GripperTarget, Joints};
+use crate::driver::{DriverHealth, DriverState, GripperHealth, GripperTarget, Joints};
 
 pub struct PhysicsHand {
     link: PhysicsLink,
+    driven: bool,
     /// Where a placed part really goes, against where its task says (fault injection).
     placement_offset: nalgebra::Translation3<f64>,
     target: GripperTarget,
@@ -27,7 +28,14 @@ pub struct PhysicsHand {
 
 impl PhysicsHand {
     /// The cell's world (table, pin) with this hand in it, on its thread; jaws open.
-    pub fn new(cell: &CellConfig, gripper: GripperModel, tick_s: f64) -> std::io::Result<Self> {
+    /// `driven`: the jaws go to the opening they are told (a gripper device reports it)
+    /// rather than closing on their own until they touch.
+    pub fn new(
+        cell: &CellConfig,
+        gripper: GripperModel,
+        tick_s: f64,
+        driven: bool,
+    ) -> std::io::Result<Self> {
         let p = &cell.physics;
         // The smallest whole number of equal steps per tick that reaches the rate.
         let steps_per_tick = ((p.rate_hz * tick_s) - 1e-9).ceil().max(1.0) as u32;
@@ -47,6 +55,7 @@ impl PhysicsHand {
             tick_s,
             // A quarter tick: the answer is due a whole tick after its input.
             wait: Duration::from_secs_f64(tick_s / 4.0),
+            contact_width: driven,
             rest: RestRule {
                 speed_m_s: p.rest_speed_m_s,
                 angular_speed_rad_s: p.rest_angular_speed_rad_s,
@@ -54,6 +63,7 @@ impl PhysicsHand {
         };
         Ok(Self {
             link: PhysicsLink::spawn(world, lockstep)?,
+            driven,
             placement_offset,
             target: GripperTarget {
                 width_m: stroke,
@@ -85,6 +95,8 @@ impl PhysicsHand {
             },
             hand_collisions: self.out.hand_collisions,
             health: DriverHealth::Ready,
+            gripper: GripperHealth::Ready,
+            jaw_contact_width_m: self.contact_width_m().unwrap_or(-1.0),
             fresh: true,
         }
     }
@@ -99,6 +111,7 @@ impl PhysicsHand {
             jaw: JawCommand {
                 width_m: self.target.width_m,
                 close: self.target.close,
+                driven: self.driven,
             },
             place: self.pending.take(),
         };
@@ -110,6 +123,12 @@ impl PhysicsHand {
             pose: self.placement_offset * part.pose,
             ..*part
         });
+    }
+
+    /// Where closing jaws would meet the part (measured when the jaws are driven).
+    pub fn contact_width_m(&self) -> Option<f64> {
+        let w = self.out.jaw_contact_width_m;
+        (w >= 0.0).then_some(w)
     }
 
     pub fn late(&self) -> (u64, u64) {

@@ -23,7 +23,8 @@ fn small_move(plan: u64) -> Box<TrajectorySegment> {
 fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
     let config = CellConfig::default();
     let robot = RobotModel::builtin().unwrap();
-    let (mut executor, driver) = setup::simulated_arm(&config, robot, Isometry3::identity());
+    let (mut executor, mut driver) =
+        setup::simulated_arm(&config, robot, Isometry3::identity()).expect("simulated arm");
     let channels = Channels::new(setup::channel_sizes());
     let mut lost = 0;
     // A segment runs; the segment queue is then filled to the brim.
@@ -40,7 +41,7 @@ fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
     assert!(channels.segments.is_full());
     id += 1;
     channels.commands.push((id, CommandKind::Stop)).unwrap();
-    serve_inputs(&mut executor, &driver, &channels, &mut lost);
+    serve_inputs(&mut executor, &mut driver, &channels, &mut lost);
     assert_eq!(executor.mode(), ExecutorMode::Stopping);
     let answered_stop = std::iter::from_fn(|| channels.results.pop()).any(|r| {
         matches!(r, ControlResult::Command { id: i, result: Ok(ExecutorMode::Stopping) } if i == id)
@@ -49,15 +50,16 @@ fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
     assert_eq!(lost, 0);
 
     // The urgent flag, for a stop the IPC thread could not queue, works alike.
-    let (mut executor, driver) = setup::simulated_arm(
+    let (mut executor, mut driver) = setup::simulated_arm(
         &config,
         RobotModel::builtin().unwrap(),
         Isometry3::identity(),
-    );
+    )
+    .expect("simulated arm");
     executor.submit(small_move(3)).unwrap();
     executor.tick(0.004, &driver.state());
     channels.urgent_stop.store(true, Ordering::Release);
-    serve_inputs(&mut executor, &driver, &channels, &mut lost);
+    serve_inputs(&mut executor, &mut driver, &channels, &mut lost);
     assert_eq!(executor.mode(), ExecutorMode::Stopping);
     assert!(!channels.urgent_stop.load(Ordering::Acquire));
 }

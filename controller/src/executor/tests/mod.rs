@@ -24,7 +24,7 @@ fn setup() -> (Executor, SimDriver) {
     settings.queue_capacity = 8;
     let sim = SimDriver::new(
         robot,
-        Hand::Exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
+        Hand::exact(ExactHand::new(GripperModel::new(GripperConfig::default()))),
         Isometry3::identity(),
         HOME,
     );
