@@ -215,3 +215,26 @@ pub fn egm_robot_message(seqno: u32, joints_deg: &[f64], ready: bool) -> Vec<u8>
     }
     .encode_to_vec()
 }
+
+/// The pid of the running `program` whose command line contains `needle`.
+pub fn pid_of(program: &str, needle: &str) -> u32 {
+    let start = std::time::Instant::now();
+    loop {
+        for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            let cmdline = std::fs::read(entry.path().join("cmdline")).unwrap_or_default();
+            let text = String::from_utf8_lossy(&cmdline);
+            let first = text.split('\0').next().unwrap_or_default();
+            if first.ends_with(program) && text.contains(needle) {
+                return pid;
+            }
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(10),
+            "no {program}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

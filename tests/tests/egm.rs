@@ -274,26 +274,6 @@ fn loss_run(attempt: u32) -> bool {
     true
 }
 
-/// Pid of the process whose command line holds `needle` and starts with `program`.
-fn pid_of(program: &str, needle: &str) -> u32 {
-    let start = Instant::now();
-    loop {
-        for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-            let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
-                continue;
-            };
-            let cmdline = std::fs::read(entry.path().join("cmdline")).unwrap_or_default();
-            let text = String::from_utf8_lossy(&cmdline);
-            let first = text.split('\0').next().unwrap_or_default();
-            if first.ends_with(program) && text.contains(needle) {
-                return pid;
-            }
-        }
-        assert!(start.elapsed() < Duration::from_secs(10), "no {program}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 #[test]
 fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_the_next_task() {
     let _one = one_cell_at_a_time();
@@ -315,7 +295,7 @@ fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_th
         ExecutorMode::try_from(before.mode).ok(),
         Some(ExecutorMode::Executing)
     );
-    let sim = pid_of("egm-sim", config.to_str().unwrap());
+    let sim = cell_tests::pid_of("egm-sim", config.to_str().unwrap());
     let killed = Instant::now();
     assert!(
         std::process::Command::new("kill")

@@ -151,6 +151,12 @@ fn run(args: Args) -> anyhow::Result<()> {
             d.missed, d.timeouts, d.malformed, d.foreign
         );
     }
+    if let Some(g) = report.gripper {
+        eprintln!(
+            "executor: gripper: {} requests, {} answers, {} timeouts, {} exceptions; ignored {} malformed bytes, {} bad CRC, {} foreign frames",
+            g.requests, g.answers, g.timeouts, g.exceptions, g.malformed, g.bad_crc, g.foreign
+        );
+    }
     if let Some(Err(_)) = logged {
         eprintln!("executor: warning: the logger thread panicked; the recording may be cut short");
     }

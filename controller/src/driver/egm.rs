@@ -249,6 +249,10 @@ impl RobotDriver for EgmDriver {
         self.hand.reset();
     }
 
+    fn gripper_counters(&self) -> Option<cell_gripper::client::Counters> {
+        self.hand.gripper_counters()
+    }
+
     fn robot_paced(&self) -> bool {
         true
     }

@@ -135,4 +135,9 @@ pub trait RobotDriver: Send {
     fn counters(&self) -> DriverCounters {
         DriverCounters::default()
     }
+
+    /// What the gripper's Modbus link counted, when the arm has a Robotiq gripper.
+    fn gripper_counters(&self) -> Option<cell_gripper::client::Counters> {
+        None
+    }
 }

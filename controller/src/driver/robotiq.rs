@@ -5,7 +5,8 @@
 //!
 //! At start (and on each reset) the thread activates the gripper (rACT 0 → 1, waiting for
 //! gSTA = activation complete) and calibrates the stroke: it closes the fingers fully and
-//! opens them fully, and takes the positions they report as closed and open. The
+//! opens them fully, and takes the positions they report as closed and open (a close that
+//! stops on an object keeps the last closed end). The
 //! activation itself moves the fingers through their stroke, so nothing may be between
 //! them then. A target is then rPR (0 … 255, from the opening by the calibrated stroke),
 //! rSP from `[gripper] jaw_speed_m_s` over the 2F-85's 20–150 mm/s, rFR from
@@ -44,6 +45,9 @@ pub enum GripperHealth {
     Fault(u8),
     /// The activation or the calibration did not finish in time.
     ActivationFailed,
+    /// The gripper reports itself not activated any more (it was power-cycled or reset
+    /// by someone else): its stroke and state are unknown until a new activation.
+    Deactivated,
 }
 
 /// One status report of the thread.
@@ -459,9 +463,20 @@ impl Gripper {
         let closed = self.wait_for(deadline, "the stroke calibration (closing)", stopped)?;
         self.go_to(0).map_err(ActivationError::Link)?;
         let open = self.wait_for(deadline, "the stroke calibration (opening)", stopped)?;
+        // Fingers that stopped on something did not reach the stroke's end (a part left
+        // in the hand at a re-activation): the last calibration's end stands.
+        let closed_position = if closed.object == Object::ContactClosing {
+            eprintln!(
+                "executor: gripper: the calibration's close stopped on an object at position {}; keeping closed = {}",
+                closed.position, self.stroke.closed_position
+            );
+            self.stroke.closed_position
+        } else {
+            closed.position
+        };
         self.stroke = Stroke {
             open_position: open.position,
-            closed_position: closed.position.max(open.position.saturating_add(1)),
+            closed_position: closed_position.max(open.position.saturating_add(1)),
             stroke_m: self.settings.stroke_m,
         };
         self.target = None;
@@ -536,6 +551,13 @@ impl Gripper {
             }
             Ok(()) if self.status.fault != 0 && self.health == GripperHealth::Ready => {
                 self.health = GripperHealth::Fault(self.status.fault);
+            }
+            Ok(())
+                if self.health == GripperHealth::Ready
+                    && !(self.status.activated
+                        && self.status.activation == Activation::Complete) =>
+            {
+                self.health = GripperHealth::Deactivated;
             }
             _ => {}
         }

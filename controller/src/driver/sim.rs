@@ -78,6 +78,10 @@ impl RobotDriver for SimDriver {
     fn reset(&mut self) {
         self.hand.reset();
     }
+
+    fn gripper_counters(&self) -> Option<cell_gripper::client::Counters> {
+        self.hand.gripper_counters()
+    }
 }
 
 #[cfg(test)]

@@ -79,6 +79,8 @@ pub struct LoopReport {
     pub lateness: LatenessHistogram,
     /// What the driver counted of the robot's messages.
     pub driver: DriverCounters,
+    /// What a Robotiq gripper's link counted, when the arm has one.
+    pub gripper: Option<cell_gripper::client::Counters>,
 }
 
 /// How many inputs may be in flight between the threads.
@@ -346,6 +348,7 @@ fn run_control(
     }
     report.lost_results = lost;
     report.driver = driver.counters();
+    report.gripper = driver.gripper_counters();
     report.overruns = timing.overruns;
     report.log_samples = timing.log_samples;
     report.log_dropped = timing.log_dropped;
@@ -424,6 +427,7 @@ fn joint_state(
         gripper_fault: match measured.gripper {
             GripperHealth::Fault(code) => u32::from(code),
             GripperHealth::ActivationFailed => cell_ipc::GRIPPER_ACTIVATION_FAILED,
+            GripperHealth::Deactivated => cell_ipc::GRIPPER_NOT_ACTIVATED,
             _ => 0,
         },
         mode: status.mode.code(),

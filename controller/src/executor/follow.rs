@@ -371,7 +371,7 @@ pub(super) fn gripper_not_ready(health: GripperHealth) -> Option<FailureReason> 
     match health {
         GripperHealth::Ready | GripperHealth::Activating => None,
         GripperHealth::Silent => Some(FailureReason::GripperSilent),
-        GripperHealth::Fault(_) | GripperHealth::ActivationFailed => {
+        GripperHealth::Fault(_) | GripperHealth::ActivationFailed | GripperHealth::Deactivated => {
             Some(FailureReason::GripperFault)
         }
     }

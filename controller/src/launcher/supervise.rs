@@ -112,6 +112,11 @@ pub(super) fn supervise(
                             vec!["--initial-joints".to_string(), q.join(",")]
                         }),
                     },
+                    // A gripper takes a while to power up again: its arm sees it silent.
+                    None if gripper.is_some() => Restart {
+                        after: GRIPPER_POWER_UP,
+                        extra: Vec::new(),
+                    },
                     None => Restart::default(),
                 };
                 handle_death(p, &how, &mut tracked, &client, restart)?;
@@ -261,6 +266,9 @@ struct Restart {
 
 /// How long a simulated robot controller takes to come back after it died.
 const ROBOT_REBOOT: Duration = Duration::from_millis(500);
+
+/// How long a restarted gripper-sim stays away, as a power-cycled gripper would.
+const GRIPPER_POWER_UP: Duration = Duration::from_millis(1000);
 
 fn handle_death(
     p: &mut Supervised,

@@ -66,12 +66,17 @@ struct Args {
     /// Raise this gFLT code (e.g. 0x0E, overcurrent) ...
     #[arg(long, value_parser = parse_code)]
     fault: Option<u8>,
-    /// ... this long after start (s).
-    #[arg(long, default_value_t = 0.0)]
-    fault_after_s: f64,
+    /// ... this long after start (s); without it, when the process gets SIGUSR1.
+    #[arg(long)]
+    fault_after_s: Option<f64>,
     /// Stop answering this long after start (s): a gripper whose line went dead.
     #[arg(long)]
     silent_after_s: Option<f64>,
+    /// Before every Nth answer, send noise the driver must skip: in turn random bytes,
+    /// the answer corrupted (a bad CRC over RTU, a foreign protocol id over TCP), the
+    /// answer from another unit id, and the answer cut short.
+    #[arg(long)]
+    noise_every: Option<u64>,
     /// From the activation request to activation complete (s).
     #[arg(long, default_value_t = 1.5)]
     activation_s: f64,
@@ -91,9 +96,14 @@ fn parse_code(text: &str) -> Result<u8, String> {
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
+static FAULT_SIGNALLED: AtomicBool = AtomicBool::new(false);
 
 extern "C" fn request_stop(_: libc::c_int) {
     STOP.store(true, Ordering::Relaxed);
+}
+
+extern "C" fn request_fault(_: libc::c_int) {
+    FAULT_SIGNALLED.store(true, Ordering::Relaxed);
 }
 
 fn main() -> ExitCode {
@@ -144,12 +154,19 @@ struct Sim {
     transport: Transport,
     started: Instant,
     stepped: Instant,
-    fault: Option<(u8, f64)>,
+    /// The fault to raise, and when (s after start; none: on SIGUSR1).
+    fault: Option<(u8, Option<f64>)>,
     silent_after_s: Option<f64>,
     said_silent: bool,
     object: ObjectSource,
     counts: Counts,
     stroke_m: f64,
+    noise_every: Option<u64>,
+    /// A state of the arm's executor came.
+    heard_cell: bool,
+    answers: u64,
+    /// xorshift state of the noise.
+    seed: u64,
 }
 
 enum ObjectSource {
@@ -181,6 +198,12 @@ impl Sim {
                 // A sample comes only when the executor published a new one.
                 if let Ok(Some(sample)) = state.latest() {
                     let w = sample.payload().jaw_contact_width_m;
+                    if !self.heard_cell {
+                        eprintln!(
+                            "gripper-sim: the arm's executor is heard: objects come from its world"
+                        );
+                        self.heard_cell = true;
+                    }
                     *last = (w >= 0.0).then_some(w);
                 }
                 *last
@@ -188,8 +211,12 @@ impl Sim {
         };
         let at = object.map(|w| self.position_of(w));
         self.gripper.set_object(at);
+        let due = |after_s: Option<f64>| match after_s {
+            Some(s) => self.started.elapsed().as_secs_f64() >= s,
+            None => FAULT_SIGNALLED.load(Ordering::Relaxed),
+        };
         if let Some((code, after_s)) = self.fault
-            && self.started.elapsed().as_secs_f64() >= after_s
+            && due(after_s)
         {
             eprintln!(
                 "gripper-sim: fault {code:#04x} ({}) raised",
@@ -201,6 +228,51 @@ impl Sim {
         self.gripper
             .step(now.duration_since(self.stepped).as_secs_f64());
         self.stepped = now;
+    }
+
+    fn random(&mut self) -> u64 {
+        self.seed ^= self.seed << 13;
+        self.seed ^= self.seed >> 7;
+        self.seed ^= self.seed << 17;
+        self.seed
+    }
+
+    /// Something that is not the answer, sent before it (see `--noise-every`).
+    fn noise(
+        &mut self,
+        answer: &[u8],
+        transaction: u16,
+        response: &cell_gripper::modbus::Response,
+        send: &mut dyn FnMut(&[u8]) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        let kind = (self.answers / self.noise_every.unwrap_or(1)) % 4;
+        let mut bytes = [0u8; MAX_FRAME];
+        match kind {
+            0 => {
+                let n = 1 + (self.random() % 8) as usize;
+                for b in &mut bytes[..n] {
+                    *b = self.random() as u8;
+                }
+                send(&bytes[..n])
+            }
+            1 => {
+                let n = answer.len();
+                bytes[..n].copy_from_slice(answer);
+                match self.transport {
+                    // The CRC's last byte flipped.
+                    Transport::Rtu => bytes[n - 1] ^= 0xA5,
+                    // A protocol id that is not Modbus.
+                    Transport::Tcp => bytes[3] = 1,
+                }
+                send(&bytes[..n])
+            }
+            2 => {
+                let other = self.unit.wrapping_add(1).max(1);
+                let frame = self.transport.encode_response(other, transaction, response);
+                send(frame.as_bytes())
+            }
+            _ => send(&answer[..answer.len() / 2]),
+        }
     }
 
     fn silent(&mut self) -> bool {
@@ -249,6 +321,12 @@ impl Sim {
                     let frame =
                         self.transport
                             .encode_response(self.unit, decoded.transaction, &response);
+                    self.answers += 1;
+                    if let Some(n) = self.noise_every
+                        && self.answers % n == 0
+                    {
+                        self.noise(frame.as_bytes(), decoded.transaction, &response, send)?;
+                    }
                     send(frame.as_bytes())?;
                 }
                 Err(FrameError::Incomplete) => break,
@@ -299,7 +377,9 @@ fn run(args: Args) -> anyhow::Result<()> {
     {
         bail!("--object-mm {w} is not a width: give a number of millimetres ≥ 0");
     }
-    if !(args.fault_after_s >= 0.0 && args.silent_after_s.is_none_or(|s| s >= 0.0)) {
+    if !(args.fault_after_s.is_none_or(|s| s >= 0.0)
+        && args.silent_after_s.is_none_or(|s| s >= 0.0))
+    {
         bail!("--fault-after-s and --silent-after-s must be ≥ 0");
     }
     let cell = Cell::load(args.config.as_deref())?;
@@ -360,6 +440,10 @@ fn run(args: Args) -> anyhow::Result<()> {
         object,
         counts: Counts::default(),
         stroke_m: config.gripper.stroke_m,
+        noise_every: args.noise_every.filter(|n| *n > 0),
+        heard_cell: false,
+        answers: 0,
+        seed: 0x9E37_79B9_7F4A_7C15,
     };
     // SAFETY: installing a handler that only stores to an atomic.
     unsafe {
@@ -370,6 +454,10 @@ fn run(args: Args) -> anyhow::Result<()> {
         libc::signal(
             libc::SIGINT,
             request_stop as *const () as libc::sighandler_t,
+        );
+        libc::signal(
+            libc::SIGUSR1,
+            request_fault as *const () as libc::sighandler_t,
         );
     }
     let result = match transport {

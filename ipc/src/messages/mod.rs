@@ -12,7 +12,7 @@ pub use command::{CommandAck, ExecutorCommand};
 pub use link::LinkState;
 pub use placement::{OBJECT_CAPACITY, PlacementRequest, TablePose};
 pub use plan_event::PlanEvent;
-pub use state::{GRIPPER_ACTIVATION_FAILED, JointState, LoopTiming};
+pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
 pub use trajectory::{
     SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck, TrajectorySegment, Waypoint,
 };

@@ -58,8 +58,9 @@ pub struct JointState {
     /// has it now (m), what a gripper simulator beside the cell stops its fingers at;
     /// negative when no part lies between the pads, or nothing simulates the part.
     pub jaw_contact_width_m: f64,
-    /// The gripper's fault, 0 when none: a Robotiq gFLT code, or
-    /// [`GRIPPER_ACTIVATION_FAILED`] when the activation did not complete.
+    /// The gripper's fault, 0 when none: a Robotiq gFLT code,
+    /// [`GRIPPER_ACTIVATION_FAILED`] when the activation did not complete, or
+    /// [`GRIPPER_NOT_ACTIVATED`] when it lost its activation.
     pub gripper_fault: u32,
     /// `ExecutorMode` code.
     pub mode: u32,
@@ -86,6 +87,9 @@ pub struct JointState {
 /// [`JointState::gripper_fault`] of an activation that did not complete in time (beyond
 /// the gripper's own 4-bit codes).
 pub const GRIPPER_ACTIVATION_FAILED: u32 = 0x100;
+/// [`JointState::gripper_fault`] of a gripper that reports itself no longer activated
+/// (power-cycled, or reset by someone else).
+pub const GRIPPER_NOT_ACTIVATED: u32 = 0x101;
 
 impl JointState {
     /// Checks codes and numbers; returns the decoded mode.

@@ -75,6 +75,8 @@ fn state() -> JointState {
         gripper_width_m: 0.04,
         part_pose: Pose::IDENTITY,
         part_attached: 1,
+        jaw_contact_width_m: 0.0312,
+        gripper_fault: 0x0E,
         mode: ExecutorMode::Executing.code(),
         active_plan_id: 9,
         active_segment: 1,

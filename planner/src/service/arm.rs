@@ -453,6 +453,9 @@ impl Arm {
                 (FailureReason::GripperFault, cell_ipc::GRIPPER_ACTIVATION_FAILED) => {
                     " (the gripper's activation did not complete)".to_string()
                 }
+                (FailureReason::GripperFault, cell_ipc::GRIPPER_NOT_ACTIVATED) => {
+                    " (the gripper is no longer activated: power-cycled?)".to_string()
+                }
                 (FailureReason::GripperFault, code) if code <= 0x0F => format!(
                     " (gripper fault {code:#04x}: {})",
                     cell_gripper::robotiq::fault_text(code as u8)

@@ -198,6 +198,11 @@ impl Hand {
         }
     }
 
+    /// What the Robotiq link counted, when there is one.
+    pub fn gripper_counters(&self) -> Option<cell_gripper::client::Counters> {
+        self.robotiq.as_ref().map(|l| l.latest().counters)
+    }
+
     /// Ticks on which the physics thread's answer came late, and inputs it dropped.
     pub fn physics_late(&self) -> (u64, u64) {
         match &self.model {

@@ -403,6 +403,8 @@ fn following(command: &DriverCommand) -> DriverState {
         part_rest_s: f64::INFINITY,
         hand_collisions: 0,
         health: crate::driver::DriverHealth::Ready,
+        gripper: crate::driver::GripperHealth::Ready,
+        jaw_contact_width_m: -1.0,
         fresh: true,
     }
 }
