@@ -8,9 +8,10 @@
 //! continuity check, a bad command, a hold and a resume, a stop, a reset, a second plan,
 //! and logging through the tap. Not one allocation may happen on the control thread:
 //! with the simulated arm, and with the EGM driver against a simulated IRC5 on a thread
-//! (decoding, answering, counting), each with the default cell's physics hand (a part in
-//! a rapier world stepped on a thread of its own). The two tests share the counters, so an allocation
-//! in either fails both.
+//! (decoding, answering, counting), and with a Robotiq 2F-85 over Modbus TCP (the jaw
+//! commands handed to the gripper's thread, its reports taken back), each with the
+//! default cell's physics hand (a part in a rapier world stepped on a thread of its own).
+//! The tests share the counters, so an allocation in any fails all.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -109,6 +110,14 @@ fn half_of_a_move(plan: u64, index: u32, from: f64, delta: f64) -> TrajectorySeg
             velocities_rad_s: v,
             ..Waypoint::default()
         };
+    }
+    // The second half closes the jaws (on nothing: the part lies elsewhere) and opens
+    // them again: the jaw commands reach the hand, or the gripper's thread.
+    if index == 1 {
+        s.waypoints[0].gripper = cell_ipc::GripperCommand::Close.code();
+        s.waypoints[0].gripper_width_m = 0.03;
+        s.waypoints[n / 2].gripper = cell_ipc::GripperCommand::Open.code();
+        s.waypoints[n / 2].gripper_width_m = 0.085;
     }
     if index == 0 {
         // Each plan puts a part in the physics world: loaded and stepped on the physics
@@ -246,6 +255,84 @@ fn the_control_thread_never_allocates_with_the_egm_driver_either() {
     session(&config, executor, driver, "egm");
     running.store(false, Ordering::Relaxed);
     robot_thread.join().unwrap();
+}
+
+/// A 2F-85 behind Modbus TCP on a thread: `cell_gripper`'s simulated gripper answering
+/// one connection at a time on `port` until `running` turns false.
+/// Returns the action requests it was written.
+fn gripper_server(port: u16, running: Arc<AtomicBool>) -> std::thread::JoinHandle<u64> {
+    use cell_gripper::modbus::Transport;
+    use cell_gripper::simulated::{SimulatedConfig, SimulatedGripper};
+    use std::io::{Read, Write};
+    let listener = std::net::TcpListener::bind(("127.0.0.1", port)).unwrap();
+    listener.set_nonblocking(true).unwrap();
+    std::thread::spawn(move || {
+        let mut gripper = SimulatedGripper::new(SimulatedConfig {
+            activation_s: 0.05,
+            ..SimulatedConfig::default()
+        });
+        let mut stepped = Instant::now();
+        let mut stream: Option<std::net::TcpStream> = None;
+        let (mut buf, mut len) = ([0u8; 256], 0);
+        let mut writes = 0;
+        while running.load(Ordering::Relaxed) {
+            gripper.step(stepped.elapsed().as_secs_f64());
+            stepped = Instant::now();
+            if let Ok((s, _)) = listener.accept() {
+                s.set_read_timeout(Some(Duration::from_millis(2))).unwrap();
+                stream = Some(s);
+                len = 0;
+            }
+            let Some(s) = stream.as_mut() else {
+                std::thread::sleep(Duration::from_millis(2));
+                continue;
+            };
+            let read = s.read(&mut buf[len..]);
+            match read {
+                Ok(0) => {
+                    stream = None;
+                    continue;
+                }
+                Ok(n) => len += n,
+                Err(_) => continue,
+            }
+            while let Ok(decoded) = Transport::Tcp.decode_request(&buf[..len]) {
+                writes += u64::from(matches!(
+                    decoded.message,
+                    cell_gripper::modbus::Request::WriteMultiple { .. }
+                ));
+                let answer = gripper.answer(&decoded.message);
+                let frame =
+                    Transport::Tcp.encode_response(decoded.unit, decoded.transaction, &answer);
+                let _ = s.write_all(frame.as_bytes());
+                buf.copy_within(decoded.used..len, 0);
+                len -= decoded.used;
+            }
+        }
+        writes
+    })
+}
+
+#[test]
+fn the_control_thread_never_allocates_with_the_robotiq_gripper_either() {
+    let port = 43_000 + (std::process::id() % 1000) as u16;
+    let running = Arc::new(AtomicBool::new(true));
+    let gripper_thread = gripper_server(port, running.clone());
+    let mut config = CellConfig::default();
+    config.gripper.driver = "robotiq".into();
+    config.gripper.robotiq.address = format!("127.0.0.1:{port}");
+    // A loaded test machine stalls threads now and then; this test is about allocation.
+    config.gripper.robotiq.timeout_ms = 500;
+    let robot = RobotModel::builtin().unwrap();
+    let (executor, driver) =
+        setup::arm(&config, robot, Isometry3::identity(), 0, |_| true).unwrap();
+    assert!(driver.gripper_counters().is_some(), "a Robotiq link");
+    session(&config, executor, driver, "robotiq");
+    running.store(false, Ordering::Relaxed);
+    let writes = gripper_thread.join().unwrap();
+    // Reset and activation, the calibration's close and open, then each plan's close and
+    // open (and the re-activation of the session's reset).
+    assert!(writes > 4, "{writes} action requests reached the gripper");
 }
 
 /// Drives the real loop with `driver`, the real IPC server and real shared memory through
