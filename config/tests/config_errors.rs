@@ -299,3 +299,42 @@ fn physics_and_task_mistakes_name_their_keys_and_ranges() {
     assert!(text.contains("from 1 to 64"), "{text}");
     assert!(text.contains("(0, 1000] mm"), "{text}");
 }
+
+#[test]
+fn robotiq_settings_name_their_key_and_fix() {
+    assert_message(
+        "[gripper]\ndriver = \"schunk\"\n",
+        &["`gripper.driver` = \"schunk\"", "\"robotiq\""],
+    );
+    assert_message(
+        "[gripper.robotiq]\ntransport = \"usb\"\n",
+        &["bad.toml:2", "`gripper.robotiq.transport`", "\"rtu\""],
+    );
+    assert_message(
+        "[gripper.robotiq]\naddress = \"gripper.local\"\n",
+        &["`gripper.robotiq.address`", "host:port"],
+    );
+    assert_message(
+        "[gripper.robotiq]\nbaud = 12345\n",
+        &["`gripper.robotiq.baud` = 12345", "115200"],
+    );
+    assert_message(
+        "[gripper.robotiq]\nunit_id = 0\n",
+        &["`gripper.robotiq.unit_id` = 0", "1 to 247"],
+    );
+    // A simulated gripper links its pty at `device`: never a path under /dev.
+    assert_message(
+        "[gripper]\ndriver = \"robotiq\"\n[gripper.robotiq]\ntransport = \"rtu\"\n",
+        &[
+            "`gripper.robotiq.device` = \"/dev/ttyUSB0\"",
+            "outside /dev",
+        ],
+    );
+    // One serial line, one arm.
+    assert_message(
+        "[gripper]\ndriver = \"robotiq\"\n[gripper.robotiq]\ntransport = \"rtu\"\ndevice = \"/tmp/g\"\n[[arm]]\nname = \"a\"\n[[arm]]\nname = \"b\"\n",
+        &["`gripper.robotiq.transport` = \"rtu\"", "one arm"],
+    );
+    let ok = "[gripper]\ndriver = \"robotiq\"\n[gripper.robotiq]\ntransport = \"rtu\"\ndevice = \"/tmp/g\"\n";
+    assert!(parse_str(ok, "ok.toml").is_ok());
+}

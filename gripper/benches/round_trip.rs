@@ -131,8 +131,7 @@ fn tcp_pair(echo: bool) -> Port {
         stream.set_nodelay(true).expect("nodelay");
         serve(stream, Transport::Tcp, echo);
     });
-    let port = Port::connect_tcp(address, Duration::from_secs(1)).expect("connect");
-    port
+    Port::connect_tcp(address, Duration::from_secs(1)).expect("connect")
 }
 
 fn rtu_pair(echo: bool) -> Port {

@@ -74,11 +74,19 @@ impl Client {
         request: &Request,
         timeout: Duration,
     ) -> Result<Response, ExchangeError> {
-        // Bytes left from an earlier exchange are stale: a late answer must not be taken
-        // for this one's.
-        if self.len > 0 {
+        // Bytes left from an earlier exchange, or arrived since, are stale: a late answer
+        // must not be taken for this one's (RTU answers carry no transaction id).
+        loop {
             self.counters.malformed += self.len as u64;
             self.len = 0;
+            let n = self
+                .port
+                .receive(&mut self.buf, Duration::ZERO)
+                .map_err(ExchangeError::Io)?;
+            if n == 0 {
+                break;
+            }
+            self.len = n;
         }
         self.transaction = self.transaction.wrapping_add(1);
         let frame = self
@@ -147,5 +155,94 @@ impl Client {
         let n = n.min(self.len);
         self.buf.copy_within(n..self.len, 0);
         self.len -= n;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::{Read, Write};
+
+    use super::*;
+    use crate::modbus::Registers;
+    use crate::port::Pty;
+    use crate::robotiq::STATUS_REGISTER;
+
+    const READ: Request = Request::ReadHolding {
+        start: STATUS_REGISTER,
+        count: 3,
+    };
+
+    /// A client on the slave side of a pty, and the master for the test to play the
+    /// gripper on.
+    fn line() -> (Client, std::fs::File, Pty) {
+        let pty = Pty::open().unwrap();
+        let port = Port::open_serial(&pty.slave_path, 115_200).unwrap();
+        let master = pty.master.try_clone().unwrap();
+        (Client::new(port, Transport::Rtu, 9), master, pty)
+    }
+
+    #[test]
+    fn noise_before_the_answer_is_counted_and_skipped() {
+        let (mut client, mut master, _pty) = line();
+        let answer = Response::ReadHolding {
+            values: Registers::new(&[0x3100, 0x0000, 0x0300]).unwrap(),
+        };
+        let gripper = std::thread::spawn(move || {
+            let mut buf = [0u8; 64];
+            let n = master.read(&mut buf).unwrap();
+            let request = Transport::Rtu.decode_request(&buf[..n]).unwrap();
+            assert_eq!(request.message, READ);
+            let good = Transport::Rtu.encode_response(9, 0, &answer);
+            let foreign = Transport::Rtu.encode_response(7, 0, &answer);
+            let mut bad = good.as_bytes().to_vec();
+            *bad.last_mut().unwrap() ^= 0xFF;
+            master.write_all(&[0xFF, 0x00, 0x13]).unwrap();
+            master.write_all(&bad).unwrap();
+            master.write_all(foreign.as_bytes()).unwrap();
+            master.write_all(good.as_bytes()).unwrap();
+        });
+        let got = client.exchange(&READ, Duration::from_secs(2)).unwrap();
+        gripper.join().unwrap();
+        assert_eq!(got, answer);
+        let c = client.counters;
+        assert_eq!((c.requests, c.answers, c.timeouts), (1, 1, 0));
+        assert!(c.bad_crc >= 1, "{c:?}");
+        assert!(c.foreign >= 1, "{c:?}");
+        assert!(c.malformed >= 3, "{c:?}");
+    }
+
+    #[test]
+    fn no_answer_is_a_counted_timeout_and_a_late_one_is_not_taken_for_the_next() {
+        let (mut client, mut master, _pty) = line();
+        let started = Instant::now();
+        let late = client.exchange(&READ, Duration::from_millis(50));
+        assert!(matches!(late, Err(ExchangeError::Timeout)));
+        assert!(started.elapsed() >= Duration::from_millis(50));
+        assert_eq!(client.counters.timeouts, 1);
+        // The first request's answer comes late, before the second request goes out.
+        let mut buf = [0u8; 64];
+        let _ = master.read(&mut buf).unwrap();
+        let old = Response::ReadHolding {
+            values: Registers::new(&[1, 1, 1]).unwrap(),
+        };
+        let late_answer = Transport::Rtu.encode_response(9, 0, &old);
+        master.write_all(late_answer.as_bytes()).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        let new = Response::ReadHolding {
+            values: Registers::new(&[2, 2, 2]).unwrap(),
+        };
+        let gripper = std::thread::spawn(move || {
+            let _ = master.read(&mut buf).unwrap();
+            master
+                .write_all(Transport::Rtu.encode_response(9, 0, &new).as_bytes())
+                .unwrap();
+        });
+        let got = client.exchange(&READ, Duration::from_secs(2)).unwrap();
+        gripper.join().unwrap();
+        assert_eq!(got, new);
+        assert_eq!(
+            client.counters.malformed,
+            late_answer.as_bytes().len() as u64
+        );
     }
 }

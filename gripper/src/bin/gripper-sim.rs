@@ -323,7 +323,7 @@ impl Sim {
                             .encode_response(self.unit, decoded.transaction, &response);
                     self.answers += 1;
                     if let Some(n) = self.noise_every
-                        && self.answers % n == 0
+                        && self.answers.is_multiple_of(n)
                     {
                         self.noise(frame.as_bytes(), decoded.transaction, &response, send)?;
                     }
