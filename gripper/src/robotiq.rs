@@ -188,6 +188,22 @@ pub fn fault_text(code: u8) -> &'static str {
     }
 }
 
+/// What the executor's state says of its gripper (`JointState::gripper_fault`): a gFLT
+/// code with its meaning, or the driver's own findings; `None` when there is no fault.
+pub fn state_fault_text(code: u32) -> Option<String> {
+    match code {
+        0 => None,
+        cell_ipc::GRIPPER_ACTIVATION_FAILED => {
+            Some("the gripper's activation did not complete".into())
+        }
+        cell_ipc::GRIPPER_NOT_ACTIVATED => {
+            Some("the gripper is no longer activated (power-cycled?)".into())
+        }
+        c if c <= 0x0F => Some(format!("gripper fault {c:#04x}: {}", fault_text(c as u8))),
+        c => Some(format!("gripper fault {c:#x} (unknown)")),
+    }
+}
+
 /// Whether a gFLT code stops the gripper (a major fault, cleared by a new activation)
 /// rather than reporting a passing condition.
 pub fn fault_is_major(code: u8) -> bool {
@@ -303,5 +319,28 @@ mod tests {
         }
         assert_eq!(stroke.width_m(255), 0.0);
         assert_eq!(stroke.width_m(0), 0.085);
+    }
+}
+
+#[cfg(test)]
+mod state_fault_tests {
+    use super::state_fault_text;
+
+    #[test]
+    fn the_states_fault_codes_read_as_words() {
+        assert_eq!(state_fault_text(0), None);
+        assert_eq!(
+            state_fault_text(0x0E).as_deref(),
+            Some("gripper fault 0x0e: overcurrent triggered")
+        );
+        assert!(
+            state_fault_text(cell_ipc::GRIPPER_ACTIVATION_FAILED)
+                .is_some_and(|t| t.contains("activation did not complete"))
+        );
+        assert!(
+            state_fault_text(cell_ipc::GRIPPER_NOT_ACTIVATED)
+                .is_some_and(|t| t.contains("no longer activated"))
+        );
+        assert!(state_fault_text(0x777).is_some_and(|t| t.contains("unknown")));
     }
 }

@@ -191,12 +191,11 @@ impl SimulatedGripper {
         } else {
             (self.position - step).max(goal)
         };
-        if closing
-            && let Some(at) = self
-                .object_at
-                .filter(|at| *at <= next && *at >= self.position)
-        {
-            self.position = at;
+        // Fingers closing onto an object stop on it; one that is already wider than the
+        // fingers' opening (it moved in between, or the fingers were told of it late)
+        // stops them where they are: fingers never pass through an object.
+        if closing && let Some(at) = self.object_at.filter(|at| *at <= next) {
+            self.position = at.max(self.position);
             self.object = Object::ContactClosing;
             return;
         }

@@ -76,7 +76,11 @@ fn main() {
     std::fs::write(
         &config,
         default
-            .replace("driver = \"sim\"", "driver = \"egm\"")
+            // The executor's driver line (the gripper has a `driver` too).
+            .replace(
+                "driver = \"sim\"                      # \"sim\" (simulated IRB140",
+                "driver = \"egm\"                      # \"sim\" (simulated IRB140",
+            )
             .replace("port = 6511", &format!("port = {port}"))
             .replace("simulate_robot = true", "simulate_robot = false"),
     )

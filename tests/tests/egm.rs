@@ -38,7 +38,11 @@ fn egm_cell(name: &str, port: u16, simulate_robot: bool) -> PathBuf {
         cell_tests::run_to_end(cell_tests::cell_command("cell").args(["config", "default"]));
     assert_eq!(code, 0);
     let text = text
-        .replace("driver = \"sim\"", "driver = \"egm\"")
+        // The executor's driver line (the gripper has a `driver` too).
+        .replace(
+            "driver = \"sim\"                      # \"sim\" (simulated IRB140",
+            "driver = \"egm\"                      # \"sim\" (simulated IRB140",
+        )
         .replace("port = 6511", &format!("port = {port}"))
         .replace(
             "simulate_robot = true",

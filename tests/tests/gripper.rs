@@ -306,3 +306,68 @@ fn a_close_on_nothing_ends_grasp_missed_at_the_lift() {
         assert!(row.ends_with("aborted: GraspMissed"), "{}", out.join("\n"));
     }
 }
+
+/// Rewrites the lines of `config` that start with a prefix of `edits` to its text.
+fn rewrite(config: &Path, edits: &[(&str, String)]) {
+    let text = std::fs::read_to_string(config).unwrap();
+    let lines: Vec<String> = text
+        .lines()
+        .map(|l| {
+            edits
+                .iter()
+                .find(|(prefix, _)| l.starts_with(prefix))
+                .map_or_else(|| l.to_string(), |(_, new)| new.clone())
+        })
+        .collect();
+    std::fs::write(config, lines.join("\n")).unwrap();
+}
+
+/// Whether a run's failure was a physics outcome (a part off its goal, a finger on it):
+/// over EGM about one run in twenty-five ends so (see the EGM tests); anything else is
+/// the cell's fault.
+fn physics_outcome(out: &[String]) -> bool {
+    out.iter().any(|l| {
+        l.starts_with("failed") && l.contains("PartOffGoal")
+            || l.starts_with("aborted") && l.contains("HandCollision")
+    })
+}
+
+#[test]
+fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
+    let _one = one_cell_at_a_time();
+    // The arm over EGM (egm-sim), the jaws over Modbus (gripper-sim), the physics world.
+    for attempt in 1..=2 {
+        let config = robotiq_cell("robotiq-egm", &Line::Tcp(port(4)), true);
+        rewrite(
+            &config,
+            &[
+                ("driver = \"sim\"", "driver = \"egm\"".to_string()),
+                ("port = 6511", format!("port = {}", port(5))),
+                // A shared 2-core VM stalls a process now and then (see the EGM tests).
+                ("timeout_ms = 20 ", "timeout_ms = 100".to_string()),
+            ],
+        );
+        let (out, ok) = run_to_end(&config, &unique_root("robotiq-egm"));
+        if !ok && attempt == 1 && physics_outcome(&out) {
+            eprintln!("a physics outcome over EGM: running once more");
+            continue;
+        }
+        assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+        assert_all_done(&out, &config);
+        let err = stderr_of(&config);
+        assert!(
+            err.contains("egm-sim") && err.contains("on Modbus TCP"),
+            "{err}"
+        );
+        break;
+    }
+    // The exact hand: the part attaches by rule, the gripper still has to feel it.
+    let config = robotiq_cell("robotiq-exact", &Line::Tcp(port(6)), true);
+    rewrite(
+        &config,
+        &[("enabled = true", "enabled = false".to_string())],
+    );
+    let (out, ok) = run_to_end(&config, &unique_root("robotiq-exact"));
+    assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+    assert_all_done(&out, &config);
+}

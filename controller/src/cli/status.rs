@@ -48,13 +48,15 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                 } else {
                     String::new()
                 };
+                let gripper = cell_gripper::robotiq::state_fault_text(s.gripper_fault)
+                    .map_or_else(String::new, |t| format!(" ({t})"));
                 let q: Vec<String> = s
                     .positions_rad
                     .iter()
                     .map(|v| format!("{:.3}", v))
                     .collect();
                 format!(
-                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}{gripper}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
                     arm.name,
                     s.time_s,
                     q.join(", "),

@@ -171,6 +171,7 @@ impl RobotiqLink {
         let orders = Arc::new(ArrayQueue::new(QUEUE));
         let reports = Arc::new(ArrayQueue::new(QUEUE));
         let stop = Arc::new(AtomicBool::new(false));
+        gripper.stop = Some(stop.clone());
         let latest = gripper.report();
         let (rx, tx, halt) = (orders.clone(), reports.clone(), stop.clone());
         let thread = std::thread::Builder::new()
@@ -275,6 +276,8 @@ struct Gripper {
     /// Counters of connections before the current one.
     past: Counters,
     generation: u32,
+    /// Set when the executor shuts down: a re-activation in progress gives up.
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl Gripper {
@@ -294,6 +297,7 @@ impl Gripper {
             written: true,
             past: Counters::default(),
             generation: 0,
+            stop: None,
         }
     }
 
@@ -413,6 +417,12 @@ impl Gripper {
         })
     }
 
+    fn stopping(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
     /// Polls the status until `done` holds, a fault shows or the deadline passes.
     fn wait_for(
         &mut self,
@@ -430,7 +440,7 @@ impl Gripper {
                 Err(e) if Instant::now() >= deadline => return Err(ActivationError::Link(e)),
                 Err(_) => {}
             }
-            if Instant::now() >= deadline {
+            if Instant::now() >= deadline || self.stopping() {
                 return Err(ActivationError::Timeout(what));
             }
             std::thread::sleep(self.settings.poll_period);
@@ -443,7 +453,9 @@ impl Gripper {
         let retry = |g: &mut Self, request: ActionRequest| loop {
             match g.write(request) {
                 Ok(()) => return Ok(()),
-                Err(e) if Instant::now() >= deadline => return Err(ActivationError::Link(e)),
+                Err(e) if Instant::now() >= deadline || g.stopping() => {
+                    return Err(ActivationError::Link(e));
+                }
                 Err(_) => std::thread::sleep(g.settings.poll_period),
             }
         };

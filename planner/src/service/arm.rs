@@ -449,17 +449,11 @@ impl Arm {
         let reason = FailureReason::try_from(state.last_abort).unwrap_or(FailureReason::Internal);
         if state.last_aborted_plan_id == exe.plan_id || mode == ExecutorMode::Fault {
             let at = state.part_pose.translation_m;
-            let gripper = match (reason, state.gripper_fault) {
-                (FailureReason::GripperFault, cell_ipc::GRIPPER_ACTIVATION_FAILED) => {
-                    " (the gripper's activation did not complete)".to_string()
+            let gripper = match reason {
+                FailureReason::GripperFault => {
+                    cell_gripper::robotiq::state_fault_text(state.gripper_fault)
+                        .map_or_else(String::new, |t| format!(" ({t})"))
                 }
-                (FailureReason::GripperFault, cell_ipc::GRIPPER_NOT_ACTIVATED) => {
-                    " (the gripper is no longer activated: power-cycled?)".to_string()
-                }
-                (FailureReason::GripperFault, code) if code <= 0x0F => format!(
-                    " (gripper fault {code:#04x}: {})",
-                    cell_gripper::robotiq::fault_text(code as u8)
-                ),
                 _ => String::new(),
             };
             let text = format!(
