@@ -238,3 +238,13 @@ pub fn pid_of(program: &str, needle: &str) -> u32 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// The newest state `states` has, waiting for the first one.
+pub fn newest_state(states: &cell_ipc::services::StateSubscriber) -> cell_ipc::JointState {
+    loop {
+        if let Some(s) = states.latest().expect("read the state") {
+            return *s.payload();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}

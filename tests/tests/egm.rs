@@ -288,12 +288,7 @@ fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_th
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("egm-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
-    let latest = || loop {
-        if let Some(s) = states.latest().unwrap() {
-            return *s.payload();
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    };
+    let latest = || cell_tests::newest_state(&states);
     let before = latest();
     assert_eq!(
         ExecutorMode::try_from(before.mode).ok(),

@@ -83,11 +83,30 @@ enum Command {
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
     },
+    /// Stop ARM on its path: the running plan ends (`stopped`), the queue is dropped.
+    Stop(OperatorArgs),
+    /// Hold ARM on its path; `cell resume ARM` goes on where it stopped.
+    Hold(OperatorArgs),
+    /// Resume a held ARM.
+    Resume(OperatorArgs),
+    /// Reset a faulted ARM (a Robotiq gripper is activated anew).
+    Reset(OperatorArgs),
     /// Cell configuration files.
     Config {
         #[command(subcommand)]
         command: ConfigCommand,
     },
+}
+
+/// Which arm of which running cell.
+#[derive(clap::Args)]
+struct OperatorArgs {
+    /// The arm, as the cell file names it.
+    arm: String,
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+    root: String,
 }
 
 #[derive(Subcommand)]
@@ -165,6 +184,10 @@ fn main() -> ExitCode {
             );
         }
         Command::Status { config, root } => cli::status::status(config.as_deref(), &root),
+        Command::Stop(a) => operator(a, cell_ipc::CommandKind::Stop),
+        Command::Hold(a) => operator(a, cell_ipc::CommandKind::Hold),
+        Command::Resume(a) => operator(a, cell_ipc::CommandKind::Resume),
+        Command::Reset(a) => operator(a, cell_ipc::CommandKind::Reset),
         Command::Config {
             command: ConfigCommand::Check { file },
         } => cli::config::check(file.as_deref()),
@@ -182,6 +205,10 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn operator(args: OperatorArgs, kind: cell_ipc::CommandKind) -> anyhow::Result<String> {
+    cli::operator::command(args.config.as_deref(), &args.root, &args.arm, kind)
 }
 
 fn soak(

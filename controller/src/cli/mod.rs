@@ -1,4 +1,5 @@
 //! The `cell` command's subcommands as library functions, so tests can call them directly.
 
 pub mod config;
+pub mod operator;
 pub mod status;

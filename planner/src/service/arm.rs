@@ -40,7 +40,15 @@ struct Execution {
     /// What the executor's state last showed of the plan, and since when.
     progress: Progress,
     progress_at: Instant,
+    /// A segment the executor refused because it was stopped or faulted, and since when:
+    /// its own abort (with the stop's or the fault's reason) ends the plan, or, if none
+    /// comes within [`REFUSED_GRACE`], the refusal does.
+    refused: Option<(Instant, String)>,
 }
+
+/// How long a plan whose segment a stopped or faulted executor refused waits for the
+/// executor's own abort before it ends `executor_rejected`.
+const REFUSED_GRACE: Duration = Duration::from_secs(2);
 
 /// An intermediate placement the plan expects the part to rest on.
 struct RestCheck {
@@ -367,6 +375,7 @@ impl Arm {
                 .as_ref()
                 .map_or(Progress::of(&JointState::default()), Progress::of),
             progress_at: Instant::now(),
+            refused: None,
         });
         // The first segments go out before the plan is drawn, so logging adds nothing to
         // the time to first motion.
@@ -405,27 +414,34 @@ impl Arm {
         let r = *exe.request.payload();
         // Acks: a rejection ends the plan.
         let mut rejected = None;
+        let mut refused = None;
         exe.pending.retain(|pending| match pending.receive() {
             Ok(Some(ack)) => {
                 let ack = *ack.payload();
-                let reason = match ack.validate() {
-                    Ok((AckStatus::Accepted, _)) => None,
-                    // The bridge answered: the segment never reached the executor.
-                    Ok((_, RejectReason::LinkLost)) => Some(FailureReason::LinkLost),
-                    _ => Some(FailureReason::ExecutorRejected),
-                };
-                if let Some(reason) = reason {
-                    let text = format!(
+                let text = || {
+                    format!(
                         "segment {} rejected: {}",
                         ack.segment_index,
                         ack.text.to_display()
-                    );
-                    rejected = Some((reason, text));
+                    )
+                };
+                match ack.validate() {
+                    Ok((AckStatus::Accepted, _)) => {}
+                    // The bridge answered: the segment never reached the executor.
+                    Ok((_, RejectReason::LinkLost)) => {
+                        rejected = Some((FailureReason::LinkLost, text()));
+                    }
+                    // Stopped or faulted: the executor ends the plan with its reason.
+                    Ok((_, RejectReason::NotReady)) => refused = Some(text()),
+                    _ => rejected = Some((FailureReason::ExecutorRejected, text())),
                 }
                 false
             }
             _ => true,
         });
+        if let Some(text) = refused {
+            exe.refused.get_or_insert((Instant::now(), text));
+        }
         if let Some((reason, text)) = rejected {
             if reason == FailureReason::LinkLost {
                 // Segments before it may have reached the arm: nothing of the plan may run.
@@ -465,6 +481,14 @@ impl Arm {
                 at[2]
             );
             self.abort(plans, log, reason, &text);
+            return Ok(());
+        }
+        if let Some((since, text)) = &exe.refused {
+            if since.elapsed() > REFUSED_GRACE {
+                let text = text.clone();
+                self.abort(plans, log, FailureReason::ExecutorRejected, &text);
+            }
+            // No more segments for a plan the executor refuses.
             return Ok(());
         }
         if let Some(check) = exe.rest_checks.front()

@@ -1,0 +1,95 @@
+//! `cell stop|hold|resume|reset ARM`: an operator's command to one arm of a running cell.
+//! It goes to the arm's executor over its command service; the answer and what the arm
+//! does next are printed. With no executor running for the arm it says so and fails.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use cell_config::Cell;
+use cell_ipc::services::{self, create_node};
+use cell_ipc::{CommandKind, ExecutorCommand, ExecutorMode, JointState, ServiceNames};
+
+/// How long a live executor takes at most to publish a state, and to answer.
+const STATE_WITHIN: Duration = Duration::from_millis(500);
+const ANSWER_WITHIN: Duration = Duration::from_secs(2);
+
+/// Sends `kind` to `arm` on `root`: the line to print, or an error saying why not.
+pub fn command(
+    config: Option<&std::path::Path>,
+    root: &str,
+    arm: &str,
+    kind: CommandKind,
+) -> anyhow::Result<String> {
+    let cell = Cell::load(config)?;
+    if !cell.config.arms.iter().any(|a| a.name == arm) {
+        bail!(
+            "`{arm}` is not an arm of this cell; arms: {}",
+            cell.arm_names().join(", ")
+        );
+    }
+    let names = ServiceNames::new(root);
+    let node = create_node(&names.node("cell-operator"))?;
+    let states = services::state_subscriber(&node, &names, arm)?;
+    let before = live_state(&states, STATE_WITHIN).with_context(|| {
+        format!("no executor runs arm `{arm}` on root `{root}` (is the cell running? `cell run --root {root}`)")
+    })?;
+    let client = services::command_client(&node, &names, arm)?;
+    let sequence = u64::from(std::process::id()) << 20 | (before.tick & 0xF_FFFF);
+    let pending = client.send(&ExecutorCommand::new(sequence, kind))?;
+    let start = Instant::now();
+    let ack = loop {
+        if let Some(ack) = pending.receive()? {
+            break *ack.payload();
+        }
+        if start.elapsed() > ANSWER_WITHIN {
+            bail!(
+                "arm `{arm}`'s executor (pid {}) did not answer the {} within {} s",
+                before.executor_pid,
+                kind.name(),
+                ANSWER_WITHIN.as_secs()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    let was = mode_name(before.mode);
+    if ack.accepted != 1 {
+        bail!(
+            "arm `{arm}` refused the {}: {} (it stays {was})",
+            kind.name(),
+            ack.text.to_display()
+        );
+    }
+    // What the arm does next: a stop or hold ramps the clock down first.
+    std::thread::sleep(Duration::from_millis(300));
+    let after = live_state(&states, STATE_WITHIN).unwrap_or(before);
+    Ok(format!(
+        "{arm}: {} taken; {was} -> {} (plan {}, segment {}, {} queued)",
+        kind.name(),
+        mode_name(after.mode),
+        after.active_plan_id,
+        after.active_segment,
+        after.queued_segments
+    ))
+}
+
+fn mode_name(code: u32) -> &'static str {
+    ExecutorMode::try_from(code).map_or("an unknown mode", |m| m.name())
+}
+
+/// The arm's newest state, if its executor publishes one within `within` and its process
+/// is alive (same host: a stale state of a dead executor is not a running cell).
+fn live_state(states: &services::StateSubscriber, within: Duration) -> Option<JointState> {
+    let start = Instant::now();
+    let mut newest = None;
+    while start.elapsed() < within {
+        if let Ok(Some(sample)) = states.latest() {
+            newest = Some(*sample.payload());
+        }
+        if let Some(s) = newest {
+            let alive = std::path::Path::new(&format!("/proc/{}", s.executor_pid)).exists();
+            return alive.then_some(s);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
+}
