@@ -59,6 +59,22 @@ impl Cell {
     pub fn arm_names(&self) -> Vec<String> {
         self.config.arms.iter().map(|a| a.name.clone()).collect()
     }
+
+    /// The index of the arm a `--arm NAME` flag names (the first arm without one), or a
+    /// message naming the arms there are.
+    pub fn arm_index(&self, name: Option<&str>) -> Result<usize, String> {
+        let Some(name) = name else { return Ok(0) };
+        self.config
+            .arms
+            .iter()
+            .position(|a| a.name == name)
+            .ok_or_else(|| {
+                format!(
+                    "--arm `{name}` is not an arm of this cell; arms: {}",
+                    self.arm_names().join(", ")
+                )
+            })
+    }
 }
 
 /// Parses and validates cell TOML; `file` names the source in errors.

@@ -248,3 +248,66 @@ pub fn newest_state(states: &cell_ipc::services::StateSubscriber) -> cell_ipc::J
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
 }
+
+/// `cell run --no-log` on `config`, its stdout as lines, its stderr into `cell.err`
+/// beside the cell file ([`stderr_beside`]).
+pub fn cell_run_logged(
+    config: &std::path::Path,
+    root: &str,
+) -> (std::process::Child, std::sync::mpsc::Receiver<String>) {
+    let log = std::fs::File::create(config.with_file_name("cell.err")).expect("cell.err");
+    spawn_with_lines(
+        cell_command("cell")
+            .args(["run", "--no-log", "--root", root, "--config"])
+            .arg(config)
+            .stderr(log),
+    )
+}
+
+/// What [`cell_run_logged`] on `config` printed on stderr.
+pub fn stderr_beside(config: &std::path::Path) -> String {
+    std::fs::read_to_string(config.with_file_name("cell.err")).unwrap_or_default()
+}
+
+/// The lines of `lines` up to the first that starts with `prefix` (within 60 s; panics
+/// with what came and the cell's stderr otherwise).
+pub fn wait_for_line(
+    lines: &std::sync::mpsc::Receiver<String>,
+    prefix: &str,
+    config: &std::path::Path,
+) -> Vec<String> {
+    let start = std::time::Instant::now();
+    let mut seen = Vec::new();
+    while start.elapsed() < std::time::Duration::from_secs(60) {
+        if let Ok(line) = lines.recv_timeout(std::time::Duration::from_millis(100)) {
+            let found = line.starts_with(prefix);
+            seen.push(line);
+            if found {
+                return seen;
+            }
+        }
+    }
+    panic!(
+        "no line starting with `{prefix}` in {seen:#?}\n{}",
+        stderr_beside(config)
+    );
+}
+
+/// The pose error (mm) of a summary row (`… 0.091 mm 0.05°  done`).
+pub fn pose_error_mm(row: &str) -> f64 {
+    row.split(" mm ")
+        .next()
+        .and_then(|s| s.split_whitespace().last())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no pose error in {row}"))
+}
+
+/// Whether a run's output shows a physics outcome (a part off its goal, a finger on it):
+/// over EGM about one run in twenty-five ends so (see tests/egm.rs); anything else is the
+/// cell's fault.
+pub fn physics_outcome(out: &[String]) -> bool {
+    out.iter().any(|l| {
+        l.starts_with("failed") && l.contains("PartOffGoal")
+            || l.starts_with("aborted") && l.contains("HandCollision")
+    })
+}

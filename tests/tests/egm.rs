@@ -5,9 +5,9 @@
 //! address are counted and change nothing.
 
 use std::net::UdpSocket;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Stdio};
-use std::sync::mpsc::Receiver;
+use std::path::PathBuf;
+use std::process::Stdio;
+
 use std::time::{Duration, Instant};
 
 use cell_egm::wire::RobotMessage;
@@ -57,40 +57,6 @@ fn egm_cell(name: &str, port: u16, simulate_robot: bool) -> PathBuf {
     path
 }
 
-/// `cell run` on `config`; its stderr goes to `cell.err` beside the cell file.
-fn cell_run(config: &Path, root: &str) -> (Child, Receiver<String>) {
-    let log = std::fs::File::create(config.with_file_name("cell.err")).unwrap();
-    cell_tests::spawn_with_lines(
-        cell_tests::cell_command("cell")
-            .args(["run", "--no-log", "--root", root, "--config"])
-            .arg(config)
-            .stderr(log),
-    )
-}
-
-/// What `cell run` on `config` printed on stderr.
-fn stderr_of(config: &Path) -> String {
-    std::fs::read_to_string(config.with_file_name("cell.err")).unwrap_or_default()
-}
-
-fn wait_for_line(lines: &Receiver<String>, prefix: &str, config: &Path) -> Vec<String> {
-    let start = Instant::now();
-    let mut seen = Vec::new();
-    while start.elapsed() < Duration::from_secs(60) {
-        if let Ok(line) = lines.recv_timeout(Duration::from_millis(100)) {
-            let found = line.starts_with(prefix);
-            seen.push(line);
-            if found {
-                return seen;
-            }
-        }
-    }
-    panic!(
-        "no line starting with `{prefix}` in {seen:#?}\n{}",
-        stderr_of(config)
-    );
-}
-
 /// The summary's rows: every default task done, with its part under 1 mm and 1° from the
 /// goal, as the in-process simulator leaves it.
 fn assert_all_done(out: &[String]) {
@@ -103,13 +69,7 @@ fn assert_all_done(out: &[String]) {
             .find(|l| l.starts_with(task))
             .unwrap_or_else(|| panic!("no row for {task}: {text}"));
         assert!(row.ends_with("done"), "{row}");
-        let mm: f64 = row
-            .split(" mm ")
-            .next()
-            .and_then(|s| s.split_whitespace().last())
-            .and_then(|s| s.parse().ok())
-            .unwrap_or_else(|| panic!("no pose error in {row}"));
-        assert!(mm < 1.0, "{row}");
+        assert!(cell_tests::pose_error_mm(row) < 1.0, "{row}");
     }
 }
 
@@ -147,10 +107,7 @@ fn host_stalled(attempt: u32, stderr: &str) -> bool {
 /// so (a lid 15 mm off, a cross 2.1 mm off, a finger on the L), not root-caused yet
 /// (issue #21's EGM notes); a cell that fails twice in a row fails the test. Says so.
 fn physics_outcome(attempt: u32, out: &[String]) -> bool {
-    let physics = out.iter().any(|l| {
-        l.starts_with("failed") && l.contains("PartOffGoal")
-            || l.starts_with("aborted") && l.contains("HandCollision")
-    });
+    let physics = cell_tests::physics_outcome(out);
     if attempt == 1 && physics {
         eprintln!(
             "a part ended off its goal or under a finger over EGM (timing-dependent physics, see physics_outcome): running once more"
@@ -164,13 +121,21 @@ fn the_default_tasks_run_over_egm_as_they_do_in_process() {
     let _one = one_cell_at_a_time();
     for attempt in 1..=2 {
         let config = egm_cell("egm-default", port(0), true);
-        let (mut run, lines) = cell_run(&config, &unique_root("egm-default"));
+        let (mut run, lines) = cell_tests::cell_run_logged(&config, &unique_root("egm-default"));
         let out: Vec<String> = lines.iter().collect();
         let ok = run.wait().unwrap().success();
-        if !ok && (host_stalled(attempt, &stderr_of(&config)) || physics_outcome(attempt, &out)) {
+        if !ok
+            && (host_stalled(attempt, &cell_tests::stderr_beside(&config))
+                || physics_outcome(attempt, &out))
+        {
             continue;
         }
-        assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+        assert!(
+            ok,
+            "{}\n{}",
+            out.join("\n"),
+            cell_tests::stderr_beside(&config)
+        );
         assert_all_done(&out);
         return;
     }
@@ -283,8 +248,8 @@ fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_th
     let _one = one_cell_at_a_time();
     let config = egm_cell("egm-kill", port(2), true);
     let root = unique_root("egm-kill");
-    let (mut run, lines) = cell_run(&config, &root);
-    wait_for_line(&lines, "executing  lid flip", &config);
+    let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
+    cell_tests::wait_for_line(&lines, "executing  lid flip", &config);
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("egm-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
@@ -342,8 +307,8 @@ fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
     let port = port(3);
     let config = egm_cell("egm-garbage", port, true);
     let root = unique_root("egm-garbage");
-    let (mut run, lines) = cell_run(&config, &root);
-    wait_for_line(&lines, "executing", &config);
+    let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
+    cell_tests::wait_for_line(&lines, "executing", &config);
     let target = ("127.0.0.1", port);
     let local = UdpSocket::bind("127.0.0.1:0").unwrap();
     let foreign = UdpSocket::bind("127.0.0.2:0").unwrap();

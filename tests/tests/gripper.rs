@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
-use std::sync::mpsc::Receiver;
+
 use std::time::{Duration, Instant};
 
 use cell_tests::unique_root;
@@ -72,24 +72,9 @@ fn robotiq_cell(name: &str, line: &Line, simulate: bool) -> PathBuf {
     path
 }
 
-/// `cell run` on `config`; its stderr goes to `cell.err` beside the cell file.
-fn cell_run(config: &Path, root: &str) -> (Child, Receiver<String>) {
-    let log = std::fs::File::create(config.with_file_name("cell.err")).unwrap();
-    cell_tests::spawn_with_lines(
-        cell_tests::cell_command("cell")
-            .args(["run", "--no-log", "--root", root, "--config"])
-            .arg(config)
-            .stderr(log),
-    )
-}
-
-fn stderr_of(config: &Path) -> String {
-    std::fs::read_to_string(config.with_file_name("cell.err")).unwrap_or_default()
-}
-
 /// Runs `cell run` to its end: its stdout lines and whether it exited 0.
 fn run_to_end(config: &Path, root: &str) -> (Vec<String>, bool) {
-    let (mut run, lines) = cell_run(config, root);
+    let (mut run, lines) = cell_tests::cell_run_logged(config, root);
     let out: Vec<String> = lines.iter().collect();
     (out, run.wait().unwrap().success())
 }
@@ -127,38 +112,17 @@ fn stop(mut sim: Child, config: &Path) -> String {
     std::fs::read_to_string(config.with_file_name("gripper-sim.err")).unwrap_or_default()
 }
 
-fn wait_for_line(lines: &Receiver<String>, prefix: &str, config: &Path) -> Vec<String> {
-    let start = Instant::now();
-    let mut seen = Vec::new();
-    while start.elapsed() < Duration::from_secs(60) {
-        if let Ok(line) = lines.recv_timeout(Duration::from_millis(100)) {
-            let found = line.starts_with(prefix);
-            seen.push(line);
-            if found {
-                return seen;
-            }
-        }
-    }
-    panic!("no line `{prefix}` in {seen:#?}\n{}", stderr_of(config));
-}
-
 /// Every default task done, its part under 1 mm from the goal.
 fn assert_all_done(out: &[String], config: &Path) {
     let text = out.join("\n");
     assert!(
         text.contains("3 of 3 tasks succeeded"),
         "{text}\n{}",
-        stderr_of(config)
+        cell_tests::stderr_beside(config)
     );
     for task in ["lid flip on the pin", "L reorientation", "cross relocation"] {
         let row = cell_tests::summary_row(out, task);
-        let mm: f64 = row
-            .split(" mm ")
-            .next()
-            .and_then(|s| s.split_whitespace().last())
-            .and_then(|s| s.parse().ok())
-            .unwrap_or_else(|| panic!("no pose error in {row}"));
-        assert!(mm < 1.0, "{row}");
+        assert!(cell_tests::pose_error_mm(&row) < 1.0, "{row}");
     }
 }
 
@@ -184,9 +148,14 @@ fn the_default_tasks_complete_over_modbus_tcp_against_gripper_sim() {
     let _one = one_cell_at_a_time();
     let config = robotiq_cell("robotiq-tcp", &Line::Tcp(port(0)), true);
     let (out, ok) = run_to_end(&config, &unique_root("robotiq-tcp"));
-    assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+    assert!(
+        ok,
+        "{}\n{}",
+        out.join("\n"),
+        cell_tests::stderr_beside(&config)
+    );
     assert_all_done(&out, &config);
-    let err = stderr_of(&config);
+    let err = cell_tests::stderr_beside(&config);
     assert!(err.contains("on Modbus TCP 127.0.0.1"), "{err}");
     let [requests, answers, ..] = gripper_counts(&err);
     // Activation, calibration, every close and open, and the status polled at 100 Hz.
@@ -199,9 +168,14 @@ fn the_default_tasks_complete_over_modbus_rtu_on_a_pseudo_terminal() {
     let link = cell_tests::scratch_dir("robotiq-rtu").join("ttyGRIPPER");
     let config = robotiq_cell("robotiq-rtu", &Line::Rtu(link.clone()), true);
     let (out, ok) = run_to_end(&config, &unique_root("robotiq-rtu"));
-    assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+    assert!(
+        ok,
+        "{}\n{}",
+        out.join("\n"),
+        cell_tests::stderr_beside(&config)
+    );
     assert_all_done(&out, &config);
-    let err = stderr_of(&config);
+    let err = cell_tests::stderr_beside(&config);
     assert!(err.contains("on Modbus RTU at"), "{err}");
     assert!(!link.exists(), "gripper-sim left its pty link behind");
 }
@@ -215,7 +189,12 @@ fn noise_on_the_rtu_line_is_counted_and_the_run_completes() {
     let sim = gripper_sim(&config, &["--root", &root, "--noise-every", "3"]);
     let (out, ok) = run_to_end(&config, &root);
     let said = stop(sim, &config);
-    assert!(ok, "{}\n{}\n{said}", out.join("\n"), stderr_of(&config));
+    assert!(
+        ok,
+        "{}\n{}\n{said}",
+        out.join("\n"),
+        cell_tests::stderr_beside(&config)
+    );
     assert_all_done(&out, &config);
     let [
         requests,
@@ -225,18 +204,18 @@ fn noise_on_the_rtu_line_is_counted_and_the_run_completes() {
         malformed,
         bad_crc,
         foreign,
-    ] = gripper_counts(&stderr_of(&config));
+    ] = gripper_counts(&cell_tests::stderr_beside(&config));
     // A third of the answers came after noise of four kinds in turn: each kind was met.
     assert!(requests > 1000, "{requests} requests");
     assert!(
         malformed > 0 && bad_crc > 0 && foreign > 0,
         "{}",
-        stderr_of(&config)
+        cell_tests::stderr_beside(&config)
     );
     assert!(
         answers + 20 >= requests && exceptions == 0,
         "{}",
-        stderr_of(&config)
+        cell_tests::stderr_beside(&config)
     );
 }
 
@@ -245,8 +224,8 @@ fn a_killed_gripper_sim_faults_gripper_silent_and_a_restarted_one_serves_the_nex
     let _one = one_cell_at_a_time();
     let config = robotiq_cell("robotiq-kill", &Line::Tcp(port(1)), true);
     let root = unique_root("robotiq-kill");
-    let (mut run, lines) = cell_run(&config, &root);
-    let mut out = wait_for_line(&lines, "executing  lid flip", &config);
+    let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
+    let mut out = cell_tests::wait_for_line(&lines, "executing  lid flip", &config);
     std::thread::sleep(Duration::from_millis(500));
     let pid = cell_tests::pid_of("gripper-sim", config.to_str().unwrap());
     assert!(
@@ -258,7 +237,7 @@ fn a_killed_gripper_sim_faults_gripper_silent_and_a_restarted_one_serves_the_nex
     );
     out.extend(lines.iter());
     run.wait().unwrap();
-    let err = stderr_of(&config);
+    let err = cell_tests::stderr_beside(&config);
     cell_tests::assert_first_task_ended_and_the_rest_done(&out, "aborted: GripperSilent");
     assert!(err.contains("its gripper is re-activated"), "{err}");
 }
@@ -269,8 +248,8 @@ fn an_injected_fault_faults_the_arm_with_gripper_fault_and_its_code() {
     let config = robotiq_cell("robotiq-fault", &Line::Tcp(port(2)), false);
     let root = unique_root("robotiq-fault");
     let sim = gripper_sim(&config, &["--root", &root, "--fault", "0x0E"]);
-    let (mut run, lines) = cell_run(&config, &root);
-    let mut out = wait_for_line(&lines, "executing  lid flip", &config);
+    let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
+    let mut out = cell_tests::wait_for_line(&lines, "executing  lid flip", &config);
     std::thread::sleep(Duration::from_millis(500));
     let raised = std::process::Command::new("kill")
         .args(["-USR1", &sim.id().to_string()])
@@ -322,16 +301,6 @@ fn rewrite(config: &Path, edits: &[(&str, String)]) {
     std::fs::write(config, lines.join("\n")).unwrap();
 }
 
-/// Whether a run's failure was a physics outcome (a part off its goal, a finger on it):
-/// over EGM about one run in twenty-five ends so (see the EGM tests); anything else is
-/// the cell's fault.
-fn physics_outcome(out: &[String]) -> bool {
-    out.iter().any(|l| {
-        l.starts_with("failed") && l.contains("PartOffGoal")
-            || l.starts_with("aborted") && l.contains("HandCollision")
-    })
-}
-
 #[test]
 fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
     let _one = one_cell_at_a_time();
@@ -348,13 +317,18 @@ fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
             ],
         );
         let (out, ok) = run_to_end(&config, &unique_root("robotiq-egm"));
-        if !ok && attempt == 1 && physics_outcome(&out) {
+        if !ok && attempt == 1 && cell_tests::physics_outcome(&out) {
             eprintln!("a physics outcome over EGM: running once more");
             continue;
         }
-        assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+        assert!(
+            ok,
+            "{}\n{}",
+            out.join("\n"),
+            cell_tests::stderr_beside(&config)
+        );
         assert_all_done(&out, &config);
-        let err = stderr_of(&config);
+        let err = cell_tests::stderr_beside(&config);
         assert!(
             err.contains("egm-sim") && err.contains("on Modbus TCP"),
             "{err}"
@@ -368,6 +342,11 @@ fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
         &[("enabled = true", "enabled = false".to_string())],
     );
     let (out, ok) = run_to_end(&config, &unique_root("robotiq-exact"));
-    assert!(ok, "{}\n{}", out.join("\n"), stderr_of(&config));
+    assert!(
+        ok,
+        "{}\n{}",
+        out.join("\n"),
+        cell_tests::stderr_beside(&config)
+    );
     assert_all_done(&out, &config);
 }

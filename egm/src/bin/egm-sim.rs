@@ -112,19 +112,9 @@ fn run(args: Args) -> anyhow::Result<()> {
     }
     let cell = Cell::load(args.config.as_deref())?;
     let config = &cell.config;
-    let index = match &args.arm {
-        None => 0,
-        Some(name) => config
-            .arms
-            .iter()
-            .position(|a| &a.name == name)
-            .with_context(|| {
-                format!(
-                    "--arm `{name}` is not an arm of this cell; arms: {}",
-                    cell.arm_names().join(", ")
-                )
-            })?,
-    };
+    let index = cell
+        .arm_index(args.arm.as_deref())
+        .map_err(anyhow::Error::msg)?;
     let egm = &config.executor.egm;
     let sensor = args
         .sensor
