@@ -9,6 +9,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::PerJoint;
+
 /// A whole robot cell: the arm, its gripper, the table and pin, and the software around them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -262,10 +264,18 @@ pub const PIN_LENGTH_MAX_M: f64 = 0.5;
 pub struct ExecutorConfig {
     /// Control loop rate (Hz).
     pub rate_hz: f64,
-    /// Abort and hold when measured and commanded joints differ by more than this (rad).
-    pub path_tolerance_rad: f64,
+    /// Abort and hold when measured and commanded joints differ by more than this (rad;
+    /// one value, or six: J1 … J6).
+    pub path_tolerance_rad: PerJoint,
     /// A segment's first waypoint must be within this of the current command (rad).
-    pub continuity_tolerance_rad: f64,
+    pub continuity_tolerance_rad: PerJoint,
+    /// A plan is done only once every joint is this close to its last waypoint (rad) ...
+    pub goal_tolerance_rad: PerJoint,
+    /// ... and slower than this (rad/s) ...
+    pub goal_velocity_rad_s: PerJoint,
+    /// ... within this long after its last segment's clock ends (s); otherwise it is
+    /// aborted with `goal_tolerance_violated`.
+    pub goal_time_s: f64,
     /// Deceleration used for a controlled stop, as a fraction of the acceleration limits.
     pub stop_deceleration_fraction: f64,
     /// Try SCHED_FIFO at this priority (1–99); 0 disables the attempt.
@@ -277,7 +287,7 @@ pub struct ExecutorConfig {
     pub low_latency_idle: bool,
     /// A segment's first waypoint velocity must be within this of the motion it
     /// continues (rad/s; at rest: of zero).
-    pub velocity_continuity_tolerance_rad_s: f64,
+    pub velocity_continuity_tolerance_rad_s: PerJoint,
     /// Longest segment the executor accepts (s).
     pub max_segment_duration_s: f64,
     /// Shortest time between two waypoints of a segment (s).

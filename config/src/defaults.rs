@@ -1,6 +1,7 @@
 //! Default values of every key. `config/cell.toml` states the same values with comments;
 //! a test keeps the two equal.
 
+use crate::PerJoint;
 use crate::cell::*;
 
 /// IRB140 joint speed limits (deg/s), DESIGN §4; the URDF carries them too.
@@ -170,13 +171,16 @@ impl Default for ExecutorConfig {
     fn default() -> Self {
         Self {
             rate_hz: 250.0,
-            path_tolerance_rad: 0.05,
-            continuity_tolerance_rad: 0.01,
+            path_tolerance_rad: PerJoint::all(0.05),
+            continuity_tolerance_rad: PerJoint::all(0.01),
+            goal_tolerance_rad: PerJoint::all(0.005),
+            goal_velocity_rad_s: PerJoint::all(0.01),
+            goal_time_s: 1.0,
             stop_deceleration_fraction: 1.0,
             realtime_priority: 80,
             cpu: -1,
             low_latency_idle: true,
-            velocity_continuity_tolerance_rad_s: 0.01,
+            velocity_continuity_tolerance_rad_s: PerJoint::all(0.01),
             max_segment_duration_s: 120.0,
             min_waypoint_interval_s: 0.001,
             underrun_timeout_s: 5.0,

@@ -13,11 +13,13 @@ mod cell;
 mod defaults;
 mod error;
 mod load;
+mod per_joint;
 mod tasks;
 mod validate;
 
 pub use cell::*;
 pub use error::{ConfigError, Problem};
 pub use load::{Cell, CellSource, DEFAULT_CELL_TOML, parse_str};
+pub use per_joint::PerJoint;
 pub use tasks::{DEFAULT_TASKS_TOML, TaskConfig, parse_tasks};
 pub use validate::{MAX_ARM_NAME_LEN, validate};

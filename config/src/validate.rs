@@ -45,6 +45,18 @@ impl Checker {
         self.range(key, value, 0.0, hi, true, unit);
     }
 
+    /// One value or six, each in (0, hi]; a bad one is named by its joint.
+    fn per_joint(&mut self, key: &str, value: &crate::PerJoint, hi: f64, unit: &str) {
+        let same = value.0.iter().all(|v| v.to_bits() == value.0[0].to_bits());
+        if same {
+            self.positive(key, value.0[0], hi, unit);
+            return;
+        }
+        for (j, v) in value.0.iter().enumerate() {
+            self.positive(&format!("{key}[{j}] (J{})", j + 1), *v, hi, unit);
+        }
+    }
+
     fn ordered(&mut self, key: &str, pair: [f64; 2], limit: f64) {
         let ok = pair.iter().all(|v| v.is_finite() && v.abs() <= limit) && pair[0] < pair[1];
         if !ok {
@@ -356,30 +368,56 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
 fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {
     let e = &config.executor;
     c.range("executor.rate_hz", e.rate_hz, 10.0, 2000.0, false, "Hz");
-    c.positive(
+    c.per_joint(
         "executor.path_tolerance_rad",
-        e.path_tolerance_rad,
+        &e.path_tolerance_rad,
         1.0,
         "rad",
     );
-    c.positive(
+    c.per_joint(
         "executor.continuity_tolerance_rad",
-        e.continuity_tolerance_rad,
+        &e.continuity_tolerance_rad,
         0.5,
         "rad",
     );
+    c.per_joint(
+        "executor.goal_tolerance_rad",
+        &e.goal_tolerance_rad,
+        0.5,
+        "rad",
+    );
+    c.per_joint(
+        "executor.goal_velocity_rad_s",
+        &e.goal_velocity_rad_s,
+        1.0,
+        "rad/s",
+    );
+    c.range("executor.goal_time_s", e.goal_time_s, 0.0, 60.0, false, "s");
     c.positive(
         "executor.stop_deceleration_fraction",
         e.stop_deceleration_fraction,
         1.0,
         "(fraction of the acceleration limits)",
     );
-    c.positive(
+    c.per_joint(
         "executor.velocity_continuity_tolerance_rad_s",
-        e.velocity_continuity_tolerance_rad_s,
+        &e.velocity_continuity_tolerance_rad_s,
         0.5,
         "rad/s",
     );
+    for j in 0..6 {
+        if e.goal_tolerance_rad.get(j) > e.path_tolerance_rad.get(j) {
+            c.fail(
+                "executor.goal_tolerance_rad",
+                format!("{}", e.goal_tolerance_rad.get(j)),
+                format!(
+                    "J{}'s goal tolerance must not exceed its path tolerance ({} rad): the arm is checked against its path all the way to the goal",
+                    j + 1,
+                    e.path_tolerance_rad.get(j)
+                ),
+            );
+        }
+    }
     c.range(
         "executor.max_segment_duration_s",
         e.max_segment_duration_s,

@@ -338,3 +338,31 @@ fn robotiq_settings_name_their_key_and_fix() {
     let ok = "[gripper]\ndriver = \"robotiq\"\n[gripper.robotiq]\ntransport = \"rtu\"\ndevice = \"/tmp/g\"\n";
     assert!(parse_str(ok, "ok.toml").is_ok());
 }
+
+#[test]
+fn tolerances_take_one_value_or_six_and_name_the_bad_joint() {
+    let six = "[executor]\npath_tolerance_rad = [0.05, 0.05, 0.04, 0.08, 0.08, 0.1]\ngoal_tolerance_rad = 0.004\n";
+    let config = parse_str(six, "six.toml").unwrap();
+    assert_eq!(config.executor.path_tolerance_rad.get(3), 0.08);
+    assert_eq!(config.executor.goal_tolerance_rad.get(5), 0.004);
+    assert_message(
+        "[executor]\npath_tolerance_rad = [0.05, 0.05]\n",
+        &[
+            "bad.toml:2:",
+            "`executor.path_tolerance_rad`",
+            "an array of 2 numbers",
+            "six",
+        ],
+    );
+    assert_message(
+        "[executor]\ngoal_tolerance_rad = [0.001, 0.001, -0.001, 0.001, 0.001, 0.001]\n",
+        &["executor.goal_tolerance_rad[2] (J3)", "-0.001", "(0, 0.5]"],
+    );
+    assert_message(
+        "[executor]\npath_tolerance_rad = 0.01\ngoal_tolerance_rad = 0.02\n",
+        &[
+            "executor.goal_tolerance_rad",
+            "must not exceed its path tolerance",
+        ],
+    );
+}

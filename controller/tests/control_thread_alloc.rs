@@ -152,11 +152,15 @@ impl Client {
     }
 
     fn command(&self, kind: u32) -> CommandAck {
-        let command = ExecutorCommand {
+        self.send_command(ExecutorCommand {
             sequence: 9,
             kind,
             _reserved: 0,
-        };
+            speed_fraction: 0.0,
+        })
+    }
+
+    fn send_command(&self, command: ExecutorCommand) -> CommandAck {
         let pending = self.commands.send(&command).unwrap();
         let start = Instant::now();
         loop {
@@ -415,7 +419,23 @@ fn session(
         Ok((AckStatus::Rejected, RejectReason::OutOfSequence))
     );
     assert_eq!(client.command(77).accepted, 0, "an unknown command code");
+    let too_fast = client.send_command(ExecutorCommand::speed(10, 1.5));
+    assert_eq!(too_fast.accepted, 0, "a speed over 100 %");
     client.wait_for("plan 1 running", |s| s.active_plan_id == 1);
+    // A speed override and back, while moving.
+    assert_eq!(
+        client
+            .send_command(ExecutorCommand::speed(11, 0.4))
+            .accepted,
+        1
+    );
+    client.wait_for("40 %", |s| s.time_scale == 0.4);
+    assert_eq!(
+        client
+            .send_command(ExecutorCommand::speed(12, 1.0))
+            .accepted,
+        1
+    );
     assert_eq!(client.command(CommandKind::Hold.code()).accepted, 1);
     client.wait_for("the hold", |s| mode(s) == ExecutorMode::Holding);
     assert!(accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6))));

@@ -106,7 +106,7 @@ fn bounded_hand_over_answers_everything_once_and_flags_a_waiting_stop() {
     }
     assert_eq!(handed, [1, 2]);
     let (id, kind) = channels.commands.pop().unwrap();
-    assert_eq!(kind, CommandKind::Hold);
+    assert_eq!(kind, cell_controller::executor::Order::Hold);
     channels
         .results
         .push(ControlResult::Command {
@@ -136,7 +136,7 @@ fn bounded_hand_over_answers_everything_once_and_flags_a_waiting_stop() {
     server.step().unwrap();
     assert_eq!(
         channels.commands.pop().map(|c| c.1),
-        Some(CommandKind::Stop)
+        Some(cell_controller::executor::Order::Stop)
     );
     let (_, third) = channels.segments.pop().expect("the third segment");
     assert_eq!(third.plan_id, 3);

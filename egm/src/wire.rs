@@ -45,7 +45,8 @@ pub struct RobotMessage {
     pub motor_state: i32,
     /// `EgmMCIState` code: 1 error, 2 stopped, 3 running, 0 absent or undefined.
     pub mci_state: i32,
-    pub convergence_met: bool,
+    /// `mciConvergenceMet`, where the controller sends it.
+    pub convergence_met: Option<bool>,
     /// `EgmRapidCtrlExecState` code: 1 stopped, 2 running, 0 absent or undefined.
     pub rapid_state: i32,
 }
@@ -99,7 +100,7 @@ impl RobotMessage {
                 }
                 (4, 2) => message.motor_state = read_state(r.bytes()?)?,
                 (5, 2) => message.mci_state = read_state(r.bytes()?)?,
-                (6, 0) => message.convergence_met = r.varint()? != 0,
+                (6, 0) => message.convergence_met = Some(r.varint()? != 0),
                 (8, 2) => message.rapid_state = read_state(r.bytes()?)?,
                 (f @ (1 | 2 | 4 | 5 | 6 | 8), w) => {
                     return Err(DecodeError::WireType { field: f, wire: w });

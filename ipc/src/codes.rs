@@ -140,6 +140,14 @@ wire_enum! {
         /// The gripper gave no valid answer within `[gripper.robotiq] timeout_ms`: the
         /// arm holds; a reset re-activates it once it answers again.
         GripperSilent = 26,
+        /// The plan's motion ended but the arm did not settle within the goal tolerances
+        /// and the stopped-velocity threshold in `executor.goal_time_s` (the state's
+        /// `abort_joint` and `abort_error` name the joint and how far off it was).
+        GoalToleranceViolated = 27,
+        /// The request's planning took longer than `planner.plan_timeout_s`.
+        PlanTimeout = 28,
+        /// The request was cancelled by its client or an operator (`cell cancel`).
+        Cancelled = 29,
     }
 }
 
@@ -222,6 +230,9 @@ wire_enum! {
         Resume = 3,
         /// Clear a fault and queued motion; back to idle at the current position.
         Reset = 4,
+        /// Set the speed override (`ExecutorCommand::speed_fraction`, 0 … 1): the
+        /// trajectory clock runs at that fraction; 0 holds on the path.
+        Speed = 5,
     }
 }
 

@@ -118,6 +118,15 @@ pub fn spawn_planner(root: &str) -> std::process::Child {
         .expect("spawn planner")
 }
 
+/// Sends `signal` ("-STOP", "-CONT", …) to process `pid`.
+pub fn signal_pid(pid: u32, signal: &str) {
+    let status = std::process::Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success(), "kill {signal} {pid}");
+}
+
 /// Sends `signal` ("-TERM", "-KILL") to `child` and reaps it.
 pub fn signal(child: &mut std::process::Child, signal: &str) {
     std::process::Command::new("kill")

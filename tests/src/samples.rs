@@ -2,10 +2,9 @@
 //! its default, so a field lost or garbled in transit shows up as a mismatch.
 
 use cell_ipc::{
-    CommandAck, CommandKind, ExecutorCommand, ExecutorMode, FailureReason, FixedText,
-    GripperCommand, JointState, LoopTiming, PlacementRequest, PlanEvent, PlanEventKind, Pose,
-    RejectReason, SEGMENT_CAPACITY, SegmentAck, SupportMode, TablePose, TrajectorySegment,
-    Waypoint,
+    CommandAck, ExecutorCommand, ExecutorMode, FailureReason, FixedText, GripperCommand,
+    JointState, LoopTiming, PlacementRequest, PlanEvent, PlanEventKind, Pose, RejectReason,
+    SEGMENT_CAPACITY, SegmentAck, SupportMode, TablePose, TrajectorySegment, Waypoint,
 };
 
 pub fn pose() -> Pose {
@@ -134,6 +133,12 @@ pub fn joint_state() -> JointState {
         last_abort: FailureReason::Stopped.code(),
         executor_pid: 4321,
         last_aborted_plan_id: 75,
+        speed_fraction: 0.3,
+        time_scale: 0.29,
+        operator_hold: 0,
+        abort_joint: 4,
+        abort_error: 0.012,
+        stop_distance_rad: 0.17,
         timing: LoopTiming {
             nominal_period_s: 0.004,
             last_period_s: 0.00401,
@@ -151,7 +156,7 @@ pub fn joint_state() -> JointState {
 }
 
 pub fn command() -> ExecutorCommand {
-    ExecutorCommand::new(41, CommandKind::Hold)
+    ExecutorCommand::speed(41, 0.35)
 }
 
 pub fn command_ack() -> CommandAck {

@@ -1,7 +1,8 @@
 //! The operator's commands on a running cell (`cell run`, real processes): `cell hold
 //! arm1` holds the arm on its path and `cell resume arm1` finishes the task; `cell stop
 //! arm1` ends the running task `stopped` and, after `cell reset arm1`, the next task runs;
-//! with no cell running the commands say so and fail.
+//! with no cell running the commands say so and fail; `cell speed arm1 30` slows the
+//! running task within the joints' limits and `cell speed arm1 100` brings it back.
 
 use std::time::{Duration, Instant};
 
@@ -18,11 +19,23 @@ fn cell(args: &[&str]) -> (i32, String) {
 #[test]
 fn with_no_cell_running_the_commands_say_so_and_fail() {
     let root = unique_root("operator-none");
-    for command in ["stop", "hold", "resume", "reset"] {
-        let (code, text) = cell(&[command, "arm1", "--root", &root]);
+    for command in [
+        &["stop", "arm1"][..],
+        &["hold", "arm1"],
+        &["resume", "arm1"],
+        &["reset", "arm1"],
+        &["speed", "arm1", "50"],
+    ] {
+        let (code, text) = cell(&[command, &["--root", &root]].concat());
         assert_eq!(code, 1, "{text}");
         assert!(text.contains("no executor runs arm `arm1`"), "{text}");
     }
+    let (code, text) = cell(&["speed", "arm1", "130", "--root", &root]);
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("PERCENT must be a number from 0 to 100"),
+        "{text}"
+    );
     let (code, text) = cell(&["hold", "arm7", "--root", &root]);
     assert_eq!(code, 1, "{text}");
     assert!(text.contains("`arm7` is not an arm of this cell"), "{text}");
@@ -59,7 +72,8 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
     std::thread::sleep(Duration::from_millis(800));
     let (code, text) = cell(&["hold", "arm1", "--root", &root]);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("arm1: Hold taken; Executing ->"), "{text}");
+    assert!(text.contains("arm1: Hold taken (stands within"), "{text}");
+    assert!(text.contains("; Executing ->"), "{text}");
     // Held on the path: the clock ramps down, then the arm stands still.
     let start = Instant::now();
     let held = loop {
@@ -109,5 +123,131 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
     assert!(
         cell_tests::summary_row(&out, "cross relocation").ends_with("done"),
         "{text}"
+    );
+}
+
+/// Every state `arm1` publishes on `root` (polled faster than the loop runs, so most
+/// ticks are seen), until `stop` is set.
+fn sample_states(
+    root: String,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> std::thread::JoinHandle<Vec<cell_ipc::JointState>> {
+    std::thread::spawn(move || {
+        let names = ServiceNames::new(&root);
+        let node = create_node(&names.node("operator-sampler")).unwrap();
+        let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+        let mut seen: Vec<cell_ipc::JointState> = Vec::new();
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Some(s) = states.latest().unwrap() {
+                let s = *s.payload();
+                if seen.last().is_none_or(|last| last.tick != s.tick) {
+                    seen.push(s);
+                }
+            }
+            std::thread::sleep(Duration::from_micros(300));
+        }
+        seen
+    })
+}
+
+/// The seconds of motion a `planned    TASK: …, D s of motion in …` line states.
+fn planned_motion_s(line: &str) -> f64 {
+    let before = line.split(" s of motion").next().unwrap();
+    before.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
+    let root = unique_root("operator-speed");
+    let (mut run, lines) = cell_tests::spawn_with_lines(
+        cell_tests::cell_command("cell")
+            .args(["run", "--no-log", "--root", &root])
+            .stderr(std::process::Stdio::null()),
+    );
+    let mut out = Vec::new();
+    let wait_for = |prefix: &str, out: &mut Vec<String>| {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(60) {
+            if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
+                let found = line.starts_with(prefix);
+                out.push(line.clone());
+                if found {
+                    return (line, Instant::now());
+                }
+            }
+        }
+        panic!("no `{prefix}` in {out:#?}");
+    };
+    let (planned, started) = wait_for("planned    lid flip", &mut out);
+    let motion_s = planned_motion_s(&planned);
+    wait_for("executing  lid flip", &mut out);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let sampler = sample_states(root.clone(), stop.clone());
+    std::thread::sleep(Duration::from_millis(600));
+    let (code, text) = cell(&["speed", "arm1", "30", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("arm1: speed 30 % taken"), "{text}");
+    let slow_from = Instant::now();
+    std::thread::sleep(Duration::from_millis(2500));
+    let (code, text) = cell(&["speed", "arm1", "100", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    let slow_s = slow_from.elapsed().as_secs_f64();
+    let (_, done) = wait_for("done       lid flip", &mut out);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let states = sampler.join().unwrap();
+    out.extend(lines.iter());
+    run.wait().unwrap();
+    let text = out.join("\n");
+    assert!(
+        cell_tests::summary_row(&out, "lid flip on the pin").ends_with("done"),
+        "{text}"
+    );
+
+    // Slowed: the clock ran at 30 % ...
+    let slowest = states.iter().map(|s| s.time_scale).fold(1.0, f64::min);
+    assert!((slowest - 0.3).abs() < 1e-9, "slowest clock {slowest}");
+    assert_eq!(states.last().unwrap().time_scale, 1.0, "not back at 100 %");
+    // ... so the task took longer than its motion by most of what 30 % cost: at 30 % for
+    // `slow_s` seconds the clock lost 0.7·slow_s (the rest of its time beyond the motion
+    // is grasping and settling, which only adds).
+    let took = (done - started).as_secs_f64();
+    eprintln!("lid flip: {took:.2} s for {motion_s:.2} s of motion, {slow_s:.2} s at 30 %");
+    assert!(
+        took - motion_s >= 0.7 * slow_s - 0.2,
+        "{took:.2} s for {motion_s:.2} s of motion, {slow_s:.2} s at 30 %"
+    );
+    // Within the limits every tick seen, through both changes: speed from the commanded
+    // velocity, acceleration from consecutive ticks (with the velocity step a segment may
+    // start with, as the executor's own property tests allow).
+    let config = cell_config::CellConfig::default();
+    let speed = cell_robot::RobotModel::builtin().unwrap().velocity_limits();
+    let accel = config.robot.acceleration_limits_rad_s2;
+    let dt = 1.0 / config.executor.rate_hz;
+    let start_step = config.executor.velocity_continuity_tolerance_rad_s.max() / dt;
+    let mut pairs = 0;
+    for w in states.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        for (j, (v, limit)) in b.commanded_velocities_rad_s.iter().zip(speed).enumerate() {
+            assert!(v.abs() <= limit * (1.0 + 1e-6), "J{} at {v} rad/s", j + 1);
+        }
+        if b.tick != a.tick + 1 || a.active_plan_id != b.active_plan_id {
+            continue;
+        }
+        pairs += 1;
+        for (j, limit) in accel.iter().enumerate() {
+            let dv = b.commanded_velocities_rad_s[j] - a.commanded_velocities_rad_s[j];
+            assert!(
+                dv.abs() / dt <= limit * (1.0 + 1e-6) + start_step,
+                "J{} at {} rad/s² (tick {})",
+                j + 1,
+                dv.abs() / dt,
+                b.tick
+            );
+        }
+    }
+    assert!(
+        pairs > 200,
+        "only {pairs} consecutive ticks seen of {}",
+        states.len()
     );
 }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
-    AckStatus, CommandKind, ExecutorCommand, ExecutorMode, FailureReason, JointState,
+    AckStatus, CommandKind, ExecutorCommand, ExecutorMode, FailureReason, JointState, PlanEvent,
     PlanEventKind, SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
 };
 use cell_tests::{Terminated, run_to_end, scratch_dir, unique_root};
@@ -201,8 +201,28 @@ fn a_late_segment_resumes_and_a_missing_one_aborts_within_the_underrun_timeout()
     assert!(took < Duration::from_secs(6), "took {took:?}");
 }
 
+/// Every event of `pending` until its terminal one; `on_event` sees each as it comes.
+fn events_to_the_end(
+    pending: &cell_ipc::services::Pending<cell_ipc::PlacementRequest, PlanEvent>,
+    mut on_event: impl FnMut(PlanEventKind),
+) -> PlanEvent {
+    let start = Instant::now();
+    loop {
+        assert!(start.elapsed() < TIMEOUT, "no terminal event");
+        while let Some(e) = pending.receive().unwrap() {
+            let e = *e.payload();
+            let (kind, _) = e.validate().unwrap();
+            on_event(kind);
+            if kind.is_terminal() {
+                return e;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 #[test]
-fn the_planner_aborts_a_plan_its_executor_makes_no_progress_on() {
+fn an_operators_long_hold_is_waited_for_and_a_frozen_executor_is_a_stall() {
     let cell = cell_file(
         "stall",
         &[("stall_timeout_s = 10.0", "stall_timeout_s = 1.0")],
@@ -221,6 +241,7 @@ fn the_planner_aborts_a_plan_its_executor_makes_no_progress_on() {
         spawn(&["executor", "--arm", "arm1"]),
         spawn(&["planner", "serve"]),
     ]);
+    let executor_pid = running.0[0].id();
     let names = ServiceNames::new(&root);
     let node = create_node("stall-test").unwrap();
     let plans = services::plan_client(&node, &names).unwrap();
@@ -229,33 +250,42 @@ fn the_planner_aborts_a_plan_its_executor_makes_no_progress_on() {
     wait_state(&state, "the executor", |_| true);
     std::thread::sleep(Duration::from_millis(500));
 
+    // An operator holds the arm for 2.5 s, longer than the stall timeout, then resumes:
+    // the hold is on purpose, the plan is not stalled, and it completes.
     let pending = plans
         .send(&cell_tests::l_request(1, "l", 0.4, -0.15))
         .unwrap();
-    let mut held = false;
-    let start = Instant::now();
-    let last = loop {
-        assert!(start.elapsed() < TIMEOUT, "no terminal event");
-        let mut terminal = None;
-        while let Some(e) = pending.receive().unwrap() {
-            let e = *e.payload();
-            let (kind, _) = e.validate().unwrap();
-            if kind == PlanEventKind::Executing && !held {
-                // An operator holds the arm and walks away.
-                let _ = commands
-                    .send(&ExecutorCommand::new(1, CommandKind::Hold))
-                    .unwrap();
-                held = true;
-            }
-            if kind.is_terminal() {
-                terminal = Some(e);
-            }
+    let mut held: Option<Instant> = None;
+    let last = events_to_the_end(&pending, |kind| {
+        if kind == PlanEventKind::Executing && held.is_none() {
+            let _ = commands
+                .send(&ExecutorCommand::new(1, CommandKind::Hold))
+                .unwrap();
+            held = Some(Instant::now());
         }
-        if let Some(e) = terminal {
-            break e;
+        if held.is_some_and(|at| at.elapsed() > Duration::from_millis(2500)) {
+            let _ = commands
+                .send(&ExecutorCommand::new(2, CommandKind::Resume))
+                .unwrap();
+            held = Some(Instant::now() + Duration::from_secs(3600));
         }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    });
+    let (kind, _) = last.validate().unwrap();
+    assert_eq!(kind, PlanEventKind::Done, "{}", last.text.to_display());
+
+    // A frozen executor (SIGSTOP) publishes nothing: after the stall timeout the plan is
+    // aborted, and once it runs again the stop the planner sent reaches it.
+    let pending = plans
+        .send(&cell_tests::l_request(2, "l", 0.4, -0.15))
+        .unwrap();
+    let mut frozen = false;
+    let last = events_to_the_end(&pending, |kind| {
+        if kind == PlanEventKind::Executing && !frozen {
+            cell_tests::signal_pid(executor_pid, "-STOP");
+            frozen = true;
+        }
+    });
+    cell_tests::signal_pid(executor_pid, "-CONT");
     let (kind, reason) = last.validate().unwrap();
     assert_eq!(
         (kind, reason),
@@ -263,8 +293,13 @@ fn the_planner_aborts_a_plan_its_executor_makes_no_progress_on() {
         "{}",
         last.text.to_display()
     );
-    // The planner stopped the arm: nothing of the abandoned plan is left to run.
-    let after = wait_state(&state, "the stop", |s| s.last_aborted_plan_id == 1);
+    assert!(
+        last.text.to_display().contains("published nothing"),
+        "{}",
+        last.text.to_display()
+    );
+    // Nothing of the abandoned plan is left to run.
+    let after = wait_state(&state, "the stop", |s| s.last_aborted_plan_id == 2);
     assert_eq!(after.queued_segments, 0);
     drop(running);
 }

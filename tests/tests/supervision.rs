@@ -1,7 +1,7 @@
 //! The supervised cell survives what an operator does to its processes: a killed
 //! launcher takes its children with it, a frozen child thaws and the run goes on.
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
@@ -49,13 +49,7 @@ fn wait_for_line(lines: &Receiver<String>, prefix: &str) {
     panic!("no line starting with `{prefix}`");
 }
 
-fn signal(pid: u32, signal: &str) {
-    let status = Command::new("kill")
-        .args([signal, &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success(), "kill {signal} {pid}");
-}
+use cell_tests::signal_pid as signal;
 
 fn child_pid(root: &str, program: &str) -> u32 {
     let start = Instant::now();

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use cell_controller::{cli, launcher};
+use cell_ipc::{CommandKind, ExecutorCommand};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -91,6 +92,14 @@ enum Command {
     Resume(OperatorArgs),
     /// Reset a faulted ARM (a Robotiq gripper is activated anew).
     Reset(OperatorArgs),
+    /// Set ARM's speed override to PERCENT (0 … 100) of the planned speed: the trajectory
+    /// clock ramps to it within every joint's acceleration limit; 0 holds on the path.
+    Speed {
+        #[command(flatten)]
+        arm: OperatorArgs,
+        /// Percent of the planned speed, 0 … 100.
+        percent: f64,
+    },
     /// Cell configuration files.
     Config {
         #[command(subcommand)]
@@ -184,10 +193,20 @@ fn main() -> ExitCode {
             );
         }
         Command::Status { config, root } => cli::status::status(config.as_deref(), &root),
-        Command::Stop(a) => operator(a, cell_ipc::CommandKind::Stop),
-        Command::Hold(a) => operator(a, cell_ipc::CommandKind::Hold),
-        Command::Resume(a) => operator(a, cell_ipc::CommandKind::Resume),
-        Command::Reset(a) => operator(a, cell_ipc::CommandKind::Reset),
+        Command::Stop(a) => operator(a, ExecutorCommand::new(0, CommandKind::Stop)),
+        Command::Hold(a) => operator(a, ExecutorCommand::new(0, CommandKind::Hold)),
+        Command::Resume(a) => operator(a, ExecutorCommand::new(0, CommandKind::Resume)),
+        Command::Reset(a) => operator(a, ExecutorCommand::new(0, CommandKind::Reset)),
+        Command::Speed { arm, percent } => {
+            if (0.0..=100.0).contains(&percent) {
+                operator(arm, ExecutorCommand::speed(0, percent / 100.0))
+            } else {
+                Err(anyhow::anyhow!(
+                    "PERCENT must be a number from 0 to 100 (got {percent}); e.g. `cell speed {} 30`",
+                    arm.arm
+                ))
+            }
+        }
         Command::Config {
             command: ConfigCommand::Check { file },
         } => cli::config::check(file.as_deref()),
@@ -207,8 +226,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn operator(args: OperatorArgs, kind: cell_ipc::CommandKind) -> anyhow::Result<String> {
-    cli::operator::command(args.config.as_deref(), &args.root, &args.arm, kind)
+fn operator(args: OperatorArgs, command: ExecutorCommand) -> anyhow::Result<String> {
+    cli::operator::command(args.config.as_deref(), &args.root, &args.arm, command)
 }
 
 fn soak(

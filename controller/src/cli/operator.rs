@@ -1,4 +1,5 @@
-//! `cell stop|hold|resume|reset ARM`: an operator's command to one arm of a running cell.
+//! `cell stop|hold|resume|reset ARM` and `cell speed ARM PERCENT`: an operator's command
+//! to one arm of a running cell.
 //! It goes to the arm's executor over its command service; the answer and what the arm
 //! does next are printed. With no executor running for the arm it says so and fails.
 
@@ -13,13 +14,15 @@ use cell_ipc::{CommandKind, ExecutorCommand, ExecutorMode, JointState, ServiceNa
 const STATE_WITHIN: Duration = Duration::from_millis(500);
 const ANSWER_WITHIN: Duration = Duration::from_secs(2);
 
-/// Sends `kind` to `arm` on `root`: the line to print, or an error saying why not.
+/// Sends `command` (its sequence is set here) to `arm` on `root`: the line to print, or
+/// an error saying why not.
 pub fn command(
     config: Option<&std::path::Path>,
     root: &str,
     arm: &str,
-    kind: CommandKind,
+    command: ExecutorCommand,
 ) -> anyhow::Result<String> {
+    let kind = command.validate()?;
     let cell = Cell::load(config)?;
     if !cell.config.arms.iter().any(|a| a.name == arm) {
         bail!(
@@ -35,7 +38,10 @@ pub fn command(
     })?;
     let client = services::command_client(&node, &names, arm)?;
     let sequence = u64::from(std::process::id()) << 20 | (before.tick & 0xF_FFFF);
-    let pending = client.send(&ExecutorCommand::new(sequence, kind))?;
+    let pending = client.send(&ExecutorCommand {
+        sequence,
+        ..command
+    })?;
     let start = Instant::now();
     let ack = loop {
         if let Some(ack) = pending.receive()? {
@@ -62,14 +68,36 @@ pub fn command(
     // What the arm does next: a stop or hold ramps the clock down first.
     std::thread::sleep(Duration::from_millis(300));
     let after = live_state(&states, STATE_WITHIN).unwrap_or(before);
+    let what = match kind {
+        CommandKind::Speed => format!(
+            "speed {:.0} % taken; the clock ran at {:.0} %, now {:.0} %",
+            command.speed_fraction * 100.0,
+            before.time_scale * 100.0,
+            after.time_scale * 100.0
+        ),
+        CommandKind::Stop | CommandKind::Hold if before.active_plan_id != 0 => format!(
+            "{} taken (stands within {}); {was} -> {}",
+            kind.name(),
+            stop_distance(after.stop_distance_rad),
+            mode_name(after.mode)
+        ),
+        _ => format!("{} taken; {was} -> {}", kind.name(), mode_name(after.mode)),
+    };
     Ok(format!(
-        "{arm}: {} taken; {was} -> {} (plan {}, segment {}, {} queued)",
-        kind.name(),
-        mode_name(after.mode),
+        "{arm}: {what} (plan {}, segment {}, {} queued, speed {:.0} %)",
         after.active_plan_id,
         after.active_segment,
-        after.queued_segments
+        after.queued_segments,
+        after.speed_fraction * 100.0
     ))
+}
+
+fn stop_distance(rad: f64) -> String {
+    if rad < 0.0 {
+        "a distance it could not predict".into()
+    } else {
+        format!("{rad:.3} rad of any joint")
+    }
 }
 
 fn mode_name(code: u32) -> &'static str {

@@ -56,7 +56,7 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     .map(|v| format!("{:.3}", v))
                     .collect();
                 format!(
-                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}{gripper}, plan {} segment {}, {} queued, max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}{gripper}, plan {} segment {}, {} queued, speed {:.0} % (clock at {:.0} %{}), max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
                     arm.name,
                     s.time_s,
                     q.join(", "),
@@ -69,6 +69,13 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     s.active_plan_id,
                     s.active_segment,
                     s.queued_segments,
+                    s.speed_fraction * 100.0,
+                    s.time_scale * 100.0,
+                    if s.operator_hold == 1 {
+                        ", held by the operator"
+                    } else {
+                        ""
+                    },
                     s.timing.max_jitter_s * 1e6,
                     s.timing.overruns,
                     s.timing.log_samples,

@@ -228,6 +228,7 @@ impl RobotDriver for EgmDriver {
         };
         DriverState {
             health,
+            converged: self.last.and_then(|m| m.convergence_met),
             fresh: self.fresh,
             ..self.hand.with_arm(self.q, self.qd)
         }

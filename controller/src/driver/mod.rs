@@ -61,6 +61,9 @@ pub struct DriverState {
     /// The opening at which closing jaws would meet the part as the simulated world has
     /// it (m); negative when none lies between them.
     pub jaw_contact_width_m: f64,
+    /// The robot's own "converged on the target" flag, where it sends one (EGM's
+    /// `mciConvergenceMet`); the executor's goal check wants it too.
+    pub converged: Option<bool>,
     /// Measured this tick. False when a robot-paced tick ran without the robot's message:
     /// the values are the last ones, and say nothing of where the arm is now.
     pub fresh: bool,

@@ -19,6 +19,8 @@ pub struct SimDriver {
     /// The command received last tick, applied this tick (one-tick delay).
     pending: Option<DriverCommand>,
     hand: Hand,
+    /// How far short of its command each joint's servo stops (rad): 0 for a healthy arm.
+    held_back_rad: Joints,
 }
 
 impl SimDriver {
@@ -33,7 +35,15 @@ impl SimDriver {
             qd: [0.0; 6],
             pending: None,
             hand,
+            held_back_rad: [0.0; 6],
         }
+    }
+
+    /// A servo that stops `rad` short of its command on `joint` (0 … 5), as one held back
+    /// by friction or a load does: it follows a motion that far behind and never closes
+    /// the last of the gap.
+    pub fn hold_back(&mut self, joint: usize, rad: f64) {
+        self.held_back_rad[joint] = rad.abs();
     }
 
     fn flange(&self) -> Isometry3<f64> {
@@ -57,8 +67,9 @@ impl RobotDriver for SimDriver {
     fn cycle(&mut self, command: &DriverCommand, dt_s: f64) -> DriverState {
         if let Some(previous) = self.pending {
             for i in 0..6 {
-                let step = (previous.positions_rad[i] - self.q[i])
-                    .clamp(-self.speed[i] * dt_s, self.speed[i] * dt_s);
+                let gap = previous.positions_rad[i] - self.q[i];
+                let short = gap.signum() * gap.abs().min(self.held_back_rad[i]);
+                let step = (gap - short).clamp(-self.speed[i] * dt_s, self.speed[i] * dt_s);
                 self.q[i] += step;
                 self.qd[i] = step / dt_s;
             }

@@ -13,14 +13,12 @@ use std::time::Duration;
 
 use anyhow::Context;
 use cell_ipc::services::{self, create_node};
-use cell_ipc::{
-    CommandKind, ExecutorMode, JointState, LoopTiming, Pose, ServiceNames, TrajectorySegment,
-};
+use cell_ipc::{ExecutorMode, JointState, LoopTiming, Pose, ServiceNames, TrajectorySegment};
 use crossbeam::queue::ArrayQueue;
 
 pub use super::realtime::LatenessHistogram;
 use super::realtime::make_realtime;
-use super::{CommandRefusal, Executor};
+use super::{CommandRefusal, Executor, Order};
 use crate::clock::{add_ns, elapsed_s, now, sleep_until};
 use crate::driver::{DriverCounters, GripperHealth, RobotDriver, TickStart};
 use crate::logging::LogTap;
@@ -102,7 +100,7 @@ pub struct Channels {
     pub sizes: ChannelSizes,
     pub segments: ArrayQueue<(u64, Box<TrajectorySegment>)>,
     /// Commands travel apart from segments, so a flood of segments never delays a stop.
-    pub commands: ArrayQueue<(u64, CommandKind)>,
+    pub commands: ArrayQueue<(u64, Order)>,
     pub results: ArrayQueue<ControlResult>,
     /// Segment boxes not in use, allocated once.
     pub free: ArrayQueue<Box<TrajectorySegment>>,
@@ -365,11 +363,11 @@ fn serve_inputs(
     lost: &mut u64,
 ) {
     if channels.urgent_stop.swap(false, Ordering::AcqRel) {
-        let _ = executor.apply(CommandKind::Stop, &driver.state());
+        let _ = executor.apply(Order::Stop, &driver.state());
     }
-    while let Some((id, kind)) = channels.commands.pop() {
-        let result = executor.apply(kind, &driver.state());
-        if kind == CommandKind::Reset && result.is_ok() {
+    while let Some((id, order)) = channels.commands.pop() {
+        let result = executor.apply(order, &driver.state());
+        if order == Order::Reset && result.is_ok() {
             driver.reset();
         }
         if channels
@@ -439,6 +437,12 @@ fn joint_state(
         last_abort: status.last_abort.code(),
         executor_pid: std::process::id(),
         last_aborted_plan_id: status.last_aborted_plan,
+        speed_fraction: status.speed_fraction,
+        time_scale: status.time_scale,
+        operator_hold: u32::from(status.operator_hold),
+        abort_joint: status.abort_joint,
+        abort_error: status.abort_error,
+        stop_distance_rad: status.stop_distance_rad,
         timing: *timing,
     }
 }

@@ -8,7 +8,7 @@ use cell_ipc::{
 
 use cell_sim::{PartName, PartPlacement};
 
-use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause};
+use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause, ramp};
 use crate::driver::{
     DriverCommand, DriverHealth, DriverState, GripperHealth, GripperTarget, Joints,
 };
@@ -20,15 +20,7 @@ impl Executor {
         self.part_attached = measured.part_attached;
         self.part_rest_s = measured.part_rest_s;
         self.gripper_activating = measured.gripper == GripperHealth::Activating;
-        if let Some(settling) = self.settling.as_mut() {
-            settling.waited_s += dt_s;
-            let plan = settling.plan;
-            if self.part_rest_s >= self.settings.rest_time_s
-                || settling.waited_s >= self.settings.settle_timeout_s
-            {
-                self.complete(plan);
-            }
-        }
+        self.settle(dt_s, measured);
         let finite = measured
             .positions_rad
             .iter()
@@ -64,19 +56,34 @@ impl Executor {
             let ahead = (1..=PATH_LOOKAHEAD_TICKS).map(|k| -> Joints {
                 std::array::from_fn(|j| newest[j] + velocity[j] * dt_s * k as f64)
             });
-            let tracking = self
+            // Each candidate's worst joint, as a share of its tolerance; the best candidate
+            // is how far off the path the arm is.
+            let tolerance = &self.settings.path_tolerance_rad;
+            let (share, joint, error) = self
                 .recent
                 .iter()
                 .copied()
                 .chain(ahead)
                 .map(|c| {
                     (0..6)
-                        .map(|j| (measured.positions_rad[j] - c[j]).abs())
-                        .fold(0.0, f64::max)
+                        .map(|j| {
+                            let error = (measured.positions_rad[j] - c[j]).abs();
+                            (error / tolerance[j], j, error)
+                        })
+                        .fold(
+                            (0.0, 0, 0.0),
+                            |worst, this| {
+                                if this.0 > worst.0 { this } else { worst }
+                            },
+                        )
                 })
-                .fold(f64::INFINITY, f64::min);
-            if tracking > self.settings.path_tolerance_rad && self.mode != ExecutorMode::Fault {
+                .fold((f64::INFINITY, 0, 0.0), |best, this| {
+                    if this.0 < best.0 { this } else { best }
+                });
+            if share > 1.0 && self.mode != ExecutorMode::Fault {
                 self.fault(FailureReason::PathTolerance, Some(measured.positions_rad));
+                self.abort_joint = joint as u32 + 1;
+                self.abort_error = error;
             }
         }
         match self.mode {
@@ -109,23 +116,74 @@ impl Executor {
         self.mode = ExecutorMode::Fault;
     }
 
+    /// A plan whose motion ended: done once the arm has arrived at its last waypoint and
+    /// its part rests; aborted when the arm has not arrived within the goal time.
+    fn settle(&mut self, dt_s: f64, measured: &DriverState) {
+        let Some(settling) = self.settling.as_mut() else {
+            return;
+        };
+        settling.waited_s += dt_s;
+        let goal = &self.settings.goal;
+        let off = |j: usize| (measured.positions_rad[j] - settling.goal[j]).abs();
+        if !settling.arrived {
+            settling.arrived = measured.converged != Some(false)
+                && (0..6).all(|j| {
+                    off(j) <= goal.position_rad[j]
+                        && measured.velocities_rad_s[j].abs() <= goal.velocity_rad_s[j]
+                });
+        }
+        let (plan, waited_s, arrived) = (settling.plan, settling.waited_s, settling.arrived);
+        if arrived
+            && (self.part_rest_s >= self.settings.rest_time_s
+                || waited_s >= self.settings.settle_timeout_s)
+        {
+            self.complete(plan);
+        } else if !arrived && waited_s >= goal.time_s {
+            // The joint furthest out of its tolerances, by share of them.
+            let share = |j: usize| {
+                (off(j) / goal.position_rad[j])
+                    .max(measured.velocities_rad_s[j].abs() / goal.velocity_rad_s[j])
+            };
+            let joint = (0..6)
+                .max_by(|a, b| share(*a).total_cmp(&share(*b)))
+                .unwrap_or(0);
+            let error = off(joint);
+            self.drop_all(FailureReason::GoalToleranceViolated);
+            self.abort_joint = joint as u32 + 1;
+            self.abort_error = error;
+            if self.mode == ExecutorMode::Executing {
+                self.mode = ExecutorMode::Idle;
+            }
+        }
+    }
+
     pub(super) fn wait_for_segment(&mut self, dt_s: f64) {
         self.underrun_waited_s += dt_s;
         if self.underrun_waited_s >= self.settings.underrun_timeout_s {
             self.drop_all(FailureReason::Underrun);
             self.pause = Pause::None;
-            self.time_scale = 1.0;
-            self.target_scale = 1.0;
+            self.time_scale = self.speed;
+            self.target_scale = self.speed;
             self.mode = ExecutorMode::Idle;
         }
     }
 
     pub(super) fn follow(&mut self, dt_s: f64) {
-        // The trajectory clock's speed ramps towards its target (time scaling).
-        let step = self.settings.time_scale_rate * dt_s;
-        self.time_scale += (self.target_scale - self.time_scale).clamp(-step, step);
         if self.active.is_none() && !self.start_next(dt_s) {
             return;
+        }
+        // The trajectory clock's rate moves towards its target as fast as every joint's
+        // acceleration limit allows (time scaling).
+        if let (Some(path), Some(active)) = (self.path(), self.active.as_ref()) {
+            self.time_scale = ramp::next_rate(
+                path,
+                active.t,
+                self.time_scale,
+                self.target_scale,
+                &self.command.velocities_rad_s,
+                &self.settings.ramp_acceleration_rad_s2,
+                dt_s,
+            );
         }
         let Some(active) = self.active.as_mut() else {
             return;
@@ -141,7 +199,7 @@ impl Executor {
         self.command.positions_rad = q;
         self.command.velocities_rad_s = qd.map(|v| v * self.time_scale);
         self.watch_underrun(dt_s);
-        if self.time_scale == 0.0 && self.target_scale == 0.0 {
+        if self.time_scale == 0.0 && self.target_scale == 0.0 && self.pause != Pause::None {
             self.clock_stopped();
         }
     }
@@ -269,15 +327,14 @@ impl Executor {
                     self.command.velocities_rad_s = [0.0; 6];
                     self.spent.push_back(done.segment);
                 }
-                // Complete once the part rests where the plan left it (at once when it
-                // already does).
+                // Complete once the arm has arrived and the part rests (checked from the
+                // next measurement on).
                 self.settling = Some(super::Settling {
                     plan,
                     waited_s: 0.0,
+                    goal: self.command.positions_rad,
+                    arrived: false,
                 });
-                if self.part_rest_s >= self.settings.rest_time_s {
-                    self.complete(plan);
-                }
                 return;
             }
             active.t = end;
@@ -292,7 +349,7 @@ impl Executor {
                 // Too short to stop on: no path left, so brake and end the plan.
                 self.drop_all(FailureReason::Underrun);
                 self.pause = Pause::None;
-                self.target_scale = 1.0;
+                self.target_scale = self.speed;
                 self.mode = ExecutorMode::Stopping;
             }
             return;
@@ -318,11 +375,16 @@ impl Executor {
         if self.pause != Pause::None || active.last_of_plan() || !self.queue.is_empty() {
             return;
         }
-        // Trajectory time the clock covers while ramping from its speed to zero, plus a
-        // tick of margin.
-        let s = self.time_scale;
-        let needed = s * s / (2.0 * self.settings.time_scale_rate) + s * dt_s;
-        if active.end_s() - active.t <= needed && !active.ends_at_rest() {
+        if active.ends_at_rest() {
+            return;
+        }
+        // Trajectory time the clock covers while stopping from its rate (or all that is
+        // left when it would not stop), plus a tick of margin.
+        let left = active.end_s() - active.t;
+        let needed = self
+            .stop_prediction(dt_s)
+            .map_or(f64::INFINITY, |stop| stop.clock_s + self.time_scale * dt_s);
+        if left <= needed {
             self.pause = Pause::Underrun;
             self.target_scale = 0.0;
             self.mode = ExecutorMode::Stopping;
@@ -334,8 +396,8 @@ impl Executor {
         match self.pause {
             Pause::Stop => {
                 self.drop_all(FailureReason::Stopped);
-                self.time_scale = 1.0;
-                self.target_scale = 1.0;
+                self.time_scale = self.speed;
+                self.target_scale = self.speed;
                 self.pause = Pause::None;
             }
             Pause::Underrun => self.underrun_waited_s = 0.0,

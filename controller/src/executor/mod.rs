@@ -9,7 +9,11 @@
 //! [`Executor::new`] or formats text: refusals are values ([`Rejection`], [`CommandRefusal`]).
 //!
 //! Stops along the path use time scaling: the trajectory clock slows to zero, so the arm
-//! decelerates on its planned (collision-checked) path. A segment whose successor of the
+//! decelerates on its planned (collision-checked) path, as fast as every joint's
+//! acceleration limit allows ([`ramp`]); the operator's speed override scales the same
+//! clock. A plan is done when its arm has settled at its last waypoint within the goal
+//! tolerances (and its part rests); one that does not within the goal time is aborted
+//! `goal_tolerance_violated`, naming the joint. A segment whose successor of the
 //! same plan is queued hands over on the tick it ends, carrying the clock on, so a plan
 //! split into segments runs exactly as if it were one. When the successor is missing
 //! (underrun), the clock ramps down in time to stop at the segment's end, the arm holds
@@ -19,6 +23,7 @@
 
 pub mod control_loop;
 mod follow;
+mod ramp;
 mod realtime;
 pub mod server;
 pub mod setup;
@@ -33,22 +38,38 @@ use follow::not_ready;
 use crate::driver::{DriverCommand, DriverState, GripperHealth, GripperTarget, Joints};
 use crate::trajectory::{Continuity, Problem, Rejection, SegmentStart, check_continuation};
 
+/// When a plan's arm counts as arrived.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalTolerance {
+    /// Every joint this close to the plan's last waypoint (rad) ...
+    pub position_rad: Joints,
+    /// ... and slower than this (rad/s) ...
+    pub velocity_rad_s: Joints,
+    /// ... within this long after the last segment's clock ended (s).
+    pub time_s: f64,
+}
+
 /// Settings of the control logic.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExecutorSettings {
-    pub path_tolerance_rad: f64,
+    /// Per joint (rad).
+    pub path_tolerance_rad: Joints,
     /// How closely a segment must continue the motion before it.
     pub continuity: Continuity,
+    pub goal: GoalTolerance,
     /// Braking deceleration per joint (rad/s²), when no path is left to stop on.
     pub stop_deceleration_rad_s2: Joints,
-    /// How fast the trajectory clock ramps to a stop or back (1/s).
-    pub time_scale_rate: f64,
+    /// No joint's commanded acceleration exceeds this while the trajectory clock changes
+    /// its rate (a stop, a hold, a speed change) (rad/s²).
+    pub ramp_acceleration_rad_s2: Joints,
     pub stroke_m: f64,
     /// Position limits, for clamping the braking fallback.
     pub lower_rad: Joints,
     pub upper_rad: Joints,
     /// Most segments queued (accepted, not started).
     pub queue_capacity: usize,
+    /// The control period the stop predictions tick at (s).
+    pub tick_s: f64,
     /// How long the arm holds at an underrun for the plan's next segment (s).
     pub underrun_timeout_s: f64,
     /// A plan is complete once its part has rested this long after its last motion (s)...
@@ -115,6 +136,30 @@ enum Pause {
     Stop,
 }
 
+/// An operator's command, as the control logic takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Order {
+    Stop,
+    Hold,
+    Resume,
+    Reset,
+    /// The speed override: the clock's rate, 0 … 1 (clamped).
+    Speed(f64),
+}
+
+impl Order {
+    /// The order a validated command message carries.
+    pub fn of(kind: CommandKind, speed_fraction: f64) -> Self {
+        match kind {
+            CommandKind::Stop => Order::Stop,
+            CommandKind::Hold => Order::Hold,
+            CommandKind::Resume => Order::Resume,
+            CommandKind::Reset => Order::Reset,
+            CommandKind::Speed => Order::Speed(speed_fraction),
+        }
+    }
+}
+
 /// An operator command the executor does not take.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CommandRefusal {
@@ -149,6 +194,17 @@ pub struct ExecutorStatus {
     /// Plans that finished their last segment, and the id of the latest.
     pub plans_done: u64,
     pub last_done_plan: u64,
+    /// The operator's speed override and the clock's rate now.
+    pub speed_fraction: f64,
+    pub time_scale: f64,
+    /// The operator keeps the arm still on purpose (a hold, or speed 0).
+    pub operator_hold: bool,
+    /// The joint (1 … 6) the last abort names, 0 for none, and its error (rad).
+    pub abort_joint: u32,
+    pub abort_error: f64,
+    /// The largest joint travel the last stop or hold was predicted to need (rad);
+    /// negative when it could not be predicted.
+    pub stop_distance_rad: f64,
 }
 
 /// The control logic of one arm.
@@ -161,6 +217,8 @@ pub struct Executor {
     spent: VecDeque<Box<TrajectorySegment>>,
     time_scale: f64,
     target_scale: f64,
+    /// The operator's speed override: the rate the clock runs at when nothing pauses it.
+    speed: f64,
     pause: Pause,
     underrun_waited_s: f64,
     command: DriverCommand,
@@ -187,13 +245,20 @@ pub struct Executor {
     hand_collisions: u32,
     /// The gripper is activating (at start or after a reset): no segment starts.
     gripper_activating: bool,
+    abort_joint: u32,
+    abort_error: f64,
+    stop_distance_rad: f64,
 }
 
-/// A plan's motion has ended; it completes when its part rests.
+/// A plan's motion has ended; it completes when its arm has arrived and its part rests.
 #[derive(Debug, Clone, Copy)]
 struct Settling {
     plan: u64,
     waited_s: f64,
+    /// The plan's last waypoint.
+    goal: Joints,
+    /// The arm has been within the goal tolerances.
+    arrived: bool,
 }
 
 impl Executor {
@@ -214,6 +279,7 @@ impl Executor {
             spent: VecDeque::with_capacity(2 * (settings.queue_capacity + 1)),
             time_scale: 1.0,
             target_scale: 1.0,
+            speed: 1.0,
             pause: Pause::None,
             underrun_waited_s: 0.0,
             command,
@@ -231,6 +297,9 @@ impl Executor {
             part_rest_s: measured.part_rest_s,
             hand_collisions: measured.hand_collisions,
             gripper_activating: measured.gripper == GripperHealth::Activating,
+            abort_joint: 0,
+            abort_error: 0.0,
+            stop_distance_rad: 0.0,
         }
     }
 
@@ -262,6 +331,12 @@ impl Executor {
             last_aborted_plan: self.last_aborted_plan,
             plans_done: self.plans_done,
             last_done_plan: self.last_done_plan,
+            speed_fraction: self.speed,
+            time_scale: self.time_scale,
+            operator_hold: self.pause == Pause::Operator || self.speed == 0.0,
+            abort_joint: self.abort_joint,
+            abort_error: self.abort_error,
+            stop_distance_rad: self.stop_distance_rad,
         }
     }
 
@@ -341,10 +416,10 @@ impl Executor {
                 .as_ref()
                 .is_some_and(|a| a.t >= a.end_s() && a.ends_at_rest())
             {
-                self.time_scale = 1.0;
+                self.time_scale = self.speed;
             }
             self.pause = Pause::None;
-            self.target_scale = 1.0;
+            self.target_scale = self.speed;
             self.underrun_waited_s = 0.0;
             self.mode = ExecutorMode::Executing;
         }
@@ -354,14 +429,25 @@ impl Executor {
     /// An operator command; returns the mode after it.
     pub fn apply(
         &mut self,
-        kind: CommandKind,
+        order: Order,
         measured: &DriverState,
     ) -> Result<ExecutorMode, CommandRefusal> {
-        match kind {
-            CommandKind::Stop => {
+        match order {
+            Order::Speed(fraction) => {
+                self.speed = if fraction.is_finite() {
+                    fraction.clamp(0.0, 1.0)
+                } else {
+                    self.speed
+                };
+                if self.pause == Pause::None && self.mode != ExecutorMode::Fault {
+                    self.target_scale = self.speed;
+                }
+            }
+            Order::Stop => {
                 if self.mode == ExecutorMode::Fault {
                     self.drop_all(FailureReason::Stopped);
                 } else if self.active.is_some() {
+                    self.predict_stop_distance();
                     self.pause = Pause::Stop;
                     self.target_scale = 0.0;
                     self.mode = ExecutorMode::Stopping;
@@ -371,8 +457,11 @@ impl Executor {
                     self.mode = ExecutorMode::Holding;
                 }
             }
-            CommandKind::Hold => {
+            Order::Hold => {
                 if self.mode != ExecutorMode::Fault && self.pause != Pause::Stop {
+                    if self.pause != Pause::Operator {
+                        self.predict_stop_distance();
+                    }
                     self.pause = Pause::Operator;
                     self.target_scale = 0.0;
                     self.mode = if self.active.is_some() && self.time_scale > 0.0 {
@@ -382,13 +471,13 @@ impl Executor {
                     };
                 }
             }
-            CommandKind::Resume => {
+            Order::Resume => {
                 if self.mode == ExecutorMode::Fault {
                     return Err(CommandRefusal::ResumeInFault);
                 }
                 if self.pause != Pause::Stop {
                     self.pause = Pause::None;
-                    self.target_scale = 1.0;
+                    self.target_scale = self.speed;
                     self.underrun_waited_s = 0.0;
                     self.mode = if self.active.is_some() || !self.queue.is_empty() {
                         ExecutorMode::Executing
@@ -397,7 +486,7 @@ impl Executor {
                     };
                 }
             }
-            CommandKind::Reset => {
+            Order::Reset => {
                 if let Some(why) = not_ready(measured.health) {
                     return Err(CommandRefusal::RobotNotReady(why));
                 }
@@ -407,8 +496,8 @@ impl Executor {
                 }
                 self.command.velocities_rad_s = [0.0; 6];
                 self.recent = [self.command.positions_rad; PATH_WINDOW_TICKS];
-                self.time_scale = 1.0;
-                self.target_scale = 1.0;
+                self.time_scale = self.speed;
+                self.target_scale = self.speed;
                 self.pause = Pause::None;
                 self.mode = ExecutorMode::Idle;
             }
@@ -424,6 +513,45 @@ impl Executor {
     /// A segment done with, to be reused off the control thread.
     pub fn take_spent(&mut self) -> Option<Box<TrajectorySegment>> {
         self.spent.pop_front()
+    }
+
+    /// The path the clock runs along now: the active segment, and the next one of its
+    /// plan when queued.
+    fn path(&self) -> Option<ramp::Path<'_>> {
+        let active = self.active.as_ref()?;
+        let (plan, index) = (active.segment.plan_id, active.segment.segment_index);
+        let next = self
+            .queue
+            .front()
+            .filter(|s| s.plan_id == plan && s.segment_index == index + 1)
+            .map(|s| s.waypoints());
+        Some(ramp::Path {
+            first: active.segment.waypoints(),
+            next,
+        })
+    }
+
+    /// What a stop beginning now would take, were it to begin this tick.
+    fn stop_prediction(&self, dt_s: f64) -> Option<ramp::StopPrediction> {
+        let path = self.path()?;
+        let t = self.active.as_ref()?.t;
+        ramp::predict_stop(
+            path,
+            t,
+            self.time_scale,
+            &self.command.velocities_rad_s,
+            &self.settings.ramp_acceleration_rad_s2,
+            dt_s,
+        )
+    }
+
+    /// Records how far the stop beginning now will take the arm.
+    fn predict_stop_distance(&mut self) {
+        self.stop_distance_rad = match self.stop_prediction(self.settings.tick_s) {
+            Some(stop) => stop.travel_rad,
+            None if self.active.is_none() => 0.0,
+            None => -1.0,
+        };
     }
 
     /// Drops all motion; an open plan ends with `reason`.
@@ -448,6 +576,8 @@ impl Executor {
         if let Some(plan) = plan {
             self.last_abort = reason;
             self.last_aborted_plan = plan;
+            self.abort_joint = 0;
+            self.abort_error = 0.0;
         }
     }
 }

@@ -16,12 +16,13 @@ use std::time::Duration;
 use cell_ipc::services::{self, Active, Ipc, IpcError, RequestServer};
 use cell_ipc::supervision::LauncherWatch;
 use cell_ipc::{
-    AckStatus, CommandAck, CommandKind, ExecutorCommand, ExecutorMode, FixedText, RejectReason,
-    SegmentAck, ServiceNames, TrajectorySegment,
+    AckStatus, CommandAck, ExecutorCommand, ExecutorMode, FixedText, RejectReason, SegmentAck,
+    ServiceNames, TrajectorySegment,
 };
 use iceoryx2::node::Node;
 use iceoryx2::prelude::WaitSetBuilder;
 
+use super::Order;
 use super::control_loop::{Channels, ControlResult};
 use crate::trajectory::{MotionLimits, Rejection, check_segment};
 
@@ -75,7 +76,7 @@ struct Bookkeeping {
     open_segments: HashMap<u64, (SegmentRequest, SegmentAck)>,
     open_commands: HashMap<u64, (CommandRequest, u64)>,
     /// Valid commands not yet handed over (the command queue was at its bound).
-    backlog: VecDeque<(CommandRequest, u64, CommandKind)>,
+    backlog: VecDeque<(CommandRequest, u64, Order)>,
     counts: ServerCounts,
 }
 
@@ -167,20 +168,23 @@ impl Bookkeeping {
         while let Some(request) = io.commands.receive()? {
             let command = *request.payload();
             match command.validate() {
-                Ok(kind) => self.backlog.push_back((request, command.sequence, kind)),
+                Ok(kind) => {
+                    let order = Order::of(kind, command.speed_fraction);
+                    self.backlog.push_back((request, command.sequence, order))
+                }
                 Err(e) => io
                     .commands
                     .respond(&request, &refused(command.sequence, &e.to_string()))?,
             }
         }
         while self.open_commands.len() < self.channels.sizes.commands {
-            let Some((request, sequence, kind)) = self.backlog.pop_front() else {
+            let Some((request, sequence, order)) = self.backlog.pop_front() else {
                 break;
             };
             self.next_id += 1;
-            if let Err((_, kind)) = self.channels.commands.push((self.next_id, kind)) {
+            if let Err((_, order)) = self.channels.commands.push((self.next_id, order)) {
                 // Cannot happen within the bound; keep it rather than lose it.
-                self.backlog.push_front((request, sequence, kind));
+                self.backlog.push_front((request, sequence, order));
                 break;
             }
             self.open_commands.insert(self.next_id, (request, sequence));
@@ -188,7 +192,7 @@ impl Bookkeeping {
         if self
             .backlog
             .iter()
-            .any(|(_, _, kind)| *kind == CommandKind::Stop)
+            .any(|(_, _, order)| *order == Order::Stop)
         {
             // A stop does not wait behind other commands.
             self.channels.urgent_stop.store(true, Ordering::Release);

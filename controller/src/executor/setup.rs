@@ -7,7 +7,7 @@ use cell_robot::{GripperModel, RobotModel};
 use nalgebra::Isometry3;
 
 use super::control_loop::ChannelSizes;
-use super::{Executor, ExecutorSettings};
+use super::{Executor, ExecutorSettings, GoalTolerance};
 use crate::driver::egm::EgmSettings;
 use crate::driver::hand::{ExactHand, Hand};
 use crate::driver::{EgmDriver, RobotDriver, SimDriver};
@@ -46,7 +46,7 @@ pub fn motion_limits(
         part_reach_m: robot.flange_reach_bound_m()
             + config.gripper.tcp_offset_m
             + PART_REACH_MARGIN_M,
-        rest_velocity_rad_s: config.executor.velocity_continuity_tolerance_rad_s,
+        rest_velocity_rad_s: config.executor.velocity_continuity_tolerance_rad_s.0,
     }
 }
 
@@ -54,14 +54,22 @@ pub fn motion_limits(
 pub fn executor_settings(config: &CellConfig, robot: &RobotModel) -> ExecutorSettings {
     let e = &config.executor;
     let stop = e.stop_deceleration_fraction;
+    let stop_deceleration = config.robot.acceleration_limits_rad_s2.map(|a| a * stop);
     ExecutorSettings {
-        path_tolerance_rad: e.path_tolerance_rad,
+        path_tolerance_rad: e.path_tolerance_rad.0,
         continuity: Continuity {
-            position_rad: e.continuity_tolerance_rad,
-            velocity_rad_s: e.velocity_continuity_tolerance_rad_s,
+            position_rad: e.continuity_tolerance_rad.0,
+            velocity_rad_s: e.velocity_continuity_tolerance_rad_s.0,
         },
-        stop_deceleration_rad_s2: config.robot.acceleration_limits_rad_s2.map(|a| a * stop),
-        time_scale_rate: stop,
+        goal: GoalTolerance {
+            position_rad: e.goal_tolerance_rad.0,
+            velocity_rad_s: e.goal_velocity_rad_s.0,
+            time_s: e.goal_time_s,
+        },
+        stop_deceleration_rad_s2: stop_deceleration,
+        // A hair inside the limit, for rounding.
+        ramp_acceleration_rad_s2: stop_deceleration.map(|a| a * (1.0 - 1e-9)),
+        tick_s: 1.0 / e.rate_hz,
         stroke_m: config.gripper.stroke_m,
         lower_rad: robot.lower_limits(),
         upper_rad: robot.upper_limits(),

@@ -94,6 +94,7 @@ struct Paths {
     width: EntityPath,
     loop_ms: EntityPath,
     dropped: EntityPath,
+    speed: EntityPath,
 }
 
 type LogResult = Result<(), rerun::RecordingStreamError>;
@@ -118,6 +119,7 @@ impl Logger {
             width: series("gripper_width_m"),
             loop_ms: series("loop_ms"),
             dropped: series("log_dropped"),
+            speed: series("speed_percent"),
         };
         Self {
             stream,
@@ -184,6 +186,10 @@ impl Logger {
         s.log_static(
             format!("series/{arm}/loop_ms"),
             &rerun::SeriesLines::new().with_names(["period", "max jitter"]),
+        )?;
+        s.log_static(
+            format!("series/{arm}/speed_percent"),
+            &rerun::SeriesLines::new().with_names(["speed override", "trajectory clock"]),
         )?;
         Ok(())
     }
@@ -263,6 +269,10 @@ impl Logger {
         s.log(
             p.dropped.clone(),
             &rerun::Scalars::single(t.log_dropped as f64),
+        )?;
+        s.log(
+            p.speed.clone(),
+            &rerun::Scalars::new([state.speed_fraction * 100.0, state.time_scale * 100.0]),
         )?;
         self.log_transitions(state)?;
         self.previous = Some(*state);

@@ -50,7 +50,7 @@ pub struct MotionLimits {
     pub part_reach_m: f64,
     /// A plan's last segment must end this close to rest (rad/s): nothing follows it,
     /// and the arm cannot stop from speed within one tick.
-    pub rest_velocity_rad_s: f64,
+    pub rest_velocity_rad_s: Joints,
 }
 
 /// Where the arm is when a new segment would start: the current command at rest, or the
@@ -66,8 +66,9 @@ pub struct SegmentStart {
 /// How closely a segment must continue its predecessor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Continuity {
-    pub position_rad: f64,
-    pub velocity_rad_s: f64,
+    /// Per joint.
+    pub position_rad: Joints,
+    pub velocity_rad_s: Joints,
 }
 
 /// Everything `segment` carries, against `limits`. Nothing about a segment is used
@@ -275,12 +276,12 @@ fn check_times(waypoints: &[Waypoint], limits: &MotionLimits) -> Result<(), Reje
 fn check_ends_at_rest(waypoints: &[Waypoint], limits: &MotionLimits) -> Result<(), Rejection> {
     let last = waypoints.len() - 1;
     for (j, &velocity_rad_s) in waypoints[last].velocities_rad_s.iter().enumerate() {
-        if velocity_rad_s.abs() > limits.rest_velocity_rad_s {
+        if velocity_rad_s.abs() > limits.rest_velocity_rad_s[j] {
             return Err(Rejection::new(
                 RejectReason::Discontinuous,
                 Problem::EndsMoving {
                     velocity_rad_s,
-                    tolerance_rad_s: limits.rest_velocity_rad_s,
+                    tolerance_rad_s: limits.rest_velocity_rad_s[j],
                 },
             )
             .at(last, Some(j)));
@@ -361,25 +362,25 @@ pub fn check_continuation(
     let first = &segment.waypoints()[0];
     for j in 0..6 {
         let (start_rad, arm_rad) = (first.positions_rad[j], start.positions_rad[j]);
-        if !within(start_rad - arm_rad, tolerance.position_rad) {
+        if !within(start_rad - arm_rad, tolerance.position_rad[j]) {
             return Err(Rejection::new(
                 RejectReason::Discontinuous,
                 Problem::PositionGap {
                     start_rad,
                     arm_rad,
-                    tolerance_rad: tolerance.position_rad,
+                    tolerance_rad: tolerance.position_rad[j],
                 },
             )
             .at(0, Some(j)));
         }
         let (start_rad_s, arm_rad_s) = (first.velocities_rad_s[j], start.velocities_rad_s[j]);
-        if !within(start_rad_s - arm_rad_s, tolerance.velocity_rad_s) {
+        if !within(start_rad_s - arm_rad_s, tolerance.velocity_rad_s[j]) {
             return Err(Rejection::new(
                 RejectReason::Discontinuous,
                 Problem::VelocityGap {
                     start_rad_s,
                     arm_rad_s,
-                    tolerance_rad_s: tolerance.velocity_rad_s,
+                    tolerance_rad_s: tolerance.velocity_rad_s[j],
                 },
             )
             .at(0, Some(j)));

@@ -59,7 +59,7 @@ fn a_message_from_the_generated_types_decodes_to_the_same_values() {
         assert_eq!(got.motor_state, sent.motor_state.unwrap().state);
         assert_eq!(got.mci_state, 3);
         assert_eq!(got.rapid_state, 2);
-        assert_eq!(got.convergence_met, sent.mci_convergence_met.unwrap());
+        assert_eq!(got.convergence_met, sent.mci_convergence_met);
     }
 }
 

@@ -8,13 +8,15 @@ use crate::{CommandKind, ExecutorMode, FixedText};
 /// A command to one executor.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::ExecutorCommand.v1")]
+#[type_name("cell::ExecutorCommand.v2")]
 pub struct ExecutorCommand {
     /// Chosen by the sender; echoed in the ack.
     pub sequence: u64,
     /// `CommandKind` code.
     pub kind: u32,
     pub _reserved: u32,
+    /// The speed override of a `Speed` command (0 … 1); 0 for every other kind.
+    pub speed_fraction: f64,
 }
 
 impl ExecutorCommand {
@@ -23,11 +25,43 @@ impl ExecutorCommand {
             sequence,
             kind: kind.code(),
             _reserved: 0,
+            speed_fraction: 0.0,
+        }
+    }
+
+    /// A speed override of `fraction` (0 … 1) of the planned speed.
+    pub fn speed(sequence: u64, fraction: f64) -> Self {
+        Self {
+            speed_fraction: fraction,
+            ..Self::new(sequence, CommandKind::Speed)
         }
     }
 
     pub fn validate(&self) -> Result<CommandKind, MessageError> {
-        decode("ExecutorCommand", "kind", self.kind)
+        const M: &str = "ExecutorCommand";
+        let kind = decode(M, "kind", self.kind)?;
+        let f = self.speed_fraction;
+        let problem = if !f.is_finite() {
+            Some(MessageProblem::NotFinite(f))
+        } else if kind == CommandKind::Speed && !(0.0..=1.0).contains(&f) {
+            Some(MessageProblem::OutOfRange {
+                value: f,
+                min: 0.0,
+                max: 1.0,
+            })
+        } else if kind != CommandKind::Speed && f != 0.0 {
+            Some(MessageProblem::OutOfRange {
+                value: f,
+                min: 0.0,
+                max: 0.0,
+            })
+        } else {
+            None
+        };
+        match problem {
+            Some(problem) => Err(MessageError::new(M, "speed_fraction", problem)),
+            None => Ok(kind),
+        }
     }
 }
 
@@ -56,5 +90,30 @@ impl CommandAck {
         }
         text(M, "text", &self.text)?;
         decode(M, "mode", self.mode)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_speed_is_a_fraction_and_other_commands_carry_none() {
+        assert_eq!(
+            ExecutorCommand::speed(1, 0.3).validate(),
+            Ok(CommandKind::Speed)
+        );
+        assert_eq!(
+            ExecutorCommand::speed(1, 0.0).validate(),
+            Ok(CommandKind::Speed)
+        );
+        for bad in [1.01, -0.1, f64::NAN, f64::INFINITY] {
+            let e = ExecutorCommand::speed(1, bad).validate().unwrap_err();
+            assert!(e.to_string().contains("speed_fraction"), "{e}");
+        }
+        let mut stop = ExecutorCommand::new(1, CommandKind::Stop);
+        assert_eq!(stop.validate(), Ok(CommandKind::Stop));
+        stop.speed_fraction = 0.5;
+        assert!(stop.validate().is_err(), "a stop with a speed");
     }
 }

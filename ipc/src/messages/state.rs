@@ -36,7 +36,7 @@ pub struct LoopTiming {
 /// The executor's state at one tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("cell::JointState.v4")]
+#[type_name("cell::JointState.v5")]
 pub struct JointState {
     /// Control tick number since the executor started.
     pub tick: u64,
@@ -81,6 +81,22 @@ pub struct JointState {
     /// The plan that abort ended, 0 before any: a planner ends that request with
     /// `last_abort` as its reason.
     pub last_aborted_plan_id: u64,
+    /// The operator's speed override (0 … 1) ...
+    pub speed_fraction: f64,
+    /// ... and the rate the trajectory clock runs at now (it ramps to the override, or
+    /// to 0 in a stop or hold, within every joint's acceleration limit).
+    pub time_scale: f64,
+    /// 1 while the operator keeps the arm still on purpose (a hold, or speed 0): a plan
+    /// waiting on it is not stalled.
+    pub operator_hold: u32,
+    /// The joint (1 … 6) the last abort names, 0 when it names none ...
+    pub abort_joint: u32,
+    /// ... and its error then: rad from its goal (`GoalToleranceViolated`) or from its
+    /// path (`PathTolerance`), or rad/s when it was still moving at its goal.
+    pub abort_error: f64,
+    /// The largest joint travel the running (or last) stop or hold was predicted to need
+    /// when it began (rad), 0 before any.
+    pub stop_distance_rad: f64,
     pub timing: LoopTiming,
 }
 
@@ -106,8 +122,31 @@ impl JointState {
         finite(
             M,
             "time_s",
-            &[self.time_s, self.gripper_width_m, self.jaw_contact_width_m],
+            &[
+                self.time_s,
+                self.gripper_width_m,
+                self.jaw_contact_width_m,
+                self.abort_error,
+                self.stop_distance_rad,
+            ],
         )?;
+        for (field, value) in [
+            ("speed_fraction", self.speed_fraction),
+            ("time_scale", self.time_scale),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                let problem = MessageProblem::OutOfRange {
+                    value,
+                    min: 0.0,
+                    max: 1.0,
+                };
+                return Err(MessageError::new(M, field, problem));
+            }
+        }
+        if self.operator_hold > 1 {
+            let problem = MessageProblem::NotAFlag(self.operator_hold);
+            return Err(MessageError::new(M, "operator_hold", problem));
+        }
         if !self.part_pose.is_valid() {
             return Err(MessageError::new(M, "part_pose", MessageProblem::NotAPose));
         }

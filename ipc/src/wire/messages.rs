@@ -177,12 +177,14 @@ impl WireMessage for ExecutorCommand {
     fn put(&self, out: &mut Writer<'_>) {
         out.u64(self.sequence);
         out.u32(self.kind);
+        out.f64(self.speed_fraction);
     }
     fn take(&mut self, input: &mut Reader<'_>) -> Result<(), WireError> {
         *self = ExecutorCommand {
             sequence: input.u64()?,
             kind: input.u32()?,
             _reserved: 0,
+            speed_fraction: input.f64()?,
         };
         Ok(())
     }
@@ -240,6 +242,10 @@ impl WireMessage for JointState {
         out.u32(self.last_abort);
         out.u32(self.executor_pid);
         out.u64(self.last_aborted_plan_id);
+        out.f64s(&[self.speed_fraction, self.time_scale]);
+        out.u32(self.operator_hold);
+        out.u32(self.abort_joint);
+        out.f64s(&[self.abort_error, self.stop_distance_rad]);
         let t = &self.timing;
         out.f64s(&[t.nominal_period_s, t.last_period_s, t.max_jitter_s]);
         for v in [
@@ -284,6 +290,12 @@ impl WireMessage for JointState {
             last_abort: input.u32()?,
             executor_pid: input.u32()?,
             last_aborted_plan_id: input.u64()?,
+            speed_fraction: input.f64()?,
+            time_scale: input.f64()?,
+            operator_hold: input.u32()?,
+            abort_joint: input.u32()?,
+            abort_error: input.f64()?,
+            stop_distance_rad: input.f64()?,
             timing: LoopTiming {
                 nominal_period_s: input.f64()?,
                 last_period_s: input.f64()?,

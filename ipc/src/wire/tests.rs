@@ -86,6 +86,12 @@ fn state() -> JointState {
         last_abort: FailureReason::Stopped.code(),
         executor_pid: 4242,
         last_aborted_plan_id: 5,
+        speed_fraction: 0.5,
+        time_scale: 0.45,
+        operator_hold: 1,
+        abort_joint: 2,
+        abort_error: 0.01,
+        stop_distance_rad: 0.2,
         timing: LoopTiming {
             nominal_period_s: 0.004,
             last_period_s: 0.00401,
@@ -134,6 +140,10 @@ fn every_message_comes_back_as_it_was_sent() {
         &ExecutorCommand::new(7, CommandKind::Reset),
         ExecutorCommand::new(0, CommandKind::Stop),
     );
+    round_trip(
+        &ExecutorCommand::speed(8, 0.3),
+        ExecutorCommand::new(0, CommandKind::Stop),
+    );
     let ack = CommandAck {
         sequence: 7,
         accepted: 1,
@@ -156,7 +166,11 @@ fn the_bytes_are_little_endian_whatever_the_host() {
     expected.extend_from_slice(&[WIRE_VERSION, WireKind::ExecutorCommand as u8, 0, 0]);
     expected.extend_from_slice(&[8, 7, 6, 5, 4, 3, 2, 1]);
     expected.extend_from_slice(&kind);
+    expected.extend_from_slice(&[0; 8]);
     assert_eq!(frame, expected);
+    // A speed override carries its fraction as IEEE-754 bits, little-endian.
+    encode(&ExecutorCommand::speed(1, 0.5), &mut frame);
+    assert_eq!(frame[frame.len() - 8..], 0.5f64.to_bits().to_le_bytes());
 }
 
 #[test]

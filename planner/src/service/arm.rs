@@ -472,6 +472,7 @@ impl Arm {
                 }
                 _ => String::new(),
             };
+            let gripper = gripper + &joint_detail(reason, &state);
             let text = format!(
                 "the executor ended the plan: {}{gripper} ({}); the part is at [{:.4}, {:.4}, {:.4}] m",
                 reason.name(),
@@ -512,7 +513,8 @@ impl Arm {
             }
         }
         let progress = Progress::of(&state);
-        if progress != exe.progress {
+        // An arm the operator holds (a hold, or speed 0) waits on purpose: not a stall.
+        if progress != exe.progress || state.operator_hold == 1 {
             exe.progress = progress;
             exe.progress_at = Instant::now();
         } else if exe.progress_at.elapsed() > self.stall_timeout {
@@ -582,5 +584,25 @@ impl Arm {
                 text,
             );
         }
+    }
+}
+
+/// What an abort that names a joint says of it: " (J2 0.0123 rad from its goal, moving at
+/// 0.0004 rad/s)", or nothing.
+fn joint_detail(reason: FailureReason, state: &JointState) -> String {
+    let j = state.abort_joint as usize;
+    if !(1..=6).contains(&j) {
+        return String::new();
+    }
+    match reason {
+        FailureReason::GoalToleranceViolated => format!(
+            " (J{j} {:.4} rad from its goal, moving at {:.4} rad/s, after the goal time)",
+            state.abort_error,
+            state.velocities_rad_s[j - 1].abs()
+        ),
+        FailureReason::PathTolerance => {
+            format!(" (J{j} {:.4} rad off its path)", state.abort_error)
+        }
+        _ => String::new(),
     }
 }

@@ -82,6 +82,7 @@ impl ExactHand {
             health: DriverHealth::Ready,
             gripper: GripperHealth::Ready,
             jaw_contact_width_m: self.contact_width_m().unwrap_or(-1.0),
+            converged: None,
             fresh: true,
         }
     }

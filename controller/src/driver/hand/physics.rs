@@ -97,6 +97,7 @@ impl PhysicsHand {
             health: DriverHealth::Ready,
             gripper: GripperHealth::Ready,
             jaw_contact_width_m: self.contact_width_m().unwrap_or(-1.0),
+            converged: None,
             fresh: true,
         }
     }

@@ -40,7 +40,7 @@ fn a_stop_reaches_the_control_logic_on_the_next_tick_whatever_is_queued() {
     }
     assert!(channels.segments.is_full());
     id += 1;
-    channels.commands.push((id, CommandKind::Stop)).unwrap();
+    channels.commands.push((id, Order::Stop)).unwrap();
     serve_inputs(&mut executor, &mut driver, &channels, &mut lost);
     assert_eq!(executor.mode(), ExecutorMode::Stopping);
     let answered_stop = std::iter::from_fn(|| channels.results.pop()).any(|r| {

@@ -4,19 +4,33 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use super::*;
+use crate::driver::Joints;
 
 /// Runs one accepted plan to its end against an arm that follows exactly; asserts that
 /// every tick's command stays within position, speed and acceleration limits. The
 /// acceleration bound allows the velocity step the continuity check permits at the
 /// plan's start.
 fn assert_executes_within_limits(ex: &mut Executor, plan: u64, limits: &MotionLimits) {
+    assert_runs_within_limits(ex, plan, limits, |_, _, _| {});
+}
+
+/// As [`assert_executes_within_limits`], with `operator` called before every tick (the
+/// tick's number, the executor, the measurement) to give orders.
+fn assert_runs_within_limits(
+    ex: &mut Executor,
+    plan: u64,
+    limits: &MotionLimits,
+    mut operator: impl FnMut(usize, &mut Executor, &DriverState),
+) {
     let start_step = CellConfig::default()
         .executor
         .velocity_continuity_tolerance_rad_s
+        .max()
         / DT;
     let mut measured = following(ex.command());
     let mut previous = *ex.command();
-    for _ in 0..200_000 {
+    for tick in 0..200_000 {
+        operator(tick, ex, &measured);
         let command = ex.tick(DT, &measured);
         measured = following(&command);
         for j in 0..6 {
@@ -50,6 +64,16 @@ fn assert_executes_within_limits(ex: &mut Executor, plan: u64, limits: &MotionLi
 /// A random smooth motion from HOME, within half the speed and acceleration limits,
 /// sampled at random times.
 fn random_valid_segment(rng: &mut StdRng, plan: u64, limits: &MotionLimits) -> TrajectorySegment {
+    random_segment_within(rng, plan, limits, 0.5)
+}
+
+/// A random smooth motion from HOME within `share` of the speed and acceleration limits.
+fn random_segment_within(
+    rng: &mut StdRng,
+    plan: u64,
+    limits: &MotionLimits,
+    share: f64,
+) -> TrajectorySegment {
     let duration = rng.random_range(0.5..4.0);
     let mut amplitude = [0.0; 6];
     let mut k = [0.0; 6];
@@ -57,8 +81,8 @@ fn random_valid_segment(rng: &mut StdRng, plan: u64, limits: &MotionLimits) -> T
         k[j] = rng.random_range(1..=3) as f64;
         let w = k[j] * std::f64::consts::PI / duration;
         let room = (limits.upper_rad[j] - HOME[j]).min(HOME[j] - limits.lower_rad[j]) / 2.0;
-        let most = (0.5 * limits.velocity_rad_s[j] / w)
-            .min(0.5 * limits.acceleration_rad_s2[j] / (w * w))
+        let most = (share * limits.velocity_rad_s[j] / w)
+            .min(share * limits.acceleration_rad_s2[j] / (w * w))
             .min(room * 0.9);
         amplitude[j] = rng.random_range(-most..most);
     }
@@ -155,5 +179,75 @@ fn whatever_random_segment_is_accepted_runs_within_the_limits() {
     assert!(
         (100..2900).contains(&accepted),
         "{accepted} of 3000 random segments accepted"
+    );
+}
+
+/// A stop, a hold or a speed change at a random moment of a random accepted motion that
+/// uses up to 95 % of the speed and acceleration limits: every tick stays within the
+/// limits (the deceleration shares the acceleration limit with the path's own), a stop
+/// stands within the distance it predicted, and a held or slowed plan still finishes.
+#[test]
+fn stops_holds_and_speed_changes_at_random_moments_keep_the_limits() {
+    let limits = limits();
+    let mut rng = StdRng::seed_from_u64(2121);
+    let (mut stops, mut holds, mut speeds) = (0, 0, 0);
+    for plan in 1..=300 {
+        let (mut ex, _) = setup();
+        let s = random_segment_within(&mut rng, plan, &limits, 0.95);
+        let duration = s.waypoints[s.waypoint_count as usize - 1].time_from_start_s;
+        submit(&mut ex, Box::new(s)).unwrap();
+        let at = rng.random_range(0..(duration / DT) as usize);
+        let kind = rng.random_range(0..3);
+        let fraction = rng.random_range(0.0..1.0);
+        // Where the command was when the stop began, what it predicted, and the largest
+        // travel of any joint from there.
+        let mut stop_from: Option<(Joints, f64)> = None;
+        let mut travel: f64 = 0.0;
+        let mut stood = false;
+        assert_runs_within_limits(&mut ex, plan, &limits, |tick, ex, measured| {
+            if let Some((from, _)) = stop_from.filter(|_| !stood) {
+                let q = ex.command().positions_rad;
+                for j in 0..6 {
+                    travel = travel.max((q[j] - from[j]).abs());
+                }
+                stood |= ex.mode() == ExecutorMode::Holding;
+            }
+            if tick == at {
+                let from = ex.command().positions_rad;
+                match kind {
+                    0 => ex.apply(Order::Stop, measured).unwrap(),
+                    1 => ex.apply(Order::Hold, measured).unwrap(),
+                    _ => ex.apply(Order::Speed(fraction), measured).unwrap(),
+                };
+                if kind < 2 {
+                    stop_from = Some((from, ex.status().stop_distance_rad));
+                }
+            }
+            // A held arm resumes after it stood a while; a stopped plan is over (the
+            // loop below ends it).
+            if kind == 1 && stood && ex.mode() == ExecutorMode::Holding && tick > at + 100 {
+                ex.apply(Order::Resume, measured).unwrap();
+            }
+            if kind == 0 && stood {
+                // Ends the run: the plan counts as finished for the limit check.
+                ex.last_done_plan = plan;
+            }
+        });
+        if let Some((_, predicted)) = stop_from {
+            assert!(predicted >= 0.0, "plan {plan}: no prediction");
+            assert!(
+                travel <= predicted + 1e-9,
+                "plan {plan}: the stop travelled {travel} rad, {predicted} predicted"
+            );
+        }
+        match kind {
+            0 => stops += 1,
+            1 => holds += 1,
+            _ => speeds += 1,
+        }
+    }
+    assert!(
+        stops > 50 && holds > 50 && speeds > 50,
+        "{stops} {holds} {speeds}"
     );
 }

@@ -122,7 +122,7 @@ fn hold_stops_on_the_path_and_resume_finishes() {
     let (mut ex, mut sim) = setup();
     submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
     run(&mut ex, &mut sim, 200);
-    ex.apply(CommandKind::Hold, &sim.state()).unwrap();
+    ex.apply(Order::Hold, &sim.state()).unwrap();
     run(&mut ex, &mut sim, 400);
     assert_eq!(ex.mode(), ExecutorMode::Holding);
     let held = sim.state().positions_rad;
@@ -136,7 +136,7 @@ fn hold_stops_on_the_path_and_resume_finishes() {
     );
     run(&mut ex, &mut sim, 50);
     assert_eq!(sim.state().positions_rad, held, "moved while holding");
-    ex.apply(CommandKind::Resume, &sim.state()).unwrap();
+    ex.apply(Order::Resume, &sim.state()).unwrap();
     run(&mut ex, &mut sim, 1000);
     assert_eq!(ex.mode(), ExecutorMode::Idle);
     assert!((sim.state().positions_rad[0] - 1.0).abs() < 1e-9);
@@ -148,7 +148,7 @@ fn stop_decelerates_and_drops_the_queue() {
     submit(&mut ex, move_j1(1, 0, 2, 0.0, 1.0, 2.0)).unwrap();
     submit(&mut ex, move_j1(1, 1, 2, 1.0, -1.0, 2.0)).unwrap();
     run(&mut ex, &mut sim, 200);
-    ex.apply(CommandKind::Stop, &sim.state()).unwrap();
+    ex.apply(Order::Stop, &sim.state()).unwrap();
     run(&mut ex, &mut sim, 400);
     let status = ex.status();
     assert_eq!(status.mode, ExecutorMode::Holding);
@@ -162,7 +162,7 @@ fn stop_decelerates_and_drops_the_queue() {
     let here = ex.command().positions_rad[0];
     let why = submit(&mut ex, move_j1(2, 0, 1, here, 0.1, 1.0)).unwrap_err();
     assert_eq!(why.reason, RejectReason::NotReady);
-    ex.apply(CommandKind::Reset, &sim.state()).unwrap();
+    ex.apply(Order::Reset, &sim.state()).unwrap();
     submit(&mut ex, move_j1(2, 0, 1, here, 0.1, 1.0)).unwrap();
 }
 
@@ -203,11 +203,8 @@ fn a_tracking_error_beyond_tolerance_faults_and_holds() {
     assert_eq!(ex.status().last_abort, FailureReason::PathTolerance);
     let why = submit(&mut ex, move_j1(2, 0, 1, 0.0, 0.1, 1.0)).unwrap_err();
     assert_eq!(why.reason, RejectReason::NotReady);
-    assert!(ex.apply(CommandKind::Resume, &measured).is_err());
-    assert_eq!(
-        ex.apply(CommandKind::Reset, &measured),
-        Ok(ExecutorMode::Idle)
-    );
+    assert!(ex.apply(Order::Resume, &measured).is_err());
+    assert_eq!(ex.apply(Order::Reset, &measured), Ok(ExecutorMode::Idle));
 }
 
 #[test]
@@ -261,14 +258,11 @@ fn a_robot_that_cannot_be_commanded_faults_with_its_reason_and_refuses_reset_unt
         assert_eq!(held.positions_rad, before.positions_rad);
         assert_eq!(held.velocities_rad_s, [0.0; 6]);
         assert_eq!(
-            ex.apply(CommandKind::Reset, &measured),
+            ex.apply(Order::Reset, &measured),
             Err(CommandRefusal::RobotNotReady(reason))
         );
         measured.health = DriverHealth::Ready;
-        assert_eq!(
-            ex.apply(CommandKind::Reset, &measured),
-            Ok(ExecutorMode::Idle)
-        );
+        assert_eq!(ex.apply(Order::Reset, &measured), Ok(ExecutorMode::Idle));
     }
 }
 
@@ -405,6 +399,91 @@ fn following(command: &DriverCommand) -> DriverState {
         health: crate::driver::DriverHealth::Ready,
         gripper: crate::driver::GripperHealth::Ready,
         jaw_contact_width_m: -1.0,
+        converged: None,
         fresh: true,
     }
+}
+
+#[test]
+fn a_speed_override_slows_the_clock_and_zero_holds_on_the_path() {
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 100);
+    let full = ex.command().velocities_rad_s[0];
+    ex.apply(Order::Speed(0.3), &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 50);
+    let status = ex.status();
+    assert_eq!((status.speed_fraction, status.time_scale), (0.3, 0.3));
+    // 30 % of the planned speed at this point of the path.
+    let t = ex.active.as_ref().unwrap().t;
+    let (_, planned, _) =
+        crate::trajectory::sample(ex.active.as_ref().unwrap().segment.waypoints(), t);
+    assert!((ex.command().velocities_rad_s[0] - 0.3 * planned[0]).abs() < 1e-12);
+    assert!(ex.command().velocities_rad_s[0] < full);
+    // 0 %: the arm stands on its path, still executing the plan.
+    ex.apply(Order::Speed(0.0), &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 50);
+    let held = sim.state().positions_rad;
+    run(&mut ex, &mut sim, 100);
+    assert_eq!(sim.state().positions_rad, held);
+    assert_eq!(ex.mode(), ExecutorMode::Executing);
+    assert!(ex.status().operator_hold);
+    // Back to 100 %: the plan finishes where it was going.
+    ex.apply(Order::Speed(1.0), &sim.state()).unwrap();
+    run(&mut ex, &mut sim, 600);
+    assert_eq!(ex.status().last_done_plan, 1);
+    assert!((sim.state().positions_rad[0] - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_plan_is_done_only_once_the_arm_arrives_and_a_held_back_joint_fails_the_goal() {
+    // Healthy: done, at the goal.
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 0.5, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 300);
+    assert_eq!(ex.status().last_done_plan, 1);
+    // J1 held back 0.02 rad: within the path tolerance all the way, short of the goal
+    // tolerance at the end.
+    let (mut ex, mut sim) = setup();
+    sim.hold_back(0, 0.02);
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 0.5, 1.0)).unwrap();
+    run(&mut ex, &mut sim, 260);
+    let waiting = ex.status();
+    assert_eq!(waiting.last_done_plan, 0, "done before the arm arrived");
+    assert_eq!(waiting.last_abort, FailureReason::None);
+    run(&mut ex, &mut sim, 300);
+    let status = ex.status();
+    assert_eq!(status.last_done_plan, 0);
+    assert_eq!(status.last_abort, FailureReason::GoalToleranceViolated);
+    assert_eq!(status.last_aborted_plan, 1);
+    assert_eq!(status.abort_joint, 1);
+    assert!((status.abort_error - 0.02).abs() < 1e-6, "{status:?}");
+    // The next plan runs.
+    assert_eq!(ex.mode(), ExecutorMode::Idle);
+    submit(&mut ex, move_j1(2, 0, 1, 0.5, -0.5, 1.0)).unwrap();
+}
+
+#[test]
+fn a_path_tolerance_fault_names_the_joint_that_strayed() {
+    let (mut ex, mut sim) = setup();
+    sim.hold_back(3, 0.2);
+    let mut segment = move_j1(1, 0, 1, 0.0, 0.5, 1.0);
+    // J4 moves too, so its held-back servo falls behind.
+    for w in segment
+        .waypoints
+        .iter_mut()
+        .take(segment.waypoint_count as usize)
+    {
+        w.positions_rad[3] = w.positions_rad[0];
+        w.velocities_rad_s[3] = w.velocities_rad_s[0];
+    }
+    submit(&mut ex, segment).unwrap();
+    run(&mut ex, &mut sim, 300);
+    let status = ex.status();
+    assert_eq!(status.last_abort, FailureReason::PathTolerance);
+    assert_eq!(status.abort_joint, 4);
+    assert!(
+        status.abort_error > 0.05 && status.abort_error < 0.06,
+        "{status:?}"
+    );
 }

@@ -59,8 +59,9 @@ fn a_move_longer_than_a_segment_runs_across_the_split_as_if_whole() {
     assert_eq!(segments.len(), 3);
     let commands = stream(segments);
     assert_follows_unsplit(&commands, &whole);
-    // No braking at the boundaries: the plan takes its own duration, to the tick.
-    let ticks = 12.0 / DT;
+    // No braking at the boundaries: the plan takes its own duration, to the tick, and
+    // one more for the goal check to see the arm at its goal.
+    let ticks = 12.0 / DT + 1.0;
     assert!(
         (commands.len() as f64 - ticks).abs() <= 1.0,
         "{} ticks",

@@ -21,8 +21,8 @@ const REST: SegmentStart = SegmentStart {
     continues: None,
 };
 const CONTINUITY: Continuity = Continuity {
-    position_rad: 0.01,
-    velocity_rad_s: 0.01,
+    position_rad: [0.01; 6],
+    velocity_rad_s: [0.01; 6],
 };
 
 fn segment(points: &[(f64, [f64; 6], [f64; 6])]) -> TrajectorySegment {
