@@ -148,6 +148,9 @@ wire_enum! {
         PlanTimeout = 28,
         /// The request was cancelled by its client or an operator (`cell cancel`).
         Cancelled = 29,
+        /// The plan was replaced by another from a time on its clock (the planner's
+        /// replacement segment): the arm went on with the new plan.
+        Replaced = 30,
     }
 }
 
@@ -200,6 +203,9 @@ wire_enum! {
         PartPose = 15,
         /// A bridge could not deliver the segment: the link to the arm's host is down.
         LinkLost = 16,
+        /// A replacement that cannot be made: the plan it names is not running, its time
+        /// has passed or has not been streamed yet, or another replacement is pending.
+        Replacement = 17,
     }
 }
 

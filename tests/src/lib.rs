@@ -320,3 +320,22 @@ pub fn physics_outcome(out: &[String]) -> bool {
             || l.starts_with("aborted") && l.contains("HandCollision")
     })
 }
+
+/// Sends `segment` and waits (up to 20 s) for the executor's ack.
+pub fn segment_ack(
+    client: &cell_ipc::services::RequestClient<cell_ipc::TrajectorySegment, cell_ipc::SegmentAck>,
+    segment: &cell_ipc::TrajectorySegment,
+) -> cell_ipc::SegmentAck {
+    let pending = client.send(segment).expect("send the segment");
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(response) = pending.receive().expect("read the ack") {
+            return *response.payload();
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "no ack"
+        );
+        client.wait(std::time::Duration::from_millis(2));
+    }
+}

@@ -58,15 +58,7 @@ fn send(
     client: &RequestClient<TrajectorySegment, SegmentAck>,
     segment: &TrajectorySegment,
 ) -> SegmentAck {
-    let pending = client.send(segment).unwrap();
-    let start = Instant::now();
-    loop {
-        if let Some(response) = pending.receive().unwrap() {
-            return *response.payload();
-        }
-        assert!(start.elapsed() < TIMEOUT, "no ack");
-        client.wait(Duration::from_millis(20));
-    }
+    cell_tests::segment_ack(client, segment)
 }
 
 /// J1 from `q0` by `delta` in `duration` s, smooth, rest to rest.

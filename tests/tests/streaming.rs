@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use cell_ipc::services::{self, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     AckStatus, CommandKind, ExecutorCommand, ExecutorMode, FailureReason, JointState, PlanEvent,
-    PlanEventKind, SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
+    PlanEventKind, RejectReason, SegmentAck, ServiceNames, TrajectorySegment, Waypoint,
 };
 use cell_tests::{Terminated, run_to_end, scratch_dir, unique_root};
 
@@ -110,22 +110,13 @@ fn wait_state(
 }
 
 fn send(client: &RequestClient<TrajectorySegment, SegmentAck>, s: &TrajectorySegment) {
-    let pending = client.send(s).unwrap();
-    let start = Instant::now();
-    loop {
-        if let Some(ack) = pending.receive().unwrap() {
-            let ack = *ack.payload();
-            assert_eq!(
-                ack.validate().unwrap().0,
-                AckStatus::Accepted,
-                "{}",
-                ack.text.to_display()
-            );
-            return;
-        }
-        assert!(start.elapsed() < TIMEOUT, "no ack");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let ack = cell_tests::segment_ack(client, s);
+    assert_eq!(
+        ack.validate().unwrap().0,
+        AckStatus::Accepted,
+        "{}",
+        ack.text.to_display()
+    );
 }
 
 /// Half `index` (0 or 1) of a 2 s J1 move by `delta` from `q0`: the first half ends at
@@ -338,4 +329,75 @@ fn hostile_segments_leave_a_running_executor_where_it_was() {
     send(&client, &half(7, 1, q0, 0.4));
     let done = wait_state(&state, "plan 7 done", |s| s.last_completed_plan_id == 7);
     assert!((done.commanded_positions_rad[0] - (q0[0] + 0.4)).abs() < 1e-9);
+}
+
+#[test]
+fn a_running_plan_is_replaced_over_ipc_and_a_discontinuous_replacement_is_refused() {
+    let root = unique_root("replace");
+    let running = Terminated(vec![
+        cell_tests::cell_command("executor")
+            .args(["--arm", "arm1", "--root", &root, "--log-sink", "none"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    ]);
+    let names = ServiceNames::new(&root);
+    let node = create_node("replace-test").unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let client = services::trajectory_client(&node, &names, "arm1").unwrap();
+    let q0 = wait_state(&state, "the executor", |_| true).positions_rad;
+    // Plan 1: J1 by 0.6 rad in 2 s, in two halves.
+    let second = half(1, 1, q0, 0.6);
+    send(&client, &half(1, 0, q0, 0.6));
+    send(&client, &second);
+    wait_state(&state, "plan 1 running", |s| s.active_plan_id == 1);
+
+    // From 1.2 s on plan 1's clock (knot 10 of its second half): to J1 = q0 + 0.1 at
+    // rest in 1.5 s.
+    let knot = second.waypoints[10];
+    assert!((knot.time_from_start_s - 0.2).abs() < 1e-12);
+    let mut replacement = TrajectorySegment {
+        plan_id: 2,
+        flags: cell_ipc::SEGMENT_REPLACES_FLAG,
+        replaces_plan_id: 1,
+        replace_at_s: 1.2,
+        waypoint_count: 2,
+        ..TrajectorySegment::default()
+    };
+    replacement.waypoints[0] = Waypoint {
+        time_from_start_s: 0.0,
+        ..knot
+    };
+    let mut end = q0;
+    end[0] += 0.1;
+    replacement.waypoints[1] = Waypoint {
+        time_from_start_s: 1.5,
+        positions_rad: end,
+        ..Waypoint::default()
+    };
+    let mut off = replacement;
+    off.waypoints[0].velocities_rad_s[0] += 0.2;
+    let ack = cell_tests::segment_ack(&client, &off);
+    let text = ack.text.to_display().to_string();
+    assert_eq!(
+        ack.validate(),
+        Ok((AckStatus::Rejected, RejectReason::Discontinuous)),
+        "{text}"
+    );
+    assert!(text.contains("rad/s"), "{text}");
+    assert_eq!(
+        latest(&state).unwrap().active_plan_id,
+        1,
+        "the old plan runs on"
+    );
+
+    send(&client, &replacement);
+    let switched = wait_state(&state, "plan 2 running", |s| s.active_plan_id == 2);
+    assert_eq!(switched.last_aborted_plan_id, 1);
+    assert_eq!(switched.last_abort, FailureReason::Replaced.code());
+    let done = wait_state(&state, "plan 2 done", |s| s.last_completed_plan_id == 2);
+    assert!((done.commanded_positions_rad[0] - end[0]).abs() < 1e-9);
+    // Plan 1's own end (q0 + 0.6) was never reached.
+    assert!(done.positions_rad[0] < q0[0] + 0.3);
+    drop(running);
 }

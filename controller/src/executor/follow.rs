@@ -229,7 +229,7 @@ impl Executor {
             return false;
         }
         if let Some(segment) = self.queue.pop_front() {
-            self.begin(segment, 0.0);
+            self.begin(segment, 0.0, 0.0);
         }
         if self.mode == ExecutorMode::Idle {
             self.mode = ExecutorMode::Executing;
@@ -237,7 +237,8 @@ impl Executor {
         true
     }
 
-    pub(super) fn begin(&mut self, segment: Box<TrajectorySegment>, t: f64) {
+    /// Makes `segment` the active one, at `t` on its clock, `plan_t0` on its plan's.
+    pub(super) fn begin(&mut self, segment: Box<TrajectorySegment>, t: f64, plan_t0: f64) {
         if segment.segment_index == 0 {
             self.expect_grip = false;
         }
@@ -250,7 +251,7 @@ impl Executor {
                 pose: segment.part_pose.to_isometry(),
             });
         }
-        self.active = Some(Active::new(segment, t));
+        self.active = Some(Active::new(segment, t, plan_t0));
     }
 
     /// Applies the gripper commands of the waypoints the clock has passed.
@@ -291,11 +292,30 @@ impl Executor {
             let Some(active) = self.active.as_mut() else {
                 return;
             };
+            let (plan, index) = (active.segment.plan_id, active.segment.segment_index);
+            if let Some(switch) = self.switch
+                && (switch.plan, switch.segment) == (plan, index)
+                && active.t >= switch.at_s
+            {
+                // The replacement takes over at its time, carrying the clock on.
+                let carry = active.t - switch.at_s;
+                self.switch = None;
+                if let Some(done) = self.active.take() {
+                    self.spent.push_back(done.segment);
+                }
+                self.last_abort = FailureReason::Replaced;
+                self.last_aborted_plan = plan;
+                (self.abort_joint, self.abort_error) = (0, 0.0);
+                if let Some(next) = self.queue.pop_front() {
+                    self.begin(next, carry, 0.0);
+                }
+                self.apply_gripper();
+                continue;
+            }
             let end = active.end_s();
             if active.t < end {
                 return;
             }
-            let (plan, index) = (active.segment.plan_id, active.segment.segment_index);
             let continues = self
                 .queue
                 .front()
@@ -310,11 +330,12 @@ impl Executor {
             }
             if continues {
                 let carry = active.t - end;
+                let plan_t0 = active.plan_t0 + end;
                 if let Some(done) = self.active.take() {
                     self.spent.push_back(done.segment);
                 }
                 if let Some(next) = self.queue.pop_front() {
-                    self.begin(next, carry);
+                    self.begin(next, carry, plan_t0);
                 }
                 self.apply_gripper();
                 continue;

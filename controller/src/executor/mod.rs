@@ -30,7 +30,9 @@ pub mod setup;
 
 use std::collections::VecDeque;
 
-use cell_ipc::{CommandKind, ExecutorMode, FailureReason, TrajectorySegment};
+use cell_ipc::{
+    CommandKind, ExecutorMode, FailureReason, SEGMENT_REPLACES_FLAG, TrajectorySegment,
+};
 use cell_sim::PartPlacement;
 
 use follow::not_ready;
@@ -90,16 +92,19 @@ const REST_RAD_S: f64 = 1e-9;
 struct Active {
     segment: Box<TrajectorySegment>,
     t: f64,
+    /// The plan's clock when this segment began (trajectory time since its first one).
+    plan_t0: f64,
     /// Next waypoint whose gripper command has not been applied.
     next_gripper: usize,
     waypoint: usize,
 }
 
 impl Active {
-    fn new(segment: Box<TrajectorySegment>, t: f64) -> Self {
+    fn new(segment: Box<TrajectorySegment>, t: f64, plan_t0: f64) -> Self {
         Self {
             segment,
             t,
+            plan_t0,
             next_gripper: 0,
             waypoint: 0,
         }
@@ -248,6 +253,18 @@ pub struct Executor {
     abort_joint: u32,
     abort_error: f64,
     stop_distance_rad: f64,
+    /// An accepted replacement, waiting for its time (the replacement is queued right
+    /// behind the old plan's segment that holds that time).
+    switch: Option<Switch>,
+}
+
+/// Where the running plan gives way to its replacement.
+#[derive(Debug, Clone, Copy)]
+struct Switch {
+    plan: u64,
+    segment: u32,
+    /// On that segment's own clock (s).
+    at_s: f64,
 }
 
 /// A plan's motion has ended; it completes when its arm has arrived and its part rests.
@@ -300,6 +317,7 @@ impl Executor {
             abort_joint: 0,
             abort_error: 0.0,
             stop_distance_rad: 0.0,
+            switch: None,
         }
     }
 
@@ -396,6 +414,9 @@ impl Executor {
             );
             return Err((why, segment));
         }
+        if segment.flags & SEGMENT_REPLACES_FLAG != 0 {
+            return self.submit_replacement(segment);
+        }
         if let Err(why) =
             check_continuation(&segment, &self.segment_start(), &self.settings.continuity)
         {
@@ -423,6 +444,97 @@ impl Executor {
             self.underrun_waited_s = 0.0;
             self.mode = ExecutorMode::Executing;
         }
+        Ok(())
+    }
+
+    /// A new plan's first segment that replaces the running plan from a time on its clock:
+    /// accepted when that plan runs, the time is still ahead and already streamed, and the
+    /// segment starts at the running motion's position and velocity there. The old
+    /// plan's segments after that time are dropped; the replacement waits behind the one
+    /// holding it.
+    fn submit_replacement(
+        &mut self,
+        segment: Box<TrajectorySegment>,
+    ) -> Result<(), (Rejection, Box<TrajectorySegment>)> {
+        let (old, at_s) = (segment.replaces_plan_id, segment.replace_at_s);
+        let refusal = |problem| Rejection {
+            reason: cell_ipc::RejectReason::Replacement,
+            waypoint: None,
+            joint: None,
+            problem,
+        };
+        let running = self.active.as_ref().map_or(0, |a| a.segment.plan_id);
+        let Some(active) = self.active.as_ref().filter(|_| running == old) else {
+            let why = refusal(Problem::ReplaceNotRunning {
+                replaces: old,
+                running,
+            });
+            return Err((why, segment));
+        };
+        if self.switch.is_some() {
+            return Err((refusal(Problem::ReplacePending { plan: old }), segment));
+        }
+        let now_s = active.plan_t0 + active.t;
+        if at_s <= now_s + self.settings.tick_s {
+            return Err((refusal(Problem::ReplaceTooLate { at_s, now_s }), segment));
+        }
+        // The segment of the old plan that holds `at_s`: the active one (position 0) or
+        // one queued behind it (position k + 1).
+        let chain = std::iter::once(&active.segment).chain(self.queue.iter());
+        let mut t0 = active.plan_t0;
+        let mut previous: Option<u32> = None;
+        let mut complete = false;
+        let mut found = None;
+        for (position, s) in chain.enumerate() {
+            let follows = previous.is_none_or(|p| s.plan_id == old && s.segment_index == p + 1);
+            if !follows {
+                break;
+            }
+            let w = s.waypoints();
+            let end = w[w.len() - 1].time_from_start_s;
+            if at_s <= t0 + end {
+                found = Some((position, s.segment_index, at_s - t0));
+                break;
+            }
+            t0 += end;
+            previous = Some(s.segment_index);
+            complete = s.segment_index + 1 == s.segment_count;
+        }
+        let Some((position, index, local_s)) = found else {
+            let why = refusal(Problem::ReplaceBeyondMotion {
+                at_s,
+                known_s: t0,
+                plan_complete: complete,
+            });
+            return Err((why, segment));
+        };
+        let holder = if position == 0 {
+            &active.segment
+        } else {
+            &self.queue[position - 1]
+        };
+        let (q, qd, _) = crate::trajectory::sample(holder.waypoints(), local_s);
+        let there = SegmentStart {
+            positions_rad: q,
+            velocities_rad_s: qd,
+            continues: None,
+        };
+        if let Err(why) = check_continuation(&segment, &there, &self.settings.continuity) {
+            return Err((why, segment));
+        }
+        while self.queue.len() > position {
+            if let Some(dropped) = self.queue.pop_back() {
+                self.spent.push_back(dropped);
+            }
+        }
+        self.switch = Some(Switch {
+            plan: old,
+            segment: index,
+            at_s: local_s,
+        });
+        self.open_plan =
+            (segment.segment_count > 1).then_some((segment.plan_id, segment.segment_index));
+        self.queue.push_back(segment);
         Ok(())
     }
 
@@ -565,6 +677,7 @@ impl Executor {
             .or(self.settling.map(|s| s.plan));
         self.settling = None;
         self.expect_grip = false;
+        self.switch = None;
         if let Some(a) = self.active.take() {
             self.spent.push_back(a.segment);
         }

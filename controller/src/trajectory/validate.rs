@@ -14,8 +14,8 @@
 
 use cell_ipc::hermite::HermiteCubic;
 use cell_ipc::{
-    GripperCommand, RejectReason, SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment,
-    Waypoint,
+    GripperCommand, RejectReason, SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG,
+    SEGMENT_SETS_PART_POSE_FLAG, TrajectorySegment, Waypoint,
 };
 
 use crate::driver::Joints;
@@ -25,7 +25,7 @@ mod rejection;
 pub use rejection::{Problem, Rejection, WaypointField};
 
 /// Every flag bit this executor knows.
-pub const KNOWN_SEGMENT_FLAGS: u32 = SEGMENT_SETS_PART_POSE_FLAG;
+pub const KNOWN_SEGMENT_FLAGS: u32 = SEGMENT_SETS_PART_POSE_FLAG | SEGMENT_REPLACES_FLAG;
 
 /// Relative slack on speed and acceleration limits, for rounding in the sender's maths.
 const LIMIT_SLACK: f64 = 1e-6;
@@ -101,6 +101,7 @@ pub fn check_segment(segment: &TrajectorySegment, limits: &MotionLimits) -> Resu
     if segment.flags & SEGMENT_SETS_PART_POSE_FLAG != 0 {
         check_part_pose(segment, limits)?;
     }
+    check_replacement_fields(segment)?;
     let waypoints = segment.waypoints();
     for (k, w) in waypoints.iter().enumerate() {
         check_waypoint(w, limits).map_err(|(r, joint)| r.at(k, joint))?;
@@ -113,6 +114,34 @@ pub fn check_segment(segment: &TrajectorySegment, limits: &MotionLimits) -> Resu
         check_interval(&pair[0], &pair[1], limits).map_err(|(r, joint)| r.at(k, Some(joint)))?;
     }
     Ok(())
+}
+
+/// A replacement names another plan and a time on its clock, and is a new plan's first
+/// segment; any other segment leaves the fields at 0.
+fn check_replacement_fields(segment: &TrajectorySegment) -> Result<(), Rejection> {
+    let flagged = segment.flags & SEGMENT_REPLACES_FLAG != 0;
+    let (replaces, at_s) = (segment.replaces_plan_id, segment.replace_at_s);
+    let fits = if flagged {
+        segment.segment_index == 0
+            && replaces != 0
+            && replaces != segment.plan_id
+            && at_s.is_finite()
+            && at_s >= 0.0
+    } else {
+        replaces == 0 && at_s == 0.0
+    };
+    if fits {
+        return Ok(());
+    }
+    Err(Rejection::new(
+        RejectReason::Malformed,
+        Problem::ReplacementFields {
+            flagged,
+            index: segment.segment_index,
+            replaces,
+            at_s,
+        },
+    ))
 }
 
 fn check_part_pose(segment: &TrajectorySegment, limits: &MotionLimits) -> Result<(), Rejection> {

@@ -14,7 +14,8 @@ pub use placement::{OBJECT_CAPACITY, PlacementRequest, TablePose};
 pub use plan_event::PlanEvent;
 pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
 pub use trajectory::{
-    SEGMENT_CAPACITY, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck, TrajectorySegment, Waypoint,
+    SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck,
+    TrajectorySegment, Waypoint,
 };
 
 use iceoryx2::prelude::ZeroCopySend;

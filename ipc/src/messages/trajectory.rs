@@ -29,10 +29,16 @@ pub struct Waypoint {
 /// segment starts (the simulated cell puts that part in its world there).
 pub const SEGMENT_SETS_PART_POSE_FLAG: u32 = 1;
 
+/// Flag: this segment, the first of a new plan, replaces plan `replaces_plan_id` from
+/// `replace_at_s` on that plan's clock (trajectory time since its first segment began):
+/// there the arm leaves the running motion and follows this one, which must start at the
+/// running motion's position and velocity at that time.
+pub const SEGMENT_REPLACES_FLAG: u32 = 2;
+
 /// A piece of a plan's motion.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::TrajectorySegment.v2")]
+#[type_name("cell::TrajectorySegment.v3")]
 pub struct TrajectorySegment {
     /// The placement request this motion serves.
     pub plan_id: u64,
@@ -50,6 +56,10 @@ pub struct TrajectorySegment {
     pub object: FixedText<OBJECT_CAPACITY>,
     /// Its scale (1.0 = 100 %), when flagged.
     pub object_scale: f64,
+    /// With [`SEGMENT_REPLACES_FLAG`]: the plan replaced and from when on its clock (s);
+    /// 0 otherwise.
+    pub replaces_plan_id: u64,
+    pub replace_at_s: f64,
     pub waypoints: [Waypoint; SEGMENT_CAPACITY],
 }
 
@@ -64,6 +74,8 @@ impl Default for TrajectorySegment {
             part_pose: Pose::IDENTITY,
             object: FixedText::empty(),
             object_scale: 1.0,
+            replaces_plan_id: 0,
+            replace_at_s: 0.0,
             waypoints: [Waypoint::default(); SEGMENT_CAPACITY],
         }
     }

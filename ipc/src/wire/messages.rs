@@ -98,6 +98,8 @@ impl WireMessage for TrajectorySegment {
         out.pose(&self.part_pose);
         out.text(&self.object);
         out.f64(self.object_scale);
+        out.u64(self.replaces_plan_id);
+        out.f64(self.replace_at_s);
         // A count over the capacity is sent as it is and refused by the receiver.
         for w in self.waypoints() {
             out.f64(w.time_from_start_s);
@@ -116,6 +118,8 @@ impl WireMessage for TrajectorySegment {
         self.part_pose = input.pose()?;
         self.object = input.text("object")?;
         self.object_scale = input.f64()?;
+        self.replaces_plan_id = input.u64()?;
+        self.replace_at_s = input.f64()?;
         let count = self.waypoint_count as usize;
         if count == 0 || count > SEGMENT_CAPACITY {
             return Err(WireError::WaypointCount(self.waypoint_count));

@@ -131,6 +131,11 @@ fn every_message_comes_back_as_it_was_sent() {
     round_trip(&event, PlanEvent::new(0, PlanEventKind::Accepted));
     round_trip(&segment(1), TrajectorySegment::default());
     round_trip(&segment(SEGMENT_CAPACITY), TrajectorySegment::default());
+    let mut replacing = segment(5);
+    replacing.flags |= crate::SEGMENT_REPLACES_FLAG;
+    replacing.replaces_plan_id = 41;
+    replacing.replace_at_s = 2.75;
+    round_trip(&replacing, TrajectorySegment::default());
     let segment = segment(40);
     round_trip(
         &SegmentAck::rejected(&segment, RejectReason::JointLimit, "J2 past its limit"),

@@ -487,3 +487,115 @@ fn a_path_tolerance_fault_names_the_joint_that_strayed() {
         "{status:?}"
     );
 }
+
+/// A new plan `plan` that replaces plan 1 from `at_s`: from `q, qd` to J1 = `to` at rest
+/// over `duration` s (one cubic).
+fn replacement(
+    plan: u64,
+    at_s: f64,
+    q: Joints,
+    qd: Joints,
+    to: f64,
+    duration: f64,
+) -> Box<TrajectorySegment> {
+    let mut s = Box::new(TrajectorySegment {
+        plan_id: plan,
+        flags: cell_ipc::SEGMENT_REPLACES_FLAG,
+        replaces_plan_id: 1,
+        replace_at_s: at_s,
+        waypoint_count: 2,
+        ..TrajectorySegment::default()
+    });
+    s.waypoints[0] = Waypoint {
+        positions_rad: q,
+        velocities_rad_s: qd,
+        ..Waypoint::default()
+    };
+    let mut end = q;
+    end[0] = to;
+    s.waypoints[1] = Waypoint {
+        time_from_start_s: duration,
+        positions_rad: end,
+        ..Waypoint::default()
+    };
+    s
+}
+
+#[test]
+fn a_replacement_takes_over_at_its_time_and_one_that_cannot_be_continuous_is_refused() {
+    let (mut ex, mut sim) = setup();
+    let old = move_j1(1, 0, 1, 0.0, 1.0, 2.0);
+    let old_path = old.waypoints().to_vec();
+    submit(&mut ex, old).unwrap();
+    run(&mut ex, &mut sim, 100);
+    let at = 1.0;
+    let (q, qd, _) = crate::trajectory::sample(&old_path, at);
+
+    // Refused, each with its reason, while the old plan runs on.
+    let mut off = replacement(2, at, q, qd, 0.2, 1.5);
+    off.waypoints[0].positions_rad[0] += 0.05;
+    let why = submit(&mut ex, off).unwrap_err();
+    assert_eq!(why.reason, RejectReason::Discontinuous, "{why}");
+    let mut slower = replacement(2, at, q, qd, 0.2, 1.5);
+    slower.waypoints[0].velocities_rad_s[0] *= 0.5;
+    let why = submit(&mut ex, slower).unwrap_err();
+    assert_eq!(why.reason, RejectReason::Discontinuous, "{why}");
+    let why = submit(&mut ex, replacement(2, 0.2, q, qd, 0.2, 1.5)).unwrap_err();
+    assert_eq!(why.reason, RejectReason::Replacement);
+    assert!(why.to_string().contains("already at 0.40"), "{why}");
+    let why = submit(&mut ex, replacement(2, 2.5, q, qd, 0.2, 1.5)).unwrap_err();
+    assert!(why.to_string().contains("motion ends at 2.000 s"), "{why}");
+    let mut other = replacement(2, at, q, qd, 0.2, 1.5);
+    other.replaces_plan_id = 9;
+    let why = submit(&mut ex, other).unwrap_err();
+    assert!(why.to_string().contains("plan 1 is running"), "{why}");
+    assert_eq!(ex.status().plan_id, 1);
+    assert_eq!(ex.status().last_abort, FailureReason::None);
+
+    // Accepted: the old path until 1.0 s, the new one from there, to 1e-9 rad.
+    let new = replacement(2, at, q, qd, 0.2, 1.5);
+    let new_path = new.waypoints().to_vec();
+    submit(&mut ex, new).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut switched = false;
+    for k in 101..=((at + 1.5) / DT) as usize {
+        run(&mut ex, &mut sim, 1);
+        let clock = k as f64 * DT;
+        let expected = if clock < at - 1e-9 {
+            crate::trajectory::sample(&old_path, clock).0
+        } else {
+            switched = true;
+            crate::trajectory::sample(&new_path, clock - at).0
+        };
+        for (commanded, planned) in ex.command().positions_rad.iter().zip(expected) {
+            worst = worst.max((commanded - planned).abs());
+        }
+    }
+    assert!(switched);
+    assert!(worst < 1e-9, "{worst:e} rad off the planned paths");
+    run(&mut ex, &mut sim, 5);
+    let status = ex.status();
+    assert_eq!(status.last_abort, FailureReason::Replaced);
+    assert_eq!(status.last_aborted_plan, 1);
+    assert_eq!(status.last_done_plan, 2);
+    assert!((sim.state().positions_rad[0] - 0.2).abs() < 1e-9);
+}
+
+#[test]
+fn replacement_fields_must_fit_the_flag() {
+    let (q, qd) = (HOME, [0.0; 6]);
+    let mut s = replacement(2, 1.0, q, qd, 0.2, 1.5);
+    s.replaces_plan_id = 2;
+    let why = check_segment(&s, &limits()).unwrap_err();
+    assert_eq!(why.reason, RejectReason::Malformed);
+    let mut s = replacement(2, 1.0, q, qd, 0.2, 1.5);
+    s.flags = 0;
+    let why = check_segment(&s, &limits()).unwrap_err();
+    assert!(
+        why.to_string().contains("without the replaces flag"),
+        "{why}"
+    );
+    let mut s = replacement(2, f64::NAN, q, qd, 0.2, 1.5);
+    s.segment_index = 0;
+    assert!(check_segment(&s, &limits()).is_err());
+}

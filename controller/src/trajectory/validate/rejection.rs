@@ -110,6 +110,34 @@ pub enum Problem {
         arm_rad_s: f64,
         tolerance_rad_s: f64,
     },
+    /// The replacement fields do not fit the flag (index, plan, time).
+    ReplacementFields {
+        flagged: bool,
+        index: u32,
+        replaces: u64,
+        at_s: f64,
+    },
+    /// The plan to replace is not the one running (`running` = 0: none).
+    ReplaceNotRunning {
+        replaces: u64,
+        running: u64,
+    },
+    /// The time to replace from has passed (or comes within the next tick).
+    ReplaceTooLate {
+        at_s: f64,
+        now_s: f64,
+    },
+    /// The running plan's motion at that time has not been streamed yet, or it ends
+    /// before it.
+    ReplaceBeyondMotion {
+        at_s: f64,
+        known_s: f64,
+        plan_complete: bool,
+    },
+    /// Another replacement of the running plan is already pending.
+    ReplacePending {
+        plan: u64,
+    },
 }
 
 /// Why a segment is refused.
@@ -272,6 +300,50 @@ impl std::fmt::Display for Rejection {
             } => write!(
                 f,
                 "J{j} starts at {start_rad_s:.4} rad/s but the arm will move at {arm_rad_s:.4} rad/s (tolerance {tolerance_rad_s} rad/s)"
+            ),
+            Problem::ReplacementFields {
+                flagged,
+                index,
+                replaces,
+                at_s,
+            } => match flagged {
+                true => write!(
+                    f,
+                    "a replacement must be segment 0 of a new plan naming another plan (not 0) and a finite time >= 0; got segment {index}, plan {replaces}, {at_s} s"
+                ),
+                false => write!(
+                    f,
+                    "replaces_plan_id {replaces} and replace_at_s {at_s} must be 0 without the replaces flag"
+                ),
+            },
+            Problem::ReplaceNotRunning { replaces, running } => match running {
+                0 => write!(f, "cannot replace plan {replaces}: no plan is running"),
+                _ => write!(
+                    f,
+                    "cannot replace plan {replaces}: plan {running} is running"
+                ),
+            },
+            Problem::ReplaceTooLate { at_s, now_s } => write!(
+                f,
+                "cannot replace from {at_s:.3} s: the running plan is already at {now_s:.3} s; choose a later time"
+            ),
+            Problem::ReplaceBeyondMotion {
+                at_s,
+                known_s,
+                plan_complete,
+            } => match plan_complete {
+                true => write!(
+                    f,
+                    "cannot replace from {at_s:.3} s: the running plan's motion ends at {known_s:.3} s"
+                ),
+                false => write!(
+                    f,
+                    "cannot replace from {at_s:.3} s: the running plan's motion is known up to {known_s:.3} s; stream its segments first or replace earlier"
+                ),
+            },
+            Problem::ReplacePending { plan } => write!(
+                f,
+                "cannot replace: a replacement of plan {plan} is already pending"
             ),
         }
     }

@@ -181,10 +181,10 @@ fn gripper_flags_and_part_pose_are_checked() {
     assert_eq!(rejection(&s).reason, RejectReason::GripperCommand);
 
     let mut s = base;
-    s.flags = 0b110;
+    s.flags = 0b1100;
     let e = rejection(&s);
     assert_eq!(e.reason, RejectReason::UnknownFlags);
-    assert!(e.to_string().contains("unknown bits 0x6"), "{e}");
+    assert!(e.to_string().contains("unknown bits 0xc"), "{e}");
 
     let mut s = base;
     s.flags = SEGMENT_SETS_PART_POSE_FLAG;
