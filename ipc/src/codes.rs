@@ -242,6 +242,20 @@ wire_enum! {
     }
 }
 
+wire_enum! {
+    /// What `cell cancel TASK` did.
+    CancelOutcome, "cancel outcome" {
+        /// No such task in this run (nothing changed).
+        Unknown = 0,
+        /// The task had not started: it is removed from the queue.
+        Dequeued = 1,
+        /// The task was running: it is given up and its arm stops on its path.
+        Stopped = 2,
+        /// The task had already ended (nothing changed).
+        Finished = 3,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -42,7 +42,8 @@ pub use state::{
 };
 
 use crate::messages::{
-    CommandAck, ExecutorCommand, PlacementRequest, PlanEvent, SegmentAck, TrajectorySegment,
+    CancelAck, CancelRequest, CommandAck, ExecutorCommand, PlacementRequest, PlanEvent, SegmentAck,
+    TrajectorySegment,
 };
 
 /// The iceoryx2 service flavour of the cell: inter-process, shared memory.
@@ -120,6 +121,10 @@ impl ServiceNames {
 
     pub fn command(&self, arm: &str) -> String {
         format!("{}/{arm}/command", self.root)
+    }
+
+    pub fn cancel(&self) -> String {
+        format!("{}/cancel", self.root)
     }
 
     pub fn link(&self, arm: &str) -> String {
@@ -228,6 +233,11 @@ const PLAN_QOS: RequestQos = RequestQos {
 };
 const TRAJECTORY_QOS: RequestQos = RequestQos {
     max_active_requests_per_client: MAX_SEGMENTS_IN_FLIGHT,
+    max_response_buffer_size: 2,
+    max_clients: 8,
+};
+const CANCEL_QOS: RequestQos = RequestQos {
+    max_active_requests_per_client: 2,
     max_response_buffer_size: 2,
     max_clients: 8,
 };
@@ -405,6 +415,22 @@ pub fn command_server(
     arm: &str,
 ) -> Result<RequestServer<ExecutorCommand, CommandAck>, IpcError> {
     server(node, &names.command(arm), &COMMAND_QOS)
+}
+
+/// Client of `<root>/cancel` (`cell cancel`).
+pub fn cancel_client(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestClient<CancelRequest, CancelAck>, IpcError> {
+    client(node, &names.cancel(), &CANCEL_QOS)
+}
+
+/// Server of `<root>/cancel` (the launcher running the tasks).
+pub fn cancel_server(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestServer<CancelRequest, CancelAck>, IpcError> {
+    server(node, &names.cancel(), &CANCEL_QOS)
 }
 
 /// Calls `step` on every wake-up of `waitset` until `step` fails or SIGINT/SIGTERM

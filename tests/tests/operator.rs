@@ -251,3 +251,93 @@ fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
         states.len()
     );
 }
+
+#[test]
+fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
+    let root = unique_root("operator-cancel");
+    let (code, text) = cell(&["cancel", "cross relocation", "--root", &root]);
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("no cell is running tasks on root"), "{text}");
+
+    let (mut run, lines) = cell_tests::spawn_with_lines(
+        cell_tests::cell_command("cell")
+            .args(["run", "--no-log", "--root", &root])
+            .stderr(std::process::Stdio::null()),
+    );
+    let mut out = Vec::new();
+    let wait_for = |prefix: &str, out: &mut Vec<String>| {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(60) {
+            if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
+                let found = line.starts_with(prefix);
+                out.push(line);
+                if found {
+                    return;
+                }
+            }
+        }
+        panic!("no `{prefix}` in {out:#?}");
+    };
+    wait_for("executing  lid flip", &mut out);
+    // The third task has not started: it leaves the queue.
+    let (code, text) = cell(&["cancel", "cross relocation", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("cancelled before it started"), "{text}");
+    let (code, text) = cell(&["cancel", "no such task", "--root", &root]);
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("no task `no such task` in this run"),
+        "{text}"
+    );
+
+    // The running one: its arm stops on its path (a stop, not a fault), and the next task
+    // runs.
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("cancel-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    let before = cell_tests::newest_state(&states);
+    assert_ne!(before.active_plan_id, 0, "lid flip is not moving");
+    let (code, text) = cell(&["cancel", "lid flip on the pin", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("its arm stops on its path"), "{text}");
+    let start = Instant::now();
+    let stopped = loop {
+        let s = cell_tests::newest_state(&states);
+        if s.last_aborted_plan_id == before.active_plan_id {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "the arm did not stop"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(
+        stopped.last_abort,
+        cell_ipc::FailureReason::Stopped.code(),
+        "stopped by a path stop"
+    );
+    let (code, text) = cell(&["cancel", "lid flip on the pin", "--root", &root]);
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("has already ended: cancelled"), "{text}");
+    drop(states);
+    drop(node);
+    out.extend(lines.iter());
+    run.wait().unwrap();
+    let text = out.join("\n");
+    assert!(
+        cell_tests::summary_row(&out, "lid flip on the pin")
+            .ends_with("cancelled (stopped on its path)"),
+        "{text}"
+    );
+    assert!(
+        cell_tests::summary_row(&out, "cross relocation").ends_with("cancelled (never started)"),
+        "{text}"
+    );
+    assert!(
+        cell_tests::summary_row(&out, "L reorientation").ends_with("done"),
+        "{text}"
+    );
+    assert!(!text.contains("executing  cross relocation"), "{text}");
+}

@@ -100,6 +100,14 @@ enum Command {
         /// Percent of the planned speed, 0 … 100.
         percent: f64,
     },
+    /// Cancel TASK of the running cell: a queued task is dropped, a running one stops its
+    /// arm on its path (the next task runs).
+    Cancel {
+        /// The task, as the task list names it.
+        task: String,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+    },
     /// Cell configuration files.
     Config {
         #[command(subcommand)]
@@ -207,6 +215,7 @@ fn main() -> ExitCode {
                 ))
             }
         }
+        Command::Cancel { task, root } => cli::operator::cancel(&root, &task),
         Command::Config {
             command: ConfigCommand::Check { file },
         } => cli::config::check(file.as_deref()),

@@ -121,3 +121,45 @@ fn live_state(states: &services::StateSubscriber, within: Duration) -> Option<Jo
     }
     None
 }
+
+/// `cell cancel TASK`: asks the launcher running the cell on `root` to give the task up.
+/// The line to print, or an error (no such task, already ended, no cell running).
+pub fn cancel(root: &str, task: &str) -> anyhow::Result<String> {
+    let names = ServiceNames::new(root);
+    let request = cell_ipc::CancelRequest {
+        task: cell_ipc::FixedText::new(task).map_err(|e| {
+            anyhow::anyhow!(
+                "the task name is {} bytes; a task name holds at most {}",
+                e.len,
+                e.capacity
+            )
+        })?,
+    };
+    request.validate()?;
+    let node = create_node(&names.node("cell-cancel"))?;
+    let client = services::cancel_client(&node, &names)?;
+    let pending = client.send(&request)?;
+    let start = Instant::now();
+    let ack = loop {
+        if let Some(ack) = pending.receive()? {
+            break *ack.payload();
+        }
+        if !pending.is_connected() && start.elapsed() > Duration::from_millis(200) {
+            bail!(
+                "no cell is running tasks on root `{root}` (is it running? `cell run --root {root}`)"
+            );
+        }
+        if start.elapsed() > ANSWER_WITHIN {
+            bail!(
+                "the cell on root `{root}` did not answer within {} s",
+                ANSWER_WITHIN.as_secs()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    let text = ack.text.to_display().to_string();
+    match ack.validate()? {
+        cell_ipc::CancelOutcome::Dequeued | cell_ipc::CancelOutcome::Stopped => Ok(text),
+        cell_ipc::CancelOutcome::Unknown | cell_ipc::CancelOutcome::Finished => bail!("{text}"),
+    }
+}

@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
-    CommandKind, ExecutorCommand, FailureReason, PlacementRequest, PlanEvent, PlanEventKind,
-    ServiceNames,
+    CancelAck, CancelOutcome, CancelRequest, CommandKind, ExecutorCommand, FailureReason,
+    PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
 };
 
 use super::children::Supervised;
@@ -35,6 +35,7 @@ pub(super) fn supervise(
     let names = ServiceNames::new(&options.root);
     let node = create_node(&names.node("launcher"))?;
     let client = services::plan_client(&node, &names)?;
+    let cancels = services::cancel_server(&node, &names)?;
     let states: Vec<StateSubscriber> = arm_names
         .iter()
         .map(|a| services::state_subscriber(&node, &names, a))
@@ -79,6 +80,7 @@ pub(super) fn supervise(
             }
         }
         submit_more(&mut tracked, &client)?;
+        serve_cancels(&cancels, &mut tracked, &settled)?;
         if node.wait(Duration::from_millis(10)).is_err() {
             eprintln!("cell: interrupted: stopping the arms");
             for (i, c) in commands.iter().enumerate() {
@@ -242,6 +244,74 @@ fn submit_more(
         println!("submitted  {}", t.task.name);
     }
     Ok(())
+}
+
+/// Answers `cell cancel TASK`: the first unfinished task of that name is given up. One
+/// that had not started leaves the queue (the planner drops a request whose client let it
+/// go); one that runs ends here, and the planner, seeing its request let go, stops the arm
+/// on its path.
+fn serve_cancels(
+    cancels: &services::RequestServer<CancelRequest, CancelAck>,
+    tracked: &mut [Tracked],
+    settled: &[(u64, TaskResult)],
+) -> anyhow::Result<()> {
+    while let Some(request) = cancels.receive()? {
+        let ack = match request.payload().validate() {
+            Err(e) => CancelAck::new(CancelOutcome::Unknown, &e.to_string()),
+            Ok(name) => cancel_task(tracked, settled, name),
+        };
+        cancels.respond(&request, &ack)?;
+    }
+    Ok(())
+}
+
+fn cancel_task(tracked: &mut [Tracked], settled: &[(u64, TaskResult)], name: &str) -> CancelAck {
+    let Some(t) = tracked
+        .iter_mut()
+        .find(|t| t.task.name == name && t.result.is_none())
+    else {
+        if let Some((_, done)) = settled.iter().rev().find(|(_, r)| r.name == name) {
+            let outcome = &done.outcome;
+            return CancelAck::new(
+                CancelOutcome::Finished,
+                &format!("task `{name}` has already ended: {outcome}"),
+            );
+        }
+        let names: Vec<&str> = tracked
+            .iter()
+            .filter(|t| t.result.is_none())
+            .map(|t| t.task.name.as_str())
+            .collect();
+        return CancelAck::new(
+            CancelOutcome::Unknown,
+            &format!(
+                "no task `{name}` in this run; queued or running: {}",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            ),
+        );
+    };
+    let running = t.planned.is_some();
+    let (outcome, said) = if running {
+        (
+            CancelOutcome::Stopped,
+            "cancelled; its arm stops on its path",
+        )
+    } else {
+        (CancelOutcome::Dequeued, "cancelled before it started")
+    };
+    println!("cancelled  {name}: {said}");
+    let mut result = aborted(t, "");
+    result.outcome = if running {
+        "cancelled (stopped on its path)".into()
+    } else {
+        "cancelled (never started)".into()
+    };
+    t.finish(result);
+    CancelAck::new(outcome, &format!("task `{name}` {said}"))
 }
 
 fn aborted(t: &Tracked, why: &str) -> TaskResult {

@@ -1,6 +1,7 @@
 //! The messages of the cell, one file per conversation. All are `#[repr(C)]` plain data of
 //! fixed size; every field states its unit. Receivers call `validate()` before use.
 
+mod cancel;
 mod command;
 mod link;
 mod placement;
@@ -8,6 +9,7 @@ mod plan_event;
 mod state;
 mod trajectory;
 
+pub use cancel::{CancelAck, CancelRequest, TASK_NAME_CAPACITY};
 pub use command::{CommandAck, ExecutorCommand};
 pub use link::LinkState;
 pub use placement::{OBJECT_CAPACITY, PlacementRequest, TablePose};

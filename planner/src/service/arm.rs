@@ -133,6 +133,7 @@ impl Arm {
             }
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
+        self.drop_cancelled(log);
         let mut silent_after = EXECUTOR_TIMEOUT;
         if let Some(link) = &mut self.link {
             let lost_meanwhile = link.poll()?;
@@ -563,6 +564,30 @@ impl Arm {
             );
         }
         Ok(())
+    }
+
+    /// A request whose client let it go (`cell cancel`, or the client is gone) is
+    /// cancelled: a queued one is dropped unplanned, a running one's arm stops on its path.
+    fn drop_cancelled(&mut self, log: &mut PlanLog) {
+        let name = &self.name;
+        self.queue.retain(|request| {
+            let keep = request.is_connected();
+            if !keep {
+                let id = request.payload().request_id;
+                let text = format!("request {id} cancelled by its client before it started");
+                log.event(Some(name), &text, Level::Warn);
+            }
+            keep
+        });
+        if let Some(exe) = self.execution.as_ref()
+            && !exe.request.is_connected()
+        {
+            let id = exe.request.payload().request_id;
+            self.stop_executor();
+            self.execution = None;
+            let text = format!("request {id} cancelled by its client: the arm stops on its path");
+            log.event(Some(&self.name), &text, Level::Warn);
+        }
     }
 
     /// Nothing of an abandoned plan may run later: a stop drops what the executor queued.
