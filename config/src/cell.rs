@@ -252,6 +252,8 @@ pub struct PlannerConfig {
     /// `planner serve` aborts a plan with `executor_stalled` when its executor's state
     /// shows no progress on it for this long (s).
     pub stall_timeout_s: f64,
+    /// Serving: one request's planning ends `plan_timeout` after this long (s).
+    pub plan_timeout_s: f64,
 }
 
 /// The longest support pin the cell file, `planner placements` and the experiment sweep

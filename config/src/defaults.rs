@@ -163,6 +163,7 @@ impl Default for PlannerConfig {
             collision_step_m: 0.002,
             object_scale: 1.0,
             stall_timeout_s: 10.0,
+            plan_timeout_s: 10.0,
         }
     }
 }

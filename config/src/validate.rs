@@ -363,6 +363,14 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
         false,
         "s",
     );
+    c.range(
+        "planner.plan_timeout_s",
+        p.plan_timeout_s,
+        0.0,
+        600.0,
+        true,
+        "s",
+    );
 }
 
 fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {

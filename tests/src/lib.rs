@@ -339,3 +339,16 @@ pub fn segment_ack(
         client.wait(std::time::Duration::from_millis(2));
     }
 }
+
+/// The default cell file with each `(from, to)` replaced (each `from` must be in it),
+/// written to `test`'s scratch directory.
+pub fn cell_file(test: &str, replace: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut text = cell_config::DEFAULT_CELL_TOML.to_string();
+    for (from, to) in replace {
+        assert!(text.contains(from), "the default cell has no `{from}`");
+        text = text.replace(from, to);
+    }
+    let path = scratch_dir(test).join("cell.toml");
+    std::fs::write(&path, text).expect("write the cell file");
+    path
+}

@@ -156,3 +156,24 @@ fn a_planner_killed_inside_cell_run_is_restarted_and_later_tasks_complete() {
         .unwrap_or_default();
     assert!(!summary_line.is_empty(), "{out}");
 }
+
+#[test]
+fn a_request_planned_longer_than_the_plan_timeout_fails_plan_timeout() {
+    let cell = cell_tests::cell_file(
+        "plan-timeout",
+        &[("plan_timeout_s = 10.0", "plan_timeout_s = 0.001")],
+    );
+    let root = unique_root("plan-timeout");
+    let (mut run, lines) = cell_tests::cell_run_logged(&cell, &root);
+    let out: Vec<String> = lines.iter().collect();
+    run.wait().unwrap();
+    let text = out.join("\n");
+    assert!(
+        text.contains("planning took longer than planner.plan_timeout_s (0.001 s)"),
+        "{text}"
+    );
+    for task in ["lid flip on the pin", "L reorientation", "cross relocation"] {
+        let row = cell_tests::summary_row(&out, task);
+        assert!(row.ends_with("PlanTimeout"), "{row}\n{text}");
+    }
+}

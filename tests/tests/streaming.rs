@@ -13,16 +13,7 @@ use cell_ipc::{
 use cell_tests::{Terminated, run_to_end, scratch_dir, unique_root};
 
 /// The default cell with `replace` applied to its text, written to a scratch file.
-fn cell_file(test: &str, replace: &[(&str, &str)]) -> std::path::PathBuf {
-    let mut text = cell_config::DEFAULT_CELL_TOML.to_string();
-    for (from, to) in replace {
-        assert!(text.contains(from), "the default cell has no `{from}`");
-        text = text.replace(from, to);
-    }
-    let path = scratch_dir(test).join("cell.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use cell_tests::cell_file;
 
 #[test]
 fn moves_longer_than_a_segment_run_end_to_end_in_cell_run() {

@@ -44,6 +44,9 @@ pub struct Search {
     pub banned: HashSet<TransferKey>,
     pub moments: MomentCache,
     pub stats: SearchStats,
+    /// The search gives up (`Timeout`) once this has passed, checked before each
+    /// moment check (the unit of its work) and each pass of the repair.
+    pub deadline: Option<Instant>,
 }
 
 /// Why the search found no sequence.
@@ -58,6 +61,8 @@ pub enum SearchFailure {
     GraphDisconnected {
         removed_edges: usize,
     },
+    /// The deadline passed before the search ended.
+    Timeout,
 }
 
 /// Searches `graph` (built in `build_ms`) for a sequence, with `check` deciding whether
@@ -75,14 +80,18 @@ pub fn lazy_repair(
         banned,
         moments,
         stats,
+        deadline,
     } = search;
+    let deadline = *deadline;
     *stats = SearchStats {
         nodes: graph.nodes.len(),
         edges: graph.edge_count(),
         build_ms,
         ..Default::default()
     };
-    let result = repair(part, &mut graph, banned, moments, stats, &mut check);
+    let result = repair(
+        part, &mut graph, banned, moments, stats, &mut check, deadline,
+    );
     stats.removed_edges = graph.removed_edges();
     stats.search_ms = started.elapsed().as_secs_f64() * 1e3;
     let transfers = result?;
@@ -106,18 +115,27 @@ fn repair(
     moments: &mut MomentCache,
     stats: &mut SearchStats,
     check: &mut impl FnMut(&Node, &Grasp) -> Option<Moment>,
+    deadline: Option<Instant>,
 ) -> Result<(Vec<usize>, Vec<Transfer>), SearchFailure> {
+    let late = || deadline.is_some_and(|d| Instant::now() >= d);
+    // A moment not checked for want of time counts as infeasible here and is not cached;
+    // the search ends with `Timeout` at its next pass.
     let mut feasible = |graph: &RegraspGraph,
                         node: usize,
                         grasp: usize,
                         stats: &mut SearchStats|
      -> Option<Moment> {
+        let key = (NodeKey::of(&graph.nodes[node]), grasp);
+        if let Some(known) = moments.get(&key) {
+            return *known;
+        }
+        if late() {
+            return None;
+        }
+        stats.moments_checked += 1;
         *moments
-            .entry((NodeKey::of(&graph.nodes[node]), grasp))
-            .or_insert_with(|| {
-                stats.moments_checked += 1;
-                check(&graph.nodes[node], &part.grasps[grasp])
-            })
+            .entry(key)
+            .or_insert_with(|| check(&graph.nodes[node], &part.grasps[grasp]))
     };
     for (node, failure) in [
         (graph.start, SearchFailure::StartUnreachable),
@@ -128,6 +146,9 @@ fn repair(
             .grasp_set(n.kind, n.placement)
             .iter()
             .any(|g| feasible(graph, node, g, stats).is_some());
+        if late() {
+            return Err(SearchFailure::Timeout);
+        }
         if !any {
             return Err(failure);
         }
@@ -136,6 +157,9 @@ fn repair(
         return Err(SearchFailure::NoCommonGrasp);
     }
     loop {
+        if late() {
+            return Err(SearchFailure::Timeout);
+        }
         stats.searches += 1;
         let Some(path) = graph.shortest_path() else {
             return Err(SearchFailure::GraphDisconnected {

@@ -67,6 +67,10 @@ pub struct RequestPlanner {
     pub cell: CellModel,
     settings: PartSettings,
     cache: HashMap<(String, u64), Arc<PartPlan>>,
+    /// Bound on one request's planning (`planner.plan_timeout_s` when serving), checked
+    /// before each moment check of the search and between the stages; a part's first
+    /// precomputation and a motion stage under way finish first.
+    pub plan_timeout: Option<std::time::Duration>,
 }
 
 impl RequestPlanner {
@@ -75,6 +79,15 @@ impl RequestPlanner {
             cell: CellModel::new(config, robot, arm),
             settings: PartSettings::from_config(config),
             cache: HashMap::new(),
+            plan_timeout: None,
+        }
+    }
+
+    /// This planner with each request's planning bounded by `limit`.
+    pub fn with_timeout(self, limit: std::time::Duration) -> Self {
+        Self {
+            plan_timeout: Some(limit),
+            ..self
         }
     }
 
@@ -118,14 +131,31 @@ impl RequestPlanner {
         start: &crate::kinematics::Joints,
     ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
+        let deadline = self.plan_timeout.map(|limit| t + limit);
+        let late = || deadline.is_some_and(|d| Instant::now() >= d);
+        let timeout = PlanFailure::Timeout {
+            limit_s: self.plan_timeout.map_or(0.0, |d| d.as_secs_f64()),
+        };
         let (part, precompute_ms) = self.part(object, scale)?;
-        let mut search = Search::default();
+        let mut search = Search {
+            deadline,
+            ..Search::default()
+        };
         let (mut graph_build_ms, mut search_ms, mut motion_ms) = (0.0, 0.0, 0.0);
         loop {
-            let plan = plan_sequence(&part, &self.cell, &self.cell.world, request, &mut search);
+            let mut plan = match late() {
+                true => Err(timeout.clone()),
+                false => plan_sequence(&part, &self.cell, &self.cell.world, request, &mut search),
+            };
+            if let Err(PlanFailure::Timeout { limit_s }) = &mut plan {
+                *limit_s = self.plan_timeout.map_or(0.0, |d| d.as_secs_f64());
+            }
             if let Ok(p) = &plan {
                 graph_build_ms += p.stats.build_ms;
                 search_ms += p.stats.search_ms;
+            }
+            if plan.is_ok() && with_motion && late() {
+                plan = Err(timeout.clone());
             }
             let t_motion = Instant::now();
             let motion = match (&plan, with_motion) {

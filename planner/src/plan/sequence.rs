@@ -112,6 +112,10 @@ pub enum PlanFailure {
     GraphDisconnected {
         removed_edges: usize,
     },
+    /// Planning took longer than the request's bound (`planner.plan_timeout_s`).
+    Timeout {
+        limit_s: f64,
+    },
 }
 
 impl PlanFailure {
@@ -122,6 +126,7 @@ impl PlanFailure {
             PlanFailure::GoalUnreachable => "goal_unreachable",
             PlanFailure::NoCommonGrasp => "no_common_grasp",
             PlanFailure::GraphDisconnected { .. } => "graph_disconnected",
+            PlanFailure::Timeout { .. } => "plan_timeout",
         }
     }
 }
@@ -148,6 +153,10 @@ impl std::fmt::Display for PlanFailure {
                     "graph disconnected after removing {removed_edges} infeasible transitions"
                 )
             }
+            PlanFailure::Timeout { limit_s } => write!(
+                f,
+                "planning took longer than planner.plan_timeout_s ({limit_s} s); raise it, or ask for a simpler request (fewer yaw samples, planar only)"
+            ),
         }
     }
 }
@@ -161,6 +170,8 @@ impl From<SearchFailure> for PlanFailure {
             SearchFailure::GraphDisconnected { removed_edges } => {
                 PlanFailure::GraphDisconnected { removed_edges }
             }
+            // The request's bound is filled in by the planner that set the deadline.
+            SearchFailure::Timeout => PlanFailure::Timeout { limit_s: f64::NAN },
         }
     }
 }

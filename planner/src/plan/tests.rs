@@ -258,3 +258,24 @@ fn at_the_default_density_tilted_handle_grasps_connect_the_lid_on_the_table() {
         assert!((tilt - 45.0).abs() < 1e-6, "approach tilted {tilt}°");
     }
 }
+
+#[test]
+fn a_search_past_its_deadline_ends_with_timeout_and_one_within_it_plans() {
+    let (part, cell) = setup("1t1p");
+    let r = yaw_grid(&part, SupportMode::Planar)
+        .into_iter()
+        .find(|r| outcome(&part, &cell, r).is_ok())
+        .expect("a plannable request");
+    let mut late = Search {
+        deadline: Some(std::time::Instant::now()),
+        ..Search::default()
+    };
+    let got = plan_sequence(&part, &cell, &cell.with_pin_at(None), &r, &mut late);
+    assert!(matches!(got, Err(PlanFailure::Timeout { .. })), "{got:?}");
+    assert_eq!(late.moments.len(), 0, "nothing checked after the deadline");
+    let mut roomy = Search {
+        deadline: Some(std::time::Instant::now() + std::time::Duration::from_secs(60)),
+        ..Search::default()
+    };
+    assert!(plan_sequence(&part, &cell, &cell.with_pin_at(None), &r, &mut roomy).is_ok());
+}

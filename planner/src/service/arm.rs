@@ -97,7 +97,8 @@ impl Arm {
         Ok(Arm {
             name: arm.name.clone(),
             link,
-            planner: RequestPlanner::new(config, robot.clone(), arm),
+            planner: RequestPlanner::new(config, robot.clone(), arm)
+                .with_timeout(Duration::from_secs_f64(config.planner.plan_timeout_s)),
             trajectory: services::trajectory_client(node, names, &arm.name)?,
             commands: services::command_client(node, names, &arm.name)?,
             reset_sent: None,
@@ -315,6 +316,7 @@ impl Arm {
                     Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
                     Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
                     Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
+                    Err(PlanFailure::Timeout { .. }) => FailureReason::PlanTimeout,
                     Err(PlanFailure::GraphDisconnected { .. }) | Ok(_) => {
                         FailureReason::GraphDisconnected
                     }
