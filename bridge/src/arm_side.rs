@@ -97,10 +97,10 @@ impl LocalArm {
         });
         if busy {
             self.stop_sequence += 1;
-            match self
-                .commands
-                .send(&ExecutorCommand::new(self.stop_sequence, CommandKind::Stop))
-            {
+            match self.commands.send(&ExecutorCommand::from_cell(
+                self.stop_sequence,
+                CommandKind::Stop,
+            )) {
                 Ok(_) => eprintln!("bridge: {}: stopping the arm on its path", self.name),
                 Err(e) => eprintln!("bridge: {}: cannot stop the arm: {e}", self.name),
             }

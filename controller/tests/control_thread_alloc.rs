@@ -155,7 +155,7 @@ impl Client {
         self.send_command(ExecutorCommand {
             sequence: 9,
             kind,
-            _reserved: 0,
+            origin: 0,
             speed_fraction: 0.0,
         })
     }

@@ -243,6 +243,17 @@ wire_enum! {
 }
 
 wire_enum! {
+    /// Who sent an executor command. An operator's stop keeps the arm stopped until the
+    /// operator resumes or resets it; a stop the cell's own software sent (the planner
+    /// ending a plan, the launcher, a bridge that lost its link) may be reset by the
+    /// planner to go on with the next task.
+    CommandOrigin, "command origin" {
+        Operator = 0,
+        Cell = 1,
+    }
+}
+
+wire_enum! {
     /// What `cell cancel TASK` did.
     CancelOutcome, "cancel outcome" {
         /// No such task in this run (nothing changed).

@@ -1,6 +1,6 @@
 //! The operator's commands on a running cell (`cell run`, real processes): `cell hold
 //! arm1` holds the arm on its path and `cell resume arm1` finishes the task; `cell stop
-//! arm1` ends the running task `stopped` and, after `cell reset arm1`, the next task runs;
+//! arm1` ends the running task `stopped` and the next task waits for `cell reset arm1`;
 //! with no cell running the commands say so and fail; `cell speed arm1 30` slows the
 //! running task within the joints' limits and `cell speed arm1 100` brings it back.
 
@@ -103,6 +103,23 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("Stop taken"), "{text}");
     wait_for("aborted    L reorientation", &mut out);
+    // An operator's stop stands: the next task waits for the operator's reset.
+    let waited = Instant::now();
+    while waited.elapsed() < Duration::from_millis(1500) {
+        if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
+            out.push(line);
+        }
+    }
+    assert!(
+        !out.iter()
+            .any(|l| l.starts_with("executing  cross relocation")),
+        "the next task ran before the reset: {out:#?}"
+    );
+    let held = latest();
+    assert_eq!(
+        held.operator_hold, 1,
+        "the stopped arm is not held for the operator"
+    );
     let (code, text) = cell(&["reset", "arm1", "--root", &root]);
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("Reset taken"), "{text}");

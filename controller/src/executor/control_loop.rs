@@ -363,7 +363,9 @@ fn serve_inputs(
     lost: &mut u64,
 ) {
     if channels.urgent_stop.swap(false, Ordering::AcqRel) {
-        let _ = executor.apply(Order::Stop, &driver.state());
+        // Whoever sent it, the arm stops now; the command itself follows from the queue
+        // and says whose stop it is.
+        let _ = executor.apply(Order::CellStop, &driver.state());
     }
     while let Some((id, order)) = channels.commands.pop() {
         let result = executor.apply(order, &driver.state());

@@ -31,7 +31,8 @@ pub mod setup;
 use std::collections::VecDeque;
 
 use cell_ipc::{
-    CommandKind, ExecutorMode, FailureReason, SEGMENT_REPLACES_FLAG, TrajectorySegment,
+    CommandKind, CommandOrigin, ExecutorMode, FailureReason, SEGMENT_REPLACES_FLAG,
+    TrajectorySegment,
 };
 use cell_sim::PartPlacement;
 
@@ -144,7 +145,10 @@ enum Pause {
 /// An operator's command, as the control logic takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Order {
+    /// An operator's stop: the arm stays stopped until the operator resumes or resets.
     Stop,
+    /// A stop the cell's own software sent: the planner may reset the arm to go on.
+    CellStop,
     Hold,
     Resume,
     Reset,
@@ -154,8 +158,9 @@ pub enum Order {
 
 impl Order {
     /// The order a validated command message carries.
-    pub fn of(kind: CommandKind, speed_fraction: f64) -> Self {
+    pub fn of(kind: CommandKind, origin: CommandOrigin, speed_fraction: f64) -> Self {
         match kind {
+            CommandKind::Stop if origin == CommandOrigin::Cell => Order::CellStop,
             CommandKind::Stop => Order::Stop,
             CommandKind::Hold => Order::Hold,
             CommandKind::Resume => Order::Resume,
@@ -172,6 +177,8 @@ pub enum CommandRefusal {
     ResumeInFault,
     /// Reset while the robot cannot be commanded: the fault's cause is still there.
     RobotNotReady(FailureReason),
+    /// Reset while the arm moves: it would stop dead, beyond any acceleration limit.
+    Moving(ExecutorMode),
 }
 
 impl std::fmt::Display for CommandRefusal {
@@ -181,6 +188,11 @@ impl std::fmt::Display for CommandRefusal {
             CommandRefusal::RobotNotReady(why) => {
                 write!(f, "the robot cannot be commanded yet: {}", why.name())
             }
+            CommandRefusal::Moving(mode) => write!(
+                f,
+                "the arm is moving ({}): stop or hold it first, then reset",
+                mode.name()
+            ),
         }
     }
 }
@@ -224,6 +236,8 @@ pub struct Executor {
     target_scale: f64,
     /// The operator's speed override: the rate the clock runs at when nothing pauses it.
     speed: f64,
+    /// The last stop was the operator's: the arm stays stopped until resume or reset.
+    operator_stopped: bool,
     pause: Pause,
     underrun_waited_s: f64,
     command: DriverCommand,
@@ -297,6 +311,7 @@ impl Executor {
             time_scale: 1.0,
             target_scale: 1.0,
             speed: 1.0,
+            operator_stopped: false,
             pause: Pause::None,
             underrun_waited_s: 0.0,
             command,
@@ -351,7 +366,10 @@ impl Executor {
             last_done_plan: self.last_done_plan,
             speed_fraction: self.speed,
             time_scale: self.time_scale,
-            operator_hold: self.pause == Pause::Operator || self.speed == 0.0,
+            operator_hold: self.pause == Pause::Operator
+                || self.speed == 0.0
+                || (self.operator_stopped
+                    && matches!(self.mode, ExecutorMode::Stopping | ExecutorMode::Holding)),
             abort_joint: self.abort_joint,
             abort_error: self.abort_error,
             stop_distance_rad: self.stop_distance_rad,
@@ -555,7 +573,10 @@ impl Executor {
                     self.target_scale = self.speed;
                 }
             }
-            Order::Stop => {
+            Order::Stop | Order::CellStop => {
+                // An operator's stop stands until the operator lifts it; the cell's own
+                // does not override one.
+                self.operator_stopped |= order == Order::Stop;
                 if self.mode == ExecutorMode::Fault {
                     self.drop_all(FailureReason::Stopped);
                 } else if self.active.is_some() {
@@ -587,6 +608,7 @@ impl Executor {
                 if self.mode == ExecutorMode::Fault {
                     return Err(CommandRefusal::ResumeInFault);
                 }
+                self.operator_stopped = false;
                 if self.pause != Pause::Stop {
                     self.pause = Pause::None;
                     self.target_scale = self.speed;
@@ -602,6 +624,11 @@ impl Executor {
                 if let Some(why) = not_ready(measured.health) {
                     return Err(CommandRefusal::RobotNotReady(why));
                 }
+                let moving = self.command.velocities_rad_s.iter().any(|v| *v != 0.0);
+                if moving && self.mode != ExecutorMode::Fault {
+                    return Err(CommandRefusal::Moving(self.mode));
+                }
+                self.operator_stopped = false;
                 self.drop_all(FailureReason::Stopped);
                 if measured.positions_rad.iter().all(|q| q.is_finite()) {
                     self.command.positions_rad = measured.positions_rad;

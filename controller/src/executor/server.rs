@@ -169,7 +169,10 @@ impl Bookkeeping {
             let command = *request.payload();
             match command.validate() {
                 Ok(kind) => {
-                    let order = Order::of(kind, command.speed_fraction);
+                    // Validated: the origin decodes.
+                    let origin = cell_ipc::CommandOrigin::try_from(command.origin)
+                        .unwrap_or(cell_ipc::CommandOrigin::Operator);
+                    let order = Order::of(kind, origin, command.speed_fraction);
                     self.backlog.push_back((request, command.sequence, order))
                 }
                 Err(e) => io
@@ -192,7 +195,7 @@ impl Bookkeeping {
         if self
             .backlog
             .iter()
-            .any(|(_, _, order)| *order == Order::Stop)
+            .any(|(_, _, order)| matches!(order, Order::Stop | Order::CellStop))
         {
             // A stop does not wait behind other commands.
             self.channels.urgent_stop.store(true, Ordering::Release);

@@ -84,7 +84,7 @@ pub(super) fn supervise(
         if node.wait(Duration::from_millis(10)).is_err() {
             eprintln!("cell: interrupted: stopping the arms");
             for (i, c) in commands.iter().enumerate() {
-                let _ = c.send(&ExecutorCommand::new(i as u64, CommandKind::Stop));
+                let _ = c.send(&ExecutorCommand::from_cell(i as u64, CommandKind::Stop));
             }
             std::thread::sleep(Duration::from_millis(1500));
             for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
@@ -219,7 +219,10 @@ impl RobotReset {
         if Instant::now() >= self.next_try {
             self.sequence += 1;
             self.pending = commands
-                .send(&ExecutorCommand::new(self.sequence, CommandKind::Reset))
+                .send(&ExecutorCommand::from_cell(
+                    self.sequence,
+                    CommandKind::Reset,
+                ))
                 .ok();
             self.next_try = Instant::now() + Duration::from_millis(500);
         }

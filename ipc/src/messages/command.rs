@@ -3,29 +3,39 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use super::{MessageError, MessageProblem, decode, text};
-use crate::{CommandKind, ExecutorMode, FixedText};
+use crate::{CommandKind, CommandOrigin, ExecutorMode, FixedText};
 
 /// A command to one executor.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::ExecutorCommand.v2")]
+#[type_name("cell::ExecutorCommand.v3")]
 pub struct ExecutorCommand {
     /// Chosen by the sender; echoed in the ack.
     pub sequence: u64,
     /// `CommandKind` code.
     pub kind: u32,
-    pub _reserved: u32,
+    /// `CommandOrigin` code.
+    pub origin: u32,
     /// The speed override of a `Speed` command (0 … 1); 0 for every other kind.
     pub speed_fraction: f64,
 }
 
 impl ExecutorCommand {
+    /// An operator's command.
     pub fn new(sequence: u64, kind: CommandKind) -> Self {
         Self {
             sequence,
             kind: kind.code(),
-            _reserved: 0,
+            origin: CommandOrigin::Operator.code(),
             speed_fraction: 0.0,
+        }
+    }
+
+    /// A command the cell's own software sends (planner, launcher, bridge).
+    pub fn from_cell(sequence: u64, kind: CommandKind) -> Self {
+        Self {
+            origin: CommandOrigin::Cell.code(),
+            ..Self::new(sequence, kind)
         }
     }
 
@@ -40,6 +50,7 @@ impl ExecutorCommand {
     pub fn validate(&self) -> Result<CommandKind, MessageError> {
         const M: &str = "ExecutorCommand";
         let kind = decode(M, "kind", self.kind)?;
+        decode::<CommandOrigin>(M, "origin", self.origin)?;
         let f = self.speed_fraction;
         let problem = if !f.is_finite() {
             Some(MessageProblem::NotFinite(f))
@@ -115,5 +126,9 @@ mod tests {
         assert_eq!(stop.validate(), Ok(CommandKind::Stop));
         stop.speed_fraction = 0.5;
         assert!(stop.validate().is_err(), "a stop with a speed");
+        let mut odd = ExecutorCommand::from_cell(1, CommandKind::Stop);
+        assert_eq!(odd.validate(), Ok(CommandKind::Stop));
+        odd.origin = 7;
+        assert!(odd.validate().unwrap_err().to_string().contains("origin"));
     }
 }

@@ -181,13 +181,14 @@ impl WireMessage for ExecutorCommand {
     fn put(&self, out: &mut Writer<'_>) {
         out.u64(self.sequence);
         out.u32(self.kind);
+        out.u32(self.origin);
         out.f64(self.speed_fraction);
     }
     fn take(&mut self, input: &mut Reader<'_>) -> Result<(), WireError> {
         *self = ExecutorCommand {
             sequence: input.u64()?,
             kind: input.u32()?,
-            _reserved: 0,
+            origin: input.u32()?,
             speed_fraction: input.f64()?,
         };
         Ok(())

@@ -171,6 +171,7 @@ fn the_bytes_are_little_endian_whatever_the_host() {
     expected.extend_from_slice(&[WIRE_VERSION, WireKind::ExecutorCommand as u8, 0, 0]);
     expected.extend_from_slice(&[8, 7, 6, 5, 4, 3, 2, 1]);
     expected.extend_from_slice(&kind);
+    expected.extend_from_slice(&[0; 4]);
     expected.extend_from_slice(&[0; 8]);
     assert_eq!(frame, expected);
     // A speed override carries its fraction as IEEE-754 bits, little-endian.

@@ -191,15 +191,17 @@ impl Arm {
                     self.start(plans, request, log);
                 }
             }
-            // Holding with no plan of ours running: a plan of an earlier planner ended
-            // (underrun or stop). Nothing of it is left to execute, so reset and go on.
+            // Holding with no plan of ours running: a plan ended (underrun, or a stop the
+            // cell sent). Nothing of it is left to execute, so reset and go on. An
+            // operator's stop or hold stands: the queue waits for the operator.
             ExecutorMode::Holding
-                if self
-                    .reset_sent
-                    .is_none_or(|t| t.elapsed() > Duration::from_secs(1)) =>
+                if self.latest.is_some_and(|s| s.operator_hold == 0)
+                    && self
+                        .reset_sent
+                        .is_none_or(|t| t.elapsed() > Duration::from_secs(1)) =>
             {
                 self.reset_sent = Some(Instant::now());
-                let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+                let _ = self.commands.send(&cell_ipc::ExecutorCommand::from_cell(
                     0,
                     cell_ipc::CommandKind::Reset,
                 ));
@@ -594,7 +596,7 @@ impl Arm {
 
     /// Nothing of an abandoned plan may run later: a stop drops what the executor queued.
     fn stop_executor(&self) {
-        let _ = self.commands.send(&cell_ipc::ExecutorCommand::new(
+        let _ = self.commands.send(&cell_ipc::ExecutorCommand::from_cell(
             0,
             cell_ipc::CommandKind::Stop,
         ));

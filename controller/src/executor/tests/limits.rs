@@ -182,10 +182,83 @@ fn whatever_random_segment_is_accepted_runs_within_the_limits() {
     );
 }
 
+/// A rest-to-rest trapezoid on every joint on one clock (accelerate, cruise, decelerate),
+/// the fastest joint at 95 % of its speed and acceleration limits: the motion that asks
+/// most of a stop, since while it decelerates at its limit a slower clock can only ask
+/// for more. Knots sit on the phase boundaries, so the cubics are the motion exactly.
+fn random_trapezoid(rng: &mut StdRng, plan: u64, limits: &MotionLimits) -> TrajectorySegment {
+    let share = 0.95;
+    let reach = (0..6)
+        .map(|j| limits.velocity_rad_s[j] / limits.acceleration_rad_s2[j])
+        .fold(f64::INFINITY, f64::min);
+    let t_acc = reach * rng.random_range(0.5..1.0);
+    // No cruise at all, or long enough for knots at least the minimum interval apart.
+    let t_cruise = match rng.random_range(0.0..1.0) {
+        t if t < 0.1 => 0.0,
+        t => t,
+    };
+    let mut accel = [0.0; 6];
+    for j in 0..6 {
+        let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let mut a = share * limits.acceleration_rad_s2[j] * rng.random_range(0.2..1.0);
+        // The whole move must stay within the joint's range from HOME.
+        let room = (limits.upper_rad[j] - HOME[j]).min(HOME[j] - limits.lower_rad[j]) * 0.9;
+        let travel = a * t_acc * (t_acc + t_cruise);
+        if travel > room {
+            a *= room / travel;
+        }
+        accel[j] = sign * a;
+    }
+    let ends = [0.0, t_acc, t_acc + t_cruise, 2.0 * t_acc + t_cruise];
+    let state = |t: f64, j: usize| -> (f64, f64) {
+        let (a, v) = (accel[j], accel[j] * t_acc);
+        if t <= ends[1] {
+            (0.5 * a * t * t, a * t)
+        } else if t <= ends[2] {
+            (0.5 * a * t_acc * t_acc + v * (t - ends[1]), v)
+        } else {
+            let u = t - ends[2];
+            let at_cruise_end = 0.5 * a * t_acc * t_acc + v * t_cruise;
+            (at_cruise_end + v * u - 0.5 * a * u * u, v - a * u)
+        }
+    };
+    let mut times = vec![0.0];
+    for phase in 0..3 {
+        let n = 6;
+        for k in 1..=n {
+            let t = ends[phase] + (ends[phase + 1] - ends[phase]) * k as f64 / n as f64;
+            if t > times[times.len() - 1] + 1e-6 {
+                times.push(t);
+            }
+        }
+    }
+    let mut s = TrajectorySegment {
+        plan_id: plan,
+        waypoint_count: times.len() as u32,
+        ..TrajectorySegment::default()
+    };
+    for (i, &t) in times.iter().enumerate() {
+        let mut w = Waypoint {
+            time_from_start_s: t,
+            positions_rad: HOME,
+            ..Waypoint::default()
+        };
+        for j in 0..6 {
+            let (q, v) = state(t, j);
+            w.positions_rad[j] += q;
+            w.velocities_rad_s[j] = v;
+        }
+        s.waypoints[i] = w;
+    }
+    s.waypoints[times.len() - 1].velocities_rad_s = [0.0; 6];
+    s
+}
+
 /// A stop, a hold or a speed change at a random moment of a random accepted motion that
-/// uses up to 95 % of the speed and acceleration limits: every tick stays within the
-/// limits (the deceleration shares the acceleration limit with the path's own), a stop
-/// stands within the distance it predicted, and a held or slowed plan still finishes.
+/// uses up to 95 % of the speed and acceleration limits (smooth sines and trapezoids):
+/// every tick stays within the limits (the deceleration shares the acceleration limit
+/// with the path's own), a stop stands within the distance it predicted, and a held or
+/// slowed plan still finishes.
 #[test]
 fn stops_holds_and_speed_changes_at_random_moments_keep_the_limits() {
     let limits = limits();
@@ -193,7 +266,11 @@ fn stops_holds_and_speed_changes_at_random_moments_keep_the_limits() {
     let (mut stops, mut holds, mut speeds) = (0, 0, 0);
     for plan in 1..=300 {
         let (mut ex, _) = setup();
-        let s = random_segment_within(&mut rng, plan, &limits, 0.95);
+        let s = if plan % 2 == 0 {
+            random_trapezoid(&mut rng, plan, &limits)
+        } else {
+            random_segment_within(&mut rng, plan, &limits, 0.95)
+        };
         let duration = s.waypoints[s.waypoint_count as usize - 1].time_from_start_s;
         submit(&mut ex, Box::new(s)).unwrap();
         let at = rng.random_range(0..(duration / DT) as usize);

@@ -599,3 +599,25 @@ fn replacement_fields_must_fit_the_flag() {
     s.segment_index = 0;
     assert!(check_segment(&s, &limits()).is_err());
 }
+
+#[test]
+fn an_operators_stop_stands_until_lifted_and_a_reset_never_stops_a_moving_arm_dead() {
+    for (order, operator) in [(Order::Stop, true), (Order::CellStop, false)] {
+        let (mut ex, mut sim) = setup();
+        submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+        run(&mut ex, &mut sim, 100);
+        // Moving: a reset would stop the arm dead; refused, the plan runs on.
+        assert_eq!(
+            ex.apply(Order::Reset, &sim.state()),
+            Err(CommandRefusal::Moving(ExecutorMode::Executing))
+        );
+        assert_eq!(ex.status().plan_id, 1);
+        ex.apply(order, &sim.state()).unwrap();
+        run(&mut ex, &mut sim, 300);
+        assert_eq!(ex.mode(), ExecutorMode::Holding);
+        // The planner goes on by itself only after a stop the cell sent.
+        assert_eq!(ex.status().operator_hold, operator, "{order:?}");
+        assert_eq!(ex.apply(Order::Reset, &sim.state()), Ok(ExecutorMode::Idle));
+        assert!(!ex.status().operator_hold);
+    }
+}
