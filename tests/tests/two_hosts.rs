@@ -45,6 +45,17 @@ fn wait_for(lines: &Arc<Mutex<Vec<String>>>, text: &str, within: Duration) -> bo
 
 /// Stdout lines until one contains `text`; all lines read so far go to `seen`.
 fn read_until(rx: &Receiver<String>, text: &str, within: Duration, seen: &mut Vec<String>) {
+    read_until_or(rx, text, within, seen, String::new);
+}
+
+/// [`read_until`], with `context` (the other host's log) in the failure's message.
+fn read_until_or(
+    rx: &Receiver<String>,
+    text: &str,
+    within: Duration,
+    seen: &mut Vec<String>,
+    context: impl Fn() -> String,
+) {
     let deadline = Instant::now() + within;
     while let Some(left) = deadline.checked_duration_since(Instant::now()) {
         match rx.recv_timeout(left) {
@@ -59,8 +70,9 @@ fn read_until(rx: &Receiver<String>, text: &str, within: Duration, seen: &mut Ve
         }
     }
     panic!(
-        "no line with `{text}` within {within:?}:\n{}",
-        seen.join("\n")
+        "no line with `{text}` within {within:?}:\n{}\narm host:\n{}",
+        seen.join("\n"),
+        context()
     );
 }
 
@@ -177,11 +189,12 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
     command.stderr(Stdio::null());
     let (mut planner_host, lines) = cell_tests::spawn_with_lines(&mut command);
     let mut seen = Vec::new();
-    read_until(
+    read_until_or(
         &lines,
         "executing  lid flip on the pin",
         Duration::from_secs(120),
         &mut seen,
+        arm_text,
     );
     let bridge_pid = child_pid(arm_pid, "cell-bridge");
     let killed = std::process::Command::new("kill")

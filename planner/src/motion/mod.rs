@@ -160,9 +160,9 @@ impl MotionPlan {
     }
 }
 
-/// Motion for `plan`, starting and ending at `start` (usually the home pose). A start
-/// from which the first transit is blocked (the hand left at the part by an aborted task)
-/// first backs off along the hand's axis, and the motion then ends at home.
+/// Motion for `plan`, starting at `start` (usually the home pose) and ending at home. A
+/// start from which the first transit is blocked (the hand left at the part by an aborted
+/// task) first backs off along the hand's axis.
 pub fn generate_motion(
     plan: &RegraspPlan,
     part: &PartPlan,
@@ -174,7 +174,6 @@ pub fn generate_motion(
     let mut moves = Vec::new();
     let mut q = *start;
     let mut opening = cell.gripper.stroke_m();
-    let mut backed_off = false;
     for (k, transfer) in plan.transfers.iter().enumerate() {
         let grasp = &part.grasps[transfer.grasp];
         let (from, to) = (&plan.path[k].world, &plan.path[k + 1].world);
@@ -209,7 +208,6 @@ pub fn generate_motion(
                     .joint_move(&clear, &transfer.pick.retreat, &resting(from))
                     .map_err(|_| fail(MoveKind::Transit)(hit))?;
                 moves.push(builder.timed(MoveKind::Retreat, k, away, resting(from), None));
-                backed_off = true;
                 path
             }
             Err(hit) => return Err(fail(MoveKind::Transit)(hit)),
@@ -289,10 +287,10 @@ pub fn generate_motion(
         part: PartState::Resting(*last),
         opening_m: opening,
     };
-    // Back where it started, or home when it started next to the part.
-    let end = if backed_off { &cell.home } else { start };
+    // Home, wherever it started: a plan that began where an aborted task stopped the arm
+    // (next to where a later task may put its part) leaves the arm out of the way.
     let home = builder
-        .joint_move(&q, end, &context)
+        .joint_move(&q, &cell.home, &context)
         .map_err(|hit| MotionFailure::Blocked {
             transfer: n,
             kind: MoveKind::Transit,

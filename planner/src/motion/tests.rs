@@ -191,10 +191,9 @@ fn a_hand_left_at_the_part_backs_off_along_its_axis_and_the_motion_ends_at_home(
                     t.x.hypot(t.y) < 1e-6 && t.z < -0.01,
                     "{object}: moved {t:?}"
                 );
-                assert_eq!(last, Some(cell.home), "{object}: ended away from home");
-            } else {
-                assert_eq!(last, Some(*q), "{object}: ended away from its start");
             }
+            // Home at the end, wherever it started: never back next to a part.
+            assert_eq!(last, Some(cell.home), "{object}: ended away from home");
             assert_collision_free(&fine, &motion, object);
         }
         eprintln!(
