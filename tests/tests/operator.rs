@@ -16,6 +16,64 @@ fn cell(args: &[&str]) -> (i32, String) {
     (code, format!("{out}{err}"))
 }
 
+/// `cell run --no-log` of the default tasks on a root of its own, and its stdout.
+struct Run {
+    child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    root: String,
+    /// Every line read so far.
+    out: Vec<String>,
+}
+
+impl Run {
+    fn start(test: &str) -> Self {
+        let root = unique_root(test);
+        let (child, lines) = cell_tests::spawn_with_lines(
+            cell_tests::cell_command("cell")
+                .args(["run", "--no-log", "--root", &root])
+                .stderr(std::process::Stdio::null()),
+        );
+        Self {
+            child,
+            lines,
+            root,
+            out: Vec::new(),
+        }
+    }
+
+    /// Reads up to the first line starting with `prefix` (60 s at most): the line, and
+    /// when it came.
+    fn wait_for(&mut self, prefix: &str) -> (String, Instant) {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(60) {
+            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(20)) {
+                self.out.push(line.clone());
+                if line.starts_with(prefix) {
+                    return (line, Instant::now());
+                }
+            }
+        }
+        panic!("no `{prefix}` in {:#?}", self.out);
+    }
+
+    /// Reads whatever comes for `how_long`.
+    fn read_for(&mut self, how_long: Duration) {
+        let start = Instant::now();
+        while start.elapsed() < how_long {
+            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(20)) {
+                self.out.push(line);
+            }
+        }
+    }
+
+    /// Waits for the run to end; every line it printed.
+    fn finish(mut self) -> Vec<String> {
+        self.out.extend(self.lines.iter());
+        self.child.wait().unwrap();
+        self.out
+    }
+}
+
 #[test]
 fn with_no_cell_running_the_commands_say_so_and_fail() {
     let root = unique_root("operator-none");
@@ -43,27 +101,9 @@ fn with_no_cell_running_the_commands_say_so_and_fail() {
 
 #[test]
 fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
-    let root = unique_root("operator");
-    let (mut run, lines) = cell_tests::spawn_with_lines(
-        cell_tests::cell_command("cell")
-            .args(["run", "--no-log", "--root", &root])
-            .stderr(std::process::Stdio::null()),
-    );
-    let mut out = Vec::new();
-    let wait_for = |prefix: &str, out: &mut Vec<String>| {
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(60) {
-            if let Ok(line) = lines.recv_timeout(Duration::from_millis(50)) {
-                let found = line.starts_with(prefix);
-                out.push(line);
-                if found {
-                    return;
-                }
-            }
-        }
-        panic!("no `{prefix}` in {out:#?}");
-    };
-    wait_for("executing  lid flip", &mut out);
+    let mut run = Run::start("operator");
+    let root = run.root.clone();
+    run.wait_for("executing  lid flip");
     // Only now: a node on the root before `cell run` starts would be a cell it refuses.
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("operator-test")).unwrap();
@@ -97,23 +137,20 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
         "{text}"
     );
 
-    wait_for("executing  L reorientation", &mut out);
+    run.wait_for("executing  L reorientation");
     std::thread::sleep(Duration::from_millis(800));
     let (code, text) = cell(&["stop", "arm1", "--root", &root]);
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("Stop taken"), "{text}");
-    wait_for("aborted    L reorientation", &mut out);
+    run.wait_for("aborted    L reorientation");
     // An operator's stop stands: the next task waits for the operator's reset.
-    let waited = Instant::now();
-    while waited.elapsed() < Duration::from_millis(1500) {
-        if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
-            out.push(line);
-        }
-    }
+    run.read_for(Duration::from_millis(1500));
     assert!(
-        !out.iter()
+        !run.out
+            .iter()
             .any(|l| l.starts_with("executing  cross relocation")),
-        "the next task ran before the reset: {out:#?}"
+        "the next task ran before the reset: {:#?}",
+        run.out
     );
     let held = latest();
     assert_eq!(
@@ -126,8 +163,7 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
 
     drop(states);
     drop(node);
-    out.extend(lines.iter());
-    run.wait().unwrap();
+    let out = run.finish();
     let text = out.join("\n");
     assert!(
         cell_tests::summary_row(&out, "lid flip on the pin").ends_with("done"),
@@ -175,29 +211,11 @@ fn planned_motion_s(line: &str) -> f64 {
 
 #[test]
 fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
-    let root = unique_root("operator-speed");
-    let (mut run, lines) = cell_tests::spawn_with_lines(
-        cell_tests::cell_command("cell")
-            .args(["run", "--no-log", "--root", &root])
-            .stderr(std::process::Stdio::null()),
-    );
-    let mut out = Vec::new();
-    let wait_for = |prefix: &str, out: &mut Vec<String>| {
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(60) {
-            if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
-                let found = line.starts_with(prefix);
-                out.push(line.clone());
-                if found {
-                    return (line, Instant::now());
-                }
-            }
-        }
-        panic!("no `{prefix}` in {out:#?}");
-    };
-    let (planned, started) = wait_for("planned    lid flip", &mut out);
+    let mut run = Run::start("operator-speed");
+    let root = run.root.clone();
+    let (planned, started) = run.wait_for("planned    lid flip");
     let motion_s = planned_motion_s(&planned);
-    wait_for("executing  lid flip", &mut out);
+    run.wait_for("executing  lid flip");
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let sampler = sample_states(root.clone(), stop.clone());
     std::thread::sleep(Duration::from_millis(600));
@@ -209,11 +227,10 @@ fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
     let (code, text) = cell(&["speed", "arm1", "100", "--root", &root]);
     assert_eq!(code, 0, "{text}");
     let slow_s = slow_from.elapsed().as_secs_f64();
-    let (_, done) = wait_for("done       lid flip", &mut out);
+    let (_, done) = run.wait_for("done       lid flip");
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let states = sampler.join().unwrap();
-    out.extend(lines.iter());
-    run.wait().unwrap();
+    let out = run.finish();
     let text = out.join("\n");
     assert!(
         cell_tests::summary_row(&out, "lid flip on the pin").ends_with("done"),
@@ -271,31 +288,14 @@ fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
 
 #[test]
 fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
-    let root = unique_root("operator-cancel");
-    let (code, text) = cell(&["cancel", "cross relocation", "--root", &root]);
+    let nobody = unique_root("operator-cancel-none");
+    let (code, text) = cell(&["cancel", "cross relocation", "--root", &nobody]);
     assert_eq!(code, 1, "{text}");
     assert!(text.contains("no cell is running tasks on root"), "{text}");
 
-    let (mut run, lines) = cell_tests::spawn_with_lines(
-        cell_tests::cell_command("cell")
-            .args(["run", "--no-log", "--root", &root])
-            .stderr(std::process::Stdio::null()),
-    );
-    let mut out = Vec::new();
-    let wait_for = |prefix: &str, out: &mut Vec<String>| {
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(60) {
-            if let Ok(line) = lines.recv_timeout(Duration::from_millis(20)) {
-                let found = line.starts_with(prefix);
-                out.push(line);
-                if found {
-                    return;
-                }
-            }
-        }
-        panic!("no `{prefix}` in {out:#?}");
-    };
-    wait_for("executing  lid flip", &mut out);
+    let mut run = Run::start("operator-cancel");
+    let root = run.root.clone();
+    run.wait_for("executing  lid flip");
     // The third task has not started: it leaves the queue.
     let (code, text) = cell(&["cancel", "cross relocation", "--root", &root]);
     assert_eq!(code, 0, "{text}");
@@ -340,8 +340,7 @@ fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
     assert!(text.contains("has already ended: cancelled"), "{text}");
     drop(states);
     drop(node);
-    out.extend(lines.iter());
-    run.wait().unwrap();
+    let out = run.finish();
     let text = out.join("\n");
     assert!(
         cell_tests::summary_row(&out, "lid flip on the pin")

@@ -97,25 +97,13 @@ fn random_segment_within(
             next
         });
     }
-    let mut s = TrajectorySegment {
-        plan_id: plan,
-        waypoint_count: times.len() as u32,
-        ..TrajectorySegment::default()
-    };
-    for (i, &t) in times.iter().enumerate() {
-        let mut w = Waypoint {
-            time_from_start_s: t,
-            positions_rad: HOME,
-            ..Waypoint::default()
-        };
-        for j in 0..6 {
-            let om = k[j] * std::f64::consts::PI / duration;
-            w.positions_rad[j] += amplitude[j] * (1.0 - (om * t).cos());
-            w.velocities_rad_s[j] = amplitude[j] * om * (om * t).sin();
-        }
-        s.waypoints[i] = w;
-    }
-    s
+    segment_through(plan, &times, |t, j| {
+        let om = k[j] * std::f64::consts::PI / duration;
+        (
+            amplitude[j] * (1.0 - (om * t).cos()),
+            amplitude[j] * om * (om * t).sin(),
+        )
+    })
 }
 
 #[test]
@@ -182,6 +170,34 @@ fn whatever_random_segment_is_accepted_runs_within_the_limits() {
     );
 }
 
+/// Plan `plan`'s one segment with knots at `times`, joint `j` at HOME + `motion(t, j)`
+/// (position and velocity).
+fn segment_through(
+    plan: u64,
+    times: &[f64],
+    motion: impl Fn(f64, usize) -> (f64, f64),
+) -> TrajectorySegment {
+    let mut s = TrajectorySegment {
+        plan_id: plan,
+        waypoint_count: times.len() as u32,
+        ..TrajectorySegment::default()
+    };
+    for (i, &t) in times.iter().enumerate() {
+        let mut w = Waypoint {
+            time_from_start_s: t,
+            positions_rad: HOME,
+            ..Waypoint::default()
+        };
+        for j in 0..6 {
+            let (q, v) = motion(t, j);
+            w.positions_rad[j] += q;
+            w.velocities_rad_s[j] = v;
+        }
+        s.waypoints[i] = w;
+    }
+    s
+}
+
 /// A rest-to-rest trapezoid on every joint on one clock (accelerate, cruise, decelerate),
 /// the fastest joint at 95 % of its speed and acceleration limits: the motion that asks
 /// most of a stop, since while it decelerates at its limit a slower clock can only ask
@@ -232,24 +248,7 @@ fn random_trapezoid(rng: &mut StdRng, plan: u64, limits: &MotionLimits) -> Traje
             }
         }
     }
-    let mut s = TrajectorySegment {
-        plan_id: plan,
-        waypoint_count: times.len() as u32,
-        ..TrajectorySegment::default()
-    };
-    for (i, &t) in times.iter().enumerate() {
-        let mut w = Waypoint {
-            time_from_start_s: t,
-            positions_rad: HOME,
-            ..Waypoint::default()
-        };
-        for j in 0..6 {
-            let (q, v) = state(t, j);
-            w.positions_rad[j] += q;
-            w.velocities_rad_s[j] = v;
-        }
-        s.waypoints[i] = w;
-    }
+    let mut s = segment_through(plan, &times, state);
     s.waypoints[times.len() - 1].velocities_rad_s = [0.0; 6];
     s
 }
