@@ -147,8 +147,9 @@ impl RequestPlanner {
                 true => Err(timeout.clone()),
                 false => plan_sequence(&part, &self.cell, &self.cell.world, request, &mut search),
             };
-            if let Err(PlanFailure::Timeout { limit_s }) = &mut plan {
-                *limit_s = self.plan_timeout.map_or(0.0, |d| d.as_secs_f64());
+            // The search's timeout carries no bound; this request's is `timeout`.
+            if matches!(plan, Err(PlanFailure::Timeout { .. })) {
+                plan = Err(timeout.clone());
             }
             if let Ok(p) = &plan {
                 graph_build_ms += p.stats.build_ms;
