@@ -1,20 +1,26 @@
 //! The recording of a default `cell run`, read back with rerun's own decoder: the robot
 //! moves, the part ends at the last task's goal, the plan's placements, grasps and graph are
-//! there, the joint series has as many samples as the rate limit allows, and the rerun CLI
-//! (`pip install rerun-sdk==0.36.3`) verifies the file.
+//! there, the joint series has as many samples as the rate limit allows, and the file is
+//! one the viewer reads as written (`recording_problems`: every column of its declared
+//! type, a footer that indexes every chunk) — checked with the rerun crates the workspace
+//! builds, so the tests need no rerun CLI.
 
 use std::collections::HashMap;
+use std::collections::HashSet;
 use std::io::BufReader;
 use std::path::Path;
 use std::process::Command;
+use std::task::{Context, Poll, Waker};
 
 use cell_config::{CellConfig, parse_tasks};
 use cell_planner::graph::PartPlan;
 use cell_planner::plan::RequestPlanner;
 use cell_robot::RobotModel;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use re_log_encoding::DecoderApp;
+use re_log_encoding::{DecoderApp, RrdManifest};
 use rerun::components::{RotationQuat, Translation3D};
+use rerun::external::arrow::array::Array as _;
+use rerun::external::re_sdk_types::reflection::{ComponentDescriptorExt as _, generate_reflection};
 use rerun::log::{Chunk, LogMsg};
 use rerun::{ComponentIdentifier, TimelineName};
 
@@ -95,6 +101,134 @@ fn sample_times(
         .collect();
     times.sort_unstable();
     times
+}
+
+/// What would keep rerun's viewer from reading the recording at `path` as written, one
+/// line each: a message that does not decode; a rerun component column whose rows are not
+/// that component's Arrow type, or that is deprecated or unknown to this rerun version; a
+/// column filed under an archetype field that this version gives another component type; a
+/// file without a footer, or a footer whose manifest does not list exactly the chunks of
+/// the stream, each readable at the offset it gives. Empty when the file is sound.
+fn recording_problems(path: &Path) -> Vec<String> {
+    let reflection = generate_reflection().expect("rerun's reflection");
+    let mut problems = Vec::new();
+    let open = || std::fs::File::open(path).expect("recording file");
+    let mut streamed: HashMap<_, HashSet<_>> = HashMap::new();
+    let mut messages = DecoderApp::decode_lazy(BufReader::new(open()));
+    for message in messages.by_ref() {
+        let (store, arrow) = match message {
+            Ok(LogMsg::ArrowMsg(store, arrow)) => (store, arrow),
+            Ok(_) => continue,
+            Err(error) => {
+                problems.push(format!("undecodable message: {error}"));
+                break;
+            }
+        };
+        let chunk = match Chunk::from_arrow_msg(&arrow) {
+            Ok(chunk) => chunk,
+            Err(error) => {
+                problems.push(format!("a message that is not a chunk: {error}"));
+                continue;
+            }
+        };
+        streamed.entry(store).or_default().insert(chunk.id());
+        for column in chunk.components().0.values() {
+            let descriptor = &column.descriptor;
+            let Some(component_type) = descriptor.component_type else {
+                continue;
+            };
+            if !component_type.full_name().starts_with("rerun.") {
+                continue;
+            }
+            let at = format!("{}:{}", chunk.entity_path(), descriptor.component);
+            let Some(known) = reflection.components.get(&component_type) else {
+                problems.push(format!("{at}: {component_type} is unknown to rerun 0.36.3"));
+                continue;
+            };
+            if let Some(notice) = known.deprecation_summary {
+                problems.push(format!("{at}: {component_type} is deprecated ({notice})"));
+            }
+            let list = &column.list_array;
+            if let Some(error) = (0..list.len())
+                .filter(|&row| list.is_valid(row))
+                .find_map(|row| (known.verify_arrow_array)(list.value(row).as_ref()).err())
+            {
+                problems.push(format!("{at}: rows are not {component_type}: {error}"));
+            }
+            let Some(archetype) = descriptor.archetype else {
+                continue;
+            };
+            if !archetype.full_name().starts_with("rerun.") {
+                continue;
+            }
+            let field = reflection
+                .archetypes
+                .get(&archetype)
+                .and_then(|a| a.field_by_name(descriptor.archetype_field_name()));
+            match field {
+                None => problems.push(format!("{at}: {archetype} has no such field")),
+                Some(field) if field.component_type != component_type => problems.push(format!(
+                    "{at}: {archetype} holds {} there, not {component_type}",
+                    field.component_type
+                )),
+                Some(_) => {}
+            }
+        }
+    }
+
+    let manifests = match messages.rrd_manifests() {
+        Ok(manifests) => manifests,
+        Err(error) => return [problems, vec![format!("corrupt footer: {error}")]].concat(),
+    };
+    if manifests.is_empty() {
+        problems.push("no footer (the writer did not finish the file)".to_owned());
+    }
+    let file = open();
+    for raw in &manifests {
+        let store = raw.store_id.recording_id().to_string();
+        let manifest = match RrdManifest::try_new(raw) {
+            Ok(manifest) => manifest,
+            Err(error) => {
+                problems.push(format!("recording {store}: unreadable manifest: {error}"));
+                continue;
+            }
+        };
+        let listed: HashSet<_> = manifest.col_chunk_ids().iter().copied().collect();
+        if streamed.get(&raw.store_id) != Some(&listed) {
+            problems.push(format!(
+                "recording {store}: the footer lists {} chunks, the stream holds {}",
+                listed.len(),
+                streamed.get(&raw.store_id).map_or(0, HashSet::len)
+            ));
+        }
+        let read = already_ready(re_log_encoding::read_chunks(
+            &file,
+            &manifest,
+            manifest.col_chunk_ids(),
+        ));
+        match read {
+            Ok(chunks) if chunks.iter().map(|c| c.id()).collect::<HashSet<_>>() == listed => {}
+            Ok(_) => problems.push(format!(
+                "recording {store}: the chunks at the footer's offsets are not the ones it names"
+            )),
+            Err(error) => problems.push(format!(
+                "recording {store}: a chunk is unreadable at the footer's offset: {error}"
+            )),
+        }
+    }
+    problems
+}
+
+/// The output of a future that never waits: rerun's reader of a local file reads in place.
+fn already_ready<F: Future>(future: F) -> F::Output {
+    let mut future = std::pin::pin!(future);
+    match future
+        .as_mut()
+        .poll(&mut Context::from_waker(Waker::noop()))
+    {
+        Poll::Ready(output) => output,
+        Poll::Pending => panic!("reading a local file waited on something"),
+    }
 }
 
 /// The world pose of the last default task's goal, as the planner defines it.
@@ -263,18 +397,8 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         times.len()
     );
 
-    // The rerun CLI accepts the file.
-    let verify = Command::new("rerun")
-        .args(["rrd", "verify"])
-        .arg(&file)
-        .output()
-        .expect("the rerun CLI is not on PATH: pip install rerun-sdk==0.36.3");
-    assert!(
-        verify.status.success(),
-        "rerun rrd verify: {}{}",
-        String::from_utf8_lossy(&verify.stdout),
-        String::from_utf8_lossy(&verify.stderr)
-    );
+    // The viewer reads the file as it was written.
+    assert_eq!(recording_problems(&file), Vec::<String>::new());
 }
 
 #[test]
@@ -313,6 +437,7 @@ fn two_cells_on_two_roots_in_one_folder_write_two_recordings() {
         // Each file holds its own cell's arm: decodable, with the robot in it.
         let chunks = chunks_by_entity(&dir.join(name));
         assert!(poses(&chunks, "/world/arm1/robot/link_3").len() > 100);
+        assert_eq!(recording_problems(&dir.join(name)), Vec::<String>::new());
     }
     assert_eq!(unmerged(&dir, &names), Vec::<String>::new());
 }
@@ -332,6 +457,7 @@ fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
         ],
     );
     let file = dir.join("lid.rrd");
+    assert_eq!(recording_problems(&file), Vec::<String>::new());
     let chunks = chunks_by_entity(&file);
 
     let config = CellConfig::default();
@@ -382,28 +508,77 @@ fn inspect_logs_every_placement_with_its_grasps_and_the_placement_graph() {
     assert!(has_component(&chunks, "/graph/object", "GraphEdges:edges"));
 }
 
+/// A recording of `rows` scalars at `entity`, one chunk a row so the file holds many
+/// messages.
+fn write_scalars(path: &Path, entity: &str, rows: usize) -> std::path::PathBuf {
+    let stream = rerun::RecordingStreamBuilder::new(cell_recording::APPLICATION_ID)
+        .recording_id("merge-test")
+        .save(path)
+        .expect("file sink");
+    for i in 0..rows {
+        stream.set_time_sequence("step", i as i64);
+        stream
+            .log(entity, &rerun::Scalars::single(i as f64))
+            .expect("log");
+        stream.flush_blocking().expect("flush");
+    }
+    drop(stream);
+    path.to_path_buf()
+}
+
+/// The recording check finds what the viewer would trip on: a sound file passes, a file
+/// cut short has no footer, and a column of text filed as the scalars of `Scalars` is
+/// named with its entity.
+#[test]
+fn the_recording_check_refuses_a_cut_file_and_a_mistyped_column() {
+    let dir = cell_tests::scratch_dir("recording-check");
+    let sound = write_scalars(&dir.join("sound.rrd"), "a", 10);
+    assert_eq!(recording_problems(&sound), Vec::<String>::new());
+
+    let cut = dir.join("cut.rrd");
+    let bytes = std::fs::read(&sound).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let problems = recording_problems(&cut);
+    assert!(
+        problems.iter().any(|p| p.contains("no footer")),
+        "{problems:?}"
+    );
+
+    let mistyped = dir.join("mistyped.rrd");
+    let stream = rerun::RecordingStreamBuilder::new(cell_recording::APPLICATION_ID)
+        .save(&mistyped)
+        .expect("file sink");
+    let text: rerun::external::arrow::array::ArrayRef =
+        std::sync::Arc::new(rerun::external::arrow::array::StringArray::from(vec![
+            "not a number",
+        ]));
+    stream
+        .log_serialized_batches(
+            "b",
+            false,
+            [rerun::SerializedComponentBatch::new(
+                text,
+                rerun::Scalars::descriptor_scalars(),
+            )],
+        )
+        .expect("log");
+    drop(stream);
+    let problems = recording_problems(&mistyped);
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.starts_with("/b:Scalars:scalars: rows are not rerun.components.Scalar")),
+        "{problems:?}"
+    );
+}
+
 /// Two processes' files of one recording, the second cut short as a killed process
 /// leaves it: the merge keeps both up to the break and announces the recording once.
 #[test]
 fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
     let dir = cell_tests::scratch_dir("merge");
-    let write = |name: &str, entity: &str, rows: usize| {
-        let path = dir.join(name);
-        let stream = rerun::RecordingStreamBuilder::new(cell_recording::APPLICATION_ID)
-            .recording_id("merge-test")
-            .save(&path)
-            .expect("file sink");
-        for i in 0..rows {
-            stream.set_time_sequence("step", i as i64);
-            stream
-                .log(entity, &rerun::Scalars::single(i as f64))
-                .expect("log");
-            // One chunk per row, so the file holds many messages.
-            stream.flush_blocking().expect("flush");
-        }
-        drop(stream);
-        path
-    };
+    let write =
+        |name: &str, entity: &str, rows: usize| write_scalars(&dir.join(name), entity, rows);
     let first = write("a.rrd", "a", 20);
     let second = write("b.rrd", "b", 20);
     let bytes = std::fs::read(&second).unwrap();
