@@ -19,8 +19,11 @@ pub struct TaskConfig {
     pub object: String,
     #[serde(default = "one")]
     pub scale: f64,
-    /// [x (m), y (m), yaw (rad), planar placement index].
-    pub from: [f64; 4],
+    /// [x (m), y (m), yaw (rad), planar placement index]: the task brings a new part into
+    /// the scene there. Omitted: the task moves the part the arm's previous task left,
+    /// from where the cell's world state has it.
+    #[serde(default)]
+    pub from: Option<[f64; 4]>,
     pub to: [f64; 4],
     /// "planar", "pin" or "mixed".
     #[serde(default = "mixed")]
@@ -70,7 +73,8 @@ pub fn parse_tasks(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigErro
                 "must be \"planar\", \"pin\" or \"mixed\"",
             );
         }
-        for (key, pose) in [("from", &t.from), ("to", &t.to)] {
+        let ends = [("from", t.from.as_ref()), ("to", Some(&t.to))];
+        for (key, pose) in ends.into_iter().filter_map(|(k, p)| Some((k, p?))) {
             let id = pose[3];
             if !pose.iter().all(|v| v.is_finite()) || id < 0.0 || id.fract() != 0.0 {
                 fail(

@@ -267,6 +267,32 @@ wire_enum! {
     }
 }
 
+wire_enum! {
+    /// What the cell knows of an arm's part (`JointState::part_status`), as its simulated
+    /// world (the physics, or the exact hand) has it.
+    PartStatus, "part status" {
+        /// No part in the scene: no task has placed one yet.
+        Absent = 0,
+        /// Not held, and lying still for the physics' rest time.
+        Resting = 1,
+        /// Not held and still moving: falling, sliding or settling.
+        Moving = 2,
+        /// Held by the jaws.
+        Held = 3,
+    }
+}
+
+wire_enum! {
+    /// Where a placement request's part starts (`PlacementRequest::start_from`).
+    StartFrom, "start source" {
+        /// At the request's `start` pose: the task brings a new part into the scene.
+        Request = 0,
+        /// Where the arm's previous task left it, as the cell's world state has it; the
+        /// request's `start` is ignored.
+        World = 1,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,7 +24,7 @@ use crate::text::FixedText;
 /// The four bytes every frame starts with.
 pub const WIRE_MAGIC: [u8; 4] = *b"RGCW";
 /// The format version this build writes and reads.
-pub const WIRE_VERSION: u8 = 3;
+pub const WIRE_VERSION: u8 = 4;
 /// Bytes before a message's fields.
 pub const HEADER_LEN: usize = 8;
 

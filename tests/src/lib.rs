@@ -170,7 +170,7 @@ pub fn l_request(id: u64, object: &str, x: f64, y: f64) -> cell_ipc::PlacementRe
         start: pose(x, y, 0.3, 0),
         goal: pose(0.55, 0.0, 1.2, 2),
         support: SupportMode::Mixed.code(),
-        _reserved: 0,
+        start_from: cell_ipc::StartFrom::Request.code(),
     }
 }
 

@@ -36,7 +36,7 @@ pub fn placement_request() -> PlacementRequest {
             _reserved: 0,
         },
         support: SupportMode::Pin.code(),
-        _reserved: 0,
+        start_from: cell_ipc::StartFrom::Request.code(),
     }
 }
 
@@ -122,6 +122,9 @@ pub fn joint_state() -> JointState {
         gripper_width_m: 0.042,
         part_pose: pose(),
         part_attached: 1,
+        part_status: cell_ipc::PartStatus::Held.code(),
+        part_object: FixedText::new("parts/bracket.stl").expect("short name"),
+        part_scale: 0.8,
         jaw_contact_width_m: 0.031,
         gripper_fault: 0x0E,
         mode: ExecutorMode::Executing.code(),

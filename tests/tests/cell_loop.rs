@@ -33,7 +33,7 @@ fn request(id: u64) -> PlacementRequest {
             _reserved: 0,
         },
         support: SupportMode::Mixed.code(),
-        _reserved: 0,
+        start_from: cell_ipc::StartFrom::Request.code(),
     }
 }
 

@@ -56,7 +56,7 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     .map(|v| format!("{:.3}", v))
                     .collect();
                 format!(
-                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}{gripper}, plan {} segment {}, {} queued, speed {:.0} % (clock at {:.0} %{}), max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
+                    "{}: {mode}, t = {:.1} s, joints [{}] rad, gripper {:.1} mm{}{gripper}, {}, plan {} segment {}, {} queued, speed {:.0} % (clock at {:.0} %{}), max jitter {:.0} µs, {} overruns, {} samples logged, {} dropped{driver}",
                     arm.name,
                     s.time_s,
                     q.join(", "),
@@ -66,6 +66,7 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
                     } else {
                         ""
                     },
+                    part_text(&s),
                     s.active_plan_id,
                     s.active_segment,
                     s.queued_segments,
@@ -86,4 +87,22 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
         out.push(line);
     }
     Ok(out.join("\n"))
+}
+
+/// What the state says of the arm's part: "part `l` (scale 1) resting at [x, y, z] m",
+/// held, moving, or "no part".
+fn part_text(s: &cell_ipc::JointState) -> String {
+    let status = cell_ipc::PartStatus::try_from(s.part_status);
+    let Ok(status) = status.map(|p| p.name().to_lowercase()) else {
+        return "part status unknown".to_string();
+    };
+    if status == "absent" {
+        return "no part".to_string();
+    }
+    let [x, y, z] = s.part_pose.translation_m;
+    format!(
+        "part `{}` (scale {}) {status} at [{x:.3}, {y:.3}, {z:.3}] m",
+        s.part_object.to_display(),
+        s.part_scale
+    )
 }

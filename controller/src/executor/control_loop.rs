@@ -13,7 +13,9 @@ use std::time::Duration;
 
 use anyhow::Context;
 use cell_ipc::services::{self, create_node};
-use cell_ipc::{ExecutorMode, JointState, LoopTiming, Pose, ServiceNames, TrajectorySegment};
+use cell_ipc::{
+    ExecutorMode, FixedText, JointState, LoopTiming, Pose, ServiceNames, TrajectorySegment,
+};
 use crossbeam::queue::ArrayQueue;
 
 pub use super::realtime::LatenessHistogram;
@@ -423,6 +425,12 @@ fn joint_state(
             .part_pose
             .map_or(Pose::IDENTITY, |p| Pose::from_isometry(&p)),
         part_attached: u32::from(measured.part_attached),
+        part_status: executor.part_status(measured).code(),
+        part_object: executor
+            .scene_part()
+            .and_then(|p| FixedText::new(p.name.as_str()).ok())
+            .unwrap_or_default(),
+        part_scale: executor.scene_part().map_or(0.0, |p| p.scale),
         jaw_contact_width_m: measured.jaw_contact_width_m,
         gripper_fault: match measured.gripper {
             GripperHealth::Fault(code) => u32::from(code),

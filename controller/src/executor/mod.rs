@@ -252,6 +252,8 @@ pub struct Executor {
     last_done_plan: u64,
     /// Which part rests where when the next segment starts, for the driver.
     part_to_place: Option<PartPlacement>,
+    /// The part placed last (the scene's part).
+    scene_part: Option<PartPlacement>,
     /// A plan whose motion has ended, waiting for its part to come to rest.
     settling: Option<Settling>,
     /// The jaws were told to close on the part; the next move expects it held.
@@ -323,6 +325,7 @@ impl Executor {
             plans_done: 0,
             last_done_plan: 0,
             part_to_place: None,
+            scene_part: None,
             settling: None,
             expect_grip: false,
             part_attached: measured.part_attached,
@@ -644,9 +647,37 @@ impl Executor {
         Ok(self.mode)
     }
 
-    /// A part the driver should place before this tick's command, if any.
+    /// A part the driver should place before this tick's command, if any. From then on
+    /// it is the scene's part ([`Self::scene_part`]).
     pub fn take_part_to_place(&mut self) -> Option<PartPlacement> {
-        self.part_to_place.take()
+        let part = self.part_to_place.take();
+        if part.is_some() {
+            self.scene_part = part;
+        }
+        part
+    }
+
+    /// The part the last task placed in the scene, if any (its pose there is the
+    /// driver's to measure).
+    pub fn scene_part(&self) -> Option<&PartPlacement> {
+        self.scene_part.as_ref()
+    }
+
+    /// What `measured` says of the scene's part: none, held, still or moving (still for
+    /// the physics' rest time).
+    pub fn part_status(&self, measured: &DriverState) -> cell_ipc::PartStatus {
+        use cell_ipc::PartStatus;
+        match (
+            self.scene_part.is_some() && measured.part_pose.is_some(),
+            measured.part_attached,
+        ) {
+            (false, _) => PartStatus::Absent,
+            (true, true) => PartStatus::Held,
+            (true, false) if measured.part_rest_s >= self.settings.rest_time_s => {
+                PartStatus::Resting
+            }
+            (true, false) => PartStatus::Moving,
+        }
     }
 
     /// A segment done with, to be reused off the control thread.

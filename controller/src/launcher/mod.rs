@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use cell_config::{Cell, TaskConfig, parse_tasks};
 use cell_ipc::services::{self, Pending};
-use cell_ipc::{FixedText, PlacementRequest, PlanEvent, ServiceNames, SupportMode, TablePose};
+use cell_ipc::{
+    FixedText, PlacementRequest, PlanEvent, ServiceNames, StartFrom, SupportMode, TablePose,
+};
 use cell_recording::LogOverrides;
 use children::{Supervised, sibling};
 use recording::LaunchRecording;
@@ -96,10 +98,14 @@ fn placement_request(id: u64, arm: &str, task: &TaskConfig) -> anyhow::Result<Pl
         object: FixedText::new(&task.object)
             .with_context(|| format!("task `{}`: object name or path too long", task.name))?,
         object_scale: task.scale,
-        start: pose(&task.from),
+        start: pose(&task.from.unwrap_or_default()),
         goal: pose(&task.to),
         support: support.code(),
-        _reserved: 0,
+        start_from: match task.from {
+            Some(_) => StartFrom::Request,
+            None => StartFrom::World,
+        }
+        .code(),
     })
 }
 

@@ -127,7 +127,7 @@ impl SoakFeed {
             arm: None,
             object: part.to_string(),
             scale: 1.0,
-            from,
+            from: Some(from),
             to,
             support: support.to_string(),
         }

@@ -3,7 +3,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use super::{ARM_NAME_CAPACITY, MessageError, MessageProblem, decode, finite, text};
-use crate::{FixedText, SupportMode};
+use crate::{FixedText, StartFrom, SupportMode};
 
 /// Capacity of the object field: a built-in name or a mesh path (bytes).
 pub const OBJECT_CAPACITY: usize = 256;
@@ -24,7 +24,7 @@ pub struct TablePose {
 /// A placement request, sent by a client to the planner.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cell::PlacementRequest.v1")]
+#[type_name("cell::PlacementRequest.v2")]
 pub struct PlacementRequest {
     /// Chosen by the client; echoed in every `PlanEvent` of this request.
     pub request_id: u64,
@@ -38,7 +38,8 @@ pub struct PlacementRequest {
     pub goal: TablePose,
     /// `SupportMode` code.
     pub support: u32,
-    pub _reserved: u32,
+    /// `StartFrom` code: the `start` pose, or wherever the world state has the arm's part.
+    pub start_from: u32,
 }
 
 impl PlacementRequest {
@@ -70,7 +71,13 @@ impl PlacementRequest {
         for (name, pose) in [("start", &self.start), ("goal", &self.goal)] {
             finite(M, name, &[pose.x_m, pose.y_m, pose.yaw_rad])?;
         }
+        decode::<StartFrom>(M, "start_from", self.start_from)?;
         decode(M, "support", self.support)
+    }
+
+    /// Whether the part starts where the world state has it rather than at `start`.
+    pub fn starts_from_world(&self) -> bool {
+        self.start_from == StartFrom::World.code()
     }
 }
 
@@ -84,7 +91,7 @@ impl Default for PlacementRequest {
             start: TablePose::default(),
             goal: TablePose::default(),
             support: SupportMode::Mixed.code(),
-            _reserved: 0,
+            start_from: StartFrom::Request.code(),
         }
     }
 }

@@ -2,8 +2,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use super::{JOINTS, MessageError, MessageProblem, Pose, decode, finite};
-use crate::{ExecutorMode, FailureReason};
+use super::{JOINTS, MessageError, MessageProblem, OBJECT_CAPACITY, Pose, decode, finite, text};
+use crate::{ExecutorMode, FailureReason, FixedText, PartStatus};
 
 /// Control loop timing counters since the executor started.
 #[repr(C)]
@@ -36,7 +36,7 @@ pub struct LoopTiming {
 /// The executor's state at one tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("cell::JointState.v5")]
+#[type_name("cell::JointState.v6")]
 pub struct JointState {
     /// Control tick number since the executor started.
     pub tick: u64,
@@ -54,6 +54,12 @@ pub struct JointState {
     pub part_pose: Pose,
     /// 1 when the part moves with the gripper.
     pub part_attached: u32,
+    /// `PartStatus` code: no part, resting, moving or held.
+    pub part_status: u32,
+    /// Which part is in the scene (as the task that placed it named it: a built-in name or
+    /// a mesh path) and its scale; empty and 0 with no part.
+    pub part_object: FixedText<OBJECT_CAPACITY>,
+    pub part_scale: f64,
     /// The opening at which closing jaws would meet the part where the simulated world
     /// has it now (m), what a gripper simulator beside the cell stops its fingers at;
     /// negative when no part lies between the pads, or nothing simulates the part.
@@ -128,6 +134,7 @@ impl JointState {
                 self.jaw_contact_width_m,
                 self.abort_error,
                 self.stop_distance_rad,
+                self.part_scale,
             ],
         )?;
         for (field, value) in [
@@ -151,6 +158,8 @@ impl JointState {
             return Err(MessageError::new(M, "part_pose", MessageProblem::NotAPose));
         }
         decode::<FailureReason>(M, "last_abort", self.last_abort)?;
+        decode::<PartStatus>(M, "part_status", self.part_status)?;
+        text(M, "part_object", &self.part_object)?;
         decode(M, "mode", self.mode)
     }
 }

@@ -31,6 +31,7 @@ impl WireMessage for PlacementRequest {
         put_table_pose(out, &self.start);
         put_table_pose(out, &self.goal);
         out.u32(self.support);
+        out.u32(self.start_from);
     }
     fn take(&mut self, input: &mut Reader<'_>) -> Result<(), WireError> {
         *self = PlacementRequest {
@@ -41,7 +42,7 @@ impl WireMessage for PlacementRequest {
             start: take_table_pose(input)?,
             goal: take_table_pose(input)?,
             support: input.u32()?,
-            _reserved: 0,
+            start_from: input.u32()?,
         };
         Ok(())
     }
@@ -232,6 +233,9 @@ impl WireMessage for JointState {
         out.f64(self.gripper_width_m);
         out.pose(&self.part_pose);
         out.u32(self.part_attached);
+        out.u32(self.part_status);
+        out.text(&self.part_object);
+        out.f64(self.part_scale);
         out.f64(self.jaw_contact_width_m);
         out.u32(self.gripper_fault);
         out.u32(self.mode);
@@ -284,6 +288,9 @@ impl WireMessage for JointState {
             gripper_width_m: input.f64()?,
             part_pose: input.pose()?,
             part_attached: input.u32()?,
+            part_status: input.u32()?,
+            part_object: input.text("part_object")?,
+            part_scale: input.f64()?,
             jaw_contact_width_m: input.f64()?,
             gripper_fault: input.u32()?,
             mode: input.u32()?,

@@ -33,7 +33,7 @@ fn request() -> PlacementRequest {
             _reserved: 0,
         },
         support: SupportMode::Pin.code(),
-        _reserved: 0,
+        start_from: crate::StartFrom::World.code(),
     }
 }
 
@@ -75,6 +75,9 @@ fn state() -> JointState {
         gripper_width_m: 0.04,
         part_pose: Pose::IDENTITY,
         part_attached: 1,
+        part_status: crate::PartStatus::Held.code(),
+        part_object: text("parts/bracket.stl"),
+        part_scale: 1.25,
         jaw_contact_width_m: 0.0312,
         gripper_fault: 0x0E,
         mode: ExecutorMode::Executing.code(),

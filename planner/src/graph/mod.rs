@@ -19,7 +19,7 @@ mod search;
 mod sequence;
 
 pub use grasp_set::GraspSet;
-pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings};
+pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings, RestFit};
 pub use search::{MomentCache, NodeKey, Search, SearchFailure, TransferKey, lazy_repair};
 pub use sequence::{Moment, RegraspPlan, SearchStats, Transfer};
 

@@ -175,6 +175,29 @@ impl PartPlan {
         t.object_ms + t.placements_ms + t.grasps_ms + t.placement_grasps_ms
     }
 
+    /// The planar placement the part at `world` is nearest to resting in, on a table at
+    /// height `surface_z`: the one whose table frame there is closest to upright, with the
+    /// (x, y, yaw) that frame has and how far it is from lying flat on the table.
+    /// `None` for a part with no planar placements.
+    pub fn nearest_planar(&self, world: &Isometry3<f64>, surface_z: f64) -> Option<RestFit> {
+        self.planar
+            .iter()
+            .map(|p| {
+                let spot = world * p.pose.inverse();
+                let up = spot.rotation * nalgebra::Vector3::z();
+                let forward = spot.rotation * nalgebra::Vector3::x();
+                RestFit {
+                    placement: p.id,
+                    x_m: spot.translation.x,
+                    y_m: spot.translation.y,
+                    yaw_rad: forward.y.atan2(forward.x),
+                    tilt_rad: up.z.clamp(-1.0, 1.0).acos(),
+                    height_error_m: spot.translation.z - surface_z,
+                }
+            })
+            .min_by(|a, b| a.tilt_rad.total_cmp(&b.tilt_rad))
+    }
+
     /// The world pose of the part resting in placement `p` at (x, y) with `yaw` about the
     /// vertical, on a table at height `surface_z`.
     pub fn world_pose(p: &Placement, x: f64, y: f64, yaw: f64, surface_z: f64) -> Isometry3<f64> {
@@ -184,4 +207,19 @@ impl PartPlan {
         );
         spot * p.pose
     }
+}
+
+/// How a part's measured pose fits one of its planar placements
+/// ([`PartPlan::nearest_planar`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestFit {
+    /// Index into the part's planar placements.
+    pub placement: usize,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub yaw_rad: f64,
+    /// Angle between the placement's table normal and the vertical (rad).
+    pub tilt_rad: f64,
+    /// Height of the placement's table frame above the table surface (m).
+    pub height_error_m: f64,
 }

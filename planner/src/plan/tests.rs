@@ -279,3 +279,31 @@ fn a_search_past_its_deadline_ends_with_timeout_and_one_within_it_plans() {
     };
     assert!(plan_sequence(&part, &cell, &cell.with_pin_at(None), &r, &mut roomy).is_ok());
 }
+
+/// A part resting in any of its planar placements is recognised in it, at the table pose
+/// it was put at; a tilted one is recognised with its tilt.
+#[test]
+fn a_resting_part_is_found_in_its_planar_placement_at_its_table_pose() {
+    for object in ["l", "1t1p"] {
+        let (part, cell) = setup(object);
+        let z = cell.fixtures.table_surface_z_m;
+        for p in &part.planar {
+            let (x, y, yaw) = (0.45, -0.12, 2.9);
+            let world = PartPlan::world_pose(p, x, y, yaw, z);
+            let fit = part.nearest_planar(&world, z).expect("a fit");
+            assert_eq!(fit.placement, p.id, "{object}");
+            assert!(
+                fit.tilt_rad < 1e-6 && fit.height_error_m.abs() < 1e-9,
+                "{fit:?}"
+            );
+            assert!((fit.x_m - x).abs() < 1e-9 && (fit.y_m - y).abs() < 1e-9);
+            assert!((fit.yaw_rad - yaw).abs() < 1e-9, "{fit:?}");
+
+            let tipped = nalgebra::Isometry3::rotation(nalgebra::Vector3::x() * 0.2);
+            let fit = part.nearest_planar(&(world * p.pose.inverse() * tipped * p.pose), z);
+            let fit = fit.expect("a fit");
+            assert_eq!(fit.placement, p.id, "{object}");
+            assert!((fit.tilt_rad - 0.2).abs() < 1e-9, "{fit:?}");
+        }
+    }
+}

@@ -8,19 +8,20 @@ use anyhow::Context;
 use cell_config::CellConfig;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber};
 use cell_ipc::{
-    AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PlanEvent, PlanEventKind,
-    RejectReason, SegmentAck, ServiceNames, TrajectorySegment,
+    AckStatus, ExecutorMode, FailureReason, FixedText, JointState, PartStatus, PlanEvent,
+    PlanEventKind, RejectReason, SegmentAck, ServiceNames, TrajectorySegment,
 };
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
 use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
+use super::world::{self, NoStart};
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
     event, failed, goal, segments,
 };
 use crate::graph::PartPlan;
-use crate::plan::{PlanFailure, PlanRequest, RequestPlanner};
+use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, TablePose};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
@@ -69,6 +70,9 @@ pub(super) struct Arm {
     reset_sent: Option<Instant>,
     /// Since when the arm has been faulted with requests waiting for it.
     faulted_since: Option<Instant>,
+    /// Since when the next task, which starts from the world state, has waited for its
+    /// part to come to rest.
+    part_moving_since: Option<Instant>,
     state: StateSubscriber,
     pub(super) queue: VecDeque<Request>,
     execution: Option<Execution>,
@@ -103,6 +107,7 @@ impl Arm {
             commands: services::command_client(node, names, &arm.name)?,
             reset_sent: None,
             faulted_since: None,
+            part_moving_since: None,
             state: services::state_subscriber(node, names, &arm.name)?,
             queue: VecDeque::new(),
             execution: None,
@@ -187,6 +192,20 @@ impl Arm {
         }
         match mode {
             ExecutorMode::Idle => {
+                // A task from the world state waits for its part to settle (up to the
+                // stall timeout; then it is refused with the reason).
+                let settling = self
+                    .queue
+                    .front()
+                    .is_some_and(|r| r.payload().starts_from_world())
+                    && self
+                        .latest
+                        .is_some_and(|s| s.part_status == PartStatus::Moving.code());
+                let since = *self.part_moving_since.get_or_insert_with(Instant::now);
+                if settling && since.elapsed() < self.stall_timeout {
+                    return Ok(());
+                }
+                self.part_moving_since = None;
                 if let Some(request) = self.queue.pop_front() {
                     self.start(plans, request, log);
                 }
@@ -270,7 +289,23 @@ impl Arm {
             );
             return;
         }
-        let plan_request = segments::plan_request(&r);
+        let mut plan_request = segments::plan_request(&r);
+        if r.starts_from_world() {
+            match self.world_start(&r) {
+                Ok(start) => plan_request.start = start,
+                Err(text) => {
+                    end_with_failure(
+                        plans,
+                        log,
+                        Some(&self.name),
+                        &request,
+                        (PlanEventKind::Failed, FailureReason::InvalidRequest),
+                        &text,
+                    );
+                    return;
+                }
+            }
+        }
         let start_q = self
             .latest
             .map(|s| s.commanded_positions_rad)
@@ -336,7 +371,9 @@ impl Arm {
             scale: r.object_scale,
             pose: part_start,
         };
-        let (segments, firsts) = segments::to_segments(r.request_id, motion, &part);
+        // A request from the world state moves the part where the scene has it.
+        let new_part = (!r.starts_from_world()).then_some(&part);
+        let (segments, firsts) = segments::to_segments(r.request_id, motion, new_part);
         // Each regrasp's placement is checked where the arm comes back for the part: a
         // lean that slid fails there, with its error, not at a grasp that closes on air.
         let rest_checks = motion
@@ -388,6 +425,25 @@ impl Arm {
             eprintln!("planner: warning: {e:#}");
         }
         log.plan(&self.view(r.request_id, &plan_request, &report, Some(part_start)));
+    }
+
+    /// Where request `r`, which names no start, starts: where the arm's part rests.
+    fn world_start(&mut self, r: &cell_ipc::PlacementRequest) -> Result<TablePose, String> {
+        let state = self.latest.unwrap_or_default();
+        let object = r.object.to_display().to_string();
+        let part = match self.planner.part(&object, r.object_scale) {
+            Ok((part, _)) => part,
+            Err(e) => return Err(e.to_string()),
+        };
+        let surface = self.planner.cell.fixtures.table_surface_z_m;
+        world::world_start(&state, r, &part, surface).map_err(|why| match why {
+            NoStart::Refused(text) => text,
+            NoStart::Moving => format!(
+                "arm `{}`'s part was still moving after {:.0} s: a task without `from` starts from a part at rest",
+                self.name,
+                self.stall_timeout.as_secs_f64()
+            ),
+        })
     }
 
     /// What the log draws of a finished plan.

@@ -9,6 +9,7 @@ mod arm;
 mod goal;
 pub mod segments;
 mod watch;
+mod world;
 
 use std::time::Duration;
 

@@ -39,12 +39,13 @@ pub struct PartAt {
 }
 
 /// One segment per move (moves longer than a segment's capacity are split, the next
-/// chunk starting at the previous one's last waypoint). The first segment tells the
-/// executor where the part rests. Also: the index of each move's first segment.
+/// chunk starting at the previous one's last waypoint). With `part`, the first segment
+/// tells the executor which part rests where (a new part in the scene); without, the plan
+/// moves the part the scene has. Also: the index of each move's first segment.
 pub fn to_segments(
     plan_id: u64,
     motion: &MotionPlan,
-    part: &PartAt,
+    part: Option<&PartAt>,
 ) -> (Vec<Box<TrajectorySegment>>, Vec<usize>) {
     let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
     let mut firsts = Vec::with_capacity(motion.moves.len());
@@ -82,7 +83,7 @@ pub fn to_segments(
     for s in &mut out {
         s.segment_count = count;
     }
-    if let Some(first) = out.first_mut() {
+    if let (Some(first), Some(part)) = (out.first_mut(), part) {
         first.flags |= SEGMENT_SETS_PART_POSE_FLAG;
         first.part_pose = Pose::from_isometry(&part.pose);
         first.object = part.object;
