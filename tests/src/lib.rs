@@ -4,6 +4,7 @@
 pub mod hosts;
 pub mod latency;
 pub mod meshes;
+pub mod run;
 pub mod samples;
 
 use std::time::{SystemTime, UNIX_EPOCH};

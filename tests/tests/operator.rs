@@ -10,69 +10,7 @@ use cell_ipc::services::{self, create_node};
 use cell_ipc::{ExecutorMode, ServiceNames};
 use cell_tests::unique_root;
 
-/// `cell <args>`: exit code and what it printed (stdout, then stderr).
-fn cell(args: &[&str]) -> (i32, String) {
-    let (code, out, err) = cell_tests::run_to_end(cell_tests::cell_command("cell").args(args));
-    (code, format!("{out}{err}"))
-}
-
-/// `cell run --no-log` of the default tasks on a root of its own, and its stdout.
-struct Run {
-    child: std::process::Child,
-    lines: std::sync::mpsc::Receiver<String>,
-    root: String,
-    /// Every line read so far.
-    out: Vec<String>,
-}
-
-impl Run {
-    fn start(test: &str) -> Self {
-        let root = unique_root(test);
-        let (child, lines) = cell_tests::spawn_with_lines(
-            cell_tests::cell_command("cell")
-                .args(["run", "--no-log", "--root", &root])
-                .stderr(std::process::Stdio::null()),
-        );
-        Self {
-            child,
-            lines,
-            root,
-            out: Vec::new(),
-        }
-    }
-
-    /// Reads up to the first line starting with `prefix` (60 s at most): the line, and
-    /// when it came.
-    fn wait_for(&mut self, prefix: &str) -> (String, Instant) {
-        let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(60) {
-            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(20)) {
-                self.out.push(line.clone());
-                if line.starts_with(prefix) {
-                    return (line, Instant::now());
-                }
-            }
-        }
-        panic!("no `{prefix}` in {:#?}", self.out);
-    }
-
-    /// Reads whatever comes for `how_long`.
-    fn read_for(&mut self, how_long: Duration) {
-        let start = Instant::now();
-        while start.elapsed() < how_long {
-            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(20)) {
-                self.out.push(line);
-            }
-        }
-    }
-
-    /// Waits for the run to end; every line it printed.
-    fn finish(mut self) -> Vec<String> {
-        self.out.extend(self.lines.iter());
-        self.child.wait().unwrap();
-        self.out
-    }
-}
+use cell_tests::run::{Run, cell};
 
 #[test]
 fn with_no_cell_running_the_commands_say_so_and_fail() {

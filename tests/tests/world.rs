@@ -1,7 +1,12 @@
 //! The cell's world state through `cell run`: a task without `from` moves the part the
 //! arm's previous task left, from where the physics has it, and is refused when there is
-//! no part or another one.
+//! no part or another one; a part left in the hand by a stopped task is put down.
 
+use std::time::{Duration, Instant};
+
+use cell_ipc::services::{self, create_node};
+use cell_ipc::{PartStatus, ServiceNames};
+use cell_tests::run::{Run, cell};
 use cell_tests::{summary_row, unique_root};
 
 /// The first task brings an L into the scene; the second, without `from`, moves it on from
@@ -42,8 +47,14 @@ to = [0.3, -0.05, 0.8, 3]
     let lines: Vec<String> = stdout.lines().map(str::to_string).collect();
     let text = format!("{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(out.status.code(), Some(1), "{text}");
-    assert!(summary_row(&lines, "bring an L").ends_with("done"), "{text}");
-    assert!(summary_row(&lines, "move it on").ends_with("done"), "{text}");
+    assert!(
+        summary_row(&lines, "bring an L").ends_with("done"),
+        "{text}"
+    );
+    assert!(
+        summary_row(&lines, "move it on").ends_with("done"),
+        "{text}"
+    );
     assert!(
         cell_tests::pose_error_mm(&summary_row(&lines, "move it on")) < 5.0,
         "{text}"
@@ -78,4 +89,81 @@ fn a_first_task_without_from_is_refused_with_the_reason() {
         stdout.contains("arm `arm1` has no part in its scene"),
         "{stdout}"
     );
+}
+
+/// A task stopped by the operator while the hand carries its part: `cell status` shows the
+/// part held; after `cell reset` the cell puts it down flat by itself (the state shows it
+/// resting, no task running), and the next task, without `from`, moves it on from there.
+#[test]
+fn a_part_held_when_its_task_is_stopped_is_put_down_and_the_next_task_moves_it_on() {
+    let dir = cell_tests::scratch_dir("world-recovery");
+    let tasks = dir.join("tasks.toml");
+    std::fs::write(
+        &tasks,
+        r#"
+[[task]]
+name = "bring an L"
+object = "l"
+from = [0.6, -0.3, 0.3, 0]
+to = [0.65, -0.1, 1.2, 2]
+
+[[task]]
+name = "move it on"
+object = "l"
+to = [0.55, -0.25, 0.0, 0]
+"#,
+    )
+    .unwrap();
+    let mut run = Run::start_with("world-recovery", &["--tasks", tasks.to_str().unwrap()]);
+    let root = run.root.clone();
+    run.wait_for("executing  bring an L");
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("world-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let latest = || cell_tests::newest_state(&states);
+    // Stop while the part is carried clear of the table.
+    let z = cell_config::CellConfig::default().table.surface_z_m;
+    let start = Instant::now();
+    while !(latest().part_status == PartStatus::Held.code()
+        && latest().part_pose.translation_m[2] > z + 0.03)
+    {
+        assert!(start.elapsed() < Duration::from_secs(30), "never carried");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let (code, text) = cell(&["stop", "arm1", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    run.wait_for("aborted    bring an L");
+    let (code, text) = cell(&["status", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("part `l` (scale 1) held at"), "{text}");
+
+    let (code, text) = cell(&["reset", "arm1", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    // Put down by the cell's own plan: resting, and no client's task running yet.
+    let start = Instant::now();
+    let rested = loop {
+        let s = latest();
+        if s.part_status == PartStatus::Resting.code() && s.last_completed_plan_id >= 1 << 62 {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "not put down: {s:?}\n{:#?}",
+            run.out
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let [x, y, _] = rested.part_pose.translation_m;
+    assert!(
+        (0.2..0.9).contains(&x) && (-0.6..0.6).contains(&y),
+        "put down at {x}, {y}"
+    );
+    run.wait_for("done       move it on");
+    let out = run.finish();
+    let text = out.join("\n");
+    assert!(
+        summary_row(&out, "bring an L").ends_with("aborted: Stopped"),
+        "{text}"
+    );
+    assert!(summary_row(&out, "move it on").ends_with("done"), "{text}");
 }

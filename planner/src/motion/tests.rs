@@ -206,3 +206,65 @@ fn a_hand_left_at_the_part_backs_off_along_its_axis_and_the_motion_ends_at_home(
         }
     }
 }
+
+/// A part held where an aborted task stopped (lifted mid-transfer, or pressed on the table
+/// at a put-down) is put down flat in a planar placement, the hand opening once and going
+/// home, every move collision-free at 1 mm.
+#[test]
+fn a_held_part_is_put_down_flat_and_the_arm_goes_home() {
+    let (part, cell, found) = motions("l", SupportMode::Mixed);
+    assert!(!found.is_empty(), "no motion for l");
+    let fine = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
+    let mut tried = 0;
+    for motion in &found {
+        let held: Vec<(Joints, Isometry3<f64>)> = motion
+            .moves
+            .iter()
+            .filter(|m| matches!(m.kind, MoveKind::Transfer | MoveKind::Place))
+            .filter_map(|m| {
+                let PartState::Carried(in_flange) = m.context.part else {
+                    return None;
+                };
+                let q = *m.path.last()?;
+                let flange = *cell.links_in_world(&q).get(cell.robot.flange_link());
+                Some((q, flange * in_flange))
+            })
+            .collect();
+        for (q, part_world) in held {
+            tried += 1;
+            let down = put_down(&part, &cell, &cell.world, &q, &part_world)
+                .unwrap_or_else(|| panic!("no put-down from {q:?}"));
+            let waypoints = down.motion.waypoints();
+            let (first, last) = (
+                waypoints[0].positions,
+                waypoints[waypoints.len() - 1].positions,
+            );
+            assert!(
+                (0..6).all(|j| (first[j] - q[j]).abs() < 1e-9),
+                "starts at {first:?}"
+            );
+            assert!(
+                (0..6).all(|j| (last[j] - cell.home[j]).abs() < 1e-9),
+                "ends at {last:?}"
+            );
+            let opens = waypoints
+                .iter()
+                .filter(|w| w.gripper == GripperCommand::Open)
+                .count();
+            let closes = waypoints
+                .iter()
+                .filter(|w| w.gripper == GripperCommand::Close)
+                .count();
+            assert_eq!((opens, closes), (1, 0));
+            let z = cell.fixtures.table_surface_z_m;
+            let fit = part.nearest_planar(&down.part_world, z).expect("a fit");
+            assert_eq!(fit.placement, down.placement);
+            assert!(
+                fit.tilt_rad < 1e-9 && fit.height_error_m.abs() < 1e-9,
+                "{fit:?}"
+            );
+            assert_collision_free(&fine, &down.motion, "l put down");
+        }
+    }
+    assert!(tried >= 2, "{tried} held poses tried");
+}

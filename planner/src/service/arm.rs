@@ -25,7 +25,10 @@ use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, TablePose};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
-    request: Request,
+    /// The client's request; `None` for the cell's own recovery (a held part put down).
+    request: Option<Request>,
+    /// What the request asked (for a recovery, its plan id, arm and part).
+    payload: cell_ipc::PlacementRequest,
     part_goal: cell_ipc::Pose,
     /// Where each intermediate placement should have left the part, checked when the
     /// segment that comes back for it starts, in plan order.
@@ -46,6 +49,9 @@ struct Execution {
     /// comes within [`REFUSED_GRACE`], the refusal does.
     refused: Option<(Instant, String)>,
 }
+
+/// The bit that marks the cell's own plans (recoveries) apart from any client's request id.
+pub(super) const RECOVERY_PLAN_IDS: u64 = 1 << 62;
 
 /// How long a plan whose segment a stopped or faulted executor refused waits for the
 /// executor's own abort before it ends `executor_rejected`.
@@ -73,6 +79,8 @@ pub(super) struct Arm {
     /// Since when the next task, which starts from the world state, has waited for its
     /// part to come to rest.
     part_moving_since: Option<Instant>,
+    /// A put-down of the part the hand holds has been tried since it was last found held.
+    recovery_tried: bool,
     state: StateSubscriber,
     pub(super) queue: VecDeque<Request>,
     execution: Option<Execution>,
@@ -108,6 +116,7 @@ impl Arm {
             reset_sent: None,
             faulted_since: None,
             part_moving_since: None,
+            recovery_tried: false,
             state: services::state_subscriber(node, names, &arm.name)?,
             queue: VecDeque::new(),
             execution: None,
@@ -181,12 +190,27 @@ impl Arm {
             }
             return self.stream(plans, log);
         }
-        if !alive || self.queue.is_empty() {
+        if !alive {
             return Ok(());
         }
         let mode = self.latest.map_or(ExecutorMode::Fault, |s| {
             ExecutorMode::try_from(s.mode).unwrap_or(ExecutorMode::Fault)
         });
+        // A part left in the hand (a task aborted while it held it) is put down before
+        // anything else: once each time the hand is found holding it with no plan.
+        let held = self
+            .latest
+            .is_some_and(|s| s.part_status == PartStatus::Held.code());
+        if !held {
+            self.recovery_tried = false;
+        } else if mode == ExecutorMode::Idle && !self.recovery_tried {
+            self.recovery_tried = true;
+            self.recover(plans, log);
+            return Ok(());
+        }
+        if self.queue.is_empty() {
+            return Ok(());
+        }
         if mode != ExecutorMode::Fault {
             self.faulted_since = None;
         }
@@ -278,7 +302,13 @@ impl Arm {
 
     fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
         let r = *request.payload();
-        if let Some(text) = reused_plan_id(self.latest, r.request_id, &self.name) {
+        let own = (r.request_id & RECOVERY_PLAN_IDS != 0).then(|| {
+            format!(
+                "request id {} is in the range the cell keeps for its own plans (2^62 and up); use a smaller one",
+                r.request_id
+            )
+        });
+        if let Some(text) = own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
             end_with_failure(
                 plans,
                 log,
@@ -402,7 +432,8 @@ impl Arm {
         };
         let _ = plans.respond(&request, &planned);
         self.execution = Some(Execution {
-            request,
+            payload: r,
+            request: Some(request),
             part_goal,
             rest_checks,
             plan_id: r.request_id,
@@ -425,6 +456,76 @@ impl Arm {
             eprintln!("planner: warning: {e:#}");
         }
         log.plan(&self.view(r.request_id, &plan_request, &report, Some(part_start)));
+    }
+
+    /// Puts down the part an aborted task left in the hand: into the nearest planar
+    /// placement the grip reaches, then home (the cell's own plan, no client's). When no
+    /// spot is found the part stays held and says so; a task without `from` is then
+    /// refused until an operator takes the part.
+    fn recover(&mut self, plans: &PlanServer, log: &mut PlanLog) {
+        let Some(state) = self.latest else {
+            return;
+        };
+        let object = state.part_object.to_display().to_string();
+        let t = Instant::now();
+        let part = match self.planner.part(&object, state.part_scale) {
+            Ok((part, _)) => part,
+            Err(e) => {
+                let text = format!("recovery: the held part `{object}` cannot be modelled: {e}");
+                log.event(Some(&self.name), &text, Level::Error);
+                return;
+            }
+        };
+        let cell = &self.planner.cell;
+        let q = state.commanded_positions_rad;
+        let part_world = state.part_pose.to_isometry();
+        let Some(down) = crate::motion::put_down(&part, cell, &cell.world, &q, &part_world) else {
+            let text = format!(
+                "recovery: no planar placement within reach of the grip on `{object}`; the part stays in the hand until an operator takes it"
+            );
+            log.event(Some(&self.name), &text, Level::Error);
+            return;
+        };
+        // The cell's own plan ids: above any client's, one per executor tick.
+        let plan_id = RECOVERY_PLAN_IDS | state.tick;
+        let (segments, _) = segments::to_segments(plan_id, &down.motion, None);
+        let at = down.part_world.translation.vector;
+        let text = format!(
+            "recovery: putting the held `{object}` down in planar placement {} at [{:.3}, {:.3}, {:.3}] m ({:.1} ms to plan, {:.1} s of motion)",
+            down.placement,
+            at.x,
+            at.y,
+            at.z,
+            t.elapsed().as_secs_f64() * 1e3,
+            down.motion.duration_s()
+        );
+        log.event(Some(&self.name), &text, Level::Warn);
+        let payload = cell_ipc::PlacementRequest {
+            request_id: plan_id,
+            arm: FixedText::truncated(&self.name),
+            object: state.part_object,
+            object_scale: state.part_scale,
+            ..cell_ipc::PlacementRequest::default()
+        };
+        self.execution = Some(Execution {
+            request: None,
+            payload,
+            part_goal: cell_ipc::Pose::from_isometry(&down.part_world),
+            rest_checks: VecDeque::new(),
+            plan_id,
+            durations: segments::durations(&segments),
+            segments,
+            sent: 0,
+            pending: Vec::new(),
+            last_progress: Instant::now(),
+            executor_pid: state.executor_pid,
+            progress: Progress::of(&state),
+            progress_at: Instant::now(),
+            refused: None,
+        });
+        if let Err(e) = self.stream(plans, log) {
+            eprintln!("planner: warning: {e:#}");
+        }
     }
 
     /// Where request `r`, which names no start, starts: where the arm's part rests.
@@ -472,7 +573,7 @@ impl Arm {
         let Some(exe) = self.execution.as_mut() else {
             return Ok(());
         };
-        let r = *exe.request.payload();
+        let r = exe.payload;
         // Acks: a rejection ends the plan.
         let mut rejected = None;
         let mut refused = None;
@@ -513,7 +614,17 @@ impl Arm {
         }
         if state.last_completed_plan_id == exe.plan_id {
             let end = goal::completion(&r, exe.part_goal, state.part_pose, self.goal_tolerance);
-            let _ = plans.respond(&exe.request, &end);
+            let Some(request) = &exe.request else {
+                let [x, y, z] = state.part_pose.translation_m;
+                let text = format!(
+                    "recovery done: the part rests at [{x:.3}, {y:.3}, {z:.3}] m ({})",
+                    PartStatus::try_from(state.part_status).map_or("unknown", |s| s.name())
+                );
+                log.event(Some(&self.name), &text, Level::Info);
+                self.execution = None;
+                return Ok(());
+            };
+            let _ = plans.respond(request, &end);
             let (text, level) = match end.kind == PlanEventKind::Done.code() {
                 true => (format!("request {} done", r.request_id), Level::Info),
                 false => (end.text.to_display().to_string(), Level::Warn),
@@ -615,13 +726,15 @@ impl Arm {
             } else {
                 0.0
             };
-            let _ = plans.respond(
-                &exe.request,
-                &PlanEvent {
-                    progress,
-                    ..event(&r, PlanEventKind::Executing)
-                },
-            );
+            if let Some(request) = &exe.request {
+                let _ = plans.respond(
+                    request,
+                    &PlanEvent {
+                        progress,
+                        ..event(&r, PlanEventKind::Executing)
+                    },
+                );
+            }
         }
         Ok(())
     }
@@ -640,9 +753,9 @@ impl Arm {
             keep
         });
         if let Some(exe) = self.execution.as_ref()
-            && !exe.request.is_connected()
+            && exe.request.as_ref().is_some_and(|r| !r.is_connected())
         {
-            let id = exe.request.payload().request_id;
+            let id = exe.payload.request_id;
             self.stop_executor();
             self.execution = None;
             let text = format!("request {id} cancelled by its client: the arm stops on its path");
@@ -659,15 +772,26 @@ impl Arm {
     }
 
     fn abort(&mut self, plans: &PlanServer, log: &mut PlanLog, reason: FailureReason, text: &str) {
-        if let Some(exe) = self.execution.take() {
-            end_with_failure(
+        let Some(exe) = self.execution.take() else {
+            return;
+        };
+        match &exe.request {
+            Some(request) => end_with_failure(
                 plans,
                 log,
                 Some(&self.name),
-                &exe.request,
+                request,
                 (PlanEventKind::Aborted, reason),
                 text,
-            );
+            ),
+            None => log.event(
+                Some(&self.name),
+                &format!(
+                    "recovery aborted ({}): {text}; the part stays where it is",
+                    reason.name()
+                ),
+                Level::Error,
+            ),
         }
     }
 }

@@ -1,0 +1,160 @@
+//! Putting a held part down: the recovery after a task was aborted with the part in the
+//! hand. The part goes into the nearest planar placement the hand can reach with the grip
+//! it has (measured, not the grasp the plan meant: a part slips in a physics grip), then
+//! the hand opens, backs off and goes home.
+
+use cell_ipc::GripperCommand;
+use nalgebra::{Isometry3, Translation3, Vector3};
+
+use super::{MotionPlan, MoveBuilder, MoveContext, MoveKind, PartState};
+use crate::cell::CellModel;
+use crate::collision::CollisionWorld;
+use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
+use crate::grasp::Grasp;
+use crate::kinematics::Joints;
+use crate::plan::moment;
+
+/// Spots tried around the part's position (m) and yaws (rad) about each placement's
+/// present yaw: nearest first.
+const OFFSETS_M: [[f64; 2]; 9] = [
+    [0.0, 0.0],
+    [0.06, 0.0],
+    [-0.06, 0.0],
+    [0.0, 0.06],
+    [0.0, -0.06],
+    [0.12, 0.0],
+    [-0.12, 0.0],
+    [0.0, 0.12],
+    [0.0, -0.12],
+];
+const YAW_STEPS: usize = 12;
+
+/// A put-down found: its motion and where the part will rest.
+#[derive(Debug, Clone)]
+pub struct PutDown {
+    pub motion: MotionPlan,
+    /// Index into the part's planar placements.
+    pub placement: usize,
+    /// The part's world pose once released.
+    pub part_world: Isometry3<f64>,
+}
+
+/// How a held part is put down from `q` (joints), with the part at `part_world`: into the
+/// planar placement nearest in joint travel that the grip reaches without collision, with
+/// a straight place and retreat. `None` when no spot within 12 cm works.
+pub fn put_down(
+    part: &PartPlan,
+    cell: &CellModel,
+    world: &CollisionWorld,
+    q: &Joints,
+    part_world: &Isometry3<f64>,
+) -> Option<PutDown> {
+    let flange = *cell.links_in_world(q).get(cell.robot.flange_link());
+    let flange_in_part = part_world.inverse() * flange;
+    let grip = measured_grip(part, cell, &flange_in_part)?;
+    let solid = &part.object.solid;
+    let builder = MoveBuilder::new(solid, cell, world);
+    let carried = MoveContext {
+        part: PartState::Carried(flange_in_part.inverse()),
+        opening_m: grip.width_m,
+    };
+    let z = cell.fixtures.table_surface_z_m;
+    let here = part_world.translation.vector;
+
+    let mut candidates = Vec::new();
+    for p in &part.planar {
+        let forward = (part_world * p.pose.inverse()).rotation * Vector3::x();
+        let yaw0 = forward.y.atan2(forward.x);
+        for [dx, dy] in OFFSETS_M {
+            for k in 0..YAW_STEPS {
+                // 0, +30°, −30°, +60°, … about the present yaw.
+                let step = (k as f64 / 2.0).ceil() * std::f64::consts::TAU / YAW_STEPS as f64;
+                let yaw = yaw0 + if k % 2 == 0 { -step } else { step };
+                let at = PartPlan::world_pose(p, here.x + dx, here.y + dy, yaw, z);
+                if let Ok(m) = moment(cell, world, solid, &at, &grip) {
+                    let travel = (0..6).map(|j| (m.lift[j] - q[j]).abs()).fold(0.0, f64::max);
+                    candidates.push((travel, p.id, at, m));
+                }
+            }
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let open = (grip.width_m + 2.0 * GRASP_CLEARANCE_M).min(cell.gripper.stroke_m());
+    let up = lift_straight_up(cell, &builder, q, &carried);
+    candidates.into_iter().find_map(|(_, placement, at, m)| {
+        let resting = MoveContext {
+            part: PartState::Resting(at),
+            opening_m: open,
+        };
+        let mut moves = Vec::new();
+        // From where the stop left the hand: straight to the spot's lift pose, or first
+        // straight up (a part stopped low may touch the table) and then there.
+        let carry = match builder.joint_move(q, &m.lift, &carried) {
+            Ok(path) => path,
+            Err(_) => {
+                let (lift, clear) = up.as_ref()?;
+                let path = builder.joint_move(clear, &m.lift, &carried).ok()?;
+                moves.push(builder.timed(MoveKind::Lift, 0, lift.clone(), carried.clone(), None));
+                path
+            }
+        };
+        moves.push(builder.timed(MoveKind::Transfer, 0, carry, carried.clone(), None));
+        let down = builder.straight(&m.lift, &m.grasp, &carried).ok()?;
+        moves.push(builder.timed(MoveKind::Place, 0, down, carried.clone(), None));
+        moves.push(builder.dwell(
+            MoveKind::Release,
+            0,
+            &m.grasp,
+            resting.clone(),
+            GripperCommand::Open,
+            open,
+            open - grip.width_m,
+        ));
+        let back = builder.straight(&m.grasp, &m.retreat, &resting).ok()?;
+        moves.push(builder.timed(MoveKind::Retreat, 0, back, resting.clone(), None));
+        let home = builder.joint_move(&m.retreat, &cell.home, &resting).ok()?;
+        moves.push(builder.timed(MoveKind::Transit, 1, home, resting, None));
+        Some(PutDown {
+            motion: MotionPlan { moves },
+            placement,
+            part_world: at,
+        })
+    })
+}
+
+/// The grasp the hand holds the part with: the part's precomputed grasp nearest to the
+/// measured flange pose, moved to that pose exactly (its contacts and width stay).
+fn measured_grip(
+    part: &PartPlan,
+    cell: &CellModel,
+    flange_in_part: &Isometry3<f64>,
+) -> Option<Grasp> {
+    let nearest = part.grasps.iter().min_by(|a, b| {
+        let gap = |g: &Grasp| {
+            let d = g.flange_in_object(&cell.gripper).inverse() * flange_in_part;
+            d.translation.vector.norm() + 0.05 * d.rotation.angle()
+        };
+        gap(a).total_cmp(&gap(b))
+    })?;
+    let tcp = flange_in_part * cell.gripper.tcp();
+    Some(Grasp {
+        center: tcp.translation.vector.into(),
+        approach: tcp.rotation * Vector3::z(),
+        jaw_axis: tcp.rotation * Vector3::y(),
+        ..nearest.clone()
+    })
+}
+
+/// The straight lift of the part by the lift distance from `q`, and the joints at its top.
+fn lift_straight_up(
+    cell: &CellModel,
+    builder: &MoveBuilder<'_>,
+    q: &Joints,
+    carried: &MoveContext,
+) -> Option<(Vec<Joints>, Joints)> {
+    let flange = cell.robot.flange(q);
+    let raised = Translation3::from(Vector3::z() * cell.params.lift_distance_m) * flange;
+    let top = cell.kinematics.nearest(&raised, q)?;
+    let path = builder.straight(q, &top, carried).ok()?;
+    Some((path, top))
+}
