@@ -197,6 +197,10 @@ pub struct TaskSettings {
     /// otherwise it fails with `part_off_goal`.
     pub goal_tolerance_mm: f64,
     pub goal_tolerance_deg: f64,
+    /// An aborted task (not one an operator stopped or cancelled) is run again this many
+    /// times at most, from where the world state has its part (after the cell put a held
+    /// part down).
+    pub retries: u32,
 }
 
 /// The workspace grid of the experiments (paper §IV-A).

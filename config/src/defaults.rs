@@ -130,6 +130,7 @@ impl Default for TaskSettings {
         Self {
             goal_tolerance_mm: 2.0,
             goal_tolerance_deg: 2.0,
+            retries: 0,
         }
     }
 }

@@ -701,4 +701,5 @@ fn check_physics_and_tasks(c: &mut Checker, config: &CellConfig) {
         180.0,
         "degrees",
     );
+    c.count("tasks.retries", t.retries, 0, 10);
 }

@@ -167,3 +167,61 @@ to = [0.55, -0.25, 0.0, 0]
     );
     assert!(summary_row(&out, "move it on").ends_with("done"), "{text}");
 }
+
+/// `[tasks] retries = 1`: the executor frozen (SIGSTOP) while it carries the part is
+/// stalled past the stall timeout and stopped; once it runs again the cell puts the part
+/// down and runs the task again from there, and it is done after one retry.
+#[test]
+fn a_task_aborted_while_its_part_is_carried_is_retried_from_where_the_part_was_put_down() {
+    let config = cell_tests::cell_file(
+        "world-retry",
+        &[
+            ("stall_timeout_s = 10.0", "stall_timeout_s = 1.0"),
+            ("retries = 0", "retries = 1"),
+        ],
+    );
+    let tasks = config.with_file_name("tasks.toml");
+    std::fs::write(
+        &tasks,
+        "[[task]]\nname = \"bring an L\"\nobject = \"l\"\nfrom = [0.6, -0.3, 0.3, 0]\nto = [0.65, -0.1, 1.2, 2]\n",
+    )
+    .unwrap();
+    let args = [
+        "--config",
+        config.to_str().unwrap(),
+        "--tasks",
+        tasks.to_str().unwrap(),
+    ];
+    let mut run = Run::start_with("world-retry", &args);
+    let root = run.root.clone();
+    run.wait_for("executing  bring an L");
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("world-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    let latest = || cell_tests::newest_state(&states);
+    let z = cell_config::CellConfig::default().table.surface_z_m;
+    let start = Instant::now();
+    let carried = loop {
+        let s = latest();
+        if s.part_status == PartStatus::Held.code() && s.part_pose.translation_m[2] > z + 0.03 {
+            break s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "never carried");
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    cell_tests::signal_pid(carried.executor_pid, "-STOP");
+    std::thread::sleep(Duration::from_millis(2000));
+    cell_tests::signal_pid(carried.executor_pid, "-CONT");
+    run.wait_for("retrying   bring an L: ExecutorStalled");
+    run.wait_for("done       bring an L");
+    let out = run.finish();
+    let text = out.join("\n");
+    assert!(
+        summary_row(&out, "bring an L").ends_with("done (after 1 retry)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("1 of 1 tasks succeeded; 1 retries, 1 held part(s) put down by the cell"),
+        "{text}"
+    );
+}

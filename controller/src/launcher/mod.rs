@@ -40,6 +40,8 @@ pub struct RunOptions {
 /// What `cell run` did: one result per task, and lines about the recording.
 pub struct RunReport {
     pub tasks: Vec<TaskResult>,
+    /// Parts left in the hand by an aborted task that the cell put down.
+    pub recoveries: usize,
     pub logging: Vec<String>,
 }
 
@@ -54,6 +56,8 @@ pub struct TaskResult {
     pub execution_s: Option<f64>,
     /// Final part pose error against the planned goal: (m, degrees).
     pub pose_error: Option<(f64, f64)>,
+    /// Times it was run again after an abort (`[tasks] retries`).
+    pub retries: u32,
 }
 
 struct Tracked {
@@ -64,6 +68,8 @@ struct Tracked {
     result: Option<TaskResult>,
     planned: Option<PlanEvent>,
     started: Option<Instant>,
+    /// Times it has been run again after an abort.
+    retries: u32,
 }
 
 impl Tracked {
@@ -196,11 +202,12 @@ pub(crate) fn launch(
         }),
     };
     let (mut processes, roles) = start_children(cell, &common, &recording, &host)?;
-    let tolerance = supervise::Tolerance {
+    let rules = supervise::TaskRules {
         position_m: cell.config.tasks.goal_tolerance_mm * 1e-3,
         angle_deg: cell.config.tasks.goal_tolerance_deg,
+        retries: cell.config.tasks.retries,
     };
-    let outcome = supervise::supervise(options, &arm_names, tolerance, feed, &mut processes);
+    let outcome = supervise::supervise(options, &arm_names, rules, feed, &mut processes);
     for p in processes.iter_mut().rev() {
         match p.terminate() {
             Some(status) if status.success() => {}
@@ -212,7 +219,7 @@ pub(crate) fn launch(
             None => eprintln!("cell: {} could not be stopped", p.label),
         }
     }
-    let (tasks, latest) = outcome?;
+    let (tasks, latest, recoveries) = outcome?;
     let runs: Vec<(String, u32)> = roles
         .into_iter()
         .zip(processes.iter().map(|p| p.restarts))
@@ -228,7 +235,11 @@ pub(crate) fn launch(
     };
     let mut logging = vec![measured.to_string()];
     logging.extend(recording.finish(&runs, &arms));
-    Ok(RunReport { tasks, logging })
+    Ok(RunReport {
+        tasks,
+        recoveries,
+        logging,
+    })
 }
 
 const PLANNER: &str = "planner";
@@ -372,7 +383,8 @@ fn config_args(common: &[String]) -> Vec<String> {
         .unwrap_or_default()
 }
 
-type Supervision = (Vec<TaskResult>, Vec<Option<cell_ipc::JointState>>);
+/// The tasks' results, each arm's last state, and how many held parts the cell put down.
+type Supervision = (Vec<TaskResult>, Vec<Option<cell_ipc::JointState>>, usize);
 
 /// What the supervision loop asks of where its tasks come from.
 pub(crate) enum Next {
@@ -432,11 +444,22 @@ pub fn summary(report: &RunReport) -> String {
             opt(r.plan_ms, 1),
             opt(r.execution_s, 1),
             error,
-            r.outcome
+            match r.retries {
+                0 => r.outcome.clone(),
+                1 => format!("{} (after 1 retry)", r.outcome),
+                n => format!("{} (after {n} retries)", r.outcome),
+            }
         ));
     }
     let ok = results.iter().filter(|r| r.success).count();
     out.push_str(&format!("{ok} of {} tasks succeeded", results.len()));
+    let retries: u32 = results.iter().map(|r| r.retries).sum();
+    if retries + report.recoveries as u32 > 0 {
+        out.push_str(&format!(
+            "; {retries} retries, {} held part(s) put down by the cell",
+            report.recoveries
+        ));
+    }
     for line in &report.logging {
         out.push('\n');
         out.push_str(line);

@@ -8,7 +8,7 @@ use anyhow::Context;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     CancelAck, CancelOutcome, CancelRequest, CommandKind, ExecutorCommand, FailureReason,
-    PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
+    PlacementRequest, PlanEvent, PlanEventKind, RECOVERY_PLAN_IDS, ServiceNames, StartFrom,
 };
 
 use super::children::Supervised;
@@ -17,18 +17,20 @@ use super::{
     gripper_label, placement_request, robot_label,
 };
 
-/// How far from its goal a done task's part may rest (the cell's `[tasks]` tolerances):
-/// the planner judges a completion by them, and the launcher checks its word.
+/// The cell's `[tasks]` rules: how far from its goal a done task's part may rest (the
+/// planner judges a completion by them, and the launcher checks its word), and how often
+/// an aborted task runs again.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Tolerance {
+pub(super) struct TaskRules {
     pub(super) position_m: f64,
     pub(super) angle_deg: f64,
+    pub(super) retries: u32,
 }
 
 pub(super) fn supervise(
     options: &RunOptions,
     arm_names: &[String],
-    tolerance: Tolerance,
+    rules: TaskRules,
     feed: &mut dyn TaskFeed,
     processes: &mut [Supervised],
 ) -> anyhow::Result<Supervision> {
@@ -48,6 +50,7 @@ pub(super) fn supervise(
     let mut tracked: Vec<Tracked> = Vec::new();
     let mut resets: Vec<RobotReset> = Vec::new();
     let mut settled: Vec<(u64, TaskResult)> = Vec::new();
+    let mut recovered: Vec<u64> = Vec::new();
     // Request ids are plan ids on the executors, and an executor on another host outlives
     // this run and remembers the plans it finished or ended by id: start past any earlier
     // run's (microseconds since the epoch).
@@ -73,6 +76,7 @@ pub(super) fn supervise(
                         result: None,
                         planned: None,
                         started: None,
+                        retries: 0,
                     });
                 }
                 Next::Later => break,
@@ -95,7 +99,13 @@ pub(super) fn supervise(
         }
         for (i, s) in states.iter().enumerate() {
             if let Some(sample) = s.latest()? {
-                latest[i] = Some(*sample.payload());
+                let state = *sample.payload();
+                // The cell's own plans (a held part put down) finish under ids of their own.
+                let done = state.last_completed_plan_id;
+                if done & RECOVERY_PLAN_IDS != 0 && !recovered.contains(&done) {
+                    recovered.push(done);
+                }
+                latest[i] = Some(state);
             }
         }
         for p in processes.iter_mut() {
@@ -135,7 +145,7 @@ pub(super) fn supervise(
         resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
-            if poll_task(t, options.progress, tolerance)? {
+            if poll_task(t, options.progress, rules, &mut next_id)? {
                 last_activity = Instant::now();
             }
             let waited = match t.started {
@@ -155,7 +165,8 @@ pub(super) fn supervise(
         }
     }
     settled.sort_by_key(|(id, _)| *id);
-    Ok((settled.into_iter().map(|(_, r)| r).collect(), latest))
+    let tasks = settled.into_iter().map(|(_, r)| r).collect();
+    Ok((tasks, latest, recovered.len()))
 }
 
 /// An arm to reset once its restarted robot controller is heard from: its executor
@@ -326,6 +337,7 @@ fn aborted(t: &Tracked, why: &str) -> TaskResult {
         plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
         execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
         pose_error: None,
+        retries: t.retries,
     }
 }
 
@@ -397,7 +409,12 @@ fn handle_death(
 }
 
 /// Takes the task's new events; true when there was one.
-fn poll_task(t: &mut Tracked, progress: bool, tolerance: Tolerance) -> anyhow::Result<bool> {
+fn poll_task(
+    t: &mut Tracked,
+    progress: bool,
+    rules: TaskRules,
+    next_id: &mut u64,
+) -> anyhow::Result<bool> {
     let mut heard = false;
     loop {
         let Some(pending) = &t.pending else {
@@ -449,12 +466,35 @@ fn poll_task(t: &mut Tracked, progress: bool, tolerance: Tolerance) -> anyhow::R
                 t.finish(TaskResult {
                     name: t.task.name.clone(),
                     outcome: "done".into(),
-                    success: m <= tolerance.position_m && deg <= tolerance.angle_deg,
+                    success: m <= rules.position_m && deg <= rules.angle_deg,
+                    retries: t.retries,
                     regrasps: t.planned.map(|p| p.regrasps),
                     plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
                     execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
                     pose_error: Some((m, deg)),
                 });
+                return Ok(true);
+            }
+            // An abort the operator did not ask for runs again, from where the part is
+            // (the planner puts a held part down first).
+            PlanEventKind::Aborted
+                if t.retries < rules.retries && !matches!(reason, FailureReason::Stopped) =>
+            {
+                t.retries += 1;
+                println!(
+                    "retrying   {}: {} ({}); retry {} of {}, from where its part is",
+                    t.task.name,
+                    reason.name(),
+                    event.text.to_display(),
+                    t.retries,
+                    rules.retries
+                );
+                t.request.request_id = *next_id;
+                *next_id += 1;
+                t.request.start_from = StartFrom::World.code();
+                t.pending = None;
+                t.planned = None;
+                t.started = None;
                 return Ok(true);
             }
             PlanEventKind::Failed | PlanEventKind::Aborted => {

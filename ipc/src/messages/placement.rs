@@ -5,6 +5,10 @@ use iceoryx2::prelude::ZeroCopySend;
 use super::{ARM_NAME_CAPACITY, MessageError, MessageProblem, decode, finite, text};
 use crate::{FixedText, StartFrom, SupportMode};
 
+/// Plan ids with this bit are the cell's own plans (a held part put down after an abort);
+/// the planner refuses client requests whose id has it.
+pub const RECOVERY_PLAN_IDS: u64 = 1 << 62;
+
 /// Capacity of the object field: a built-in name or a mesh path (bytes).
 pub const OBJECT_CAPACITY: usize = 256;
 

@@ -14,6 +14,8 @@ use cell_ipc::{
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
+use cell_ipc::RECOVERY_PLAN_IDS;
+
 use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
 use super::world::{self, NoStart};
 use super::{
@@ -49,9 +51,6 @@ struct Execution {
     /// comes within [`REFUSED_GRACE`], the refusal does.
     refused: Option<(Instant, String)>,
 }
-
-/// The bit that marks the cell's own plans (recoveries) apart from any client's request id.
-pub(super) const RECOVERY_PLAN_IDS: u64 = 1 << 62;
 
 /// How long a plan whose segment a stopped or faulted executor refused waits for the
 /// executor's own abort before it ends `executor_rejected`.
