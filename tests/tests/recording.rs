@@ -603,3 +603,60 @@ fn merging_keeps_a_file_cut_short_and_announces_the_recording_once() {
         .count();
     assert_eq!(announcements, 1);
 }
+
+/// Every text logged at `entity` (TextLog), in file order.
+fn texts(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> Vec<String> {
+    let component = rerun::TextLog::descriptor_text().component;
+    chunks
+        .get(entity)
+        .into_iter()
+        .flatten()
+        .flat_map(|c| c.iter_component::<rerun::components::Text>(component))
+        .flat_map(|batch| {
+            batch
+                .iter()
+                .map(|t| t.as_str().to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// A request whose first choice of transfer fails in motion (its retreat line is blocked)
+/// and is planned again without it: the recording names that banned transfer with its
+/// motion failure under `graph/arm1/rejected`, beside the grasps found infeasible and
+/// why, and the task is done.
+#[test]
+fn the_candidates_a_request_dropped_are_in_the_recording_with_their_reasons() {
+    let tasks = cell_tests::scratch_dir("rejected").join("tasks.toml");
+    std::fs::write(
+        &tasks,
+        "[[task]]\nname = \"L past a blocked retreat\"\nobject = \"l\"\nfrom = [0.45, 0.1, 0.3, 0]\nto = [0.5, 0.05, 1.0, 1]\n",
+    )
+    .unwrap();
+    let root = cell_tests::unique_root("rejected");
+    let tasks = tasks.to_str().unwrap();
+    let (stdout, dir) = run_in_scratch("cell", &["run", "--root", &root, "--tasks", tasks]);
+    assert!(stdout.contains("1 of 1 tasks succeeded"), "{stdout}");
+    let file = dir.join(recording_of(&root));
+    assert_eq!(recording_problems(&file), Vec::<String>::new());
+    let rejected = texts(&chunks_by_entity(&file), "/graph/arm1/rejected");
+    assert!(
+        rejected
+            .iter()
+            .any(|t| t.contains("candidates dropped: 1 transfers banned after a motion failure")),
+        "{rejected:#?}"
+    );
+    assert!(
+        rejected.iter().any(
+            |t| t.starts_with("banned transfer start, planar placement 0")
+                && t.contains("its motion failed (transfer 0: the retreat line is impossible")
+        ),
+        "{rejected:#?}"
+    );
+    assert!(
+        rejected
+            .iter()
+            .any(|t| t.starts_with("grasp ") && t.contains(": collision at the")),
+        "{rejected:#?}"
+    );
+}

@@ -220,8 +220,10 @@ fn a_task_aborted_while_its_part_is_carried_is_retried_from_where_the_part_was_p
         summary_row(&out, "bring an L").ends_with("done (after 1 retry)"),
         "{text}"
     );
+    assert!(text.contains("1 of 1 tasks succeeded"), "{text}");
     assert!(
-        text.contains("1 of 1 tasks succeeded; 1 retries, 1 held part(s) put down by the cell"),
+        out.iter()
+            .any(|l| l == "1 retries, 1 held part(s) put down by the cell"),
         "{text}"
     );
 }

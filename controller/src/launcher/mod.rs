@@ -456,7 +456,7 @@ pub fn summary(report: &RunReport) -> String {
     let retries: u32 = results.iter().map(|r| r.retries).sum();
     if retries + report.recoveries as u32 > 0 {
         out.push_str(&format!(
-            "; {retries} retries, {} held part(s) put down by the cell",
+            "\n{retries} retries, {} held part(s) put down by the cell",
             report.recoveries
         ));
     }

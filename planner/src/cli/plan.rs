@@ -190,6 +190,14 @@ fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
         "waypoints": motion.map_or(0, |m: &MotionPlan| m.waypoints().len()),
         "duration_s": motion.map_or(0.0, MotionPlan::duration_s),
         "stats": stats,
+        // What the search tried and dropped, with why (rerun shows each under
+        // graph/<arm>/rejected when serving).
+        "rejected": {
+            "banned_transfers": report.rejected.banned.len(),
+            "removed_transfers": report.rejected.edges.len(),
+            "infeasible_moments": report.rejected.moments.len(),
+            "lines": report.rejected.lines(),
+        },
         "timings_ms": {
             "precompute": t.precompute_ms,
             "graph_build": t.graph_build_ms,
@@ -234,6 +242,16 @@ fn text_report(report: &PlanReport) -> String {
         )),
         Some(Err(e)) => out.push_str(&format!("motion failed: {e}\n")),
         None => {}
+    }
+    let r = &report.rejected;
+    out.push_str(&format!(
+        "rejected: {} transfers banned after a motion failure, {} without a grasp at both ends, {} grasp moments infeasible\n",
+        r.banned.len(),
+        r.edges.len(),
+        r.moments.len()
+    ));
+    for line in r.lines().iter().filter(|l| l.starts_with("banned")) {
+        out.push_str(&format!("  {line}\n"));
     }
     out.push_str(&timing);
     out

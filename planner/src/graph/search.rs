@@ -47,6 +47,12 @@ pub struct Search {
     /// The search gives up (`Timeout`) once this has passed, checked before each
     /// moment check (the unit of its work) and each pass of the repair.
     pub deadline: Option<Instant>,
+    /// What the searches tried and dropped, in order: transfers whose edge the repair
+    /// removed (no shared grasp passed at both ends) ...
+    pub removed: Vec<(Node, Node)>,
+    /// ... and the grasps whose moment at a node failed, with why (the caller's check
+    /// fills this in).
+    pub failed_moments: Vec<(Node, usize, crate::plan::MomentFailure)>,
 }
 
 /// Why the search found no sequence.
@@ -76,22 +82,14 @@ pub fn lazy_repair(
     mut check: impl FnMut(&Node, &Grasp) -> Option<Moment>,
 ) -> Result<RegraspPlan, SearchFailure> {
     let started = Instant::now();
-    let Search {
-        banned,
-        moments,
-        stats,
-        deadline,
-    } = search;
-    let deadline = *deadline;
-    *stats = SearchStats {
+    search.stats = SearchStats {
         nodes: graph.nodes.len(),
         edges: graph.edge_count(),
         build_ms,
         ..Default::default()
     };
-    let result = repair(
-        part, &mut graph, banned, moments, stats, &mut check, deadline,
-    );
+    let result = repair(part, &mut graph, search, &mut check);
+    let stats = &mut search.stats;
     stats.removed_edges = graph.removed_edges();
     stats.search_ms = started.elapsed().as_secs_f64() * 1e3;
     let transfers = result?;
@@ -111,12 +109,18 @@ pub fn lazy_repair(
 fn repair(
     part: &PartPlan,
     graph: &mut RegraspGraph,
-    banned: &HashSet<TransferKey>,
-    moments: &mut MomentCache,
-    stats: &mut SearchStats,
+    search: &mut Search,
     check: &mut impl FnMut(&Node, &Grasp) -> Option<Moment>,
-    deadline: Option<Instant>,
 ) -> Result<(Vec<usize>, Vec<Transfer>), SearchFailure> {
+    let Search {
+        banned,
+        moments,
+        stats,
+        deadline,
+        removed,
+        ..
+    } = search;
+    let deadline = *deadline;
     let late = || deadline.is_some_and(|d| Instant::now() >= d);
     // A moment not checked for want of time counts as infeasible here and is not cached;
     // the search ends with `Timeout` at its next pass.
@@ -187,6 +191,7 @@ fn repair(
             match found {
                 Some(transfer) => transfers.push(transfer),
                 None => {
+                    removed.push((na.clone(), nb.clone()));
                     graph.remove_edge(a, b);
                     break;
                 }

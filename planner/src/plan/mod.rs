@@ -19,7 +19,7 @@ pub use crate::graph::{
     Moment, MomentCache, NodeKey, RegraspPlan, Search, SearchStats, Transfer, TransferKey,
 };
 pub use moments::{MomentFailure, moment, moment_flanges};
-pub use planner::{PlanReport, RequestPlanner, RequestTimings};
+pub use planner::{PlanReport, Rejections, RequestPlanner, RequestTimings};
 pub use sequence::{
     InvalidRequest, PlanFailure, PlanRequest, RequestEnd, SupportMode, TablePose, build_graph,
     plan_sequence,

@@ -8,7 +8,10 @@ use std::time::Instant;
 use cell_config::{ArmConfig, CellConfig};
 use cell_robot::RobotModel;
 
-use super::{CellModel, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, plan_sequence};
+use super::{
+    CellModel, MomentFailure, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, plan_sequence,
+};
+use crate::graph::Node;
 
 /// How many blocked transfers a request may ban before its motion failure is reported.
 pub const MOTION_RETRIES: usize = 8;
@@ -34,6 +37,83 @@ pub struct PlanReport {
     /// `None` when motion was not asked for or no sequence was found.
     pub motion: Option<Result<MotionPlan, MotionFailure>>,
     pub timings: RequestTimings,
+    /// What the search tried and dropped on the way.
+    pub rejected: Rejections,
+}
+
+/// The candidates a request's searches tried and dropped, with why, in the order they
+/// were dropped.
+#[derive(Debug, Clone, Default)]
+pub struct Rejections {
+    /// A grasp (by id) whose pick-up or put-down moment at a node failed.
+    pub moments: Vec<(Node, usize, MomentFailure)>,
+    /// A transfer between two nodes no shared grasp could make: its edge was removed.
+    pub edges: Vec<(Node, Node)>,
+    /// A transfer (with its grasp) the motion stage could not connect: banned, and the
+    /// search run again.
+    pub banned: Vec<(Node, Node, usize, MotionFailure)>,
+}
+
+impl Rejections {
+    pub fn len(&self) -> usize {
+        self.moments.len() + self.edges.len() + self.banned.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// One line per candidate, banned transfers first (they cost a search each), then
+    /// removed transfers, then failed moments.
+    pub fn lines(&self) -> Vec<String> {
+        let banned = self.banned.iter().map(|(a, b, g, why)| {
+            format!(
+                "banned transfer {} → {} with grasp {g}: its motion failed ({why}); searched again without it",
+                node_text(a),
+                node_text(b)
+            )
+        });
+        let edges = self.edges.iter().map(|(a, b)| {
+            format!(
+                "removed transfer {} → {}: no shared grasp passes at both ends",
+                node_text(a),
+                node_text(b)
+            )
+        });
+        let moments = self.moments.iter().map(|(n, g, why)| {
+            let why = match why {
+                MomentFailure::Unreachable(at) => {
+                    format!("no IK solution within the joint limits for the {at} pose")
+                }
+                MomentFailure::Collision(at, hit) => format!("collision at the {at} pose: {hit:?}"),
+                MomentFailure::Line(at, line) => {
+                    format!("the straight {at} line is impossible: {line:?}")
+                }
+            };
+            format!("grasp {g} at {}: {why}", node_text(n))
+        });
+        banned.chain(edges).chain(moments).collect()
+    }
+}
+
+/// "pin placement 3 at (0.45, -0.10) 30°", with the node's role when it is an end.
+fn node_text(n: &Node) -> String {
+    let kind = match n.kind {
+        crate::placement::PlacementKind::Planar => "planar",
+        crate::placement::PlacementKind::Pin => "pin",
+    };
+    let role = match n.role {
+        crate::graph::NodeRole::Start => "start, ",
+        crate::graph::NodeRole::Goal => "goal, ",
+        crate::graph::NodeRole::Intermediate => "",
+    };
+    format!(
+        "{role}{kind} placement {} at ({:.2}, {:.2}) {:.0}°",
+        n.placement,
+        n.spot[0],
+        n.spot[1],
+        n.spot[2].to_degrees()
+    )
 }
 
 impl PlanReport {
@@ -142,6 +222,7 @@ impl RequestPlanner {
             ..Search::default()
         };
         let (mut graph_build_ms, mut search_ms, mut motion_ms) = (0.0, 0.0, 0.0);
+        let mut banned = Vec::new();
         loop {
             let mut plan = match late() {
                 true => Err(timeout.clone()),
@@ -180,6 +261,12 @@ impl RequestPlanner {
                         && search.banned.len() < MOTION_RETRIES =>
                 {
                     let k = failure.transfer();
+                    banned.push((
+                        p.path[k].clone(),
+                        p.path[k + 1].clone(),
+                        p.transfers[k].grasp,
+                        failure.clone(),
+                    ));
                     search.banned.insert((
                         NodeKey::of(&p.path[k]),
                         NodeKey::of(&p.path[k + 1]),
@@ -196,11 +283,17 @@ impl RequestPlanner {
                     motion_ms,
                     total_ms: t.elapsed().as_secs_f64() * 1e3,
                 };
+                let rejected = Rejections {
+                    moments: std::mem::take(&mut search.failed_moments),
+                    edges: std::mem::take(&mut search.removed),
+                    banned,
+                };
                 return Ok(PlanReport {
                     part,
                     plan,
                     motion,
                     timings,
+                    rejected,
                 });
             }
         }

@@ -190,10 +190,15 @@ pub fn plan_sequence(
     let started = Instant::now();
     let graph = build_graph(part, cell, world, request)?;
     let build_ms = started.elapsed().as_secs_f64() * 1e3;
+    let mut failed = Vec::new();
     let check = |node: &Node, grasp: &Grasp| {
-        moment(cell, world, &part.object.solid, &node.world, grasp).ok()
+        moment(cell, world, &part.object.solid, &node.world, grasp)
+            .map_err(|why| failed.push((node.clone(), grasp.id, why)))
+            .ok()
     };
-    Ok(lazy_repair(part, graph, build_ms, search, check)?)
+    let result = lazy_repair(part, graph, build_ms, search, check);
+    search.failed_moments.append(&mut failed);
+    Ok(result?)
 }
 
 /// The regrasp graph of `request`: start, goal and intermediate nodes with their edges. Pin

@@ -29,6 +29,9 @@ mod style;
 
 type LogResult = Result<(), rerun::RecordingStreamError>;
 
+/// Rejected candidates logged per plan, at most (the rest are counted).
+const REJECTED_SHOWN: usize = 200;
+
 pub struct Drawer {
     stream: RecordingStream,
     sequence: i64,
@@ -228,6 +231,7 @@ impl Drawer {
         };
         self.event(Some(arm), &text, level)?;
         self.graph(view)?;
+        self.rejected(view)?;
         let Ok(plan) = &view.report.plan else {
             return Ok(());
         };
@@ -262,6 +266,37 @@ impl Drawer {
                     .with_colors([CHOSEN])
                     .with_radii([0.001]),
             )?;
+        }
+        Ok(())
+    }
+
+    /// What the request's searches tried and dropped, one text entry each under
+    /// `graph/<arm>/rejected` (banned transfers, removed transfers, failed moments), after
+    /// a count; at most [`REJECTED_SHOWN`] entries, then how many more.
+    fn rejected(&self, view: &PlanView<'_>) -> LogResult {
+        let entity = format!("graph/{}/rejected", view.arm);
+        let r = &view.report.rejected;
+        let summary = format!(
+            "plan {}: {} candidates dropped: {} transfers banned after a motion failure, {} transfers without a grasp at both ends, {} grasp moments infeasible",
+            view.request_id,
+            r.len(),
+            r.banned.len(),
+            r.edges.len(),
+            r.moments.len()
+        );
+        self.stream
+            .log(entity.as_str(), &rerun::TextLog::new(summary))?;
+        let lines = r.lines();
+        for line in lines.iter().take(REJECTED_SHOWN) {
+            self.stream.log(
+                entity.as_str(),
+                &rerun::TextLog::new(line.as_str()).with_level(rerun::TextLogLevel::DEBUG),
+            )?;
+        }
+        if lines.len() > REJECTED_SHOWN {
+            let more = format!("… and {} more", lines.len() - REJECTED_SHOWN);
+            self.stream
+                .log(entity.as_str(), &rerun::TextLog::new(more))?;
         }
         Ok(())
     }
