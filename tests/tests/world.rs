@@ -9,44 +9,57 @@ use cell_ipc::{PartStatus, ServiceNames};
 use cell_tests::run::{Run, cell};
 use cell_tests::{summary_row, unique_root};
 
+/// A task that brings an L into the scene, and one that moves it on from there.
+const BRING_AN_L: &str = "[[task]]\nname = \"bring an L\"\nobject = \"l\"\nfrom = [0.6, -0.3, 0.3, 0]\nto = [0.65, -0.1, 1.2, 2]\n";
+const MOVE_IT_ON: &str =
+    "[[task]]\nname = \"move it on\"\nobject = \"l\"\nto = [0.55, -0.25, 0.0, 0]\n";
+
+/// `tasks` written to a task file in a scratch folder of `test`'s.
+fn task_file(test: &str, tasks: &[&str]) -> std::path::PathBuf {
+    let file = cell_tests::scratch_dir(test).join("tasks.toml");
+    std::fs::write(&file, tasks.join("\n")).unwrap();
+    file
+}
+
+/// `cell run --no-log --tasks FILE` to its end: its exit code and stdout.
+fn run_tasks(test: &str, tasks: &[&str]) -> (Option<i32>, String) {
+    let file = task_file(test, tasks);
+    let out = cell_tests::cell_command("cell")
+        .args(["run", "--no-log", "--tasks", file.to_str().unwrap()])
+        .args(["--root", &unique_root(test)])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    (out.status.code(), text)
+}
+
+/// The newest state of `arm1` on `root` once it shows the part held clear of the table
+/// (30 s at most).
+fn once_carried(states: &services::StateSubscriber) -> cell_ipc::JointState {
+    let z = cell_config::CellConfig::default().table.surface_z_m;
+    let start = Instant::now();
+    loop {
+        let s = cell_tests::newest_state(states);
+        if s.part_status == PartStatus::Held.code() && s.part_pose.translation_m[2] > z + 0.03 {
+            return s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "never carried");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
 /// The first task brings an L into the scene; the second, without `from`, moves it on from
 /// where it came to rest (its segments place no part: the plan grips the L where the
 /// physics left it, or the grasp closes on air); the third names another part and the
 /// fourth runs on an arm whose scene is empty.
 #[test]
 fn a_task_without_from_moves_the_part_the_last_task_left() {
-    let dir = cell_tests::scratch_dir("world-from");
-    let tasks = dir.join("tasks.toml");
-    std::fs::write(
-        &tasks,
-        r#"
-[[task]]
-name = "bring an L"
-object = "l"
-from = [0.6, -0.3, 0.3, 0]
-to = [0.65, -0.1, 1.2, 2]
-
-[[task]]
-name = "move it on"
-object = "l"
-to = [0.55, -0.25, 0.0, 0]
-
-[[task]]
-name = "another part"
-object = "cross"
-to = [0.3, -0.05, 0.8, 3]
-"#,
-    )
-    .unwrap();
-    let out = cell_tests::cell_command("cell")
-        .args(["run", "--no-log", "--tasks", tasks.to_str().unwrap()])
-        .args(["--root", &unique_root("world-from")])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let cross =
+        "[[task]]\nname = \"another part\"\nobject = \"cross\"\nto = [0.3, -0.05, 0.8, 3]\n";
+    let (code, stdout) = run_tasks("world-from", &[BRING_AN_L, MOVE_IT_ON, cross]);
     let lines: Vec<String> = stdout.lines().map(str::to_string).collect();
-    let text = format!("{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(out.status.code(), Some(1), "{text}");
+    let text = &stdout;
+    assert_eq!(code, Some(1), "{text}");
     assert!(
         summary_row(&lines, "bring an L").ends_with("done"),
         "{text}"
@@ -71,20 +84,8 @@ to = [0.3, -0.05, 0.8, 3]
 
 #[test]
 fn a_first_task_without_from_is_refused_with_the_reason() {
-    let dir = cell_tests::scratch_dir("world-empty");
-    let tasks = dir.join("tasks.toml");
-    std::fs::write(
-        &tasks,
-        "[[task]]\nname = \"nothing there\"\nobject = \"l\"\nto = [0.65, -0.1, 1.2, 2]\n",
-    )
-    .unwrap();
-    let out = cell_tests::cell_command("cell")
-        .args(["run", "--no-log", "--tasks", tasks.to_str().unwrap()])
-        .args(["--root", &unique_root("world-empty")])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    let (code, stdout) = run_tasks("world-empty", &[MOVE_IT_ON]);
+    assert_eq!(code, Some(1), "{stdout}");
     assert!(
         stdout.contains("arm `arm1` has no part in its scene"),
         "{stdout}"
@@ -96,24 +97,7 @@ fn a_first_task_without_from_is_refused_with_the_reason() {
 /// resting, no task running), and the next task, without `from`, moves it on from there.
 #[test]
 fn a_part_held_when_its_task_is_stopped_is_put_down_and_the_next_task_moves_it_on() {
-    let dir = cell_tests::scratch_dir("world-recovery");
-    let tasks = dir.join("tasks.toml");
-    std::fs::write(
-        &tasks,
-        r#"
-[[task]]
-name = "bring an L"
-object = "l"
-from = [0.6, -0.3, 0.3, 0]
-to = [0.65, -0.1, 1.2, 2]
-
-[[task]]
-name = "move it on"
-object = "l"
-to = [0.55, -0.25, 0.0, 0]
-"#,
-    )
-    .unwrap();
+    let tasks = task_file("world-recovery", &[BRING_AN_L, MOVE_IT_ON]);
     let mut run = Run::start_with("world-recovery", &["--tasks", tasks.to_str().unwrap()]);
     let root = run.root.clone();
     run.wait_for("executing  bring an L");
@@ -122,14 +106,7 @@ to = [0.55, -0.25, 0.0, 0]
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
     let latest = || cell_tests::newest_state(&states);
     // Stop while the part is carried clear of the table.
-    let z = cell_config::CellConfig::default().table.surface_z_m;
-    let start = Instant::now();
-    while !(latest().part_status == PartStatus::Held.code()
-        && latest().part_pose.translation_m[2] > z + 0.03)
-    {
-        assert!(start.elapsed() < Duration::from_secs(30), "never carried");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    once_carried(&states);
     let (code, text) = cell(&["stop", "arm1", "--root", &root]);
     assert_eq!(code, 0, "{text}");
     run.wait_for("aborted    bring an L");
@@ -180,12 +157,7 @@ fn a_task_aborted_while_its_part_is_carried_is_retried_from_where_the_part_was_p
             ("retries = 0", "retries = 1"),
         ],
     );
-    let tasks = config.with_file_name("tasks.toml");
-    std::fs::write(
-        &tasks,
-        "[[task]]\nname = \"bring an L\"\nobject = \"l\"\nfrom = [0.6, -0.3, 0.3, 0]\nto = [0.65, -0.1, 1.2, 2]\n",
-    )
-    .unwrap();
+    let tasks = task_file("world-retry", &[BRING_AN_L]);
     let args = [
         "--config",
         config.to_str().unwrap(),
@@ -198,17 +170,7 @@ fn a_task_aborted_while_its_part_is_carried_is_retried_from_where_the_part_was_p
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("world-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
-    let latest = || cell_tests::newest_state(&states);
-    let z = cell_config::CellConfig::default().table.surface_z_m;
-    let start = Instant::now();
-    let carried = loop {
-        let s = latest();
-        if s.part_status == PartStatus::Held.code() && s.part_pose.translation_m[2] > z + 0.03 {
-            break s;
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "never carried");
-        std::thread::sleep(Duration::from_millis(2));
-    };
+    let carried = once_carried(&states);
     cell_tests::signal_pid(carried.executor_pid, "-STOP");
     std::thread::sleep(Duration::from_millis(2000));
     cell_tests::signal_pid(carried.executor_pid, "-CONT");

@@ -307,7 +307,19 @@ impl Arm {
                 r.request_id
             )
         });
-        if let Some(text) = own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
+        let mut plan_request = segments::plan_request(&r);
+        let refused = match own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
+            Some(text) => Some(text),
+            None if r.starts_from_world() => match self.world_start(&r) {
+                Ok(start) => {
+                    plan_request.start = start;
+                    None
+                }
+                Err(text) => Some(text),
+            },
+            None => None,
+        };
+        if let Some(text) = refused {
             end_with_failure(
                 plans,
                 log,
@@ -317,23 +329,6 @@ impl Arm {
                 &text,
             );
             return;
-        }
-        let mut plan_request = segments::plan_request(&r);
-        if r.starts_from_world() {
-            match self.world_start(&r) {
-                Ok(start) => plan_request.start = start,
-                Err(text) => {
-                    end_with_failure(
-                        plans,
-                        log,
-                        Some(&self.name),
-                        &request,
-                        (PlanEventKind::Failed, FailureReason::InvalidRequest),
-                        &text,
-                    );
-                    return;
-                }
-            }
         }
         let start_q = self
             .latest
