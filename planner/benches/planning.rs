@@ -154,4 +154,78 @@ fn main() {
     println!(
         "lazy / eager = mean ms per request of the lazy search vs checking every node's grasps first (baseline)"
     );
+    cost_choice(&config, &robot, &settings);
+}
+
+/// Requests per object in the cost comparison.
+const COST_REQUESTS: usize = 20;
+/// Plans compared per request.
+const ALTERNATIVES: usize = 3;
+
+/// The cheapest of [`ALTERNATIVES`] plans (`RequestPlanner::alternatives`) against the first
+/// the search finds (fewest placements): the execution time it saves on the first
+/// [`COST_REQUESTS`] requests of each object that plan, and the planning time it costs.
+fn cost_choice(config: &CellConfig, robot: &RobotModel, settings: &PartSettings) {
+    println!(
+        "\ncost-based choice: cheapest of {ALTERNATIVES} plans vs the first found, on the first {COST_REQUESTS} requests of each object (same seed)"
+    );
+    println!(
+        "{:<6} | {:>4} | {:>10} {:>10} {:>7} {:>8} | {:>11} {:>11} {:>6}",
+        "object", "ok", "first s", "cheapest s", "saved", "best", "first ms", "cheap. ms", "ratio"
+    );
+    for name in catalogue::NAMES {
+        let mut planner = RequestPlanner::new(config, robot.clone(), &config.arms[0]);
+        let (part, _) = planner.part(name, settings.scale).expect("part");
+        let mut rng = StdRng::seed_from_u64(17);
+        let requests: Vec<PlanRequest> = (0..COST_REQUESTS)
+            .map(|_| random_request(&mut rng, part.planar.len()))
+            .collect();
+        let (mut first_s, mut best_s, mut best_saving, mut ok) = (0.0, 0.0, 0.0_f64, 0);
+        let (mut first_ms, mut cheapest_ms) = (Vec::new(), Vec::new());
+        for r in &requests {
+            let t = Instant::now();
+            let first = planner.plan(name, settings.scale, r, true).expect("plan");
+            let t_first = t.elapsed().as_secs_f64() * 1e3;
+            let Some(Ok(motion)) = &first.motion else {
+                continue;
+            };
+            let t = Instant::now();
+            let found = planner
+                .alternatives(name, settings.scale, r, ALTERNATIVES)
+                .expect("plan");
+            let t_cheapest = t.elapsed().as_secs_f64() * 1e3;
+            let Some(Ok(cheapest)) = &found[0].1.motion else {
+                continue;
+            };
+            ok += 1;
+            first_s += motion.duration_s();
+            best_s += cheapest.duration_s();
+            best_saving = best_saving.max(1.0 - cheapest.duration_s() / motion.duration_s());
+            first_ms.push(t_first);
+            cheapest_ms.push(t_cheapest);
+        }
+        if ok == 0 {
+            println!("{name:<6} | {ok:>4} | no request planned");
+            continue;
+        }
+        let (p_first, p_cheapest) = (
+            percentile(&mut first_ms, 0.5),
+            percentile(&mut cheapest_ms, 0.5),
+        );
+        println!(
+            "{:<6} | {:>4} | {:>10.1} {:>10.1} {:>6.1}% {:>7.1}% | {:>8.1} ms {:>8.1} ms {:>5.1}x",
+            name,
+            ok,
+            first_s,
+            best_s,
+            100.0 * (1.0 - best_s / first_s),
+            100.0 * best_saving,
+            p_first,
+            p_cheapest,
+            p_cheapest / p_first
+        );
+    }
+    println!(
+        "first s / cheapest s = total execution time of the planned requests' motions; saved = 1 - cheapest/first over them, best = the largest saving on one request; ms = p50 planning time with motion"
+    );
 }

@@ -102,6 +102,10 @@ enum Command {
         no_motion: bool,
         #[arg(long)]
         json: bool,
+        /// Find up to K distinct plans (each next one starting another way) and report the
+        /// cheapest to execute, with the others' costs.
+        #[arg(long, default_value_t = 1)]
+        alternatives: usize,
     },
     /// Serve `cell/plan` over iceoryx2 for every arm of the cell until SIGINT/SIGTERM.
     Serve {
@@ -260,6 +264,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             arm,
             no_motion,
             json,
+            alternatives,
         } => {
             let command = PlanCommand {
                 object: &object,
@@ -270,6 +275,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                 arm: arm.as_deref(),
                 motion: !no_motion,
                 json,
+                alternatives,
             };
             let (text, planned) = cli::plan(&cell.config, robot, &command)?;
             println!("{text}");

@@ -36,6 +36,70 @@ fn plan_json_reports_a_sequence_with_moments_and_motion() {
     assert!(v["timings_ms"]["search"].as_f64().is_some());
 }
 
+/// `--alternatives 3`: three distinct plans (another first transfer each), cheapest to
+/// execute first, and the report is the cheapest's.
+#[test]
+fn alternatives_are_distinct_and_ordered_by_their_motion_time() {
+    let (code, stdout, stderr) = planner(&[
+        "plan",
+        "--object",
+        "1t1p",
+        "--from",
+        "0.45,-0.1,0,0",
+        "--to",
+        "0.5,0.05,0.5,5",
+        "--support",
+        "pin",
+        "--alternatives",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    let alternatives = v["alternatives"].as_array().unwrap();
+    assert_eq!(alternatives.len(), 3, "{stdout}");
+    let costs: Vec<f64> = alternatives
+        .iter()
+        .map(|a| a["cost_s"].as_f64().unwrap())
+        .collect();
+    assert!(costs.windows(2).all(|w| w[0] <= w[1]), "{costs:?}");
+    assert!((v["duration_s"].as_f64().unwrap() - costs[0]).abs() < 1e-9);
+    let firsts: Vec<(String, u64)> = alternatives
+        .iter()
+        .map(|a| {
+            (
+                a["sequence"][1].to_string(),
+                a["grasps"][0].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    for (i, a) in firsts.iter().enumerate() {
+        assert!(!firsts[..i].contains(a), "{firsts:?}");
+    }
+    let mut found: Vec<u64> = alternatives
+        .iter()
+        .map(|a| a["found"].as_u64().unwrap())
+        .collect();
+    found.sort_unstable();
+    assert_eq!(found, [0, 1, 2]);
+    let (code, _, stderr) = planner(&[
+        "plan",
+        "--object",
+        "l",
+        "--from",
+        "0.6,-0.3,0.3,0",
+        "--to",
+        "0.65,-0.1,1.2,2",
+        "--alternatives",
+        "11",
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("--alternatives 11: give 1 to 10"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn an_unreachable_start_exits_2_with_the_reason() {
     let (code, stdout, _) = planner(&[

@@ -39,6 +39,8 @@ pub struct PlanCommand<'a> {
     pub arm: Option<&'a str>,
     pub motion: bool,
     pub json: bool,
+    /// Plans to find (1: the first the search finds); the cheapest to execute is reported.
+    pub alternatives: usize,
 }
 
 /// Parses "x,y,yaw,placement_id" (metres, radians, index).
@@ -150,12 +152,53 @@ pub fn plan(
             }
         }
     }
-    let report = planner.plan(command.object, scale, &request, command.motion)?;
+    if !(1..=10).contains(&command.alternatives) {
+        anyhow::bail!(
+            "--alternatives {}: give 1 to 10 plans to compare",
+            command.alternatives
+        );
+    }
+    if command.alternatives > 1 && !command.motion {
+        anyhow::bail!("--alternatives compares the plans' motion: drop --no-motion");
+    }
+    let reports = match command.alternatives {
+        1 => vec![(
+            0,
+            planner.plan(command.object, scale, &request, command.motion)?,
+        )],
+        k => planner.alternatives(command.object, scale, &request, k)?,
+    };
+    let report = &reports[0].1;
     let success = report.success();
     let text = if command.json {
-        json_report(&planner, &report).to_string()
+        let mut value = json_report(&planner, report);
+        if command.alternatives > 1 {
+            value["alternatives"] = reports
+                .iter()
+                .map(|(found, r)| alternative_json(*found, r))
+                .collect();
+        }
+        value.to_string()
     } else {
-        text_report(&report)
+        let mut text = text_report(report);
+        if command.alternatives > 1 {
+            text.push_str(&format!(
+                "\n{} of {} plans found, cheapest first:",
+                reports.len(),
+                command.alternatives
+            ));
+            for (i, (found, r)) in reports.iter().enumerate() {
+                let a = alternative_json(*found, r);
+                text.push_str(&format!(
+                    "\n  {}: {:.2} s of motion, {} regrasp(s) (found {})",
+                    i + 1,
+                    a["cost_s"].as_f64().unwrap_or(f64::NAN),
+                    a["regrasps"],
+                    found + 1
+                ));
+            }
+        }
+        text
     };
     Ok((text, success))
 }
@@ -205,6 +248,22 @@ fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
             "motion": t.motion_ms,
             "total": t.total_ms,
         },
+    })
+}
+
+/// One of several plans: the order the search found it in (0 first), its cost (the
+/// motion's duration, s), regrasps and sequence.
+fn alternative_json(found: usize, report: &PlanReport) -> Value {
+    let motion = report.motion.as_ref().and_then(|m| m.as_ref().ok());
+    let plan = report.plan.as_ref().ok();
+    json!({
+        "found": found,
+        "cost_s": motion.map(MotionPlan::duration_s),
+        "regrasps": plan.map(|p| p.regrasps()),
+        "sequence": plan.map_or_else(Vec::new, |p| p.path.iter()
+            .map(|n| json!({ "kind": n.kind.name(), "placement_id": n.placement, "spot": n.spot }))
+            .collect()),
+        "grasps": plan.map_or_else(Vec::new, |p| p.transfers.iter().map(|t| t.grasp).collect()),
     })
 }
 

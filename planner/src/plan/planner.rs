@@ -1,7 +1,7 @@
 //! The planning API the `planner` process serves: parts cached per name and settings,
 //! one call per request from table poses to timed motion.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -9,7 +9,8 @@ use cell_config::{ArmConfig, CellConfig};
 use cell_robot::RobotModel;
 
 use super::{
-    CellModel, MomentFailure, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, plan_sequence,
+    CellModel, MomentFailure, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, TransferKey,
+    plan_sequence,
 };
 use crate::graph::Node;
 
@@ -210,6 +211,67 @@ impl RequestPlanner {
         with_motion: bool,
         start: &crate::kinematics::Joints,
     ) -> Result<PlanReport, ObjectError> {
+        self.plan_without(object, scale, request, (with_motion, start), HashSet::new())
+    }
+
+    /// Up to `k` distinct plans of one request with their motion from home, cheapest to
+    /// execute first: by the motion's duration, fewer placements breaking a tie; each with
+    /// the order it was found in (0: [`Self::plan`]'s). Each next search also bans the
+    /// first transfer (its edge and grasp) of every plan found so far, so each alternative
+    /// starts another way. When the first search finds nothing, its report (with the
+    /// reason) is the only one.
+    pub fn alternatives(
+        &mut self,
+        object: &str,
+        scale: f64,
+        request: &PlanRequest,
+        k: usize,
+    ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
+        let home = self.cell.home;
+        let mut banned = HashSet::new();
+        let mut found: Vec<(usize, PlanReport)> = Vec::new();
+        while found.len() < k.max(1) {
+            let report =
+                self.plan_without(object, scale, request, (true, &home), banned.clone())?;
+            let first = match &report.plan {
+                Ok(plan) if report.success() => (
+                    NodeKey::of(&plan.path[0]),
+                    NodeKey::of(&plan.path[1]),
+                    plan.transfers[0].grasp,
+                ),
+                _ if found.is_empty() => return Ok(vec![(0, report)]),
+                _ => break,
+            };
+            banned.insert(first);
+            found.push((found.len(), report));
+        }
+        found.sort_by(|(_, a), (_, b)| {
+            let key = |r: &PlanReport| {
+                let duration = r
+                    .motion
+                    .as_ref()
+                    .and_then(|m| m.as_ref().ok())
+                    .map_or(f64::INFINITY, MotionPlan::duration_s);
+                let placements = r.plan.as_ref().map_or(usize::MAX, |p| p.path.len());
+                (duration, placements)
+            };
+            let (da, pa) = key(a);
+            let (db, pb) = key(b);
+            da.total_cmp(&db).then(pa.cmp(&pb))
+        });
+        Ok(found)
+    }
+
+    /// [`Self::plan_from`] (`motion`: whether to plan it, and from where) with the
+    /// transfers of `banned` never used.
+    fn plan_without(
+        &mut self,
+        object: &str,
+        scale: f64,
+        request: &PlanRequest,
+        (with_motion, start): (bool, &crate::kinematics::Joints),
+        banned: HashSet<TransferKey>,
+    ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
         let deadline = self.plan_timeout.map(|limit| t + limit);
         let late = || deadline.is_some_and(|d| Instant::now() >= d);
@@ -219,10 +281,11 @@ impl RequestPlanner {
         let (part, precompute_ms) = self.part(object, scale)?;
         let mut search = Search {
             deadline,
+            banned,
             ..Search::default()
         };
         let (mut graph_build_ms, mut search_ms, mut motion_ms) = (0.0, 0.0, 0.0);
-        let mut banned = Vec::new();
+        let mut motion_bans = Vec::new();
         loop {
             let mut plan = match late() {
                 true => Err(timeout.clone()),
@@ -258,10 +321,10 @@ impl RequestPlanner {
             let retry = match (&plan, &motion) {
                 (Ok(p), Some(Err(failure)))
                     if failure.transfer() < p.transfers.len()
-                        && search.banned.len() < MOTION_RETRIES =>
+                        && motion_bans.len() < MOTION_RETRIES =>
                 {
                     let k = failure.transfer();
-                    banned.push((
+                    motion_bans.push((
                         p.path[k].clone(),
                         p.path[k + 1].clone(),
                         p.transfers[k].grasp,
@@ -286,7 +349,7 @@ impl RequestPlanner {
                 let rejected = Rejections {
                     moments: std::mem::take(&mut search.failed_moments),
                     edges: std::mem::take(&mut search.removed),
-                    banned,
+                    banned: motion_bans,
                 };
                 return Ok(PlanReport {
                     part,
