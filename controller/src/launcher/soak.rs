@@ -85,6 +85,8 @@ pub struct SoakReport {
     pub restarts: Vec<(String, u32)>,
     /// Per SIGKILL: seconds until the next task was done (None: none was).
     pub recoveries: Vec<(ChaosEvent, Option<f64>)>,
+    /// Parts left in the hand by an aborted task that the cell put down.
+    pub put_down: usize,
     pub memory: Vec<ProcessMemory>,
     /// Files in /dev/shm and /tmp/iceoryx2 that were not there before (beyond global_mgmt).
     pub leftovers: Vec<String>,
@@ -289,6 +291,7 @@ pub fn soak(options: &SoakOptions) -> anyhow::Result<SoakReport> {
         chaos: feed.events,
         restarts: feed.restarts,
         recoveries: feed.recoveries,
+        put_down: run.recoveries,
         memory: feed.memory.finish(),
         leftovers,
     })
@@ -370,6 +373,10 @@ impl SoakReport {
             .map(|(label, n)| format!("{label} {n}"))
             .collect();
         out.push_str(&format!("restarts: {}\n", restarts.join(", ")));
+        out.push_str(&format!(
+            "held parts put down by the cell: {}\n",
+            self.put_down
+        ));
         let answered: Vec<f64> = self.recoveries.iter().filter_map(|(_, r)| *r).collect();
         match answered.iter().copied().reduce(f64::max) {
             Some(worst) => out.push_str(&format!(
@@ -439,6 +446,7 @@ mod tests {
             chaos: vec![kill.clone()],
             restarts: vec![("planner".into(), 1)],
             recoveries: vec![(kill, Some(4.0))],
+            put_down: 0,
             memory: vec![memory("launcher", 120.0, &[9000, 9100, 9200, 9200, 9300])],
             leftovers: Vec::new(),
         }

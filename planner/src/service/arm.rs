@@ -466,7 +466,7 @@ impl Arm {
             Ok((part, _)) => part,
             Err(e) => {
                 let text = format!("recovery: the held part `{object}` cannot be modelled: {e}");
-                log.event(Some(&self.name), &text, Level::Error);
+                recovery_note(&self.name, log, &text, Level::Error);
                 return;
             }
         };
@@ -477,7 +477,7 @@ impl Arm {
             let text = format!(
                 "recovery: no planar placement within reach of the grip on `{object}`; the part stays in the hand until an operator takes it"
             );
-            log.event(Some(&self.name), &text, Level::Error);
+            recovery_note(&self.name, log, &text, Level::Error);
             return;
         };
         // The cell's own plan ids: above any client's, one per executor tick.
@@ -493,7 +493,7 @@ impl Arm {
             t.elapsed().as_secs_f64() * 1e3,
             down.motion.duration_s()
         );
-        log.event(Some(&self.name), &text, Level::Warn);
+        recovery_note(&self.name, log, &text, Level::Warn);
         let payload = cell_ipc::PlacementRequest {
             request_id: plan_id,
             arm: FixedText::truncated(&self.name),
@@ -614,7 +614,7 @@ impl Arm {
                     "recovery done: the part rests at [{x:.3}, {y:.3}, {z:.3}] m ({})",
                     PartStatus::try_from(state.part_status).map_or("unknown", |s| s.name())
                 );
-                log.event(Some(&self.name), &text, Level::Info);
+                recovery_note(&self.name, log, &text, Level::Info);
                 self.execution = None;
                 return Ok(());
             };
@@ -778,16 +778,22 @@ impl Arm {
                 (PlanEventKind::Aborted, reason),
                 text,
             ),
-            None => log.event(
-                Some(&self.name),
-                &format!(
+            None => {
+                let text = format!(
                     "recovery aborted ({}): {text}; the part stays where it is",
                     reason.name()
-                ),
-                Level::Error,
-            ),
+                );
+                recovery_note(&self.name, log, &text, Level::Error);
+            }
         }
     }
+}
+
+/// A recovery's news, for the operator (the planner's stderr, which `cell run` shows) and
+/// the recording.
+fn recovery_note(arm: &str, log: &mut PlanLog, text: &str, level: Level) {
+    eprintln!("planner: {arm}: {text}");
+    log.event(Some(arm), text, level);
 }
 
 /// What an abort that names a joint says of it: " (J2 0.0123 rad from its goal, moving at
