@@ -2,22 +2,24 @@
 
 use serde_json::Value;
 
+/// The default cell's lid flip, as `planner plan` takes it.
+const LID_FLIP: [&str; 7] = [
+    "plan",
+    "--object",
+    "1t1p",
+    "--from",
+    "0.45,-0.1,0,0",
+    "--to",
+    "0.5,0.05,0.5,5",
+];
+
 fn planner(args: &[&str]) -> (i32, String, String) {
     cell_tests::run_to_end(cell_tests::cell_command("planner").args(args))
 }
 
 #[test]
 fn plan_json_reports_a_sequence_with_moments_and_motion() {
-    let (code, stdout, stderr) = planner(&[
-        "plan",
-        "--object",
-        "1t1p",
-        "--from",
-        "0.45,-0.1,0,0",
-        "--to",
-        "0.5,0.05,0.5,5",
-        "--json",
-    ]);
+    let (code, stdout, stderr) = planner(&[&LID_FLIP[..], &["--json"]].concat());
     assert_eq!(code, 0, "{stderr}");
     let v: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["success"], true);
@@ -40,20 +42,13 @@ fn plan_json_reports_a_sequence_with_moments_and_motion() {
 /// execute first, and the report is the cheapest's.
 #[test]
 fn alternatives_are_distinct_and_ordered_by_their_motion_time() {
-    let (code, stdout, stderr) = planner(&[
-        "plan",
-        "--object",
-        "1t1p",
-        "--from",
-        "0.45,-0.1,0,0",
-        "--to",
-        "0.5,0.05,0.5,5",
-        "--support",
-        "pin",
-        "--alternatives",
-        "3",
-        "--json",
-    ]);
+    let (code, stdout, stderr) = planner(
+        &[
+            &LID_FLIP[..],
+            &["--support", "pin", "--alternatives", "3", "--json"],
+        ]
+        .concat(),
+    );
     assert_eq!(code, 0, "{stderr}");
     let v: Value = serde_json::from_str(&stdout).unwrap();
     let alternatives = v["alternatives"].as_array().unwrap();
