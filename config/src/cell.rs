@@ -258,6 +258,9 @@ pub struct PlannerConfig {
     pub stall_timeout_s: f64,
     /// Serving: one request's planning ends `plan_timeout` after this long (s).
     pub plan_timeout_s: f64,
+    /// Serving: how many distinct plans each request compares by execution time (the
+    /// motion's duration), the cheapest executed; 1 takes the first found (fastest to plan).
+    pub alternatives: u32,
 }
 
 /// The longest support pin the cell file, `planner placements` and the experiment sweep

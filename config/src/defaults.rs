@@ -165,6 +165,7 @@ impl Default for PlannerConfig {
             object_scale: 1.0,
             stall_timeout_s: 10.0,
             plan_timeout_s: 10.0,
+            alternatives: 1,
         }
     }
 }

@@ -371,6 +371,7 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
         true,
         "s",
     );
+    c.count("planner.alternatives", p.alternatives, 1, 10);
 }
 
 fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {

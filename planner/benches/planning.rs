@@ -36,6 +36,7 @@ fn random_request(rng: &mut StdRng, planar: usize) -> PlanRequest {
         goal: pose(),
         support: SupportMode::Mixed,
         planar_spot_xy: None,
+        start_kind: cell_planner::placement::PlacementKind::Planar,
     }
 }
 

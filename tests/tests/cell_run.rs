@@ -177,3 +177,54 @@ fn a_request_planned_longer_than_the_plan_timeout_fails_plan_timeout() {
         assert!(row.ends_with("PlanTimeout"), "{row}\n{text}");
     }
 }
+
+/// The number just before `suffix`: "…, 12.5 s of motion" → 12.5.
+fn seconds_before(text: &str, suffix: &str) -> Option<f64> {
+    let end = text.find(suffix)?;
+    text[..end].rsplit(' ').next()?.parse().ok()
+}
+
+#[test]
+fn with_three_alternatives_each_task_runs_the_cheapest_and_says_what_it_beat() {
+    let cell = cell_tests::cell_file(
+        "alternatives",
+        &[("alternatives = 1 ", "alternatives = 3 ")],
+    );
+    let root = unique_root("alternatives");
+    let (mut run, lines) = cell_tests::cell_run_logged(&cell, &root);
+    let out: Vec<String> = lines.iter().collect();
+    let exit = run.wait().unwrap();
+    let text = out.join("\n");
+    assert!(exit.success(), "{text}");
+    let planned: Vec<&String> = out.iter().filter(|l| l.starts_with("planned ")).collect();
+    assert_eq!(planned.len(), 3, "{text}");
+    let mut compared = 0;
+    for line in planned {
+        let chosen = seconds_before(line, " s of motion").expect("the chosen plan's cost");
+        let Some(at) = line.find("(runners-up ") else {
+            continue;
+        };
+        compared += 1;
+        assert!(line.contains("the cheapest of "), "{line}");
+        let others: Vec<f64> = line[at + "(runners-up ".len()..]
+            .trim_end_matches(')')
+            .split(", ")
+            .map(|c| {
+                c.trim_end_matches(" s")
+                    .parse()
+                    .expect("a runner-up's cost")
+            })
+            .collect();
+        assert!(!others.is_empty(), "{line}");
+        // The launcher prints the chosen cost to 0.1 s, the runners-up to 0.01 s.
+        for other in others {
+            assert!(
+                chosen <= other + 0.05,
+                "chose {chosen} s over {other} s: {line}"
+            );
+        }
+    }
+    // The default tasks each have more than one way; at least two show the comparison.
+    assert!(compared >= 2, "{text}");
+    assert!(text.contains("3 of 3 tasks succeeded"), "{text}");
+}

@@ -13,7 +13,7 @@ pub use cancel::{CancelAck, CancelRequest, TASK_NAME_CAPACITY};
 pub use command::{CommandAck, ExecutorCommand};
 pub use link::LinkState;
 pub use placement::{OBJECT_CAPACITY, PlacementRequest, RECOVERY_PLAN_IDS, TablePose};
-pub use plan_event::PlanEvent;
+pub use plan_event::{MAX_ALTERNATIVES, PlanEvent, RUNNERS_UP, comparison_text};
 pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
 pub use trajectory::{
     SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck,

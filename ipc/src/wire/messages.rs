@@ -59,6 +59,8 @@ impl WireMessage for PlanEvent {
             out.u32(v);
         }
         out.f64s(&[self.plan_time_s, self.duration_s, self.progress]);
+        out.u32(self.alternatives);
+        out.f64s(&self.runner_up_s);
         out.pose(&self.part_goal);
         out.pose(&self.part_final);
         out.text(&self.text);
@@ -73,6 +75,12 @@ impl WireMessage for PlanEvent {
             plan_time_s: input.f64()?,
             duration_s: input.f64()?,
             progress: input.f64()?,
+            alternatives: input.u32()?,
+            runner_up_s: {
+                let mut costs = [0.0; crate::RUNNERS_UP];
+                input.f64s(&mut costs)?;
+                costs
+            },
             part_goal: input.pose()?,
             part_final: input.pose()?,
             text: input.text("text")?,

@@ -128,6 +128,8 @@ fn every_message_comes_back_as_it_was_sent() {
     event.segments = 6;
     event.plan_time_s = 0.031;
     event.duration_s = 12.5;
+    event.alternatives = 3;
+    event.runner_up_s = [12.9, 14.25, 0.0];
     event.progress = 0.75;
     event.part_goal.translation_m = [0.5, 0.0, 0.01];
     event.text = text("executor arm1 is gone");

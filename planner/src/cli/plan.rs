@@ -133,6 +133,7 @@ pub fn plan(
         goal: parse_table_pose(command.to, "--to")?,
         support: command.support.into(),
         planar_spot_xy: None,
+        start_kind: crate::placement::PlacementKind::Planar,
     };
     let mut planner = RequestPlanner::new(config, robot, arm);
     check_on_table(config, &request.start, "--from")?;

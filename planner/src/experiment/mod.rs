@@ -390,6 +390,7 @@ pub fn run(
                 goal,
                 support,
                 planar_spot_xy: Some(spot),
+                start_kind: crate::placement::PlacementKind::Planar,
             };
             let mut search = Search::default();
             let result = plan_sequence(part, &cell, &world, &request, &mut search);

@@ -53,6 +53,7 @@ fn every_trial_is_what_the_planner_says_for_its_request() {
             goal: t.goal,
             support: t.support,
             planar_spot_xy: Some(spot),
+            start_kind: crate::placement::PlacementKind::Planar,
         };
         let direct = plan_sequence(part, &cell, &world, &request, &mut Default::default());
         assert_eq!(t.success, direct.is_ok(), "{t:?}");

@@ -180,22 +180,47 @@ impl PartPlan {
     /// (x, y, yaw) that frame has and how far it is from lying flat on the table.
     /// `None` for a part with no planar placements.
     pub fn nearest_planar(&self, world: &Isometry3<f64>, surface_z: f64) -> Option<RestFit> {
-        self.planar
+        Self::nearest_of(&self.planar, world, surface_z, None)
+    }
+
+    /// [`Self::nearest_planar`] among the part's pin placements, for a pin at `pin_xy`: the
+    /// fit also says how far the placement's frame is from the pin's axis.
+    pub fn nearest_pin(
+        &self,
+        world: &Isometry3<f64>,
+        surface_z: f64,
+        pin_xy: [f64; 2],
+    ) -> Option<RestFit> {
+        Self::nearest_of(&self.pin, world, surface_z, Some(pin_xy))
+    }
+
+    fn nearest_of(
+        placements: &[Placement],
+        world: &Isometry3<f64>,
+        surface_z: f64,
+        pin_xy: Option<[f64; 2]>,
+    ) -> Option<RestFit> {
+        placements
             .iter()
             .map(|p| {
                 let spot = world * p.pose.inverse();
                 let up = spot.rotation * nalgebra::Vector3::z();
                 let forward = spot.rotation * nalgebra::Vector3::x();
+                let (x, y) = (spot.translation.x, spot.translation.y);
                 RestFit {
                     placement: p.id,
-                    x_m: spot.translation.x,
-                    y_m: spot.translation.y,
+                    x_m: x,
+                    y_m: y,
                     yaw_rad: forward.y.atan2(forward.x),
                     tilt_rad: up.z.clamp(-1.0, 1.0).acos(),
                     height_error_m: spot.translation.z - surface_z,
+                    pin_offset_m: pin_xy.map_or(0.0, |[px, py]| (x - px).hypot(y - py)),
                 }
             })
-            .min_by(|a, b| a.tilt_rad.total_cmp(&b.tilt_rad))
+            .min_by(|a, b| {
+                let misfit = |f: &RestFit| f.tilt_rad + 10.0 * f.pin_offset_m;
+                misfit(a).total_cmp(&misfit(b))
+            })
     }
 
     /// The world pose of the part resting in placement `p` at (x, y) with `yaw` about the
@@ -209,11 +234,11 @@ impl PartPlan {
     }
 }
 
-/// How a part's measured pose fits one of its planar placements
-/// ([`PartPlan::nearest_planar`]).
+/// How a part's measured pose fits one of its planar or pin placements
+/// ([`PartPlan::nearest_planar`], [`PartPlan::nearest_pin`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RestFit {
-    /// Index into the part's planar placements.
+    /// Index into the part's planar (or pin) placements.
     pub placement: usize,
     pub x_m: f64,
     pub y_m: f64,
@@ -222,4 +247,6 @@ pub struct RestFit {
     pub tilt_rad: f64,
     /// Height of the placement's table frame above the table surface (m).
     pub height_error_m: f64,
+    /// For a pin placement, how far its frame is from the pin's axis (m); 0 for planar.
+    pub pin_offset_m: f64,
 }

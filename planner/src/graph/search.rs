@@ -240,6 +240,7 @@ mod tests {
             goal: at(1),
             support: SupportMode::Mixed,
             planar_spot_xy: Some([0.5, 0.2]),
+            start_kind: crate::placement::PlacementKind::Planar,
         };
         let world = cell.with_pin_at(Some([0.5, -0.2]));
         let graph = build_graph(&part, &cell, &world, &request).expect("graph");

@@ -1,6 +1,6 @@
 //! Putting a held part down: the recovery after a task was aborted with the part in the
-//! hand. The part goes into the nearest planar placement the hand can reach with the grip
-//! it has (measured, not the grasp the plan meant: a part slips in a physics grip), then
+//! hand. The part goes into the nearest stable placement (planar, or on the pin) the hand
+//! can reach with the grip it has (measured, not the grasp the plan meant: a part slips in a physics grip), then
 //! the hand opens, backs off and goes home.
 
 use cell_ipc::GripperCommand;
@@ -12,6 +12,7 @@ use crate::collision::CollisionWorld;
 use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
 use crate::grasp::Grasp;
 use crate::kinematics::Joints;
+use crate::placement::PlacementKind;
 use crate::plan::moment;
 
 /// Spots tried around the part's position (m) and yaws (rad) about each placement's
@@ -33,15 +34,18 @@ const YAW_STEPS: usize = 12;
 #[derive(Debug, Clone)]
 pub struct PutDown {
     pub motion: MotionPlan,
-    /// Index into the part's planar placements.
+    /// Planar (on the table) or pin (leaning on the pin) ...
+    pub kind: PlacementKind,
+    /// ... and the index into the part's placements of that kind.
     pub placement: usize,
     /// The part's world pose once released.
     pub part_world: Isometry3<f64>,
 }
 
 /// How a held part is put down from `q` (joints), with the part at `part_world`: into the
-/// planar placement nearest in joint travel that the grip reaches without collision, with
-/// a straight place and retreat. `None` when no spot within 12 cm works.
+/// stable placement nearest in joint travel that the grip reaches without collision (planar
+/// within 12 cm of the part, or leaning on the pin), with a straight place and retreat.
+/// `None` when none works.
 pub fn put_down(
     part: &PartPlan,
     cell: &CellModel,
@@ -61,19 +65,34 @@ pub fn put_down(
     let z = cell.fixtures.table_surface_z_m;
     let here = part_world.translation.vector;
 
+    // Planar placements on the table around the part; pin placements leaning on the pin
+    // (where the world has one) at its own spot.
+    let pin = world.pin_xy_m();
+    let spots = [
+        (
+            PlacementKind::Planar,
+            &part.planar,
+            OFFSETS_M
+                .map(|[dx, dy]| [here.x + dx, here.y + dy])
+                .to_vec(),
+        ),
+        (PlacementKind::Pin, &part.pin, pin.into_iter().collect()),
+    ];
     let mut candidates = Vec::new();
-    for p in &part.planar {
-        let forward = (part_world * p.pose.inverse()).rotation * Vector3::x();
-        let yaw0 = forward.y.atan2(forward.x);
-        for [dx, dy] in OFFSETS_M {
-            for k in 0..YAW_STEPS {
-                // 0, +30°, −30°, +60°, … about the present yaw.
-                let step = (k as f64 / 2.0).ceil() * std::f64::consts::TAU / YAW_STEPS as f64;
-                let yaw = yaw0 + if k % 2 == 0 { -step } else { step };
-                let at = PartPlan::world_pose(p, here.x + dx, here.y + dy, yaw, z);
-                if let Ok(m) = moment(cell, world, solid, &at, &grip) {
-                    let travel = (0..6).map(|j| (m.lift[j] - q[j]).abs()).fold(0.0, f64::max);
-                    candidates.push((travel, p.id, at, m));
+    for (kind, placements, xys) in spots {
+        for p in placements {
+            let forward = (part_world * p.pose.inverse()).rotation * Vector3::x();
+            let yaw0 = forward.y.atan2(forward.x);
+            for &[x, y] in &xys {
+                for k in 0..YAW_STEPS {
+                    // 0, +30°, −30°, +60°, … about the present yaw.
+                    let step = (k as f64 / 2.0).ceil() * std::f64::consts::TAU / YAW_STEPS as f64;
+                    let yaw = yaw0 + if k % 2 == 0 { -step } else { step };
+                    let at = PartPlan::world_pose(p, x, y, yaw, z);
+                    if let Ok(m) = moment(cell, world, solid, &at, &grip) {
+                        let travel = (0..6).map(|j| (m.lift[j] - q[j]).abs()).fold(0.0, f64::max);
+                        candidates.push((travel, (kind, p.id), at, m));
+                    }
                 }
             }
         }
@@ -81,45 +100,54 @@ pub fn put_down(
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
     let open = (grip.width_m + 2.0 * GRASP_CLEARANCE_M).min(cell.gripper.stroke_m());
     let up = lift_straight_up(cell, &builder, q, &carried);
-    candidates.into_iter().find_map(|(_, placement, at, m)| {
-        let resting = MoveContext {
-            part: PartState::Resting(at),
-            opening_m: open,
-        };
-        let mut moves = Vec::new();
-        // From where the stop left the hand: straight to the spot's lift pose, or first
-        // straight up (a part stopped low may touch the table) and then there.
-        let carry = match builder.joint_move(q, &m.lift, &carried) {
-            Ok(path) => path,
-            Err(_) => {
-                let (lift, clear) = up.as_ref()?;
-                let path = builder.joint_move(clear, &m.lift, &carried).ok()?;
-                moves.push(builder.timed(MoveKind::Lift, 0, lift.clone(), carried.clone(), None));
-                path
-            }
-        };
-        moves.push(builder.timed(MoveKind::Transfer, 0, carry, carried.clone(), None));
-        let down = builder.straight(&m.lift, &m.grasp, &carried).ok()?;
-        moves.push(builder.timed(MoveKind::Place, 0, down, carried.clone(), None));
-        moves.push(builder.dwell(
-            MoveKind::Release,
-            0,
-            &m.grasp,
-            resting.clone(),
-            GripperCommand::Open,
-            open,
-            open - grip.width_m,
-        ));
-        let back = builder.straight(&m.grasp, &m.retreat, &resting).ok()?;
-        moves.push(builder.timed(MoveKind::Retreat, 0, back, resting.clone(), None));
-        let home = builder.joint_move(&m.retreat, &cell.home, &resting).ok()?;
-        moves.push(builder.timed(MoveKind::Transit, 1, home, resting, None));
-        Some(PutDown {
-            motion: MotionPlan { moves },
-            placement,
-            part_world: at,
+    candidates
+        .into_iter()
+        .find_map(|(_, (kind, placement), at, m)| {
+            let resting = MoveContext {
+                part: PartState::Resting(at),
+                opening_m: open,
+            };
+            let mut moves = Vec::new();
+            // From where the stop left the hand: straight to the spot's lift pose, or first
+            // straight up (a part stopped low may touch the table) and then there.
+            let carry = match builder.joint_move(q, &m.lift, &carried) {
+                Ok(path) => path,
+                Err(_) => {
+                    let (lift, clear) = up.as_ref()?;
+                    let path = builder.joint_move(clear, &m.lift, &carried).ok()?;
+                    moves.push(builder.timed(
+                        MoveKind::Lift,
+                        0,
+                        lift.clone(),
+                        carried.clone(),
+                        None,
+                    ));
+                    path
+                }
+            };
+            moves.push(builder.timed(MoveKind::Transfer, 0, carry, carried.clone(), None));
+            let down = builder.straight(&m.lift, &m.grasp, &carried).ok()?;
+            moves.push(builder.timed(MoveKind::Place, 0, down, carried.clone(), None));
+            moves.push(builder.dwell(
+                MoveKind::Release,
+                0,
+                &m.grasp,
+                resting.clone(),
+                GripperCommand::Open,
+                open,
+                open - grip.width_m,
+            ));
+            let back = builder.straight(&m.grasp, &m.retreat, &resting).ok()?;
+            moves.push(builder.timed(MoveKind::Retreat, 0, back, resting.clone(), None));
+            let home = builder.joint_move(&m.retreat, &cell.home, &resting).ok()?;
+            moves.push(builder.timed(MoveKind::Transit, 1, home, resting, None));
+            Some(PutDown {
+                motion: MotionPlan { moves },
+                kind,
+                placement,
+                part_world: at,
+            })
         })
-    })
 }
 
 /// The grasp the hand holds the part with: the part's precomputed grasp nearest to the

@@ -25,6 +25,7 @@ fn motions(object: &str, support: SupportMode) -> (PartPlan, CellModel, Vec<Moti
             },
             support,
             planar_spot_xy: Some([0.6, -0.25]),
+            start_kind: crate::placement::PlacementKind::Planar,
         };
         let Ok(plan) = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
         else {
@@ -139,6 +140,7 @@ fn aborted_at_the_part(object: &str) -> (PartPlan, CellModel, RegraspPlan, Vec<J
         },
         support: SupportMode::Mixed,
         planar_spot_xy: Some([0.6, -0.25]),
+        start_kind: crate::placement::PlacementKind::Planar,
     };
     let plan = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
         .expect("a plan");
@@ -208,7 +210,7 @@ fn a_hand_left_at_the_part_backs_off_along_its_axis_and_the_motion_ends_at_home(
 }
 
 /// A part held where an aborted task stopped (lifted mid-transfer, or pressed on the table
-/// at a put-down) is put down flat in a planar placement, the hand opening once and going
+/// at a put-down) is put down in a stable placement, the hand opening once and going
 /// home, every move collision-free at 1 mm.
 #[test]
 fn a_held_part_is_put_down_flat_and_the_arm_goes_home() {
@@ -256,15 +258,69 @@ fn a_held_part_is_put_down_flat_and_the_arm_goes_home() {
                 .filter(|w| w.gripper == GripperCommand::Close)
                 .count();
             assert_eq!((opens, closes), (1, 0));
-            let z = cell.fixtures.table_surface_z_m;
-            let fit = part.nearest_planar(&down.part_world, z).expect("a fit");
-            assert_eq!(fit.placement, down.placement);
-            assert!(
-                fit.tilt_rad < 1e-9 && fit.height_error_m.abs() < 1e-9,
-                "{fit:?}"
-            );
+            assert_rests_as_said(&part, &cell, &down);
             assert_collision_free(&fine, &down.motion, "l put down");
         }
     }
     assert!(tried >= 2, "{tried} held poses tried");
+}
+
+/// The put-down's rest is exactly the placement it names: flat on the table, or leaning on
+/// the pin at the pin's spot.
+fn assert_rests_as_said(part: &PartPlan, cell: &CellModel, down: &PutDown) {
+    let z = cell.fixtures.table_surface_z_m;
+    let fit = match down.kind {
+        crate::placement::PlacementKind::Planar => part.nearest_planar(&down.part_world, z),
+        crate::placement::PlacementKind::Pin => {
+            let pin = cell.world.pin_xy_m().expect("a pin to lean on");
+            part.nearest_pin(&down.part_world, z, pin)
+        }
+    }
+    .expect("a fit");
+    assert_eq!(fit.placement, down.placement);
+    assert!(
+        fit.tilt_rad < 1e-9 && fit.height_error_m.abs() < 1e-9 && fit.pin_offset_m < 1e-9,
+        "{fit:?}"
+    );
+}
+
+/// A part held just above one of its pin placements (lifted from it) goes back onto the
+/// pin: no planar spot is nearer in joint travel than the one it was lifted from.
+#[test]
+fn a_part_held_above_the_pin_is_leant_back_on_it() {
+    let (part, cell) = setup("l");
+    let pin = cell.world.pin_xy_m().expect("the default cell has a pin");
+    let z = cell.fixtures.table_surface_z_m;
+    let solid = &part.object.solid;
+    let fine = path::MoveBuilder::new(solid, &cell, &cell.world).with_step(0.001);
+    let mut tried = 0;
+    'placements: for p in &part.pin {
+        let at = PartPlan::world_pose(p, pin[0], pin[1], 0.3, z);
+        for g in part
+            .grasp_set(crate::placement::PlacementKind::Pin, p.id)
+            .iter()
+        {
+            let grasp = &part.grasps[g];
+            let Ok(m) = crate::plan::moment(&cell, &cell.world, solid, &at, grasp) else {
+                continue;
+            };
+            let lifted = nalgebra::Translation3::new(0.0, 0.0, cell.params.lift_distance_m) * at;
+            let down = put_down(&part, &cell, &cell.world, &m.lift, &lifted)
+                .unwrap_or_else(|| panic!("no put-down above pin placement {}", p.id));
+            assert_eq!(
+                (down.kind, down.placement),
+                (crate::placement::PlacementKind::Pin, p.id),
+                "lifted from pin placement {}",
+                p.id
+            );
+            assert_rests_as_said(&part, &cell, &down);
+            assert_collision_free(&fine, &down.motion, "l leant back on the pin");
+            tried += 1;
+            if tried == 3 {
+                break 'placements;
+            }
+            continue 'placements;
+        }
+    }
+    assert!(tried >= 1, "no pin placement of l has a reachable grasp");
 }

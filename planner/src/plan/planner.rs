@@ -228,11 +228,35 @@ impl RequestPlanner {
         k: usize,
     ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
         let home = self.cell.home;
+        self.alternatives_from(object, scale, request, &home, k)
+    }
+
+    /// [`Self::alternatives`] with the motion starting at `start` instead of home (what the
+    /// planner service runs with `planner.alternatives`).
+    pub fn alternatives_from(
+        &mut self,
+        object: &str,
+        scale: f64,
+        request: &PlanRequest,
+        start: &crate::kinematics::Joints,
+        k: usize,
+    ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
         let mut banned = HashSet::new();
         let mut found: Vec<(usize, PlanReport)> = Vec::new();
+        // One bound for all the searches: the later ones get what the earlier left, and
+        // a search cut short by it ends the comparison with the plans found so far.
+        let (began, limit) = (Instant::now(), self.plan_timeout);
         while found.len() < k.max(1) {
-            let report =
-                self.plan_without(object, scale, request, (true, &home), banned.clone())?;
+            if let Some(limit) = limit {
+                let left = limit.saturating_sub(began.elapsed());
+                if left.is_zero() && !found.is_empty() {
+                    break;
+                }
+                self.plan_timeout = Some(if found.is_empty() { limit } else { left });
+            }
+            let report = self.plan_without(object, scale, request, (true, start), banned.clone());
+            self.plan_timeout = limit;
+            let report = report?;
             let first = match &report.plan {
                 Ok(plan) if report.success() => (
                     NodeKey::of(&plan.path[0]),

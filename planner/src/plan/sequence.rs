@@ -48,6 +48,10 @@ pub struct PlanRequest {
     pub support: SupportMode,
     /// Where planar intermediate placements go; default: start + the configured offset.
     pub planar_spot_xy: Option<[f64; 2]>,
+    /// What the part starts in: one of its planar placements on the table (`start` names
+    /// it), or one of its pin placements (`start.placement` indexes those, and `start` is
+    /// at the pin): where the cell left a part it put down on the pin.
+    pub start_kind: PlacementKind,
 }
 
 /// The end of a request a problem is at.
@@ -72,6 +76,8 @@ pub enum InvalidRequest {
     /// The part has planar placements 0 … `count` − 1 only.
     NoSuchPlacement {
         end: RequestEnd,
+        /// "planar" or "pin".
+        kind: &'static str,
         placement: usize,
         object: String,
         count: usize,
@@ -85,12 +91,13 @@ impl std::fmt::Display for InvalidRequest {
         match self {
             InvalidRequest::NoSuchPlacement {
                 end,
+                kind,
                 placement,
                 object,
                 count,
             } => write!(
                 f,
-                "{} placement {placement} does not exist: `{object}` has planar placements 0 … {}",
+                "{} placement {placement} does not exist: `{object}` has {kind} placements 0 … {}",
                 end.name(),
                 count.saturating_sub(1)
             ),
@@ -211,15 +218,21 @@ pub fn build_graph(
 ) -> Result<RegraspGraph, PlanFailure> {
     let surface = cell.fixtures.table_surface_z_m;
     let end = |pose: &crate::plan::TablePose,
+               kind: PlacementKind,
                role: NodeRole,
                end: RequestEnd|
      -> Result<Node, PlanFailure> {
-        let placement = part.planar.get(pose.placement).ok_or_else(|| {
+        let (placements, kind_name) = match kind {
+            PlacementKind::Planar => (&part.planar, "planar"),
+            PlacementKind::Pin => (&part.pin, "pin"),
+        };
+        let placement = placements.get(pose.placement).ok_or_else(|| {
             PlanFailure::InvalidRequest(InvalidRequest::NoSuchPlacement {
                 end,
+                kind: kind_name,
                 placement: pose.placement,
                 object: part.object.name.clone(),
-                count: part.planar.len(),
+                count: placements.len(),
             })
         })?;
         if ![pose.x_m, pose.y_m, pose.yaw_rad]
@@ -232,14 +245,24 @@ pub fn build_graph(
         }
         Ok(Node {
             role,
-            kind: PlacementKind::Planar,
+            kind,
             placement: pose.placement,
             spot: [pose.x_m, pose.y_m, pose.yaw_rad],
             world: PartPlan::world_pose(placement, pose.x_m, pose.y_m, pose.yaw_rad, surface),
         })
     };
-    let start = end(&request.start, NodeRole::Start, RequestEnd::Start)?;
-    let goal = end(&request.goal, NodeRole::Goal, RequestEnd::Goal)?;
+    let start = end(
+        &request.start,
+        request.start_kind,
+        NodeRole::Start,
+        RequestEnd::Start,
+    )?;
+    let goal = end(
+        &request.goal,
+        PlacementKind::Planar,
+        NodeRole::Goal,
+        RequestEnd::Goal,
+    )?;
 
     let offset = cell.params.intermediate_offset_m;
     let planar_spot = request

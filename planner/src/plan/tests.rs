@@ -22,6 +22,7 @@ fn request(start: usize, goal: usize, support: SupportMode, x: f64, y: f64) -> P
         },
         support,
         planar_spot_xy: Some([x, y + 0.2]),
+        start_kind: crate::placement::PlacementKind::Planar,
     }
 }
 
@@ -306,4 +307,63 @@ fn a_resting_part_is_found_in_its_planar_placement_at_its_table_pose() {
             assert!((fit.tilt_rad - 0.2).abs() < 1e-9, "{fit:?}");
         }
     }
+}
+
+/// A part the cell left leaning on the pin is a start like any other: the sequence begins
+/// in that pin placement, at the pin, and the motion picks it up there.
+#[test]
+fn a_request_can_start_from_a_pin_placement() {
+    let (part, cell) = setup("l");
+    let pin = cell.world.pin_xy_m().expect("the default cell has a pin");
+    let mut planned = 0;
+    for p in 0..part.pin.len() {
+        let request = PlanRequest {
+            start: TablePose {
+                x_m: pin[0],
+                y_m: pin[1],
+                yaw_rad: 0.5,
+                placement: p,
+            },
+            goal: TablePose {
+                x_m: 0.5,
+                y_m: 0.1,
+                yaw_rad: 0.0,
+                placement: 0,
+            },
+            support: SupportMode::Mixed,
+            planar_spot_xy: None,
+            start_kind: crate::placement::PlacementKind::Pin,
+        };
+        let Ok(plan) = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
+        else {
+            continue;
+        };
+        let first = &plan.path[0];
+        assert_eq!(
+            (first.kind, first.placement),
+            (crate::placement::PlacementKind::Pin, p)
+        );
+        let expected = PartPlan::world_pose(
+            &part.pin[p],
+            pin[0],
+            pin[1],
+            0.5,
+            cell.fixtures.table_surface_z_m,
+        );
+        assert!((first.world.translation.vector - expected.translation.vector).norm() < 1e-12);
+        assert!(
+            part.grasp_set(first.kind, p)
+                .contains(plan.transfers[0].grasp)
+        );
+        crate::motion::generate_motion(&plan, &part, &cell, &cell.world, &cell.home)
+            .expect("motion from the pin");
+        planned += 1;
+    }
+    assert!(planned >= 1, "no pin placement of l starts a plan");
+    // A pin placement the part does not have is named as such.
+    let mut bad = request(0, 0, SupportMode::Mixed, 0.5, 0.0);
+    bad.start_kind = crate::placement::PlacementKind::Pin;
+    bad.start.placement = part.pin.len();
+    let err = plan_sequence(&part, &cell, &cell.world, &bad, &mut Default::default()).unwrap_err();
+    assert!(err.to_string().contains("has pin placements 0 …"), "{err}");
 }

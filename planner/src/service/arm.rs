@@ -88,6 +88,8 @@ pub(super) struct Arm {
     /// A plan whose executor shows no progress for this long is aborted.
     stall_timeout: Duration,
     goal_tolerance: goal::GoalTolerance,
+    /// Plans compared by cost per request (`planner.alternatives`).
+    alternatives: usize,
 }
 
 impl Arm {
@@ -123,6 +125,7 @@ impl Arm {
             advanced_at: Instant::now(),
             stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
             goal_tolerance: goal::GoalTolerance::of_cell(config),
+            alternatives: config.planner.alternatives as usize,
         })
     }
 
@@ -311,8 +314,9 @@ impl Arm {
         let refused = match own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
             Some(text) => Some(text),
             None if r.starts_from_world() => match self.world_start(&r) {
-                Ok(start) => {
+                Ok((start, kind)) => {
                     plan_request.start = start;
+                    plan_request.start_kind = kind;
                     None
                 }
                 Err(text) => Some(text),
@@ -335,38 +339,62 @@ impl Arm {
             .map(|s| s.commanded_positions_rad)
             .unwrap_or(self.planner.cell.home);
         let object = r.object.to_display().to_string();
-        let report =
-            match self
-                .planner
-                .plan_from(&object, r.object_scale, &plan_request, true, &start_q)
-            {
-                Ok(report) => report,
-                Err(e) => {
-                    end_with_failure(
-                        plans,
-                        log,
-                        Some(&self.name),
-                        &request,
-                        (PlanEventKind::Failed, FailureReason::UnknownObject),
-                        &e.to_string(),
-                    );
-                    return;
-                }
-            };
+        let began = Instant::now();
+        let compared = self.planner.alternatives_from(
+            &object,
+            r.object_scale,
+            &plan_request,
+            &start_q,
+            self.alternatives,
+        );
+        let plan_time_s = began.elapsed().as_secs_f64();
+        // The cheapest first; the runners-up are kept for their cost only.
+        let compared = compared.map(|reports| {
+            let mut reports = reports.into_iter().map(|(_, r)| r);
+            let first = reports.next();
+            let costs: Vec<f64> = reports
+                .filter_map(|r| Some(r.motion?.ok()?.duration_s()))
+                .collect();
+            (first, costs)
+        });
+        let compared = match compared {
+            Ok((Some(report), costs)) => Ok((report, costs)),
+            // (Not reached: the comparison always returns the first search's report.)
+            Ok((None, _)) => Err((
+                FailureReason::Internal,
+                "the planner compared no plans".to_string(),
+            )),
+            Err(e) => Err((FailureReason::UnknownObject, e.to_string())),
+        };
+        let (report, runners_up) = match compared {
+            Ok(found) => found,
+            Err((reason, text)) => {
+                end_with_failure(
+                    plans,
+                    log,
+                    Some(&self.name),
+                    &request,
+                    (PlanEventKind::Failed, reason),
+                    &text,
+                );
+                return;
+            }
+        };
         // `None` only for a start placement that does not exist (the plan failed then).
-        let part_start = report
-            .part
-            .planar
-            .get(plan_request.start.placement)
-            .map(|p| {
-                PartPlan::world_pose(
-                    p,
-                    r.start.x_m,
-                    r.start.y_m,
-                    r.start.yaw_rad,
-                    self.planner.cell.fixtures.table_surface_z_m,
-                )
-            });
+        let start = plan_request.start;
+        let starts_in = match plan_request.start_kind {
+            crate::placement::PlacementKind::Planar => &report.part.planar,
+            crate::placement::PlacementKind::Pin => &report.part.pin,
+        };
+        let part_start = starts_in.get(start.placement).map(|p| {
+            PartPlan::world_pose(
+                p,
+                start.x_m,
+                start.y_m,
+                start.yaw_rad,
+                self.planner.cell.fixtures.table_surface_z_m,
+            )
+        });
         let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
             (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
             _ => {
@@ -415,13 +443,24 @@ impl Arm {
             })
             .collect();
         let durations = segments::durations(&segments);
+        let mut runner_up_s = [0.0; cell_ipc::RUNNERS_UP];
+        for (slot, cost) in runner_up_s.iter_mut().zip(&runners_up) {
+            *slot = *cost;
+        }
         let planned = PlanEvent {
             regrasps: plan.regrasps() as u32,
             segments: segments.len() as u32,
-            plan_time_s: report.timings.total_ms / 1e3,
+            plan_time_s,
             duration_s: motion.duration_s(),
+            alternatives: 1 + runners_up.len() as u32,
+            runner_up_s,
             part_goal,
-            text: FixedText::truncated(&format!("{} transfers", plan.transfers.len())),
+            text: FixedText::truncated(&format!(
+                "{} transfers, {:.2} s of motion{}",
+                plan.transfers.len(),
+                motion.duration_s(),
+                cell_ipc::comparison_text(1 + runners_up.len(), &runners_up)
+            )),
             ..event(&r, PlanEventKind::Planned)
         };
         let _ = plans.respond(&request, &planned);
@@ -449,7 +488,10 @@ impl Arm {
         if let Err(e) = self.stream(plans, log) {
             eprintln!("planner: warning: {e:#}");
         }
-        log.plan(&self.view(r.request_id, &plan_request, &report, Some(part_start)));
+        log.plan(&PlanView {
+            runner_up_s: &runners_up,
+            ..self.view(r.request_id, &plan_request, &report, Some(part_start))
+        });
     }
 
     /// Puts down the part an aborted task left in the hand: into the nearest planar
@@ -475,7 +517,7 @@ impl Arm {
         let part_world = state.part_pose.to_isometry();
         let Some(down) = crate::motion::put_down(&part, cell, &cell.world, &q, &part_world) else {
             let text = format!(
-                "recovery: no planar placement within reach of the grip on `{object}`; the part stays in the hand until an operator takes it"
+                "recovery: no planar or pin placement within reach of the grip on `{object}`; the part stays in the hand until an operator takes it"
             );
             recovery_note(&self.name, log, &text, Level::Error);
             return;
@@ -485,7 +527,8 @@ impl Arm {
         let (segments, _) = segments::to_segments(plan_id, &down.motion, None);
         let at = down.part_world.translation.vector;
         let text = format!(
-            "recovery: putting the held `{object}` down in planar placement {} at [{:.3}, {:.3}, {:.3}] m ({:.1} ms to plan, {:.1} s of motion)",
+            "recovery: putting the held `{object}` down in {} placement {} at [{:.3}, {:.3}, {:.3}] m ({:.1} ms to plan, {:.1} s of motion)",
+            down.kind.name(),
             down.placement,
             at.x,
             at.y,
@@ -523,7 +566,10 @@ impl Arm {
     }
 
     /// Where request `r`, which names no start, starts: where the arm's part rests.
-    fn world_start(&mut self, r: &cell_ipc::PlacementRequest) -> Result<TablePose, String> {
+    fn world_start(
+        &mut self,
+        r: &cell_ipc::PlacementRequest,
+    ) -> Result<(TablePose, crate::placement::PlacementKind), String> {
         let state = self.latest.unwrap_or_default();
         let object = r.object.to_display().to_string();
         let part = match self.planner.part(&object, r.object_scale) {
@@ -531,7 +577,8 @@ impl Arm {
             Err(e) => return Err(e.to_string()),
         };
         let surface = self.planner.cell.fixtures.table_surface_z_m;
-        world::world_start(&state, r, &part, surface).map_err(|why| match why {
+        let pin = self.planner.cell.world.pin_xy_m();
+        world::world_start(&state, r, &part, surface, pin).map_err(|why| match why {
             NoStart::Refused(text) => text,
             NoStart::Moving => format!(
                 "arm `{}`'s part was still moving after {:.0} s: a task without `from` starts from a part at rest",
@@ -557,6 +604,7 @@ impl Arm {
             report,
             cell: &self.planner.cell,
             part_start,
+            runner_up_s: &[],
         }
     }
 

@@ -28,6 +28,7 @@ pub fn plan_request(r: &PlacementRequest) -> PlanRequest {
         goal: pose(&r.goal),
         support,
         planar_spot_xy: None,
+        start_kind: crate::placement::PlacementKind::Planar,
     }
 }
 

@@ -213,10 +213,16 @@ impl Drawer {
         s.log(plans.as_str(), &rerun::Clear::recursive())?;
         let text = match (&view.report.plan, view.report.reason()) {
             (Ok(plan), None) => format!(
-                "plan {}: {} regrasps, {:.1} ms",
+                "plan {}: {} regrasps, {:.1} ms, {:.2} s of motion{}",
                 view.request_id,
                 plan.regrasps(),
-                view.report.timings.total_ms
+                view.report.timings.total_ms,
+                view.report
+                    .motion
+                    .as_ref()
+                    .and_then(|m| m.as_ref().ok())
+                    .map_or(0.0, |m| m.duration_s()),
+                cell_ipc::comparison_text(1 + view.runner_up_s.len(), view.runner_up_s)
             ),
             (_, reason) => format!(
                 "plan {} failed: {}",

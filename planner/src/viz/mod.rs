@@ -40,6 +40,9 @@ pub struct PlanView<'a> {
     /// The part where the request starts (world); `None` for a start placement that does
     /// not exist.
     pub part_start: Option<Isometry3<f64>>,
+    /// The motion durations (s) of the plans compared with this one and not chosen,
+    /// cheapest first (empty when only one was made).
+    pub runner_up_s: &'a [f64],
 }
 
 /// The planner's recording; a disabled one ignores every call.
