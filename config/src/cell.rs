@@ -261,6 +261,11 @@ pub struct PlannerConfig {
     /// Serving: how many distinct plans each request compares by execution time (the
     /// motion's duration), the cheapest executed; 1 takes the first found (fastest to plan).
     pub alternatives: u32,
+    /// Serving: what becomes of a part a stopped task left in the hand: `"put_down"` (the
+    /// cell puts it in the nearest stable placement before anything else) or
+    /// `"plan_from_hand"` (a next task that moves it on from where it is plans from the
+    /// grip, beginning with a place; with no such task it is put down).
+    pub held_part: String,
 }
 
 /// The longest support pin the cell file, `planner placements` and the experiment sweep

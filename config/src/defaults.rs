@@ -166,6 +166,7 @@ impl Default for PlannerConfig {
             stall_timeout_s: 10.0,
             plan_timeout_s: 10.0,
             alternatives: 1,
+            held_part: "put_down".to_string(),
         }
     }
 }

@@ -372,6 +372,13 @@ fn check_planner(c: &mut Checker, config: &CellConfig) {
         "s",
     );
     c.count("planner.alternatives", p.alternatives, 1, 10);
+    if p.held_part != "put_down" && p.held_part != "plan_from_hand" {
+        c.fail(
+            "planner.held_part",
+            format!("{:?}", p.held_part),
+            "must be \"put_down\" (the cell puts a part left in the hand down first) or \"plan_from_hand\" (the next task that moves it on starts from the grip)",
+        );
+    }
 }
 
 fn check_executor_and_logging(c: &mut Checker, config: &CellConfig) {

@@ -187,8 +187,18 @@ impl Client {
     }
 }
 
-fn accepted(ack: &SegmentAck) -> bool {
-    matches!(ack.validate(), Ok((AckStatus::Accepted, _)))
+/// Fails with the executor's reason (and the arm's state) unless `ack` accepts.
+fn assert_accepted(ack: &SegmentAck, client: &Client) {
+    if !matches!(ack.validate(), Ok((AckStatus::Accepted, _))) {
+        let state = client.state.latest().ok().flatten().map(|s| *s.payload());
+        panic!(
+            "segment {} of plan {} refused: {:?}, {}\nthe arm's latest state: {state:?}",
+            ack.segment_index,
+            ack.plan_id,
+            ack.validate(),
+            ack.text.to_display()
+        );
+    }
 }
 
 fn mode(state: &JointState) -> ExecutorMode {
@@ -404,7 +414,7 @@ fn session(
     client.wait_for("the first state", |s| s.tick > 10);
 
     // Plan 1 in two segments, with a hold and a resume in the middle.
-    assert!(accepted(&client.send(&half_of_a_move(1, 0, 0.0, 0.6))));
+    assert_accepted(&client.send(&half_of_a_move(1, 0, 0.0, 0.6)), &client);
     // Refused by the IPC thread (a NaN) and by the control thread (plan 1 is open).
     let mut nan = half_of_a_move(5, 0, 0.0, 0.6);
     nan.waypoints[3].positions_rad[2] = f64::NAN;
@@ -438,13 +448,13 @@ fn session(
     );
     assert_eq!(client.command(CommandKind::Hold.code()).accepted, 1);
     client.wait_for("the hold", |s| mode(s) == ExecutorMode::Holding);
-    assert!(accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6))));
+    assert_accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6)), &client);
     assert_eq!(client.command(CommandKind::Resume.code()).accepted, 1);
     let done = client.wait_for("plan 1 done", |s| s.last_completed_plan_id == 1);
     assert!((done.commanded_positions_rad[0] - 0.6).abs() < 1e-9);
 
     // Plan 2 stopped half-way, then a reset and plan 3.
-    assert!(accepted(&client.send(&half_of_a_move(2, 0, 0.6, -0.6))));
+    assert_accepted(&client.send(&half_of_a_move(2, 0, 0.6, -0.6)), &client);
     client.wait_for("plan 2 running", |s| s.active_plan_id == 2);
     assert_eq!(client.command(CommandKind::Stop.code()).accepted, 1);
     let stopped = client.wait_for("the stop", |s| s.last_aborted_plan_id == 2);
@@ -452,8 +462,8 @@ fn session(
     assert_eq!(client.command(CommandKind::Reset.code()).accepted, 1);
     let idle = client.wait_for("idle", |s| mode(s) == ExecutorMode::Idle);
     let from = idle.commanded_positions_rad[0];
-    assert!(accepted(&client.send(&half_of_a_move(3, 0, from, 0.2))));
-    assert!(accepted(&client.send(&half_of_a_move(3, 1, from, 0.2))));
+    assert_accepted(&client.send(&half_of_a_move(3, 0, from, 0.2)), &client);
+    assert_accepted(&client.send(&half_of_a_move(3, 1, from, 0.2)), &client);
     client.wait_for("plan 3 done", |s| s.last_completed_plan_id == 3);
 
     channels.stop.store(true, Ordering::Relaxed);

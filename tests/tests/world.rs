@@ -1,6 +1,7 @@
 //! The cell's world state through `cell run`: a task without `from` moves the part the
 //! arm's previous task left, from where the physics has it, and is refused when there is
-//! no part or another one; a part left in the hand by a stopped task is put down.
+//! no part or another one; a part left in the hand by a stopped task is put down, or the
+//! next task is planned from the grip.
 
 use std::time::{Duration, Instant};
 
@@ -187,5 +188,52 @@ fn a_task_aborted_while_its_part_is_carried_is_retried_from_where_the_part_was_p
         out.iter()
             .any(|l| l == "1 retries, 1 held part(s) put down by the cell"),
         "{text}"
+    );
+}
+
+/// `planner.held_part = "plan_from_hand"`: a task stopped while the hand carries its part
+/// leaves it in the hand; after `cell reset` the next task, without `from`, is planned from
+/// the grip (its plan begins with a place, and the cell puts nothing down by itself), and
+/// it is done.
+#[test]
+fn with_plan_from_hand_the_next_task_starts_from_the_grip() {
+    let config = cell_tests::cell_file(
+        "world-from-hand",
+        &[(
+            r#"held_part = "put_down""#,
+            r#"held_part = "plan_from_hand""#,
+        )],
+    );
+    let tasks = task_file("world-from-hand", &[BRING_AN_L, MOVE_IT_ON]);
+    let args = [
+        "--config",
+        config.to_str().unwrap(),
+        "--tasks",
+        tasks.to_str().unwrap(),
+    ];
+    let mut run = Run::start_with("world-from-hand", &args);
+    let root = run.root.clone();
+    run.wait_for("executing  bring an L");
+    let names = ServiceNames::new(&root);
+    let node = create_node(&names.node("world-test")).unwrap();
+    let states = services::state_subscriber(&node, &names, "arm1").unwrap();
+    once_carried(&states);
+    let (code, text) = cell(&["stop", "arm1", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    run.wait_for("aborted    bring an L");
+    let (code, text) = cell(&["reset", "arm1", "--root", &root]);
+    assert_eq!(code, 0, "{text}");
+    let (planned, _) = run.wait_for("planned    move it on");
+    assert!(
+        planned.contains("from the hand (it begins with a place)"),
+        "{planned}"
+    );
+    run.wait_for("done       move it on");
+    let out = run.finish();
+    let text = out.join("\n");
+    assert!(summary_row(&out, "move it on").ends_with("done"), "{text}");
+    assert!(
+        !text.contains("put down by the cell"),
+        "the cell put the part down itself:\n{text}"
     );
 }

@@ -432,12 +432,17 @@ fn poll_task(
             PlanEventKind::Accepted => {}
             PlanEventKind::Planned => {
                 println!(
-                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments{}",
+                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments{}{}",
                     t.task.name,
                     event.regrasps,
                     event.plan_time_s * 1e3,
                     event.duration_s,
                     event.segments,
+                    if event.from_hand == 1 {
+                        ", from the hand (it begins with a place)"
+                    } else {
+                        ""
+                    },
                     cell_ipc::comparison_text(event.alternatives as usize, event.runners_up())
                 );
                 t.planned = Some(event);

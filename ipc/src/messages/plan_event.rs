@@ -37,6 +37,9 @@ pub struct PlanEvent {
     /// The runners-up's motion durations (s), cheapest first: the first
     /// `min(alternatives − 1, RUNNERS_UP)` entries are set, the rest zero.
     pub runner_up_s: [f64; RUNNERS_UP],
+    /// 1 when the plan begins with a place: the hand held the part when it was planned
+    /// (from `Planned` on); 0 otherwise.
+    pub from_hand: u32,
     /// Fraction of the motion executed, 0 … 1.
     pub progress: f64,
     /// Where the part will rest at the goal (world), set from `Planned` on.
@@ -62,6 +65,7 @@ impl PlanEvent {
             duration_s: 0.0,
             alternatives: 0,
             runner_up_s: [0.0; RUNNERS_UP],
+            from_hand: 0,
             progress: 0.0,
             part_goal: Pose::IDENTITY,
             part_final: Pose::IDENTITY,
@@ -105,6 +109,17 @@ impl PlanEvent {
                     value: f64::from(self.alternatives),
                     min: 0.0,
                     max: f64::from(MAX_ALTERNATIVES),
+                },
+            ));
+        }
+        if self.from_hand > 1 {
+            return Err(MessageError::new(
+                M,
+                "from_hand",
+                MessageProblem::OutOfRange {
+                    value: f64::from(self.from_hand),
+                    min: 0.0,
+                    max: 1.0,
                 },
             ));
         }

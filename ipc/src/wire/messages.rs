@@ -61,6 +61,7 @@ impl WireMessage for PlanEvent {
         out.f64s(&[self.plan_time_s, self.duration_s, self.progress]);
         out.u32(self.alternatives);
         out.f64s(&self.runner_up_s);
+        out.u32(self.from_hand);
         out.pose(&self.part_goal);
         out.pose(&self.part_final);
         out.text(&self.text);
@@ -81,6 +82,7 @@ impl WireMessage for PlanEvent {
                 input.f64s(&mut costs)?;
                 costs
             },
+            from_hand: input.u32()?,
             part_goal: input.pose()?,
             part_final: input.pose()?,
             text: input.text("text")?,

@@ -130,6 +130,7 @@ fn every_message_comes_back_as_it_was_sent() {
     event.duration_s = 12.5;
     event.alternatives = 3;
     event.runner_up_s = [12.9, 14.25, 0.0];
+    event.from_hand = 1;
     event.progress = 0.75;
     event.part_goal.translation_m = [0.5, 0.0, 0.01];
     event.text = text("executor arm1 is gone");

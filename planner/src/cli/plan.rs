@@ -240,6 +240,7 @@ fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
             "banned_transfers": report.rejected.banned.len(),
             "removed_transfers": report.rejected.edges.len(),
             "infeasible_moments": report.rejected.moments.len(),
+            "first_places_from_hand": report.rejected.from_hand.len(),
             "lines": report.rejected.lines(),
         },
         "timings_ms": {

@@ -109,6 +109,27 @@ impl RegraspGraph {
         self.removed.len()
     }
 
+    /// Each node's fewest edges to the goal over the allowed edges, never through the
+    /// start (`usize::MAX`: no way, and for the start itself).
+    pub fn hops_to_goal(&self) -> Vec<usize> {
+        let mut hops = vec![usize::MAX; self.nodes.len()];
+        hops[self.goal] = 0;
+        let mut queue = VecDeque::from([self.goal]);
+        while let Some(node) = queue.pop_front() {
+            for &next in &self.adjacency[node] {
+                if hops[next] != usize::MAX
+                    || next == self.start
+                    || self.removed.contains(&(node.min(next), node.max(next)))
+                {
+                    continue;
+                }
+                hops[next] = hops[node] + 1;
+                queue.push_back(next);
+            }
+        }
+        hops
+    }
+
     /// Fewest-edges path from start to goal over the allowed edges, start first.
     pub fn shortest_path(&self) -> Option<Vec<usize>> {
         let mut previous = vec![usize::MAX; self.nodes.len()];

@@ -22,7 +22,7 @@ use crate::graph::RegraspPlan;
 use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
 use crate::kinematics::Joints;
 pub use path::{LineFailure, MoveBuilder, MoveContext, PartState};
-pub use put_down::{PutDown, put_down};
+pub use put_down::{Hold, PutDown, put_down};
 pub use timing::TimedWaypoint;
 
 /// What a move does.

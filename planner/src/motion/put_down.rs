@@ -6,10 +6,10 @@
 use cell_ipc::GripperCommand;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
-use super::{MotionPlan, MoveBuilder, MoveContext, MoveKind, PartState};
+use super::{MotionPlan, Move, MoveBuilder, MoveContext, MoveKind, PartState};
 use crate::cell::CellModel;
 use crate::collision::CollisionWorld;
-use crate::graph::{GRASP_CLEARANCE_M, PartPlan};
+use crate::graph::{GRASP_CLEARANCE_M, Moment, PartPlan};
 use crate::grasp::Grasp;
 use crate::kinematics::Joints;
 use crate::placement::PlacementKind;
@@ -42,6 +42,111 @@ pub struct PutDown {
     pub part_world: Isometry3<f64>,
 }
 
+/// A part in the hand where a stop left it: the joints, the grip as measured and what the
+/// moves that put it down need.
+pub struct Hold<'a> {
+    builder: MoveBuilder<'a>,
+    cell: &'a CellModel,
+    /// The arm's joints now.
+    pub q: Joints,
+    /// The part's world pose now.
+    pub part_world: Isometry3<f64>,
+    /// The grasp the hand holds the part with: the precomputed grasp nearest the measured
+    /// one (its id), moved to the measured pose.
+    pub grip: Grasp,
+    carried: MoveContext,
+    /// The jaws' opening on release.
+    open_m: f64,
+    /// Straight up by the lift distance from `q`, and the joints at its top.
+    up: Option<(Vec<Joints>, Joints)>,
+}
+
+impl<'a> Hold<'a> {
+    /// The part of `part` held at joints `q` and resting in the hand at `part_world`;
+    /// `None` for a part with no grasps.
+    pub fn new(
+        part: &'a PartPlan,
+        cell: &'a CellModel,
+        world: &'a CollisionWorld,
+        q: &Joints,
+        part_world: &Isometry3<f64>,
+    ) -> Option<Self> {
+        let flange = *cell.links_in_world(q).get(cell.robot.flange_link());
+        let flange_in_part = part_world.inverse() * flange;
+        let grip = measured_grip(part, cell, &flange_in_part)?;
+        let builder = MoveBuilder::new(&part.object.solid, cell, world);
+        let carried = MoveContext {
+            part: PartState::Carried(flange_in_part.inverse()),
+            opening_m: grip.width_m,
+        };
+        let up = lift_straight_up(cell, &builder, q, &carried);
+        Some(Self {
+            open_m: (grip.width_m + 2.0 * GRASP_CLEARANCE_M).min(cell.gripper.stroke_m()),
+            builder,
+            cell,
+            q: *q,
+            part_world: *part_world,
+            grip,
+            carried,
+            up,
+        })
+    }
+
+    /// The moves (of transfer 0) that put the part down at `at`, whose moment with the
+    /// grip is `m`: from where the stop left the hand straight to the lift pose (or first
+    /// straight up, as a part stopped low may touch the table, and then there), the
+    /// straight place, the release and the straight retreat, ending at `m.retreat`.
+    /// `None` when one of them is blocked.
+    pub fn place_at(&self, at: &Isometry3<f64>, m: &Moment) -> Option<Vec<Move>> {
+        let (builder, carried) = (&self.builder, &self.carried);
+        let resting = MoveContext {
+            part: PartState::Resting(*at),
+            opening_m: self.open_m,
+        };
+        let mut moves = Vec::new();
+        let carry = match builder.joint_move(&self.q, &m.lift, carried) {
+            Ok(path) => path,
+            Err(_) => {
+                let (lift, clear) = self.up.as_ref()?;
+                let path = builder.joint_move(clear, &m.lift, carried).ok()?;
+                moves.push(builder.timed(MoveKind::Lift, 0, lift.clone(), carried.clone(), None));
+                path
+            }
+        };
+        moves.push(builder.timed(MoveKind::Transfer, 0, carry, carried.clone(), None));
+        let down = builder.straight(&m.lift, &m.grasp, carried).ok()?;
+        moves.push(builder.timed(MoveKind::Place, 0, down, carried.clone(), None));
+        moves.push(builder.dwell(
+            MoveKind::Release,
+            0,
+            &m.grasp,
+            resting.clone(),
+            GripperCommand::Open,
+            self.open_m,
+            self.open_m - self.grip.width_m,
+        ));
+        let back = builder.straight(&m.grasp, &m.retreat, &resting).ok()?;
+        moves.push(builder.timed(MoveKind::Retreat, 0, back, resting, None));
+        Some(moves)
+    }
+
+    /// The move home from `m.retreat` with the part resting at `at`.
+    fn home_from(&self, at: &Isometry3<f64>, m: &Moment) -> Option<Move> {
+        let resting = MoveContext {
+            part: PartState::Resting(*at),
+            opening_m: self.open_m,
+        };
+        let home = self
+            .builder
+            .joint_move(&m.retreat, &self.cell.home, &resting)
+            .ok()?;
+        Some(
+            self.builder
+                .timed(MoveKind::Transit, 1, home, resting, None),
+        )
+    }
+}
+
 /// How a held part is put down from `q` (joints), with the part at `part_world`: into the
 /// stable placement nearest in joint travel that the grip reaches without collision (planar
 /// within 12 cm of the part, or leaning on the pin), with a straight place and retreat.
@@ -53,15 +158,8 @@ pub fn put_down(
     q: &Joints,
     part_world: &Isometry3<f64>,
 ) -> Option<PutDown> {
-    let flange = *cell.links_in_world(q).get(cell.robot.flange_link());
-    let flange_in_part = part_world.inverse() * flange;
-    let grip = measured_grip(part, cell, &flange_in_part)?;
+    let hold = Hold::new(part, cell, world, q, part_world)?;
     let solid = &part.object.solid;
-    let builder = MoveBuilder::new(solid, cell, world);
-    let carried = MoveContext {
-        part: PartState::Carried(flange_in_part.inverse()),
-        opening_m: grip.width_m,
-    };
     let z = cell.fixtures.table_surface_z_m;
     let here = part_world.translation.vector;
 
@@ -89,7 +187,7 @@ pub fn put_down(
                     let step = (k as f64 / 2.0).ceil() * std::f64::consts::TAU / YAW_STEPS as f64;
                     let yaw = yaw0 + if k % 2 == 0 { -step } else { step };
                     let at = PartPlan::world_pose(p, x, y, yaw, z);
-                    if let Ok(m) = moment(cell, world, solid, &at, &grip) {
+                    if let Ok(m) = moment(cell, world, solid, &at, &hold.grip) {
                         let travel = (0..6).map(|j| (m.lift[j] - q[j]).abs()).fold(0.0, f64::max);
                         candidates.push((travel, (kind, p.id), at, m));
                     }
@@ -98,49 +196,11 @@ pub fn put_down(
         }
     }
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let open = (grip.width_m + 2.0 * GRASP_CLEARANCE_M).min(cell.gripper.stroke_m());
-    let up = lift_straight_up(cell, &builder, q, &carried);
     candidates
         .into_iter()
         .find_map(|(_, (kind, placement), at, m)| {
-            let resting = MoveContext {
-                part: PartState::Resting(at),
-                opening_m: open,
-            };
-            let mut moves = Vec::new();
-            // From where the stop left the hand: straight to the spot's lift pose, or first
-            // straight up (a part stopped low may touch the table) and then there.
-            let carry = match builder.joint_move(q, &m.lift, &carried) {
-                Ok(path) => path,
-                Err(_) => {
-                    let (lift, clear) = up.as_ref()?;
-                    let path = builder.joint_move(clear, &m.lift, &carried).ok()?;
-                    moves.push(builder.timed(
-                        MoveKind::Lift,
-                        0,
-                        lift.clone(),
-                        carried.clone(),
-                        None,
-                    ));
-                    path
-                }
-            };
-            moves.push(builder.timed(MoveKind::Transfer, 0, carry, carried.clone(), None));
-            let down = builder.straight(&m.lift, &m.grasp, &carried).ok()?;
-            moves.push(builder.timed(MoveKind::Place, 0, down, carried.clone(), None));
-            moves.push(builder.dwell(
-                MoveKind::Release,
-                0,
-                &m.grasp,
-                resting.clone(),
-                GripperCommand::Open,
-                open,
-                open - grip.width_m,
-            ));
-            let back = builder.straight(&m.grasp, &m.retreat, &resting).ok()?;
-            moves.push(builder.timed(MoveKind::Retreat, 0, back, resting.clone(), None));
-            let home = builder.joint_move(&m.retreat, &cell.home, &resting).ok()?;
-            moves.push(builder.timed(MoveKind::Transit, 1, home, resting, None));
+            let mut moves = hold.place_at(&at, &m)?;
+            moves.push(hold.home_from(&at, &m)?);
             Some(PutDown {
                 motion: MotionPlan { moves },
                 kind,

@@ -121,11 +121,10 @@ fn the_gripper_closes_once_and_opens_per_transfer() {
     }
 }
 
-/// Arm poses an aborted task can leave behind: the hand open around the part at the start,
-/// in one of the start placement's grasps (the one the next plan takes, or another).
-fn aborted_at_the_part(object: &str) -> (PartPlan, CellModel, RegraspPlan, Vec<Joints>) {
-    let (part, cell) = setup(object);
-    let request = PlanRequest {
+/// From planar placement 0 at (0.45, −0.1) to placement `goal` at (0.55, 0.05), 0.3 rad,
+/// any support, intermediates at `spot` (default: the configured offset).
+fn across_the_table(goal: usize, spot: Option<[f64; 2]>) -> PlanRequest {
+    PlanRequest {
         start: TablePose {
             x_m: 0.45,
             y_m: -0.1,
@@ -136,12 +135,19 @@ fn aborted_at_the_part(object: &str) -> (PartPlan, CellModel, RegraspPlan, Vec<J
             x_m: 0.55,
             y_m: 0.05,
             yaw_rad: 0.3,
-            placement: part.planar.len() - 1,
+            placement: goal,
         },
         support: SupportMode::Mixed,
-        planar_spot_xy: Some([0.6, -0.25]),
+        planar_spot_xy: spot,
         start_kind: crate::placement::PlacementKind::Planar,
-    };
+    }
+}
+
+/// Arm poses an aborted task can leave behind: the hand open around the part at the start,
+/// in one of the start placement's grasps (the one the next plan takes, or another).
+fn aborted_at_the_part(object: &str) -> (PartPlan, CellModel, RegraspPlan, Vec<Joints>) {
+    let (part, cell) = setup(object);
+    let request = across_the_table(part.planar.len() - 1, Some([0.6, -0.25]));
     let plan = plan_sequence(&part, &cell, &cell.world, &request, &mut Default::default())
         .expect("a plan");
     let start = &plan.path[0];
@@ -219,19 +225,7 @@ fn a_held_part_is_put_down_flat_and_the_arm_goes_home() {
     let fine = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
     let mut tried = 0;
     for motion in &found {
-        let held: Vec<(Joints, Isometry3<f64>)> = motion
-            .moves
-            .iter()
-            .filter(|m| matches!(m.kind, MoveKind::Transfer | MoveKind::Place))
-            .filter_map(|m| {
-                let PartState::Carried(in_flange) = m.context.part else {
-                    return None;
-                };
-                let q = *m.path.last()?;
-                let flange = *cell.links_in_world(&q).get(cell.robot.flange_link());
-                Some((q, flange * in_flange))
-            })
-            .collect();
+        let held = held_at_ends(&cell, motion, &[MoveKind::Transfer, MoveKind::Place]);
         for (q, part_world) in held {
             tried += 1;
             let down = put_down(&part, &cell, &cell.world, &q, &part_world)
@@ -323,4 +317,97 @@ fn a_part_held_above_the_pin_is_leant_back_on_it() {
         }
     }
     assert!(tried >= 1, "no pin placement of l has a reachable grasp");
+}
+
+/// The planner of the default cell's first arm.
+fn request_planner() -> crate::plan::RequestPlanner {
+    let config = cell_config::CellConfig::default();
+    let robot = cell_robot::RobotModel::builtin().expect("builtin robot");
+    crate::plan::RequestPlanner::new(&config, robot, &config.arms[0])
+}
+
+/// Where the hand holds the part at the end of each move of `motion` of one of `kinds`
+/// (a `Transfer` ends lifted above its put-down, a `Place` pressed on it): the joints and
+/// the part's world pose.
+fn held_at_ends(
+    cell: &CellModel,
+    motion: &MotionPlan,
+    kinds: &[MoveKind],
+) -> Vec<(Joints, Isometry3<f64>)> {
+    motion
+        .moves
+        .iter()
+        .filter(|m| kinds.contains(&m.kind))
+        .filter_map(|m| {
+            let PartState::Carried(in_flange) = m.context.part else {
+                return None;
+            };
+            let q = *m.path.last()?;
+            let flange = *cell.links_in_world(&q).get(cell.robot.flange_link());
+            Some((q, flange * in_flange))
+        })
+        .collect()
+}
+
+/// A request planned from the hand begins with a place: from the joints the stop left, the
+/// part is carried and put down with the grip it has (no close before the first release),
+/// then the plan goes on from there to the goal and home, collision-free at 1 mm. Held
+/// right above the goal, the plan is that one place.
+#[test]
+fn a_plan_from_the_hand_begins_with_a_place_and_reaches_the_goal() {
+    let mut planner = request_planner();
+    let request = across_the_table(2, None);
+    let report = planner.plan("l", 1.0, &request, true).unwrap();
+    let Some(Ok(motion)) = &report.motion else {
+        panic!("no motion for the l: {:?}", report.reason());
+    };
+    let (_, cell) = setup("l");
+    let part = report.part.clone();
+    let fine = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world).with_step(0.001);
+    let held = held_at_ends(&cell, motion, &[MoveKind::Transfer]);
+    assert!(!held.is_empty());
+    let transfers = report.plan.as_ref().unwrap().transfers.len();
+    for (k, (q, part_world)) in held.iter().enumerate() {
+        let from_hand = planner
+            .plan_held("l", 1.0, &request, q, part_world)
+            .unwrap();
+        assert!(from_hand.from_hand);
+        let plan = from_hand
+            .plan
+            .as_ref()
+            .unwrap_or_else(|e| panic!("held after transfer {k}: {e}"));
+        let Some(Ok(m)) = &from_hand.motion else {
+            panic!("no motion from the hand: {:?}", from_hand.reason());
+        };
+        let kinds: Vec<MoveKind> = m.moves.iter().map(|m| m.kind).collect();
+        let release = kinds
+            .iter()
+            .position(|k| *k == MoveKind::Release)
+            .expect("a release");
+        assert!(
+            kinds[..release]
+                .iter()
+                .all(|k| matches!(k, MoveKind::Lift | MoveKind::Transfer | MoveKind::Place)),
+            "{kinds:?}"
+        );
+        assert_eq!(kinds[release - 1], MoveKind::Place, "{kinds:?}");
+        let waypoints = m.waypoints();
+        let (first, last) = (
+            waypoints[0].positions,
+            waypoints[waypoints.len() - 1].positions,
+        );
+        assert!((0..6).all(|j| (first[j] - q[j]).abs() < 1e-9), "{first:?}");
+        assert!(
+            (0..6).all(|j| (last[j] - cell.home[j]).abs() < 1e-9),
+            "{last:?}"
+        );
+        let goal = plan.path.last().unwrap();
+        assert_eq!(goal.role, crate::graph::NodeRole::Goal);
+        assert_collision_free(&fine, m, "l from the hand");
+        // Above the last put-down, which is the goal: one place and home.
+        if k + 1 == transfers {
+            assert_eq!(plan.path.len(), 1, "{:?}", plan.path);
+            assert!(plan.transfers.is_empty());
+        }
+    }
 }

@@ -10,6 +10,7 @@
 //!   ([`moment`]) at every pick-up and place-down moment only for grasps on the candidate
 //!   path.
 
+mod held;
 mod moments;
 mod planner;
 mod sequence;
@@ -18,6 +19,7 @@ pub use crate::cell::{CellModel, MotionParameters};
 pub use crate::graph::{
     Moment, MomentCache, NodeKey, RegraspPlan, Search, SearchStats, Transfer, TransferKey,
 };
+pub use held::FIRST_PLACES;
 pub use moments::{MomentFailure, moment, moment_flanges};
 pub use planner::{PlanReport, Rejections, RequestPlanner, RequestTimings};
 pub use sequence::{

@@ -40,6 +40,9 @@ pub struct PlanReport {
     pub timings: RequestTimings,
     /// What the search tried and dropped on the way.
     pub rejected: Rejections,
+    /// The plan begins with a place: the part was in the hand ([`RequestPlanner::plan_held`]),
+    /// and `plan.path[0]` is where the hand puts it first.
+    pub from_hand: bool,
 }
 
 /// The candidates a request's searches tried and dropped, with why, in the order they
@@ -53,19 +56,22 @@ pub struct Rejections {
     /// A transfer (with its grasp) the motion stage could not connect: banned, and the
     /// search run again.
     pub banned: Vec<(Node, Node, usize, MotionFailure)>,
+    /// A placement the held part's grip reaches but the hand could not carry it to, or
+    /// from which no plan led on to the goal (with why).
+    pub from_hand: Vec<(Node, String)>,
 }
 
 impl Rejections {
     pub fn len(&self) -> usize {
-        self.moments.len() + self.edges.len() + self.banned.len()
+        self.moments.len() + self.edges.len() + self.banned.len() + self.from_hand.len()
     }
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
-    /// One line per candidate, banned transfers first (they cost a search each), then
-    /// removed transfers, then failed moments.
+    /// One line per candidate: first placements from the hand that failed, banned
+    /// transfers (they cost a search each), removed transfers, then failed moments.
     pub fn lines(&self) -> Vec<String> {
         let banned = self.banned.iter().map(|(a, b, g, why)| {
             format!(
@@ -93,7 +99,15 @@ impl Rejections {
             };
             format!("grasp {g} at {}: {why}", node_text(n))
         });
-        banned.chain(edges).chain(moments).collect()
+        let from_hand = self
+            .from_hand
+            .iter()
+            .map(|(n, why)| format!("from the hand to {}: {why}", node_text(n)));
+        from_hand
+            .chain(banned)
+            .chain(edges)
+            .chain(moments)
+            .collect()
     }
 }
 
@@ -288,7 +302,7 @@ impl RequestPlanner {
 
     /// [`Self::plan_from`] (`motion`: whether to plan it, and from where) with the
     /// transfers of `banned` never used.
-    fn plan_without(
+    pub(super) fn plan_without(
         &mut self,
         object: &str,
         scale: f64,
@@ -374,6 +388,7 @@ impl RequestPlanner {
                     moments: std::mem::take(&mut search.failed_moments),
                     edges: std::mem::take(&mut search.removed),
                     banned: motion_bans,
+                    from_hand: Vec::new(),
                 };
                 return Ok(PlanReport {
                     part,
@@ -381,6 +396,7 @@ impl RequestPlanner {
                     motion,
                     timings,
                     rejected,
+                    from_hand: false,
                 });
             }
         }

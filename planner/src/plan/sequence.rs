@@ -123,6 +123,11 @@ pub enum PlanFailure {
     Timeout {
         limit_s: f64,
     },
+    /// The part is in the hand, and of the placements its grip can put it into (`tried`
+    /// had a feasible moment) none could be reached or led on to the goal.
+    NoPlaceFromHand {
+        tried: usize,
+    },
 }
 
 impl PlanFailure {
@@ -134,6 +139,7 @@ impl PlanFailure {
             PlanFailure::NoCommonGrasp => "no_common_grasp",
             PlanFailure::GraphDisconnected { .. } => "graph_disconnected",
             PlanFailure::Timeout { .. } => "plan_timeout",
+            PlanFailure::NoPlaceFromHand { .. } => "no_place_from_hand",
         }
     }
 }
@@ -160,6 +166,10 @@ impl std::fmt::Display for PlanFailure {
                     "graph disconnected after removing {removed_edges} infeasible transitions"
                 )
             }
+            PlanFailure::NoPlaceFromHand { tried } => write!(
+                f,
+                "no place from the hand: the part is held, and none of the {tried} placements its grip can put it into could be reached or led on to the goal"
+            ),
             PlanFailure::Timeout { limit_s } => write!(
                 f,
                 "planning took longer than planner.plan_timeout_s ({limit_s} s); raise it, or ask for a simpler request (fewer yaw samples, planar only)"

@@ -90,6 +90,9 @@ pub(super) struct Arm {
     goal_tolerance: goal::GoalTolerance,
     /// Plans compared by cost per request (`planner.alternatives`).
     alternatives: usize,
+    /// `planner.held_part = "plan_from_hand"`: a part left in the hand is not put down
+    /// first when the next task moves it on from where it is.
+    plan_from_hand: bool,
 }
 
 impl Arm {
@@ -126,6 +129,7 @@ impl Arm {
             stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
             goal_tolerance: goal::GoalTolerance::of_cell(config),
             alternatives: config.planner.alternatives as usize,
+            plan_from_hand: config.planner.held_part == "plan_from_hand",
         })
     }
 
@@ -199,13 +203,25 @@ impl Arm {
             ExecutorMode::try_from(s.mode).unwrap_or(ExecutorMode::Fault)
         });
         // A part left in the hand (a task aborted while it held it) is put down before
-        // anything else: once each time the hand is found holding it with no plan.
+        // anything else: once each time the hand is found holding it with no plan. (When
+        // that finds no placement, a task without `from` still starts from the grip.)
         let held = self
             .latest
             .is_some_and(|s| s.part_status == PartStatus::Held.code());
+        // With `planner.held_part = "plan_from_hand"`, a next task that moves that part on
+        // from where it is starts from the grip instead.
+        let next_moves_it = self.queue.front().is_some_and(|r| {
+            let r = r.payload();
+            r.starts_from_world()
+                && self.latest.as_ref().and_then(world::scene_part)
+                    == Some((r.object.to_display(), r.object_scale))
+        });
         if !held {
             self.recovery_tried = false;
-        } else if mode == ExecutorMode::Idle && !self.recovery_tried {
+        } else if mode == ExecutorMode::Idle
+            && !self.recovery_tried
+            && !(self.plan_from_hand && next_moves_it)
+        {
             self.recovery_tried = true;
             self.recover(plans, log);
             return Ok(());
@@ -311,12 +327,21 @@ impl Arm {
             )
         });
         let mut plan_request = segments::plan_request(&r);
+        // Where the part is when the hand holds it: the plan starts from the grip.
+        let mut from_hand = None;
         let refused = match own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
             Some(text) => Some(text),
             None if r.starts_from_world() => match self.world_start(&r) {
-                Ok((start, kind)) => {
+                Ok(Some((start, kind))) => {
                     plan_request.start = start;
                     plan_request.start_kind = kind;
+                    None
+                }
+                Ok(None) => {
+                    let held = self.latest.unwrap_or_default().part_pose.to_isometry();
+                    plan_request.start.x_m = held.translation.x;
+                    plan_request.start.y_m = held.translation.y;
+                    from_hand = Some(held);
                     None
                 }
                 Err(text) => Some(text),
@@ -340,13 +365,19 @@ impl Arm {
             .unwrap_or(self.planner.cell.home);
         let object = r.object.to_display().to_string();
         let began = Instant::now();
-        let compared = self.planner.alternatives_from(
-            &object,
-            r.object_scale,
-            &plan_request,
-            &start_q,
-            self.alternatives,
-        );
+        let compared = match &from_hand {
+            Some(held) => self
+                .planner
+                .plan_held(&object, r.object_scale, &plan_request, &start_q, held)
+                .map(|report| vec![(0, report)]),
+            None => self.planner.alternatives_from(
+                &object,
+                r.object_scale,
+                &plan_request,
+                &start_q,
+                self.alternatives,
+            ),
+        };
         let plan_time_s = began.elapsed().as_secs_f64();
         // The cheapest first; the runners-up are kept for their cost only.
         let compared = compared.map(|reports| {
@@ -386,22 +417,27 @@ impl Arm {
             crate::placement::PlacementKind::Planar => &report.part.planar,
             crate::placement::PlacementKind::Pin => &report.part.pin,
         };
-        let part_start = starts_in.get(start.placement).map(|p| {
-            PartPlan::world_pose(
-                p,
-                start.x_m,
-                start.y_m,
-                start.yaw_rad,
-                self.planner.cell.fixtures.table_surface_z_m,
-            )
-        });
+        let part_start = match from_hand {
+            Some(held) => Some(held),
+            None => starts_in.get(start.placement).map(|p| {
+                PartPlan::world_pose(
+                    p,
+                    start.x_m,
+                    start.y_m,
+                    start.yaw_rad,
+                    self.planner.cell.fixtures.table_surface_z_m,
+                )
+            }),
+        };
         let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
             (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
             _ => {
                 // The wire has no motion-failure code: blocked motion reads as a graph with
                 // no feasible path left, which is what it amounts to after the retries.
                 let reason = match &report.plan {
-                    Err(PlanFailure::StartUnreachable) => FailureReason::StartUnreachable,
+                    Err(PlanFailure::StartUnreachable | PlanFailure::NoPlaceFromHand { .. }) => {
+                        FailureReason::StartUnreachable
+                    }
                     Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
                     Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
                     Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
@@ -447,16 +483,27 @@ impl Arm {
         for (slot, cost) in runner_up_s.iter_mut().zip(&runners_up) {
             *slot = *cost;
         }
+        // From the hand, every placement before the goal is one more than the grip needed.
+        let regrasps = match report.from_hand {
+            true => plan.path.len() - 1,
+            false => plan.regrasps(),
+        };
         let planned = PlanEvent {
-            regrasps: plan.regrasps() as u32,
+            regrasps: regrasps as u32,
             segments: segments.len() as u32,
             plan_time_s,
             duration_s: motion.duration_s(),
             alternatives: 1 + runners_up.len() as u32,
             runner_up_s,
+            from_hand: u32::from(report.from_hand),
             part_goal,
             text: FixedText::truncated(&format!(
-                "{} transfers, {:.2} s of motion{}",
+                "{}{} transfers, {:.2} s of motion{}",
+                if report.from_hand {
+                    "from the hand: a place, then "
+                } else {
+                    ""
+                },
                 plan.transfers.len(),
                 motion.duration_s(),
                 cell_ipc::comparison_text(1 + runners_up.len(), &runners_up)
@@ -566,10 +613,13 @@ impl Arm {
     }
 
     /// Where request `r`, which names no start, starts: where the arm's part rests.
+    /// Where a request without a start starts: the placement its part rests in, or `None`
+    /// when the hand holds it (the plan starts from the grip); `Err` with the reason when
+    /// it cannot start.
     fn world_start(
         &mut self,
         r: &cell_ipc::PlacementRequest,
-    ) -> Result<(TablePose, crate::placement::PlacementKind), String> {
+    ) -> Result<Option<(TablePose, crate::placement::PlacementKind)>, String> {
         let state = self.latest.unwrap_or_default();
         let object = r.object.to_display().to_string();
         let part = match self.planner.part(&object, r.object_scale) {
@@ -578,14 +628,16 @@ impl Arm {
         };
         let surface = self.planner.cell.fixtures.table_surface_z_m;
         let pin = self.planner.cell.world.pin_xy_m();
-        world::world_start(&state, r, &part, surface, pin).map_err(|why| match why {
-            NoStart::Refused(text) => text,
-            NoStart::Moving => format!(
+        match world::world_start(&state, r, &part, surface, pin) {
+            Ok(start) => Ok(Some(start)),
+            Err(NoStart::Held) => Ok(None),
+            Err(NoStart::Refused(text)) => Err(text),
+            Err(NoStart::Moving) => Err(format!(
                 "arm `{}`'s part was still moving after {:.0} s: a task without `from` starts from a part at rest",
                 self.name,
                 self.stall_timeout.as_secs_f64()
-            ),
-        })
+            )),
+        }
     }
 
     /// What the log draws of a finished plan.

@@ -20,6 +20,8 @@ pub const REST_PIN_OFFSET_M: f64 = 0.004;
 pub enum NoStart {
     /// Still moving: worth waiting for.
     Moving,
+    /// In the hand: the plan starts from the grip ([`crate::plan::RequestPlanner::plan_held`]).
+    Held,
     /// Anything else, in words for the operator.
     Refused(String),
 }
@@ -34,8 +36,9 @@ pub fn scene_part(state: &JointState) -> Option<(&str, f64)> {
 
 /// The pose request `r` (which names no start of its own) starts from: where the arm's
 /// part rests now, in the planar placement of `part` it lies in or the pin placement it
-/// leans in (at the pin of `pin_xy`). Refused when the scene has no part, another one than
-/// `r` names, a held one, or one resting in none of its placements (tipped over).
+/// leans in (at the pin of `pin_xy`). `Held` for a part in the hand; refused when the
+/// scene has no part, another one than `r` names, or one resting in none of its
+/// placements (tipped over).
 pub fn world_start(
     state: &JointState,
     r: &PlacementRequest,
@@ -58,11 +61,7 @@ pub fn world_start(
     }
     match PartStatus::try_from(state.part_status) {
         Ok(PartStatus::Moving) => return Err(NoStart::Moving),
-        Ok(PartStatus::Held) => {
-            return Err(NoStart::Refused(format!(
-                "arm `{arm}` holds its part: it has to be put down before a task can start from it"
-            )));
-        }
+        Ok(PartStatus::Held) => return Err(NoStart::Held),
         _ => {}
     }
     let pose = state.part_pose.to_isometry();

@@ -283,12 +283,13 @@ impl Drawer {
         let entity = format!("graph/{}/rejected", view.arm);
         let r = &view.report.rejected;
         let summary = format!(
-            "plan {}: {} candidates dropped: {} transfers banned after a motion failure, {} transfers without a grasp at both ends, {} grasp moments infeasible",
+            "plan {}: {} candidates dropped: {} transfers banned after a motion failure, {} transfers without a grasp at both ends, {} grasp moments infeasible, {} first placements from the hand",
             view.request_id,
             r.len(),
             r.banned.len(),
             r.edges.len(),
-            r.moments.len()
+            r.moments.len(),
+            r.from_hand.len()
         );
         self.stream
             .log(entity.as_str(), &rerun::TextLog::new(summary))?;
