@@ -95,6 +95,58 @@ fn alternatives_are_distinct_and_ordered_by_their_motion_time() {
     );
 }
 
+/// `--alternatives 3 --no-motion`: the sequences alone, ranked by the joint-distance bound
+/// on their execution time, which the same plans' motion never beats.
+#[test]
+fn without_motion_alternatives_are_ranked_by_a_bound_their_motion_respects() {
+    let run = |extra: &[&str]| {
+        let args = [
+            &LID_FLIP[..],
+            &["--support", "pin", "--alternatives", "3", "--json"],
+            extra,
+        ]
+        .concat();
+        let (code, stdout, stderr) = planner(&args);
+        assert_eq!(code, 0, "{stderr}");
+        let v: Value = serde_json::from_str(&stdout).unwrap();
+        v["alternatives"].as_array().unwrap().clone()
+    };
+    let bounded = run(&["--no-motion"]);
+    assert_eq!(bounded.len(), 3);
+    let bounds: Vec<f64> = bounded
+        .iter()
+        .map(|a| a["cost_s"].as_f64().unwrap())
+        .collect();
+    assert!(bounds.windows(2).all(|w| w[0] <= w[1]), "{bounds:?}");
+    assert!(bounds[0] > 0.5, "{bounds:?}");
+    for a in &bounded {
+        assert_eq!(a["cost_of"], "joint_distance_bound");
+    }
+    // The same searches with motion: each sequence's motion takes at least its bound.
+    let mut compared = 0;
+    for timed in run(&[]) {
+        assert_eq!(timed["cost_of"], "motion");
+        let same = bounded
+            .iter()
+            .find(|b| b["sequence"] == timed["sequence"] && b["grasps"] == timed["grasps"]);
+        if let Some(b) = same {
+            let (bound, motion) = (
+                b["cost_s"].as_f64().unwrap(),
+                timed["cost_s"].as_f64().unwrap(),
+            );
+            assert!(
+                bound <= motion,
+                "bound {bound} s over the motion's {motion} s"
+            );
+            compared += 1;
+        }
+    }
+    assert!(
+        compared >= 1,
+        "no sequence found both with and without motion"
+    );
+}
+
 #[test]
 fn an_unreachable_start_exits_2_with_the_reason() {
     let (code, stdout, _) = planner(&[

@@ -159,15 +159,19 @@ pub fn plan(
             command.alternatives
         );
     }
-    if command.alternatives > 1 && !command.motion {
-        anyhow::bail!("--alternatives compares the plans' motion: drop --no-motion");
-    }
+    let home = planner.cell.home;
     let reports = match command.alternatives {
         1 => vec![(
             0,
             planner.plan(command.object, scale, &request, command.motion)?,
         )],
-        k => planner.alternatives(command.object, scale, &request, k)?,
+        k => planner.alternatives_from(
+            command.object,
+            scale,
+            &request,
+            (command.motion, &home),
+            k,
+        )?,
     };
     let report = &reports[0].1;
     let success = report.success();
@@ -176,7 +180,7 @@ pub fn plan(
         if command.alternatives > 1 {
             value["alternatives"] = reports
                 .iter()
-                .map(|(found, r)| alternative_json(*found, r))
+                .map(|(found, r)| alternative_json(&planner, *found, r))
                 .collect();
         }
         value.to_string()
@@ -189,9 +193,13 @@ pub fn plan(
                 command.alternatives
             ));
             for (i, (found, r)) in reports.iter().enumerate() {
-                let a = alternative_json(*found, r);
+                let a = alternative_json(&planner, *found, r);
+                let what = match command.motion {
+                    true => "of motion",
+                    false => "at least (joint-distance bound, no motion planned)",
+                };
                 text.push_str(&format!(
-                    "\n  {}: {:.2} s of motion, {} regrasp(s) (found {})",
+                    "\n  {}: {:.2} s {what}, {} regrasp(s) (found {})",
                     i + 1,
                     a["cost_s"].as_f64().unwrap_or(f64::NAN),
                     a["regrasps"],
@@ -253,14 +261,16 @@ fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
     })
 }
 
-/// One of several plans: the order the search found it in (0 first), its cost (the
-/// motion's duration, s), regrasps and sequence.
-fn alternative_json(found: usize, report: &PlanReport) -> Value {
-    let motion = report.motion.as_ref().and_then(|m| m.as_ref().ok());
+/// One of several plans: the order the search found it in (0 first), its cost (s: the
+/// motion's duration, or without motion the joint-distance bound; `cost_of` says which),
+/// regrasps and sequence.
+fn alternative_json(planner: &RequestPlanner, found: usize, report: &PlanReport) -> Value {
     let plan = report.plan.as_ref().ok();
+    let cost = planner.cost_s(report, &planner.cell.home);
     json!({
         "found": found,
-        "cost_s": motion.map(MotionPlan::duration_s),
+        "cost_s": cost.map(|(c, _)| c),
+        "cost_of": cost.map(|(_, motion)| if motion { "motion" } else { "joint_distance_bound" }),
         "regrasps": plan.map(|p| p.regrasps()),
         "sequence": plan.map_or_else(Vec::new, |p| p.path.iter()
             .map(|n| json!({ "kind": n.kind.name(), "placement_id": n.placement, "spot": n.spot }))

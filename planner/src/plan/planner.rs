@@ -242,17 +242,50 @@ impl RequestPlanner {
         k: usize,
     ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
         let home = self.cell.home;
-        self.alternatives_from(object, scale, request, &home, k)
+        self.alternatives_from(object, scale, request, (true, &home), k)
+    }
+
+    /// What executing `report` costs (s), and whether that is the planned motion's
+    /// duration (true) or, without motion, a lower bound from the joint distances between
+    /// its moments: every move takes at least its largest joint travel over that joint's
+    /// speed limit (from `start`, through each transfer's six poses, and home). `None`
+    /// without a sequence.
+    pub fn cost_s(
+        &self,
+        report: &PlanReport,
+        start: &crate::kinematics::Joints,
+    ) -> Option<(f64, bool)> {
+        if let Some(Ok(motion)) = &report.motion {
+            return Some((motion.duration_s(), true));
+        }
+        let plan = report.plan.as_ref().ok()?;
+        let speed = self.cell.robot.velocity_limits();
+        let mut poses = vec![*start];
+        for t in &plan.transfers {
+            let (a, b) = (&t.pick, &t.place);
+            poses.extend([a.retreat, a.grasp, a.lift, b.lift, b.grasp, b.retreat]);
+        }
+        poses.push(self.cell.home);
+        let bound = poses
+            .windows(2)
+            .map(|w| {
+                (0..6)
+                    .map(|j| (w[1][j] - w[0][j]).abs() / speed[j])
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        Some((bound, false))
     }
 
     /// [`Self::alternatives`] with the motion starting at `start` instead of home (what the
-    /// planner service runs with `planner.alternatives`).
+    /// planner service runs with `planner.alternatives`), and with `with_motion` false
+    /// the sequences only, ranked by [`Self::cost_s`]'s bound.
     pub fn alternatives_from(
         &mut self,
         object: &str,
         scale: f64,
         request: &PlanRequest,
-        start: &crate::kinematics::Joints,
+        (with_motion, start): (bool, &crate::kinematics::Joints),
         k: usize,
     ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
         let mut banned = HashSet::new();
@@ -268,7 +301,8 @@ impl RequestPlanner {
                 }
                 self.plan_timeout = Some(if found.is_empty() { limit } else { left });
             }
-            let report = self.plan_without(object, scale, request, (true, start), banned.clone());
+            let report =
+                self.plan_without(object, scale, request, (with_motion, start), banned.clone());
             self.plan_timeout = limit;
             let report = report?;
             let first = match &report.plan {
@@ -283,21 +317,15 @@ impl RequestPlanner {
             banned.insert(first);
             found.push((found.len(), report));
         }
-        found.sort_by(|(_, a), (_, b)| {
-            let key = |r: &PlanReport| {
-                let duration = r
-                    .motion
-                    .as_ref()
-                    .and_then(|m| m.as_ref().ok())
-                    .map_or(f64::INFINITY, MotionPlan::duration_s);
-                let placements = r.plan.as_ref().map_or(usize::MAX, |p| p.path.len());
-                (duration, placements)
-            };
-            let (da, pa) = key(a);
-            let (db, pb) = key(b);
-            da.total_cmp(&db).then(pa.cmp(&pb))
-        });
-        Ok(found)
+        let key = |r: &PlanReport| {
+            let cost = self.cost_s(r, start).map_or(f64::INFINITY, |(c, _)| c);
+            let placements = r.plan.as_ref().map_or(usize::MAX, |p| p.path.len());
+            (cost, placements)
+        };
+        let mut keyed: Vec<((f64, usize), (usize, PlanReport))> =
+            found.into_iter().map(|f| (key(&f.1), f)).collect();
+        keyed.sort_by(|((ca, pa), _), ((cb, pb), _)| ca.total_cmp(cb).then(pa.cmp(pb)));
+        Ok(keyed.into_iter().map(|(_, f)| f).collect())
     }
 
     /// [`Self::plan_from`] (`motion`: whether to plan it, and from where) with the

@@ -374,7 +374,7 @@ impl Arm {
                 &object,
                 r.object_scale,
                 &plan_request,
-                &start_q,
+                (true, &start_q),
                 self.alternatives,
             ),
         };
