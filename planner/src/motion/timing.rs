@@ -137,6 +137,18 @@ pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
 }
 
 /// Timed waypoints along a corner-free `path` from rest to rest.
+/// The least time (s) of each piece of `path` at the joint speed limits `speed`: its
+/// largest joint travel over that joint's limit.
+pub fn least_times(path: &[Joints], speed: &Joints) -> Vec<f64> {
+    path.windows(2)
+        .map(|w| {
+            (0..6)
+                .map(|i| (w[1][i] - w[0][i]).abs() / speed[i])
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
 fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
     let (speed, accel) = (&limits.speed_rad_s, &limits.accel_rad_s2);
     let wp = |t: f64, q: Joints, v: Joints| TimedWaypoint {
@@ -146,14 +158,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         gripper: GripperCommand::Keep,
         gripper_width_m: 0.0,
     };
-    let pieces: Vec<f64> = path
-        .windows(2)
-        .map(|w| {
-            (0..6)
-                .map(|i| (w[1][i] - w[0][i]).abs() / speed[i])
-                .fold(0.0, f64::max)
-        })
-        .collect();
+    let pieces = least_times(path, speed);
     let length: f64 = pieces.iter().sum();
     if path.len() < 2 || length <= 1e-12 {
         return vec![wp(0.0, path[0], [0.0; 6])];

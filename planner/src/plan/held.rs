@@ -106,22 +106,18 @@ impl RequestPlanner {
                 Err(why) => rejected.moments.push((node.clone(), grip.id, why)),
             }
         }
-        // The moves that carry the part there and let go, each first placement's.
-        let placed: Vec<(Node, Moment, Option<Vec<crate::motion::Move>>)> = firsts
-            .into_iter()
-            .map(|(node, m)| {
-                let moves = hold.place_at(&node.world, &m);
-                (node, m, moves)
-            })
-            .collect();
         drop(hold);
-        let tried = placed.len();
+        let tried = firsts.len();
         let (mut search_ms, mut motion_ms) = (0.0, 0.0);
-        for (node, m, moves) in placed {
+        for (node, m) in firsts {
             if deadline.is_some_and(|d| Instant::now() >= d) {
                 let limit_s = self.plan_timeout.map_or(0.0, |d| d.as_secs_f64());
                 return Ok(failed(Err(PlanFailure::Timeout { limit_s }), rejected, t));
             }
+            // The moves that carry the part there and let go (the hold borrows the cell,
+            // so it is made again for each first placement tried; usually one is).
+            let moves = Hold::new(&part, &self.cell, &self.cell.world, q, part_world)
+                .and_then(|hold| hold.place_at(&node.world, &m));
             let Some(place) = moves else {
                 let why = "the carry there, the place or the retreat is blocked";
                 rejected.from_hand.push((node, why.to_string()));

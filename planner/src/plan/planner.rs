@@ -266,13 +266,8 @@ impl RequestPlanner {
             poses.extend([a.retreat, a.grasp, a.lift, b.lift, b.grasp, b.retreat]);
         }
         poses.push(self.cell.home);
-        let bound = poses
-            .windows(2)
-            .map(|w| {
-                (0..6)
-                    .map(|j| (w[1][j] - w[0][j]).abs() / speed[j])
-                    .fold(0.0, f64::max)
-            })
+        let bound = crate::motion::timing::least_times(&poses, &speed)
+            .iter()
             .sum();
         Some((bound, false))
     }
