@@ -165,6 +165,22 @@ impl RobotModel {
         parents
     }
 
+    /// Which joints move each link relative to the base: those on its path from the base.
+    /// Two links move relative to one another only through the joints one of them has
+    /// and the other has not.
+    pub fn joints_moving_links(&self) -> Vec<[bool; JOINT_COUNT]> {
+        let mut moving = vec![[false; JOINT_COUNT]; self.links.len()];
+        // Steps run in tree order: a parent's set is complete before its children's.
+        for step in &self.steps {
+            let mut set = moving[step.parent];
+            if let Some((joint, _)) = step.revolute {
+                set[joint] = true;
+            }
+            moving[step.child] = set;
+        }
+        moving
+    }
+
     /// Lower joint limits (rad).
     pub fn lower_limits(&self) -> [f64; JOINT_COUNT] {
         std::array::from_fn(|i| self.joints[i].lower_rad)

@@ -19,7 +19,7 @@ use parry3d::shape::Cuboid;
 mod solid;
 mod world;
 
-pub use world::{CollisionWorld, Fixtures, Hit, PLACE_CONTACT_M, Situation};
+pub use world::{CollisionWorld, FAR_ENOUGH_M, Fixtures, Hit, Moving, PLACE_CONTACT_M, Situation};
 
 /// The part's shape in its object frame: the solid its closed triangle mesh bounds.
 #[derive(Clone)]

@@ -45,6 +45,12 @@ impl Convex {
         }
     }
 
+    /// Axis-aligned bounds (min, max) in the frame the primitive is given in.
+    pub(super) fn bounds_lo_hi(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let b = self.bounds();
+        (b.lo.coords, b.hi.coords)
+    }
+
     /// Axis-aligned bounds in the part's frame.
     fn bounds(&self) -> Aabb {
         let extent = match self {

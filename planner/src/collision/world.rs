@@ -1,8 +1,8 @@
 //! The cell as obstacles for the robot, the hand and the part it carries.
 
-use cell_robot::{GripperModel, LinkPoses, Primitive, RobotModel};
+use cell_robot::{GripperModel, JOINT_COUNT, LinkPoses, Primitive, RobotModel};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d::math::Pose;
+use parry3d::math::{Pose, Vec3};
 use parry3d::shape::{Cuboid, Cylinder, Shape, SharedShape};
 
 use super::solid::{Convex, SolidMesh};
@@ -69,11 +69,16 @@ impl<'a> Body<'a> {
     /// World-frame bounds (min, max).
     fn bounds(&self) -> (Vector3<f64>, Vector3<f64>) {
         match self {
-            Body::Shape { pose, shape, .. } => {
-                let b = shape.compute_aabb(pose);
-                let v = |p: parry3d::math::Vec3| Vector3::new(p.x as f64, p.y as f64, p.z as f64);
-                (v(b.mins), v(b.maxs))
-            }
+            // In f64 from the shape's own extents (parry's support-map bounds of a
+            // cylinder cost more than its distance query).
+            Body::Shape { at, pose, shape } => as_convex(*at, *shape).map_or_else(
+                || {
+                    let b = shape.compute_aabb(pose);
+                    let v = |p: Vec3| Vector3::new(p.x as f64, p.y as f64, p.z as f64);
+                    (v(b.mins), v(b.maxs))
+                },
+                |c| c.bounds_lo_hi(),
+            ),
             Body::Part { at, solid } => solid.bounds_at(at),
         }
     }
@@ -86,7 +91,12 @@ fn in_part_frame(
     shape: &dyn Shape,
     part_at: &Isometry3<f64>,
 ) -> Option<Convex> {
-    let pose = part_at.inverse() * at;
+    as_convex(part_at.inverse() * at, shape)
+}
+
+/// A parry primitive at `pose` as the solid's queries see it; `None` for a shape they do
+/// not know.
+fn as_convex(pose: Isometry3<f64>, shape: &dyn Shape) -> Option<Convex> {
     if let Some(c) = shape.as_cuboid() {
         let h = c.half_extents;
         return Some(Convex::Cuboid {
@@ -185,6 +195,17 @@ pub struct CollisionWorld {
     pin_for_part: Option<Placed>,
     /// Where the pin stands on the table, if there is one.
     pin_xy_m: Option<[f64; 2]>,
+    /// The joints that move each link (and, for the flange, the hand and a held part).
+    link_joints: Vec<Moving>,
+    flange_link: usize,
+}
+
+/// Which joints move a body, or move two bodies relative to one another.
+pub type Moving = [bool; JOINT_COUNT];
+
+/// Joints that move `a` and `b` relative to one another: those only one of them follows.
+fn relative(a: &Moving, b: &Moving) -> Moving {
+    std::array::from_fn(|i| a[i] != b[i])
 }
 
 /// What is where for one check.
@@ -289,6 +310,8 @@ impl CollisionWorld {
             // may sit up to a radius (μ ≤ 1) above the contact point.
             pin_for_part: pin(PLACE_CONTACT_M + fixtures.pin_radius_m),
             pin_xy_m: fixtures.pin_xy_m,
+            link_joints: robot.joints_moving_links(),
+            flange_link: robot.flange_link(),
         }
     }
 
@@ -300,7 +323,7 @@ impl CollisionWorld {
     /// The first collision in `situation`, or `None` when everything is clear.
     pub fn check(&self, robot: &RobotModel, situation: &Situation) -> Option<Hit> {
         let mut found = None;
-        self.visit_pairs(robot, situation, &mut |hit, a, b| {
+        self.visit_pairs(robot, situation, &mut |hit, _, a, b| {
             if intersects(a, b) {
                 found = Some(hit());
                 true
@@ -312,18 +335,15 @@ impl CollisionWorld {
     }
 
     /// The smallest distance between anything that must not touch in `situation` (m);
-    /// zero when something touches. Motion checks step by it (conservative advancement).
+    /// zero when something touches: every pair measured, the reference the sweeps of
+    /// [`CollisionWorld::pair_clearances`] are tested against.
     pub fn clearance(&self, robot: &RobotModel, situation: &Situation) -> f64 {
         let mut nearest = f64::INFINITY;
-        self.visit_pairs(robot, situation, &mut |_, a, b| {
+        self.visit_pairs(robot, situation, &mut |_, _, a, b| {
             // The gap between the two bounding boxes never exceeds the true distance: a
             // pair whose boxes are farther apart than the nearest pair so far cannot be
             // the nearest, so its exact distance is skipped.
-            let ((a_lo, a_hi), (b_lo, b_hi)) = (a.bounds(), b.bounds());
-            let gap = (a_lo - b_hi)
-                .sup(&(b_lo - a_hi))
-                .sup(&Vector3::zeros())
-                .norm();
+            let gap = bounds_gap(a, b);
             if gap >= nearest {
                 return false;
             }
@@ -335,9 +355,54 @@ impl CollisionWorld {
         nearest.max(0.0)
     }
 
+    /// For each pair that must stay apart, in a fixed order (the same for every situation
+    /// with the same parts): the joints that move its two bodies relative to one another.
+    pub fn pair_joints(&self, robot: &RobotModel, situation: &Situation) -> Vec<Moving> {
+        let mut pairs = Vec::new();
+        self.visit_pairs(robot, situation, &mut |_, moving, _, _| {
+            pairs.push(moving);
+            false
+        });
+        pairs
+    }
+
+    /// Lower bounds of the distances of the pairs `due` names (indices as in
+    /// [`CollisionWorld::pair_joints`]) into `out` (m; others untouched). Stops at the
+    /// first pair that touches and returns true. A pair whose bounding boxes are at
+    /// least [`FAR_ENOUGH_M`] apart gets that gap, not its exact distance.
+    pub fn pair_clearances(
+        &self,
+        robot: &RobotModel,
+        situation: &Situation,
+        due: &dyn Fn(usize) -> bool,
+        out: &mut [f64],
+    ) -> bool {
+        let mut index = 0;
+        let mut touching = false;
+        self.visit_pairs(robot, situation, &mut |_, _, a, b| {
+            let p = index;
+            index += 1;
+            if !due(p) {
+                return false;
+            }
+            let gap = bounds_gap(a, b);
+            let d = if gap >= FAR_ENOUGH_M {
+                gap
+            } else {
+                distance(a, b).max(gap)
+            };
+            out[p] = d.max(0.0);
+            touching = d <= 0.0;
+            touching
+        });
+        touching
+    }
+
     /// Calls `visit` for every pair that must stay apart, until it returns true.
     fn visit_pairs(&self, robot: &RobotModel, s: &Situation, visit: &mut PairVisitor) {
         let link_name = |i: usize| robot.links[i].name.clone();
+        let moved = |link: usize| self.link_joints[link];
+        let hand_moved = moved(self.flange_link);
         let links: Vec<(usize, Body)> = self
             .link_shapes
             .iter()
@@ -354,17 +419,17 @@ impl CollisionWorld {
         for (link, body) in &links {
             let l = *link;
             if !self.static_links.contains(link)
-                && visit(&|| Hit::LinkTable(link_name(l)), body, &table)
+                && visit(&|| Hit::LinkTable(link_name(l)), moved(l), body, &table)
             {
                 return;
             }
             if let Some(pin) = &pin
-                && visit(&|| Hit::LinkPin(link_name(l)), body, pin)
+                && visit(&|| Hit::LinkPin(link_name(l)), moved(l), body, pin)
             {
                 return;
             }
             if let Some(part) = &resting
-                && visit(&|| Hit::LinkPart(link_name(l)), body, part)
+                && visit(&|| Hit::LinkPart(link_name(l)), moved(l), body, part)
             {
                 return;
             }
@@ -373,16 +438,16 @@ impl CollisionWorld {
         let cuboids = boxes.map(|b| Cuboid::new(vec3(&b.half_extents_m)));
         for (b, cuboid) in boxes.iter().zip(&cuboids) {
             let hand = Body::shape(s.flange * b.pose(), cuboid);
-            if visit(&|| Hit::HandTable, &hand, &table) {
+            if visit(&|| Hit::HandTable, hand_moved, &hand, &table) {
                 return;
             }
             if let Some(pin) = &pin
-                && visit(&|| Hit::HandPin, &hand, pin)
+                && visit(&|| Hit::HandPin, hand_moved, &hand, pin)
             {
                 return;
             }
             if let Some(part) = &resting
-                && visit(&|| Hit::HandPart, &hand, part)
+                && visit(&|| Hit::HandPart, hand_moved, &hand, part)
             {
                 return;
             }
@@ -393,7 +458,12 @@ impl CollisionWorld {
                 .filter(|(l, _)| self.proximal_links.contains(l))
             {
                 let l = *link;
-                if visit(&|| Hit::HandArm(link_name(l)), &hand, body) {
+                if visit(
+                    &|| Hit::HandArm(link_name(l)),
+                    relative(&hand_moved, &moved(l)),
+                    &hand,
+                    body,
+                ) {
                     return;
                 }
             }
@@ -402,25 +472,50 @@ impl CollisionWorld {
             return;
         };
         let carried = Body::part(part, *at);
-        if visit(&|| Hit::PartTable, &carried, &self.table_for_part.body()) {
+        if visit(
+            &|| Hit::PartTable,
+            hand_moved,
+            &carried,
+            &self.table_for_part.body(),
+        ) {
             return;
         }
         if let Some(pin) = &self.pin_for_part
-            && visit(&|| Hit::PartPin, &carried, &pin.body())
+            && visit(&|| Hit::PartPin, hand_moved, &carried, &pin.body())
         {
             return;
         }
         for (link, body) in links.iter().filter(|(l, _)| self.forearm_links.contains(l)) {
             let l = *link;
-            if visit(&|| Hit::PartArm(link_name(l)), &carried, body) {
+            if visit(
+                &|| Hit::PartArm(link_name(l)),
+                relative(&hand_moved, &moved(l)),
+                &carried,
+                body,
+            ) {
                 return;
             }
         }
     }
 }
 
-/// A pair visitor: (how to name the hit, one body, the other) → stop?
-type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, &Body, &Body) -> bool + 'v;
+/// A pair visitor: (how to name the hit, the joints that move the two bodies relative
+/// to one another, one body, the other) → stop?
+type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, Moving, &Body, &Body) -> bool + 'v;
+
+/// The gap between two bodies' bounding boxes: a lower bound of their distance.
+fn bounds_gap(a: &Body, b: &Body) -> f64 {
+    let ((a_lo, a_hi), (b_lo, b_hi)) = (a.bounds(), b.bounds());
+    (a_lo - b_hi)
+        .sup(&(b_lo - a_hi))
+        .sup(&Vector3::zeros())
+        .norm()
+}
+
+/// Bounding boxes this far apart (m) are distance enough for a sweep: the pair is
+/// measured again after its bodies have moved that far relative to one another, with
+/// no exact query in between.
+pub const FAR_ENOUGH_M: f64 = 0.05;
 
 /// A URDF primitive as a parry shape and its pose in the link frame.
 fn primitive_shape(

@@ -112,11 +112,101 @@ impl<'a> MoveBuilder<'a> {
     }
 
     /// The first collision on the straight joint segment a → b, end included, start not.
-    ///
-    /// Conservative advancement: no point moves more than Σ |Δqᵢ| · rᵢ, so stepping by the
-    /// current clearance (at least the collision step) cannot jump over an obstacle that
-    /// is thicker than the collision step.
     pub fn check_segment(&self, a: &Joints, b: &Joints, context: &MoveContext) -> Option<Hit> {
+        self.check_path(&[*a, *b], context)
+    }
+
+    /// The first collision along the joint polyline `path`, its end included, its start
+    /// not: conservative advancement pair by pair.
+    ///
+    /// Two bodies move relative to one another only through the joints one follows and
+    /// the other does not, and no point moves more than Σ |Δqᵢ| · rᵢ over those joints.
+    /// So a pair measured d apart is clear until that sum reaches max(d, collision step),
+    /// and is measured again only then: a pair far apart is measured once per move, the
+    /// nearest one every step. Like stepping every pair by the smallest clearance
+    /// ([`MoveBuilder::check_segment_every_pair`]) it cannot jump over an obstacle thicker
+    /// than the collision step.
+    pub fn check_path(&self, path: &[Joints], context: &MoveContext) -> Option<Hit> {
+        let (first, last) = (path.first()?, path.last()?);
+        let (joints, mut granted) = self.with_situation(first, context, |robot, situation| {
+            let joints = self.world.pair_joints(robot, situation);
+            let mut d = vec![0.0; joints.len()];
+            self.world
+                .pair_clearances(robot, situation, &|_| true, &mut d);
+            (joints, d)
+        });
+        let step = self.step_m;
+        // (The start is not checked: a pair touching there is allowed one step.)
+        for g in &mut granted {
+            *g = g.max(step);
+        }
+        let mut left = granted.clone();
+        let mut rates = vec![0.0; joints.len()];
+        let mut fresh = vec![0.0; joints.len()];
+        let mut due = vec![false; joints.len()];
+        for w in path.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            for (rate, moving) in rates.iter_mut().zip(&joints) {
+                *rate = (0..6)
+                    .filter(|&i| moving[i])
+                    .map(|i| (b[i] - a[i]).abs() * LEVER_ARMS_M[i])
+                    .sum();
+            }
+            let mut u = 0.0;
+            loop {
+                // The largest advance every pair's remaining clearance allows.
+                let advance = left
+                    .iter()
+                    .zip(&rates)
+                    .filter(|(_, r)| **r > 0.0)
+                    .map(|(l, r)| l / r)
+                    .fold(f64::INFINITY, f64::min);
+                let advance = advance.min(1.0 - u);
+                for (l, r) in left.iter_mut().zip(&rates) {
+                    *l -= r * advance;
+                }
+                u += advance;
+                if u >= 1.0 {
+                    break;
+                }
+                // Measured again: the pairs that ran out, and with them those within a
+                // quarter of running out (one configuration serves them all).
+                for (d, (l, g)) in due.iter_mut().zip(left.iter().zip(&granted)) {
+                    *d = *l <= 0.25 * g;
+                }
+                let q: Joints = std::array::from_fn(|i| a[i] + u * (b[i] - a[i]));
+                let touching = self.with_situation(&q, context, |robot, situation| {
+                    self.world
+                        .pair_clearances(robot, situation, &|p| due[p], &mut fresh)
+                });
+                if touching {
+                    return self.check(&q, context).or(Some(Hit::Touching));
+                }
+                for p in 0..joints.len() {
+                    if due[p] {
+                        granted[p] = fresh[p].max(step);
+                        left[p] = granted[p];
+                    }
+                }
+            }
+        }
+        // The end exactly, as every pair there.
+        if self.clearance(last, context) <= 0.0 {
+            return self.check(last, context).or(Some(Hit::Touching));
+        }
+        None
+    }
+
+    /// The first collision on the segment a → b, stepping every pair by the smallest
+    /// clearance of all (at least the collision step) with no point moving more than
+    /// Σ |Δqᵢ| · rᵢ over all joints: the reference [`MoveBuilder::check_path`] is tested
+    /// against.
+    pub fn check_segment_every_pair(
+        &self,
+        a: &Joints,
+        b: &Joints,
+        context: &MoveContext,
+    ) -> Option<Hit> {
         let sweep: f64 = (0..6).map(|i| (b[i] - a[i]).abs() * LEVER_ARMS_M[i]).sum();
         let at = |u: f64| -> Joints { std::array::from_fn(|i| a[i] + u * (b[i] - a[i])) };
         if sweep <= 0.0 {
@@ -221,7 +311,7 @@ impl<'a> MoveBuilder<'a> {
     }
 
     /// The flange moving in a straight line from FK(`from`) to FK(`to`), as IK points no
-    /// more than one collision step apart, each checked.
+    /// more than one collision step apart, the polyline through them checked.
     pub fn straight(
         &self,
         from: &Joints,
@@ -229,22 +319,10 @@ impl<'a> MoveBuilder<'a> {
         context: &MoveContext,
     ) -> Result<Vec<Joints>, LineFailure> {
         let path = self.straight_ik(from, to, self.step_m)?;
-        for pair in path.windows(2) {
-            // IK points are one collision step apart at the flange; when nothing else on
-            // the robot moves further either, checking the point itself is enough.
-            let sweep: f64 = (0..6)
-                .map(|i| (pair[1][i] - pair[0][i]).abs() * LEVER_ARMS_M[i])
-                .sum();
-            let hit = if sweep <= self.step_m {
-                self.check(&pair[1], context)
-            } else {
-                self.check_segment(&pair[0], &pair[1], context)
-            };
-            if let Some(hit) = hit {
-                return Err(LineFailure::Blocked(hit));
-            }
+        match self.check_path(&path, context) {
+            Some(hit) => Err(LineFailure::Blocked(hit)),
+            None => Ok(path),
         }
-        Ok(path)
     }
 
     /// Times a path; the first waypoint carries `gripper`, if any.

@@ -71,7 +71,7 @@ fn assert_collision_free(fine: &path::MoveBuilder, motion: &MotionPlan, object: 
     for m in &motion.moves {
         for pair in m.path.windows(2) {
             assert_eq!(
-                fine.check_segment(&pair[0], &pair[1], &m.context),
+                fine.check_segment_every_pair(&pair[0], &pair[1], &m.context),
                 None,
                 "{object}: {} move",
                 m.kind.name()
@@ -410,4 +410,45 @@ fn a_plan_from_the_hand_begins_with_a_place_and_reaches_the_goal() {
             assert!(plan.transfers.is_empty());
         }
     }
+}
+
+/// The pair-by-pair sweep against the reference that steps every pair by the smallest
+/// clearance: the same verdict on segments around the moves of planned motions (each
+/// end moved at random by up to 0.25 rad a joint), with the part resting and carried.
+#[test]
+fn the_pair_by_pair_sweep_gives_the_reference_verdicts() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(23);
+    let (mut segments, mut blocked, mut differ) = (0, 0, Vec::new());
+    for object in ["l", "1t1p"] {
+        let (part, cell, found) = motions(object, SupportMode::Mixed);
+        let builder = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world);
+        for motion in &found {
+            for m in &motion.moves {
+                for pair in m.path.windows(2).flat_map(|w| [w, w, w]) {
+                    let spread = rng.random_range(0.0..0.12);
+                    let mut jitter = |q: &Joints| -> Joints {
+                        std::array::from_fn(|i| q[i] + rng.random_range(-spread..=spread))
+                    };
+                    let (a, b) = (jitter(&pair[0]), jitter(&pair[1]));
+                    let fast = builder.check_segment(&a, &b, &m.context);
+                    let reference = builder.check_segment_every_pair(&a, &b, &m.context);
+                    segments += 1;
+                    blocked += usize::from(reference.is_some());
+                    if fast.is_some() != reference.is_some() {
+                        differ.push((object, m.kind.name(), fast, reference));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        segments > 1000 && blocked > segments / 5 && blocked < segments * 4 / 5,
+        "{segments} segments, {blocked} blocked: not a test of both verdicts"
+    );
+    assert!(
+        differ.is_empty(),
+        "{} of {segments} differ: {differ:?}",
+        differ.len()
+    );
 }
