@@ -1,6 +1,6 @@
 //! Forward kinematics from the URDF chain.
 
-use nalgebra::{Isometry3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 
 use crate::model::{JOINT_COUNT, RobotModel, Step};
 
@@ -33,6 +33,22 @@ impl RobotModel {
             poses[step.child] = poses[step.parent] * step.transform(q);
         }
         LinkPoses(poses)
+    }
+
+    /// Each joint's axis (a point on it and its unit direction) in the frame `links` are
+    /// given in: a joint turns its child link about the axis through the child's origin.
+    pub fn joint_axes(&self, links: &LinkPoses) -> [(Point3<f64>, Vector3<f64>); JOINT_COUNT] {
+        let mut axes = [(Point3::origin(), Vector3::z()); JOINT_COUNT];
+        for step in &self.steps {
+            if let Some((joint, axis)) = step.revolute {
+                let child = links.get(step.child);
+                axes[joint] = (
+                    Point3::from(child.translation.vector),
+                    child.rotation * axis.into_inner(),
+                );
+            }
+        }
+        axes
     }
 
     /// The flange (`tool0`) frame in the robot base frame.

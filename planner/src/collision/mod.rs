@@ -91,6 +91,20 @@ impl SolidShape {
         })
     }
 
+    /// The solid of a closed mesh that bounds exactly the union of `boxes` (axis-aligned,
+    /// min and max corners in the mesh's frame), as a built-in part's does: the same
+    /// answers, boxes and balls queried against the boxes.
+    pub fn from_box_union(
+        vertices: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+        boxes: &[(Point3<f64>, Point3<f64>)],
+    ) -> Option<Self> {
+        let mesh = solid::SolidMesh::new(vertices, triangles)?.with_boxes(boxes);
+        Some(Self {
+            mesh: std::sync::Arc::new(mesh),
+        })
+    }
+
     /// Whether a box (centre and axes from `box_pose`, half extents along them) in the
     /// object frame overlaps the part's solid.
     pub fn intersects_box(&self, box_pose: &Isometry3<f64>, half_extents: &Vector3<f64>) -> bool {

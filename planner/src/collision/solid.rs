@@ -115,6 +115,58 @@ impl Convex {
     }
 }
 
+impl Convex {
+    /// A lower bound of the distance from this box or ball to the axis-aligned box `b`:
+    /// 0 when they meet (exact for the ball). A box may stop once the bound reaches
+    /// `enough`. Cylinders are not asked (`f64::NAN`).
+    fn gap_to_box(&self, b: &Aabb, enough: f64) -> f64 {
+        let center = nalgebra::center(&b.lo, &b.hi);
+        let extent = (b.hi - b.lo) / 2.0;
+        match self {
+            Convex::Ball { center: c, radius } => {
+                let outside = ((c - center).abs() - extent).sup(&Vector3::zeros());
+                (outside.norm() - radius).max(0.0)
+            }
+            Convex::Cuboid { pose, half } => {
+                let offset = pose.translation.vector - center.coords;
+                let r = pose.rotation.to_rotation_matrix();
+                let axes = [0, 1, 2].map(|j| r.matrix().column(j).into_owned());
+                // The gap of the two projections on `n` (0 when they overlap), in
+                // units of |n| only when positive: most axes overlap.
+                let gap_on = |n: &Vector3<f64>| -> f64 {
+                    let r_box: f64 = (0..3).map(|i| extent[i] * n[i].abs()).sum();
+                    let r_other: f64 = (0..3).map(|j| half[j] * n.dot(&axes[j]).abs()).sum();
+                    let gap = n.dot(&offset).abs() - r_box - r_other;
+                    if gap <= 0.0 {
+                        return 0.0;
+                    }
+                    let norm = n.norm();
+                    // Parallel edges cross to no axis.
+                    if norm < 1e-12 { 0.0 } else { gap / norm }
+                };
+                let faces = [Vector3::x(), Vector3::y(), Vector3::z()];
+                let mut gap = 0.0f64;
+                for n in faces.iter().chain(&axes) {
+                    if gap >= enough {
+                        return gap;
+                    }
+                    gap = gap.max(gap_on(n));
+                }
+                for e in &faces {
+                    for a in &axes {
+                        if gap >= enough {
+                            return gap;
+                        }
+                        gap = gap.max(gap_on(&e.cross(a)));
+                    }
+                }
+                gap
+            }
+            Convex::Cylinder { .. } => f64::NAN,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Aabb {
     lo: Point3<f64>,
@@ -193,6 +245,10 @@ pub struct SolidMesh {
     /// Triangles in the tree's order.
     triangles: Vec<[u32; 3]>,
     nodes: Vec<Node>,
+    /// The same solid as a union of axis-aligned boxes, where it is one (a built-in
+    /// part): boxes and balls are answered against them, a box by its 15 separating
+    /// axes, with the triangles' verdicts in fewer tests.
+    boxes: Option<Vec<Aabb>>,
 }
 
 impl SolidMesh {
@@ -205,6 +261,7 @@ impl SolidMesh {
             vertices: vertices.to_vec(),
             triangles: triangles.to_vec(),
             nodes: Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 1),
+            boxes: None,
         };
         let mut order: Vec<(Point3<f64>, Aabb, [u32; 3])> = triangles
             .iter()
@@ -217,6 +274,40 @@ impl SolidMesh {
         mesh.build(&mut order, 0);
         mesh.triangles = order.into_iter().map(|(_, _, t)| t).collect();
         Some(mesh)
+    }
+
+    /// The same solid, answered as the union of `boxes` (min, max corners in the mesh's
+    /// frame) where a query allows: the caller vouches that the mesh bounds exactly
+    /// their union.
+    pub fn with_boxes(mut self, boxes: &[(Point3<f64>, Point3<f64>)]) -> Self {
+        self.boxes = (!boxes.is_empty()).then(|| {
+            boxes
+                .iter()
+                .map(|(lo, hi)| Aabb { lo: *lo, hi: *hi })
+                .collect()
+        });
+        self
+    }
+
+    /// The box union's answer for `primitive`, where it has one (boxes and balls): the
+    /// smallest lower bound of the distance to a box, at most `cap`; 0 when one is met.
+    fn union_gap(&self, primitive: &Convex, cap: f64) -> Option<f64> {
+        let boxes = self.boxes.as_ref()?;
+        if matches!(primitive, Convex::Cylinder { .. }) {
+            return None;
+        }
+        let bounds = primitive.bounds();
+        let mut best = cap;
+        for b in boxes {
+            if b.gap(&bounds) >= best {
+                continue;
+            }
+            best = best.min(primitive.gap_to_box(b, best));
+            if best <= 0.0 {
+                return Some(0.0);
+            }
+        }
+        Some(best)
     }
 
     /// Builds the subtree over `items` (starting at triangle `first`); returns its index.
@@ -312,6 +403,14 @@ impl SolidMesh {
 
     /// Whether `primitive` shares a point with the solid.
     pub fn intersects(&self, primitive: &Convex) -> bool {
+        match self.union_gap(primitive, f64::MIN_POSITIVE) {
+            Some(gap) => gap <= 0.0,
+            None => self.intersects_triangles(primitive),
+        }
+    }
+
+    /// [`SolidMesh::intersects`] from the triangles, whatever the solid.
+    fn intersects_triangles(&self, primitive: &Convex) -> bool {
         let bounds = primitive.bounds();
         if self.nodes[0].bounds.gap(&bounds) > 0.0 {
             return false;
@@ -340,6 +439,12 @@ impl SolidMesh {
     /// 0 when they meet. Nodes are opened nearest first, so the bound is found after a
     /// few leaves and the rest are pruned by their boxes' gaps.
     pub fn distance(&self, primitive: &Convex, cap: f64) -> f64 {
+        self.union_gap(primitive, cap)
+            .unwrap_or_else(|| self.distance_triangles(primitive, cap))
+    }
+
+    /// [`SolidMesh::distance`] from the triangles, whatever the solid.
+    fn distance_triangles(&self, primitive: &Convex, cap: f64) -> f64 {
         use std::cmp::Reverse;
         use std::collections::BinaryHeap;
         let bounds = primitive.bounds();
@@ -407,3 +512,6 @@ impl SolidMesh {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod equivalence;

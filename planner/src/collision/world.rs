@@ -366,6 +366,30 @@ impl CollisionWorld {
         pairs
     }
 
+    /// For each pair (as in [`CollisionWorld::pair_joints`]): how far its first body (the
+    /// one the pair's joints move) reaches from each joint axis (m) in `situation`, with
+    /// `axes` (a point and a unit direction each) in the world.
+    pub fn pair_lever_arms(
+        &self,
+        robot: &RobotModel,
+        situation: &Situation,
+        axes: &[(Point3<f64>, Vector3<f64>); JOINT_COUNT],
+        out: &mut [[f64; JOINT_COUNT]],
+    ) {
+        let mut index = 0;
+        self.visit_pairs(robot, situation, &mut |_, _, moved, _| {
+            let (lo, hi) = moved.bounds();
+            let center = (lo + hi) / 2.0;
+            let radius = (hi - lo).norm() / 2.0;
+            out[index] = axes.map(|(point, dir)| {
+                let offset = center - point.coords;
+                (offset - dir * offset.dot(&dir)).norm() + radius
+            });
+            index += 1;
+            false
+        });
+    }
+
     /// Lower bounds of the distances of the pairs `due` names (indices as in
     /// [`CollisionWorld::pair_joints`]) into `out` (m; others untouched). Stops at the
     /// first pair that touches and returns true. A pair whose bounding boxes are at

@@ -15,6 +15,10 @@ use crate::kinematics::Joints;
 /// joint axis (m), so a joint step Δq moves nothing more than Σ |Δqᵢ| · rᵢ.
 pub const LEVER_ARMS_M: Joints = [1.2, 1.1, 0.75, 0.35, 0.35, 0.25];
 
+/// How far the joints may move a body (m) before its measured reach from the joint axes
+/// is measured again during a sweep.
+const REACH_STALE_M: f64 = 0.2;
+
 /// How high the via point of a blocked joint move lifts the flange (m).
 const VIA_LIFT_M: f64 = 0.15;
 
@@ -120,21 +124,27 @@ impl<'a> MoveBuilder<'a> {
     /// not: conservative advancement pair by pair.
     ///
     /// Two bodies move relative to one another only through the joints one follows and
-    /// the other does not, and no point moves more than Σ |Δqᵢ| · rᵢ over those joints.
-    /// So a pair measured d apart is clear until that sum reaches max(d, collision step),
-    /// and is measured again only then: a pair far apart is measured once per move, the
-    /// nearest one every step. Like stepping every pair by the smallest clearance
+    /// the other does not, and no point of the moving one travels more than Σ |Δqᵢ| · rᵢ
+    /// over those joints, rᵢ its reach from axis i. So a pair measured d apart is clear
+    /// until that sum reaches max(d, collision step), and is measured again only then: a
+    /// pair far apart is measured once per move, the nearest one every step. Like
+    /// stepping every pair by the smallest clearance
     /// ([`MoveBuilder::check_segment_every_pair`]) it cannot jump over an obstacle thicker
     /// than the collision step.
     pub fn check_path(&self, path: &[Joints], context: &MoveContext) -> Option<Hit> {
         let (first, last) = (path.first()?, path.last()?);
-        let (joints, mut granted) = self.with_situation(first, context, |robot, situation| {
-            let joints = self.world.pair_joints(robot, situation);
-            let mut d = vec![0.0; joints.len()];
-            self.world
-                .pair_clearances(robot, situation, &|_| true, &mut d);
-            (joints, d)
-        });
+        let (joints, mut granted, mut reach) =
+            self.with_situation(first, context, |robot, situation| {
+                let joints = self.world.pair_joints(robot, situation);
+                let mut d = vec![0.0; joints.len()];
+                self.world
+                    .pair_clearances(robot, situation, &|_| true, &mut d);
+                let mut reach = vec![[0.0; 6]; joints.len()];
+                let axes = robot.joint_axes(situation.links);
+                self.world
+                    .pair_lever_arms(robot, situation, &axes, &mut reach);
+                (joints, d, reach)
+            });
         let step = self.step_m;
         // (The start is not checked: a pair touching there is allowed one step.)
         for g in &mut granted {
@@ -144,26 +154,38 @@ impl<'a> MoveBuilder<'a> {
         let mut rates = vec![0.0; joints.len()];
         let mut fresh = vec![0.0; joints.len()];
         let mut due = vec![false; joints.len()];
+        // Joint travel since `reach` was measured.
+        let mut since = [0.0f64; 6];
         for w in path.windows(2) {
             let (a, b) = (&w[0], &w[1]);
-            for (rate, moving) in rates.iter_mut().zip(&joints) {
-                *rate = (0..6)
-                    .filter(|&i| moving[i])
-                    .map(|i| (b[i] - a[i]).abs() * LEVER_ARMS_M[i])
-                    .sum();
-            }
+            let span: Joints = std::array::from_fn(|i| (b[i] - a[i]).abs());
             let mut u = 0.0;
             loop {
+                // Each body's reach from an axis grows at most by what the joints after
+                // that axis move it, up to this segment's end.
+                let growth: Joints =
+                    std::array::from_fn(|j| (since[j] + span[j] * (1.0 - u)) * LEVER_ARMS_M[j]);
+                for ((rate, moving), reach) in rates.iter_mut().zip(&joints).zip(&reach) {
+                    let mut after = 0.0;
+                    *rate = 0.0;
+                    for i in (0..6).rev().filter(|&i| moving[i]) {
+                        *rate += span[i] * (reach[i] + after).min(LEVER_ARMS_M[i]);
+                        after += growth[i];
+                    }
+                }
                 // The largest advance every pair's remaining clearance allows.
                 let advance = left
                     .iter()
                     .zip(&rates)
                     .filter(|(_, r)| **r > 0.0)
                     .map(|(l, r)| l / r)
-                    .fold(f64::INFINITY, f64::min);
-                let advance = advance.min(1.0 - u);
+                    .fold(f64::INFINITY, f64::min)
+                    .min(1.0 - u);
                 for (l, r) in left.iter_mut().zip(&rates) {
                     *l -= r * advance;
+                }
+                for (s, d) in since.iter_mut().zip(&span) {
+                    *s += d * advance;
                 }
                 u += advance;
                 if u >= 1.0 {
@@ -175,10 +197,23 @@ impl<'a> MoveBuilder<'a> {
                     *d = *l <= 0.25 * g;
                 }
                 let q: Joints = std::array::from_fn(|i| a[i] + u * (b[i] - a[i]));
+                // Reaches are measured again once the joints have moved the bodies far
+                // enough to loosen them.
+                let stale = (0..6).map(|j| since[j] * LEVER_ARMS_M[j]).sum::<f64>() > REACH_STALE_M;
                 let touching = self.with_situation(&q, context, |robot, situation| {
-                    self.world
-                        .pair_clearances(robot, situation, &|p| due[p], &mut fresh)
+                    let touching =
+                        self.world
+                            .pair_clearances(robot, situation, &|p| due[p], &mut fresh);
+                    if stale && !touching {
+                        let axes = robot.joint_axes(situation.links);
+                        self.world
+                            .pair_lever_arms(robot, situation, &axes, &mut reach);
+                    }
+                    touching
                 });
+                if stale {
+                    since = [0.0; 6];
+                }
                 if touching {
                     return self.check(&q, context).or(Some(Hit::Touching));
                 }

@@ -91,7 +91,13 @@ impl ObjectModel {
         if let Some(boxes) = catalogue::boxes(spec) {
             let mesh = boxes.boundary_mesh();
             let com = mesh.center_of_mass();
-            return Self::build(spec, scale, mesh.scaled(scale, &com)).map_err(|error| {
+            let at = |p: &Point3<f64>| com + (p - com) * scale;
+            let scaled: Vec<_> = boxes
+                .boxes
+                .iter()
+                .map(|(lo, hi)| (at(lo), at(hi)))
+                .collect();
+            return Self::build(spec, scale, mesh.scaled(scale, &com), &scaled).map_err(|error| {
                 ObjectError::BadMesh {
                     path: spec.to_string(),
                     error,
@@ -127,15 +133,26 @@ impl ObjectModel {
             other => other.map_err(bad)?,
         }
         let com = mesh.center_of_mass();
-        Self::build(spec, scale, mesh.scaled(scale, &com)).map_err(bad)
+        Self::build(spec, scale, mesh.scaled(scale, &com), &[]).map_err(bad)
     }
 
     /// A built-in part and a user's mesh take the same path from here: the solid is the
-    /// closed mesh's own, so the same shape gives the same placements and grasps.
-    fn build(name: &str, scale: f64, mut mesh: TriMesh) -> Result<Self, MeshError> {
+    /// closed mesh's own, so the same shape gives the same placements and grasps. A
+    /// built-in part also gives its `boxes` (the union its mesh bounds, scaled as it is),
+    /// which answer the same queries faster.
+    fn build(
+        name: &str,
+        scale: f64,
+        mut mesh: TriMesh,
+        boxes: &[(Point3<f64>, Point3<f64>)],
+    ) -> Result<Self, MeshError> {
         mesh.validate_closed()?;
-        let solid = SolidShape::from_closed_mesh(&mesh.vertices, &mesh.triangles)
-            .ok_or(MeshError::Empty)?;
+        let solid = if boxes.is_empty() {
+            SolidShape::from_closed_mesh(&mesh.vertices, &mesh.triangles)
+        } else {
+            SolidShape::from_box_union(&mesh.vertices, &mesh.triangles, boxes)
+        }
+        .ok_or(MeshError::Empty)?;
         let volume_m3 = mesh.volume();
         let com = mesh.center_of_mass();
         let faces = faces(&mesh);
