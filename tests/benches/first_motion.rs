@@ -2,23 +2,78 @@
 //! executor's first tick of that plan, with real planner and executor processes. Run with
 //! `cargo bench -p cell-tests --bench first_motion` (after `cargo build --release
 //! --workspace`, which builds the binaries it spawns).
+//!
+//! The first request of a part includes its precomputation (placements, grasps, their
+//! physics verdicts), which a serving planner does once per part: it is reported on its
+//! own line, and the figures are of the requests after it. `FIRST_MOTION_BASELINE=PATH`
+//! runs the same requests against another `planner` binary (an older build) in the same
+//! run and prints the ratio of the medians.
 
 use std::time::Duration;
 
 use cell_tests::latency::{first_motion, summary};
 use cell_tests::unique_root;
 
-const RUNS: u64 = 10;
+/// Timed requests after the warm-up one.
+const RUNS: u64 = 40;
+
+/// (warm-up to first motion, to planned, to first motion) in ms with `planner` (a binary
+/// path, or `None` for this build's).
+fn measure(planner: Option<&str>) -> (Option<f64>, Vec<f64>, Vec<f64>) {
+    let root = unique_root("first-motion");
+    let serve = match planner {
+        Some(path) => std::process::Command::new(path)
+            .args(["serve", "--root", &root])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn the baseline planner"),
+        None => cell_tests::spawn_planner(&root),
+    };
+    let processes = cell_tests::Terminated(vec![cell_tests::spawn_executor(&root), serve]);
+    std::thread::sleep(Duration::from_millis(800));
+    let (mut to_planned, mut to_motion) = first_motion(&root, RUNS + 1);
+    drop(processes);
+    // Runs that never moved are left out: the warm-up is the first only if none was.
+    let warm_up = (to_motion.len() as u64 == RUNS + 1).then(|| {
+        to_planned.remove(0);
+        to_motion.remove(0)
+    });
+    (warm_up, to_planned, to_motion)
+}
+
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+fn report(label: &str, (warm_up, to_planned, to_motion): &(Option<f64>, Vec<f64>, Vec<f64>)) {
+    println!("{label}");
+    match warm_up {
+        Some(ms) => println!("  first request (part precomputed): {ms:.1} ms to first motion"),
+        None => println!("  a request never moved: no warm-up figure"),
+    }
+    println!(
+        "  request → planned event:     {}",
+        summary(to_planned.clone(), "ms")
+    );
+    println!(
+        "  request → first motion tick: {}",
+        summary(to_motion.clone(), "ms")
+    );
+}
 
 fn main() {
-    let root = unique_root("first-motion");
-    let processes = cell_tests::Terminated(vec![
-        cell_tests::spawn_executor(&root),
-        cell_tests::spawn_planner(&root),
-    ]);
-    std::thread::sleep(Duration::from_millis(800));
-    let (to_planned, to_motion) = first_motion(&root, RUNS);
-    drop(processes);
-    println!("request → planned event:     {}", summary(to_planned, "ms"));
-    println!("request → first motion tick: {}", summary(to_motion, "ms"));
+    let this = measure(None);
+    report("this build", &this);
+    if let Ok(path) = std::env::var("FIRST_MOTION_BASELINE") {
+        let baseline = measure(Some(&path));
+        report(&format!("baseline {path}"), &baseline);
+        println!(
+            "first motion median: this build {:.2} ms, baseline {:.2} ms ({:.1}x faster)",
+            median(&this.2),
+            median(&baseline.2),
+            median(&baseline.2) / median(&this.2)
+        );
+    }
 }

@@ -108,6 +108,9 @@ pub struct Channels {
     pub free: ArrayQueue<Box<TrajectorySegment>>,
     /// Each tick's state, for the publisher thread (the newest replaces the oldest).
     pub states: ArrayQueue<JointState>,
+    /// The publisher thread, woken by each tick's state (an unpark: an atomic swap and,
+    /// when it sleeps, one futex wake; no allocation, no lock).
+    pub publisher: std::sync::OnceLock<std::thread::Thread>,
     /// A stop the IPC thread could not queue: the control thread stops at its next tick.
     pub urgent_stop: AtomicBool,
     /// Ends the control thread.
@@ -132,6 +135,7 @@ impl Channels {
             states: ArrayQueue::new(4),
             urgent_stop: AtomicBool::new(false),
             stop: AtomicBool::new(false),
+            publisher: std::sync::OnceLock::new(),
         })
     }
 
@@ -163,8 +167,8 @@ pub fn spawn(
     Ok(RunningLoop { control, publisher })
 }
 
-/// Publishes the control thread's newest `JointState` on `<root>/<arm>/state`, half a
-/// period after each tick. iceoryx2 allocates a little shared state for every loaned sample
+/// Publishes the control thread's newest `JointState` on `<root>/<arm>/state` as soon as
+/// each tick hands it over (the tick wakes this thread). iceoryx2 allocates a little shared state for every loaned sample
 /// (and more when subscribers come and go), so publishing lives here rather than on the
 /// control thread, which only hands states over through a lock-free queue.
 fn spawn_state_publisher(
@@ -197,17 +201,13 @@ fn spawn_state_publisher(
                     return 0;
                 }
             };
-            let period_ns = (1e9 / rate_hz).round() as i64;
-            let mut deadline = add_ns(now(), period_ns / 2);
+            let _ = channels.publisher.set(std::thread::current());
+            // Woken by each tick; a loop that stopped ticking still sees `stop` within two
+            // periods.
+            let longest_wait = Duration::from_secs_f64(2.0 / rate_hz);
             let mut failures = 0u64;
             while !channels.stop.load(Ordering::Relaxed) {
-                sleep_until(deadline);
-                // After a freeze, start again from now rather than publish in a burst.
-                let woke = now();
-                if elapsed_s(deadline, woke) * 1e9 > 2.0 * period_ns as f64 {
-                    deadline = woke;
-                }
-                deadline = add_ns(deadline, period_ns);
+                std::thread::park_timeout(longest_wait);
                 let mut newest = None;
                 while let Some(s) = channels.states.pop() {
                     newest = Some(s);
@@ -337,6 +337,9 @@ fn run_control(
         }
         // The newest state replaces the oldest when the publisher lags: lock-free either way.
         channels.states.force_push(message);
+        if let Some(publisher) = channels.publisher.get() {
+            publisher.unpark();
+        }
         let end = now();
         report.max_work_s = report.max_work_s.max(elapsed_s(wake, end));
         if elapsed_s(deadline, end) > period {
