@@ -5,10 +5,12 @@
 //!
 //! The first request of a part includes its precomputation (placements, grasps, their
 //! physics verdicts), which a serving planner does once per part: it is reported on its
-//! own line, and the figures are of the requests after it. `FIRST_MOTION_BASELINE=PATH`
-//! runs the same requests against another `planner` binary (an older build) in the same
-//! run and prints the ratio of the medians.
+//! own line, and the figures are of the requests after it. `FIRST_MOTION_BASELINE=DIR`
+//! runs the same requests in the same run with the `planner` and `executor` binaries in
+//! DIR (an older build; this build's where DIR lacks one) and prints the ratio of the
+//! medians.
 
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use cell_tests::latency::{first_motion, summary};
@@ -17,19 +19,27 @@ use cell_tests::unique_root;
 /// Timed requests after the warm-up one.
 const RUNS: u64 = 40;
 
-/// (warm-up to first motion, to planned, to first motion) in ms with `planner` (a binary
-/// path, or `None` for this build's).
-fn measure(planner: Option<&str>) -> (Option<f64>, Vec<f64>, Vec<f64>) {
+/// (warm-up to first motion, to planned, to first motion) in ms with the binaries in
+/// `baseline` (or this build's).
+fn measure(baseline: Option<&Path>) -> (Option<f64>, Vec<f64>, Vec<f64>) {
     let root = unique_root("first-motion");
-    let serve = match planner {
-        Some(path) => std::process::Command::new(path)
-            .args(["serve", "--root", &root])
+    let older = |name: &str| baseline.map(|dir| dir.join(name)).filter(|p| p.exists());
+    let spawn = |path: PathBuf, args: &[&str]| {
+        std::process::Command::new(&path)
+            .args(args)
             .stderr(std::process::Stdio::null())
             .spawn()
-            .expect("spawn the baseline planner"),
+            .unwrap_or_else(|e| panic!("spawn {}: {e}", path.display()))
+    };
+    let serve = match older("planner") {
+        Some(path) => spawn(path, &["serve", "--root", &root]),
         None => cell_tests::spawn_planner(&root),
     };
-    let processes = cell_tests::Terminated(vec![cell_tests::spawn_executor(&root), serve]);
+    let execute = match older("executor") {
+        Some(path) => spawn(path, &["--arm", "arm1", "--root", &root]),
+        None => cell_tests::spawn_executor(&root),
+    };
+    let processes = cell_tests::Terminated(vec![execute, serve]);
     std::thread::sleep(Duration::from_millis(800));
     let (mut to_planned, mut to_motion) = first_motion(&root, RUNS + 1);
     drop(processes);
@@ -66,9 +76,9 @@ fn report(label: &str, (warm_up, to_planned, to_motion): &(Option<f64>, Vec<f64>
 fn main() {
     let this = measure(None);
     report("this build", &this);
-    if let Ok(path) = std::env::var("FIRST_MOTION_BASELINE") {
-        let baseline = measure(Some(&path));
-        report(&format!("baseline {path}"), &baseline);
+    if let Ok(dir) = std::env::var("FIRST_MOTION_BASELINE") {
+        let baseline = measure(Some(Path::new(&dir)));
+        report(&format!("baseline binaries in {dir}"), &baseline);
         println!(
             "first motion median: this build {:.2} ms, baseline {:.2} ms ({:.1}x faster)",
             median(&this.2),
