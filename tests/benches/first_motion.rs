@@ -13,15 +13,15 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use cell_tests::latency::{first_motion, summary};
+use cell_tests::latency::{FirstMotion, first_motions, summary};
 use cell_tests::unique_root;
 
 /// Timed requests after the warm-up one.
 const RUNS: u64 = 40;
 
-/// (warm-up to first motion, to planned, to first motion) in ms with the binaries in
+/// The warm-up's time to first motion (ms) and the timed runs, with the binaries in
 /// `baseline` (or this build's).
-fn measure(baseline: Option<&Path>) -> (Option<f64>, Vec<f64>, Vec<f64>) {
+fn measure(baseline: Option<&Path>) -> (Option<f64>, Vec<FirstMotion>) {
     let root = unique_root("first-motion");
     let older = |name: &str| baseline.map(|dir| dir.join(name)).filter(|p| p.exists());
     let spawn = |path: PathBuf, args: &[&str]| {
@@ -41,36 +41,40 @@ fn measure(baseline: Option<&Path>) -> (Option<f64>, Vec<f64>, Vec<f64>) {
     };
     let processes = cell_tests::Terminated(vec![execute, serve]);
     std::thread::sleep(Duration::from_millis(800));
-    let (mut to_planned, mut to_motion) = first_motion(&root, RUNS + 1);
+    let mut runs = first_motions(&root, RUNS + 1);
     drop(processes);
     // Runs that never moved are left out: the warm-up is the first only if none was.
-    let warm_up = (to_motion.len() as u64 == RUNS + 1).then(|| {
-        to_planned.remove(0);
-        to_motion.remove(0)
-    });
-    (warm_up, to_planned, to_motion)
+    let warm_up = (runs.len() as u64 == RUNS + 1).then(|| runs.remove(0).motion_ms);
+    (warm_up, runs)
 }
 
-fn median(values: &[f64]) -> f64 {
-    let mut v = values.to_vec();
+fn median(runs: &[FirstMotion]) -> f64 {
+    let mut v: Vec<f64> = runs.iter().map(|r| r.motion_ms).collect();
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-fn report(label: &str, (warm_up, to_planned, to_motion): &(Option<f64>, Vec<f64>, Vec<f64>)) {
+/// One figure of a run.
+type Field = fn(&FirstMotion) -> f64;
+
+fn report(label: &str, (warm_up, runs): &(Option<f64>, Vec<FirstMotion>)) {
     println!("{label}");
     match warm_up {
         Some(ms) => println!("  first request (part precomputed): {ms:.1} ms to first motion"),
         None => println!("  a request never moved: no warm-up figure"),
     }
-    println!(
-        "  request → planned event:     {}",
-        summary(to_planned.clone(), "ms")
-    );
-    println!(
-        "  request → first motion tick: {}",
-        summary(to_motion.clone(), "ms")
-    );
+    let of = |f: Field| runs.iter().map(f).collect::<Vec<f64>>();
+    let rows: [(&str, Field); 4] = [
+        ("planning (the planner's own)", |r| r.planning_ms),
+        ("request → planned event", |r| r.planned_ms),
+        ("request → first motion tick", |r| r.motion_ms),
+        ("planned event → first tick", |r| {
+            r.motion_ms - r.planned_ms
+        }),
+    ];
+    for (what, f) in rows {
+        println!("  {what:<29} {}", summary(of(f), "ms"));
+    }
 }
 
 fn main() {
@@ -80,10 +84,10 @@ fn main() {
         let baseline = measure(Some(Path::new(&dir)));
         report(&format!("baseline binaries in {dir}"), &baseline);
         println!(
-            "first motion median: this build {:.2} ms, baseline {:.2} ms ({:.1}x faster)",
-            median(&this.2),
-            median(&baseline.2),
-            median(&baseline.2) / median(&this.2)
+            "first motion median: this build {:.2} ms, baseline {:.2} ms ({:.1}x as fast)",
+            median(&this.1),
+            median(&baseline.1),
+            median(&baseline.1) / median(&this.1)
         );
     }
 }

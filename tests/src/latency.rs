@@ -7,15 +7,33 @@ use cell_ipc::{PlanEventKind, ServiceNames};
 
 use crate::l_request;
 
+/// One request's times (ms): to the `planned` event, to the first `JointState` showing
+/// the plan active, and the planner's own planning time as its event reports it.
+#[derive(Debug, Clone, Copy)]
+pub struct FirstMotion {
+    pub planned_ms: f64,
+    pub motion_ms: f64,
+    pub planning_ms: f64,
+}
+
 /// Times to the `planned` event and to the first `JointState` showing the plan active, in
 /// ms, for `runs` L requests on `root`'s arm1 (alternating between two starts so every plan
 /// starts where the last one ended). Runs whose plan never became active are left out.
 pub fn first_motion(root: &str, runs: u64) -> (Vec<f64>, Vec<f64>) {
+    let samples = first_motions(root, runs);
+    (
+        samples.iter().map(|s| s.planned_ms).collect(),
+        samples.iter().map(|s| s.motion_ms).collect(),
+    )
+}
+
+/// [`first_motion`] with each run's planning time.
+pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
     let names = ServiceNames::new(root);
     let node = create_node("first-motion-bench").expect("node");
     let client = services::plan_client(&node, &names).expect("client");
     let state = services::state_subscriber(&node, &names, "arm1").expect("state");
-    let (mut to_planned, mut to_motion) = (Vec::new(), Vec::new());
+    let mut samples = Vec::new();
     for id in 1..=runs {
         let request = if id % 2 == 1 {
             l_request(id, "l", 0.4, -0.15)
@@ -25,12 +43,16 @@ pub fn first_motion(root: &str, runs: u64) -> (Vec<f64>, Vec<f64>) {
         let sent = Instant::now();
         let pending = client.send(&request).expect("send");
         let mut planned = None;
+        let mut planning_s = 0.0;
         let mut moving = None;
         let mut done = false;
         while !done && sent.elapsed() < Duration::from_secs(60) {
             while let Some(r) = pending.receive().expect("receive") {
                 match r.payload().validate().expect("event").0 {
-                    PlanEventKind::Planned => planned = planned.or(Some(sent.elapsed())),
+                    PlanEventKind::Planned => {
+                        planned = planned.or(Some(sent.elapsed()));
+                        planning_s = r.payload().plan_time_s;
+                    }
                     k if k.is_terminal() => done = true,
                     _ => {}
                 }
@@ -44,11 +66,14 @@ pub fn first_motion(root: &str, runs: u64) -> (Vec<f64>, Vec<f64>) {
             std::hint::spin_loop();
         }
         if let (Some(p), Some(m)) = (planned, moving) {
-            to_planned.push(p.as_secs_f64() * 1e3);
-            to_motion.push(m.as_secs_f64() * 1e3);
+            samples.push(FirstMotion {
+                planned_ms: p.as_secs_f64() * 1e3,
+                motion_ms: m.as_secs_f64() * 1e3,
+                planning_ms: planning_s * 1e3,
+            });
         }
     }
-    (to_planned, to_motion)
+    samples
 }
 
 /// `min, median, max (n runs)` of values in `unit`.
