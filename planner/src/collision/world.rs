@@ -203,6 +203,9 @@ pub struct CollisionWorld {
 /// Which joints move a body, or move two bodies relative to one another.
 pub type Moving = [bool; JOINT_COUNT];
 
+/// Joint axes in the world: a point on each and its unit direction.
+pub type Axes = [(Point3<f64>, Vector3<f64>); JOINT_COUNT];
+
 /// Joints that move `a` and `b` relative to one another: those only one of them follows.
 fn relative(a: &Moving, b: &Moving) -> Moving {
     std::array::from_fn(|i| a[i] != b[i])
@@ -366,54 +369,49 @@ impl CollisionWorld {
         pairs
     }
 
-    /// For each pair (as in [`CollisionWorld::pair_joints`]): how far its first body (the
-    /// one the pair's joints move) reaches from each joint axis (m) in `situation`, with
-    /// `axes` (a point and a unit direction each) in the world.
-    pub fn pair_lever_arms(
-        &self,
-        robot: &RobotModel,
-        situation: &Situation,
-        axes: &[(Point3<f64>, Vector3<f64>); JOINT_COUNT],
-        out: &mut [[f64; JOINT_COUNT]],
-    ) {
-        let mut index = 0;
-        self.visit_pairs(robot, situation, &mut |_, _, moved, _| {
-            let (lo, hi) = moved.bounds();
-            let center = (lo + hi) / 2.0;
-            let radius = (hi - lo).norm() / 2.0;
-            out[index] = axes.map(|(point, dir)| {
-                let offset = center - point.coords;
-                (offset - dir * offset.dot(&dir)).norm() + radius
-            });
-            index += 1;
-            false
-        });
-    }
-
     /// Lower bounds of the distances of the pairs `due` names (indices as in
     /// [`CollisionWorld::pair_joints`]) into `out` (m; others untouched). Stops at the
     /// first pair that touches and returns true. A pair whose bounding boxes are at
     /// least [`FAR_ENOUGH_M`] apart gets that gap, not its exact distance.
+    ///
+    /// With `reach` (the joint axes in the world, a point and a unit direction each, and
+    /// one row per pair), also how far each pair's moving body reaches from each axis
+    /// (m), in the same pass.
     pub fn pair_clearances(
         &self,
         robot: &RobotModel,
         situation: &Situation,
         due: &dyn Fn(usize) -> bool,
         out: &mut [f64],
+        mut reach: Option<(&Axes, &mut [[f64; JOINT_COUNT]])>,
     ) -> bool {
         let mut index = 0;
         let mut touching = false;
-        self.visit_pairs(robot, situation, &mut |_, _, a, b| {
+        self.visit_pairs(robot, situation, &mut |_, _, moved, other| {
             let p = index;
             index += 1;
-            if !due(p) {
+            let wanted = due(p);
+            if !wanted && reach.is_none() {
                 return false;
             }
-            let gap = bounds_gap(a, b);
+            let moved_bounds = moved.bounds();
+            if let Some((axes, rows)) = reach.as_mut() {
+                let (lo, hi) = moved_bounds;
+                let center = (lo + hi) / 2.0;
+                let radius = (hi - lo).norm() / 2.0;
+                rows[p] = axes.map(|(point, dir)| {
+                    let offset = center - point.coords;
+                    (offset - dir * offset.dot(&dir)).norm() + radius
+                });
+            }
+            if !wanted {
+                return false;
+            }
+            let gap = boxes_gap(moved_bounds, other.bounds());
             let d = if gap >= FAR_ENOUGH_M {
                 gap
             } else {
-                distance(a, b).max(gap)
+                distance(moved, other).max(gap)
             };
             out[p] = d.max(0.0);
             touching = d <= 0.0;
@@ -524,12 +522,20 @@ impl CollisionWorld {
 }
 
 /// A pair visitor: (how to name the hit, the joints that move the two bodies relative
-/// to one another, one body, the other) → stop?
+/// to one another, the body those joints move (a link, the hand, the carried part), the
+/// other (a fixture, the resting part, or a link nearer the base)) → stop?
 type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, Moving, &Body, &Body) -> bool + 'v;
 
 /// The gap between two bodies' bounding boxes: a lower bound of their distance.
 fn bounds_gap(a: &Body, b: &Body) -> f64 {
-    let ((a_lo, a_hi), (b_lo, b_hi)) = (a.bounds(), b.bounds());
+    boxes_gap(a.bounds(), b.bounds())
+}
+
+/// The gap between two (min, max) boxes.
+fn boxes_gap(
+    (a_lo, a_hi): (Vector3<f64>, Vector3<f64>),
+    (b_lo, b_hi): (Vector3<f64>, Vector3<f64>),
+) -> f64 {
     (a_lo - b_hi)
         .sup(&(b_lo - a_hi))
         .sup(&Vector3::zeros())

@@ -137,12 +137,15 @@ impl<'a> MoveBuilder<'a> {
             self.with_situation(first, context, |robot, situation| {
                 let joints = self.world.pair_joints(robot, situation);
                 let mut d = vec![0.0; joints.len()];
-                self.world
-                    .pair_clearances(robot, situation, &|_| true, &mut d);
                 let mut reach = vec![[0.0; 6]; joints.len()];
                 let axes = robot.joint_axes(situation.links);
-                self.world
-                    .pair_lever_arms(robot, situation, &axes, &mut reach);
+                self.world.pair_clearances(
+                    robot,
+                    situation,
+                    &|_| true,
+                    &mut d,
+                    Some((&axes, &mut reach)),
+                );
                 (joints, d, reach)
             });
         let step = self.step_m;
@@ -201,15 +204,10 @@ impl<'a> MoveBuilder<'a> {
                 // enough to loosen them.
                 let stale = (0..6).map(|j| since[j] * LEVER_ARMS_M[j]).sum::<f64>() > REACH_STALE_M;
                 let touching = self.with_situation(&q, context, |robot, situation| {
-                    let touching =
-                        self.world
-                            .pair_clearances(robot, situation, &|p| due[p], &mut fresh);
-                    if stale && !touching {
-                        let axes = robot.joint_axes(situation.links);
-                        self.world
-                            .pair_lever_arms(robot, situation, &axes, &mut reach);
-                    }
-                    touching
+                    let axes = stale.then(|| robot.joint_axes(situation.links));
+                    let reach = axes.as_ref().map(|axes| (axes, reach.as_mut_slice()));
+                    self.world
+                        .pair_clearances(robot, situation, &|p| due[p], &mut fresh, reach)
                 });
                 if stale {
                     since = [0.0; 6];

@@ -99,6 +99,26 @@ struct Tally {
     apart: usize,
 }
 
+impl Tally {
+    fn count(&mut self, meets: bool) {
+        if meets {
+            self.meeting += 1;
+        } else {
+            self.apart += 1;
+        }
+    }
+
+    /// Both verdicts came up often enough for the comparison to test both.
+    fn assert_both(&self, what: &str) {
+        assert!(
+            self.meeting > POSES / 10 && self.apart > POSES / 10,
+            "{what}: {} meeting, {} apart: not a test of both verdicts",
+            self.meeting,
+            self.apart
+        );
+    }
+}
+
 #[test]
 fn a_built_in_part_answers_from_its_boxes_as_from_its_triangles() {
     let mut rng = StdRng::seed_from_u64(12);
@@ -145,18 +165,9 @@ fn a_built_in_part_answers_from_its_boxes_as_from_its_triangles() {
                 }
                 Convex::Cylinder { .. } => unreachable!(),
             }
-            if fast {
-                tally.meeting += 1;
-            } else {
-                tally.apart += 1;
-            }
+            tally.count(fast);
         }
-        assert!(
-            tally.meeting > POSES / 10 && tally.apart > POSES / 10,
-            "{name}: {} meeting, {} apart: not a test of both verdicts",
-            tally.meeting,
-            tally.apart
-        );
+        tally.assert_both(name);
     }
 }
 
@@ -232,16 +243,7 @@ fn a_mesh_files_tree_answers_as_every_triangle_in_turn() {
                 Some(best.map_or(s, |b| b.min(s)))
             });
         assert_eq!(solid.cast_ray(&origin, &dir, 0.3), every_ray);
-        if meets {
-            tally.meeting += 1;
-        } else {
-            tally.apart += 1;
-        }
+        tally.count(meets);
     }
-    assert!(
-        tally.meeting > POSES / 10 && tally.apart > POSES / 10,
-        "{} meeting, {} apart",
-        tally.meeting,
-        tally.apart
-    );
+    tally.assert_both("the lid from a file");
 }
