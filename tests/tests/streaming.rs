@@ -188,19 +188,11 @@ fn events_to_the_end(
     pending: &cell_ipc::services::Pending<cell_ipc::PlacementRequest, PlanEvent>,
     mut on_event: impl FnMut(PlanEventKind),
 ) -> PlanEvent {
-    let start = Instant::now();
-    loop {
-        assert!(start.elapsed() < TIMEOUT, "no terminal event");
-        while let Some(e) = pending.receive().unwrap() {
-            let e = *e.payload();
-            let (kind, _) = e.validate().unwrap();
-            on_event(kind);
-            if kind.is_terminal() {
-                return e;
-            }
+    events_to_the_end_with(pending, |e| {
+        if let Some(e) = e {
+            on_event(e.validate().unwrap().0);
         }
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    })
 }
 
 #[test]
@@ -391,4 +383,121 @@ fn a_running_plan_is_replaced_over_ipc_and_a_discontinuous_replacement_is_refuse
     // Plan 1's own end (q0 + 0.6) was never reached.
     assert!(done.positions_rad[0] < q0[0] + 0.3);
     drop(running);
+}
+
+/// The planner serving `root` with the in-flight repair tests' hook set to `block`.
+fn planner_blocking(root: &str, block: &str) -> std::process::Child {
+    cell_tests::cell_command("planner")
+        .args(["serve", "--root", root, "--log-sink", "none"])
+        .env(cell_planner::plan::BLOCK_MOVE_ENV, block)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn a_request_whose_third_move_is_blocked_is_repaired_in_flight_or_stopped_on_its_path() {
+    let root = unique_root("in-flight");
+    let executor = cell_tests::cell_command("executor")
+        .args(["--arm", "arm1", "--root", &root, "--log-sink", "none"])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut running = Terminated(vec![executor, planner_blocking(&root, "3")]);
+    let names = ServiceNames::new(&root);
+    let node = create_node("in-flight-test").unwrap();
+    let plans = services::plan_client(&node, &names).unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    wait_state(&state, "the executor", |_| true);
+    std::thread::sleep(Duration::from_millis(500));
+
+    // The third move (in the order the planner hands them out) is reported blocked once,
+    // after the first went to the executor: the planner bans its transfer, searches again
+    // from where the part rests, and streams the new motion on from where the first move
+    // ends. The executor accepts every segment (each continues the one before) and the
+    // task ends at its goal.
+    let pending = plans
+        .send(&cell_tests::l_request(1, "l", 0.4, -0.15))
+        .unwrap();
+    let mut planned = None;
+    let last = events_to_the_end_with(&pending, |e| {
+        if let Some(e) = e.filter(|e| e.validate().unwrap().0 == PlanEventKind::Planned) {
+            planned = Some(e.text.to_display().to_string());
+        }
+    });
+    let (kind, _) = last.validate().unwrap();
+    assert_eq!(kind, PlanEventKind::Done, "{}", last.text.to_display());
+    let planned = planned.expect("a planned event");
+    assert!(planned.contains("repaired in flight 1×"), "{planned}");
+
+    // Every move from the third on is reported blocked, the repairs' too: no repair is
+    // found, and the arm stops on the checked path it has (the first transit, which the
+    // stop may catch before its first tick), before the hand ever reaches the part; the
+    // part stays where the plan's first segment set it.
+    let mut planner = running.0.pop().unwrap();
+    cell_tests::signal(&mut planner, "-TERM");
+    running.0.push(planner_blocking(&root, "3+"));
+    std::thread::sleep(Duration::from_millis(800));
+    let start = cell_tests::l_request(2, "l", 0.4, -0.15);
+    let pending = plans.send(&start).unwrap();
+    let mut touched = None;
+    let last = events_to_the_end_with(&pending, |_| {
+        if let Some(s) = latest(&state).filter(|s| s.part_attached != 0) {
+            touched = Some(s.tick);
+        }
+    });
+    let (kind, reason) = last.validate().unwrap();
+    let text = last.text.to_display().to_string();
+    assert_eq!(
+        (kind, reason),
+        (PlanEventKind::Aborted, FailureReason::GraphDisconnected),
+        "{text}"
+    );
+    assert!(text.contains("no repair ahead of the arm"), "{text}");
+    assert!(text.contains("CELL_TEST_BLOCK_MOVE"), "{text}");
+    std::thread::sleep(Duration::from_millis(200));
+    let before = latest(&state).expect("a state").part_pose;
+    std::thread::sleep(Duration::from_secs(1));
+    let rest = wait_state(&state, "the arm at rest", |s| {
+        s.last_aborted_plan_id == 2 && s.velocities_rad_s.iter().all(|v| v.abs() < 1e-6)
+    });
+    assert_ne!(rest.mode, ExecutorMode::Fault.code(), "{rest:?}");
+    assert_eq!(rest.queued_segments, 0);
+    assert_eq!(
+        (touched, rest.part_attached),
+        (None, 0),
+        "the hand held the part"
+    );
+    let moved_m = (0..3)
+        .map(|i| rest.part_pose.translation_m[i] - before.translation_m[i])
+        .map(|d| d * d)
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        moved_m < 1e-3,
+        "the part moved {moved_m} m: {before:?} → {:?}",
+        rest.part_pose
+    );
+    drop(running);
+}
+
+/// Every event of `pending` until its terminal one; `on_event` sees each, and `None`
+/// every 5 ms between them.
+fn events_to_the_end_with(
+    pending: &cell_ipc::services::Pending<cell_ipc::PlacementRequest, PlanEvent>,
+    mut on_event: impl FnMut(Option<&PlanEvent>),
+) -> PlanEvent {
+    let start = Instant::now();
+    loop {
+        assert!(start.elapsed() < TIMEOUT * 2, "no terminal event");
+        while let Some(e) = pending.receive().unwrap() {
+            let e = *e.payload();
+            on_event(Some(&e));
+            if e.validate().unwrap().0.is_terminal() {
+                return e;
+            }
+        }
+        on_event(None);
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }

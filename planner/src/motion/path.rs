@@ -70,6 +70,11 @@ impl<'a> MoveBuilder<'a> {
         }
     }
 
+    /// The cell it builds moves in.
+    pub fn cell(&self) -> &'a CellModel {
+        self.cell
+    }
+
     /// The same builder checking at a different resolution (tests re-check at 1 mm).
     pub fn with_step(mut self, step_m: f64) -> Self {
         self.step_m = step_m;

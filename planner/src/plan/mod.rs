@@ -9,11 +9,14 @@
 //!   graph's lazy repair ([`crate::graph::lazy_repair`]) with IK and collision checks
 //!   ([`moment`]) at every pick-up and place-down moment only for grasps on the candidate
 //!   path.
+//! - [`MotionStream`]: a request's motion planned a piece at a time ahead of the arm,
+//!   repaired in flight when a piece fails.
 
 mod held;
 mod moments;
 mod planner;
 mod sequence;
+mod stream;
 
 pub use crate::cell::{CellModel, MotionParameters};
 pub use crate::graph::{
@@ -26,6 +29,7 @@ pub use sequence::{
     InvalidRequest, PlanFailure, PlanRequest, RequestEnd, SupportMode, TablePose, build_graph,
     plan_sequence,
 };
+pub use stream::{BLOCK_MOVE_ENV, BlockMoves, MotionStream, Repair, StreamFailure};
 
 #[cfg(test)]
 mod tests;

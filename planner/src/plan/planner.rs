@@ -141,7 +141,9 @@ impl PlanReport {
     pub fn reason_code(&self) -> Option<&'static str> {
         match (&self.plan, &self.motion) {
             (Err(e), _) => Some(e.code()),
-            (Ok(_), Some(Err(MotionFailure::Blocked { .. }))) => Some("motion_blocked"),
+            (Ok(_), Some(Err(MotionFailure::Blocked { .. } | MotionFailure::Injected { .. }))) => {
+                Some("motion_blocked")
+            }
             (Ok(_), Some(Err(MotionFailure::Line { .. }))) => Some("no_straight_line"),
             _ => None,
         }

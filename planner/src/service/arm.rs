@@ -23,7 +23,7 @@ use super::{
     event, failed, goal, segments,
 };
 use crate::graph::PartPlan;
-use crate::plan::{PlanFailure, PlanRequest, RequestPlanner, TablePose};
+use crate::plan::{BlockMoves, PlanFailure, PlanRequest, RequestPlanner, TablePose};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
@@ -37,6 +37,9 @@ struct Execution {
     rest_checks: VecDeque<RestCheck>,
     plan_id: u64,
     segments: Vec<Box<TrajectorySegment>>,
+    /// More segments may follow (a streamed plan still planned): each sent segment says
+    /// there is at least one more.
+    open: bool,
     durations: Vec<f64>,
     sent: usize,
     pending: Vec<Pending<TrajectorySegment, SegmentAck>>,
@@ -90,6 +93,8 @@ pub(super) struct Arm {
     goal_tolerance: goal::GoalTolerance,
     /// Plans compared by cost per request (`planner.alternatives`).
     alternatives: usize,
+    /// The in-flight repair tests' hook ([`crate::plan::BLOCK_MOVE_ENV`]).
+    block: Option<BlockMoves>,
     /// `planner.held_part = "plan_from_hand"`: a part left in the hand is not put down
     /// first when the next task moves it on from where it is.
     plan_from_hand: bool,
@@ -130,6 +135,7 @@ impl Arm {
             goal_tolerance: goal::GoalTolerance::of_cell(config),
             alternatives: config.planner.alternatives as usize,
             plan_from_hand: config.planner.held_part == "plan_from_hand",
+            block: BlockMoves::from_env().map_err(anyhow::Error::msg)?,
         })
     }
 
@@ -363,6 +369,10 @@ impl Arm {
             .latest
             .map(|s| s.commanded_positions_rad)
             .unwrap_or(self.planner.cell.home);
+        if from_hand.is_none() && self.alternatives <= 1 {
+            self.start_streamed(plans, request, &plan_request, &start_q, log);
+            return;
+        }
         let object = r.object.to_display().to_string();
         let began = Instant::now();
         let compared = match &from_hand {
@@ -411,49 +421,17 @@ impl Arm {
                 return;
             }
         };
-        // `None` only for a start placement that does not exist (the plan failed then).
-        let start = plan_request.start;
-        let starts_in = match plan_request.start_kind {
-            crate::placement::PlacementKind::Planar => &report.part.planar,
-            crate::placement::PlacementKind::Pin => &report.part.pin,
-        };
         let part_start = match from_hand {
             Some(held) => Some(held),
-            None => starts_in.get(start.placement).map(|p| {
-                PartPlan::world_pose(
-                    p,
-                    start.x_m,
-                    start.y_m,
-                    start.yaw_rad,
-                    self.planner.cell.fixtures.table_surface_z_m,
-                )
-            }),
+            None => self.part_start(&plan_request, &report),
         };
         let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
             (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
             _ => {
-                // The wire has no motion-failure code: blocked motion reads as a graph with
-                // no feasible path left, which is what it amounts to after the retries.
-                let reason = match &report.plan {
-                    Err(PlanFailure::StartUnreachable | PlanFailure::NoPlaceFromHand { .. }) => {
-                        FailureReason::StartUnreachable
-                    }
-                    Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
-                    Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
-                    Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
-                    Err(PlanFailure::Timeout { .. }) => FailureReason::PlanTimeout,
-                    Err(PlanFailure::GraphDisconnected { .. }) | Ok(_) => {
-                        FailureReason::GraphDisconnected
-                    }
-                };
-                let text = report.reason().unwrap_or_default();
-                let _ = plans.respond(&request, &failed(&r, PlanEventKind::Failed, reason, &text));
-                log.plan(&self.view(r.request_id, &plan_request, &report, part_start));
+                self.unplanned(plans, &request, &plan_request, &report, part_start, log);
                 return;
             }
         };
-        let goal = plan.path.last().map_or(part_start, |n| n.world);
-        let part_goal = cell_ipc::Pose::from_isometry(&goal);
         let part = segments::PartAt {
             object: r.object,
             scale: r.object_scale,
@@ -462,74 +440,17 @@ impl Arm {
         // A request from the world state moves the part where the scene has it.
         let new_part = (!r.starts_from_world()).then_some(&part);
         let (segments, firsts) = segments::to_segments(r.request_id, motion, new_part);
-        // Each regrasp's placement is checked where the arm comes back for the part: a
-        // lean that slid fails there, with its error, not at a grasp that closes on air.
-        let rest_checks = motion
-            .moves
-            .iter()
-            .zip(&firsts)
-            .filter(|(m, _)| m.kind == crate::motion::MoveKind::Approach && m.transfer >= 1)
-            .filter_map(|(m, &segment)| {
-                let node = plan.path.get(m.transfer)?;
-                Some(RestCheck {
-                    segment,
-                    transfer: m.transfer,
-                    pose: cell_ipc::Pose::from_isometry(&node.world),
-                })
-            })
-            .collect();
-        let durations = segments::durations(&segments);
-        let mut runner_up_s = [0.0; cell_ipc::RUNNERS_UP];
-        for (slot, cost) in runner_up_s.iter_mut().zip(&runners_up) {
-            *slot = *cost;
-        }
-        // From the hand, every placement before the goal is one more than the grip needed.
-        let regrasps = match report.from_hand {
-            true => plan.path.len() - 1,
-            false => plan.regrasps(),
-        };
         let planned = PlanEvent {
-            regrasps: regrasps as u32,
-            segments: segments.len() as u32,
             plan_time_s,
-            duration_s: motion.duration_s(),
-            alternatives: 1 + runners_up.len() as u32,
-            runner_up_s,
-            from_hand: u32::from(report.from_hand),
-            part_goal,
-            text: FixedText::truncated(&format!(
-                "{}{} transfers, {:.2} s of motion{}",
-                if report.from_hand {
-                    "from the hand: a place, then "
-                } else {
-                    ""
-                },
-                plan.transfers.len(),
-                motion.duration_s(),
-                cell_ipc::comparison_text(1 + runners_up.len(), &runners_up)
-            )),
-            ..event(&r, PlanEventKind::Planned)
+            ..planned_event(&r, &report, &runners_up, segments.len(), "")
         };
-        let _ = plans.respond(&request, &planned);
-        self.execution = Some(Execution {
-            payload: r,
-            request: Some(request),
-            part_goal,
-            rest_checks,
-            plan_id: r.request_id,
-            segments,
-            durations,
-            sent: 0,
-            pending: Vec::new(),
-            last_progress: Instant::now(),
-            executor_pid: self.latest.map_or(0, |s| s.executor_pid),
-            progress: self
-                .latest
-                .as_ref()
-                .map_or(Progress::of(&JointState::default()), Progress::of),
-            progress_at: Instant::now(),
-            refused: None,
-        });
+        let mut exe = self.execution_of(Some(request), r, segments);
+        exe.part_goal = planned.part_goal;
+        exe.rest_checks = rest_checks(&motion.moves, &firsts, plan);
+        if let Some(request) = &exe.request {
+            let _ = plans.respond(request, &planned);
+        }
+        self.execution = Some(exe);
         // The first segments go out before the plan is drawn, so logging adds nothing to
         // the time to first motion.
         if let Err(e) = self.stream(plans, log) {
@@ -539,6 +460,195 @@ impl Arm {
             runner_up_s: &runners_up,
             ..self.view(r.request_id, &plan_request, &report, Some(part_start))
         });
+    }
+
+    /// Starts `request` streamed: its first move goes to the executor as soon as the
+    /// sequence is found and that move is planned and checked; the rest is planned while
+    /// it runs, each piece after the one before, and a piece that fails is repaired from
+    /// where the arm and the part will be (see [`crate::plan::MotionStream`]). When no
+    /// repair is found, the arm stops on its checked path and the task ends with why.
+    fn start_streamed(
+        &mut self,
+        plans: &PlanServer,
+        request: Request,
+        plan_request: &PlanRequest,
+        start_q: &crate::kinematics::Joints,
+        log: &mut PlanLog,
+    ) {
+        let r = *request.payload();
+        let object = r.object.to_display().to_string();
+        let began = Instant::now();
+        let started =
+            self.planner
+                .stream(&object, r.object_scale, plan_request, start_q, self.block);
+        let (mut stream, first) = match started {
+            Ok(Ok(started)) => started,
+            Ok(Err(report)) => {
+                let part_start = self.part_start(plan_request, &report);
+                self.unplanned(plans, &request, plan_request, &report, part_start, log);
+                return;
+            }
+            Err(e) => {
+                end_with_failure(
+                    plans,
+                    log,
+                    Some(&self.name),
+                    &request,
+                    (PlanEventKind::Failed, FailureReason::UnknownObject),
+                    &e.to_string(),
+                );
+                return;
+            }
+        };
+        let first_move_s = began.elapsed().as_secs_f64();
+        let part = segments::PartAt {
+            object: r.object,
+            scale: r.object_scale,
+            pose: stream.plan.path[0].world,
+        };
+        let (mut segments, mut firsts) = (Vec::new(), Vec::new());
+        segments::append_segments(&mut segments, &mut firsts, r.request_id, &first);
+        // A request from the world state moves the part where the scene has it.
+        if !r.starts_from_world() {
+            segments::set_part(&mut segments, &part);
+        }
+        let mut exe = self.execution_of(Some(request), r, segments);
+        exe.open = true;
+        self.execution = Some(exe);
+        if let Err(e) = self.stream(plans, log) {
+            eprintln!("planner: warning: {e:#}");
+        }
+        // The rest, planned while the first move runs.
+        let mut ended = None;
+        while let Some(piece) = stream.next(&self.planner.cell) {
+            let Some(exe) = self.execution.as_mut() else {
+                // The plan ended meanwhile (its executor refused it or went away).
+                return;
+            };
+            match piece {
+                Ok(moves) => {
+                    segments::append_segments(&mut exe.segments, &mut firsts, r.request_id, &moves);
+                }
+                Err(failure) => {
+                    ended = Some(failure);
+                    break;
+                }
+            }
+        }
+        for repair in &stream.repairs {
+            let text = format!(
+                "request {}: {}; re-planned in flight from where the part rests then, the arm going on meanwhile",
+                r.request_id, repair.failure
+            );
+            recovery_note(&self.name, log, &text, Level::Warn);
+        }
+        if let Some(failure) = ended {
+            let reason = match &failure {
+                crate::plan::StreamFailure::Repair { search, .. } => {
+                    plan_failure_reason(&Err(search.clone()))
+                }
+                crate::plan::StreamFailure::Motion(_) => FailureReason::GraphDisconnected,
+            };
+            let text =
+                format!("stopped on its checked path, no repair ahead of the arm: {failure}");
+            self.stop_executor();
+            self.abort(plans, log, reason, &text);
+            return;
+        }
+        let repairs = stream.repairs.len();
+        let report = stream.finish();
+        let (Ok(plan), Some(Ok(motion)), Some(exe)) =
+            (&report.plan, &report.motion, self.execution.as_mut())
+        else {
+            return;
+        };
+        let note = match repairs {
+            0 => format!(", first move out after {:.1} ms", first_move_s * 1e3),
+            n => format!(
+                ", first move out after {:.1} ms, repaired in flight {n}×",
+                first_move_s * 1e3
+            ),
+        };
+        let planned = PlanEvent {
+            plan_time_s: began.elapsed().as_secs_f64(),
+            ..planned_event(&r, &report, &[], exe.segments.len(), &note)
+        };
+        exe.open = false;
+        exe.durations = segments::durations(&exe.segments);
+        exe.part_goal = planned.part_goal;
+        exe.rest_checks = rest_checks(&motion.moves, &firsts, plan);
+        if let Some(request) = &exe.request {
+            let _ = plans.respond(request, &planned);
+        }
+        let part_start = plan.path.first().map(|n| n.world);
+        log.plan(&self.view(r.request_id, plan_request, &report, part_start));
+    }
+
+    /// Where the part starts in `report`'s plan: the request's start placement at its
+    /// table pose; `None` for a start placement that does not exist (the plan failed).
+    fn part_start(
+        &self,
+        plan_request: &PlanRequest,
+        report: &crate::plan::PlanReport,
+    ) -> Option<nalgebra::Isometry3<f64>> {
+        let start = plan_request.start;
+        let starts_in = match plan_request.start_kind {
+            crate::placement::PlacementKind::Planar => &report.part.planar,
+            crate::placement::PlacementKind::Pin => &report.part.pin,
+        };
+        starts_in.get(start.placement).map(|p| {
+            PartPlan::world_pose(
+                p,
+                start.x_m,
+                start.y_m,
+                start.yaw_rad,
+                self.planner.cell.fixtures.table_surface_z_m,
+            )
+        })
+    }
+
+    /// Ends `request`, whose plan or motion `report` did not find, with why.
+    fn unplanned(
+        &self,
+        plans: &PlanServer,
+        request: &Request,
+        plan_request: &PlanRequest,
+        report: &crate::plan::PlanReport,
+        part_start: Option<nalgebra::Isometry3<f64>>,
+        log: &mut PlanLog,
+    ) {
+        let r = *request.payload();
+        let text = report.reason().unwrap_or_default();
+        let reason = plan_failure_reason(&report.plan);
+        let _ = plans.respond(request, &failed(&r, PlanEventKind::Failed, reason, &text));
+        log.plan(&self.view(r.request_id, plan_request, report, part_start));
+    }
+
+    /// A plan of `segments` for `payload`, about to be sent to the executor as it is now.
+    fn execution_of(
+        &self,
+        request: Option<Request>,
+        payload: cell_ipc::PlacementRequest,
+        segments: Vec<Box<TrajectorySegment>>,
+    ) -> Execution {
+        let state = self.latest.unwrap_or_default();
+        Execution {
+            request,
+            payload,
+            part_goal: cell_ipc::Pose::default(),
+            rest_checks: VecDeque::new(),
+            plan_id: payload.request_id,
+            durations: segments::durations(&segments),
+            segments,
+            open: false,
+            sent: 0,
+            pending: Vec::new(),
+            last_progress: Instant::now(),
+            executor_pid: state.executor_pid,
+            progress: Progress::of(&state),
+            progress_at: Instant::now(),
+            refused: None,
+        }
     }
 
     /// Puts down the part an aborted task left in the hand: into the nearest planar
@@ -591,22 +701,9 @@ impl Arm {
             object_scale: state.part_scale,
             ..cell_ipc::PlacementRequest::default()
         };
-        self.execution = Some(Execution {
-            request: None,
-            payload,
-            part_goal: cell_ipc::Pose::from_isometry(&down.part_world),
-            rest_checks: VecDeque::new(),
-            plan_id,
-            durations: segments::durations(&segments),
-            segments,
-            sent: 0,
-            pending: Vec::new(),
-            last_progress: Instant::now(),
-            executor_pid: state.executor_pid,
-            progress: Progress::of(&state),
-            progress_at: Instant::now(),
-            refused: None,
-        });
+        let mut exe = self.execution_of(None, payload, segments);
+        exe.part_goal = cell_ipc::Pose::from_isometry(&down.part_world);
+        self.execution = Some(exe);
         if let Err(e) = self.stream(plans, log) {
             eprintln!("planner: warning: {e:#}");
         }
@@ -802,6 +899,11 @@ impl Arm {
             && exe.sent < executing + LOOKAHEAD_SEGMENTS
             && exe.pending.len() < 2
         {
+            let count = match exe.open {
+                true => exe.sent + 2,
+                false => exe.segments.len(),
+            };
+            exe.segments[exe.sent].segment_count = count as u32;
             let pending = self
                 .trajectory
                 .send(&exe.segments[exe.sent])
@@ -889,7 +991,91 @@ impl Arm {
     }
 }
 
-/// A recovery's news, for the operator (the planner's stderr, which `cell run` shows) and
+/// The wire's reason for a request whose plan `plan` is, or (`Ok`) whose motion failed.
+fn plan_failure_reason(plan: &Result<crate::graph::RegraspPlan, PlanFailure>) -> FailureReason {
+    // The wire has no motion-failure code: blocked motion reads as a graph with no
+    // feasible path left, which is what it amounts to after the retries.
+    match plan {
+        Err(PlanFailure::StartUnreachable | PlanFailure::NoPlaceFromHand { .. }) => {
+            FailureReason::StartUnreachable
+        }
+        Err(PlanFailure::GoalUnreachable) => FailureReason::GoalUnreachable,
+        Err(PlanFailure::NoCommonGrasp) => FailureReason::NoCommonGrasp,
+        Err(PlanFailure::InvalidRequest(_)) => FailureReason::InvalidRequest,
+        Err(PlanFailure::Timeout { .. }) => FailureReason::PlanTimeout,
+        Err(PlanFailure::GraphDisconnected { .. }) | Ok(_) => FailureReason::GraphDisconnected,
+    }
+}
+
+/// Each regrasp's placement, checked where the arm comes back for the part (the first
+/// segment of its approach, `firsts` giving each move's first segment): a lean that slid
+/// fails there, with its error, not at a grasp that closes on air.
+fn rest_checks(
+    moves: &[crate::motion::Move],
+    firsts: &[usize],
+    plan: &crate::graph::RegraspPlan,
+) -> VecDeque<RestCheck> {
+    moves
+        .iter()
+        .zip(firsts)
+        .filter(|(m, _)| m.kind == crate::motion::MoveKind::Approach && m.transfer >= 1)
+        .filter_map(|(m, &segment)| {
+            let node = plan.path.get(m.transfer)?;
+            Some(RestCheck {
+                segment,
+                transfer: m.transfer,
+                pose: cell_ipc::Pose::from_isometry(&node.world),
+            })
+        })
+        .collect()
+}
+
+/// The `planned` event of `report` (a plan with its motion) in `segments` segments, with
+/// the runners-up's costs and `note` after the summary.
+fn planned_event(
+    r: &cell_ipc::PlacementRequest,
+    report: &crate::plan::PlanReport,
+    runners_up: &[f64],
+    segments: usize,
+    note: &str,
+) -> PlanEvent {
+    let (Ok(plan), Some(Ok(motion))) = (&report.plan, &report.motion) else {
+        return event(r, PlanEventKind::Planned);
+    };
+    let goal = plan.path.last().map(|n| n.world).unwrap_or_default();
+    let mut runner_up_s = [0.0; cell_ipc::RUNNERS_UP];
+    for (slot, cost) in runner_up_s.iter_mut().zip(runners_up) {
+        *slot = *cost;
+    }
+    // From the hand, every placement before the goal is one more than the grip needed.
+    let regrasps = match report.from_hand {
+        true => plan.path.len() - 1,
+        false => plan.regrasps(),
+    };
+    PlanEvent {
+        regrasps: regrasps as u32,
+        segments: segments as u32,
+        duration_s: motion.duration_s(),
+        alternatives: 1 + runners_up.len() as u32,
+        runner_up_s,
+        from_hand: u32::from(report.from_hand),
+        part_goal: cell_ipc::Pose::from_isometry(&goal),
+        text: FixedText::truncated(&format!(
+            "{}{} transfers, {:.2} s of motion{}{note}",
+            if report.from_hand {
+                "from the hand: a place, then "
+            } else {
+                ""
+            },
+            plan.transfers.len(),
+            motion.duration_s(),
+            cell_ipc::comparison_text(1 + runners_up.len(), runners_up)
+        )),
+        ..event(r, PlanEventKind::Planned)
+    }
+}
+
+/// A recovery's or repair's news, for the operator (the planner's stderr, which `cell run` shows) and
 /// the recording.
 fn recovery_note(arm: &str, log: &mut PlanLog, text: &str, level: Level) {
     eprintln!("planner: {arm}: {text}");

@@ -7,7 +7,7 @@ use cell_ipc::{
 };
 use nalgebra::Isometry3;
 
-use crate::motion::MotionPlan;
+use crate::motion::{MotionPlan, Move};
 use crate::plan::{PlanRequest, SupportMode, TablePose};
 
 /// What a (validated) placement request asks the planner.
@@ -48,9 +48,28 @@ pub fn to_segments(
     motion: &MotionPlan,
     part: Option<&PartAt>,
 ) -> (Vec<Box<TrajectorySegment>>, Vec<usize>) {
-    let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
-    let mut firsts = Vec::with_capacity(motion.moves.len());
-    for m in &motion.moves {
+    let (mut out, mut firsts) = (Vec::new(), Vec::new());
+    append_segments(&mut out, &mut firsts, plan_id, &motion.moves);
+    let count = out.len() as u32;
+    for s in &mut out {
+        s.segment_count = count;
+    }
+    if let Some(part) = part {
+        set_part(&mut out, part);
+    }
+    (out, firsts)
+}
+
+/// [`to_segments`] of `moves`, continuing the plan's segments `out` (and the index of
+/// each move's first segment, `firsts`): the segment count is left for the sender to set,
+/// the plan may go on.
+pub fn append_segments(
+    out: &mut Vec<Box<TrajectorySegment>>,
+    firsts: &mut Vec<usize>,
+    plan_id: u64,
+    moves: &[Move],
+) {
+    for m in moves {
         firsts.push(out.len());
         let mut start = 0;
         while start + 1 < m.waypoints.len() || (start == 0 && !m.waypoints.is_empty()) {
@@ -80,17 +99,16 @@ pub fn to_segments(
             start = end - 1;
         }
     }
-    let count = out.len() as u32;
-    for s in &mut out {
-        s.segment_count = count;
-    }
-    if let (Some(first), Some(part)) = (out.first_mut(), part) {
+}
+
+/// The plan's first segment tells the executor that `part` rests where it says.
+pub fn set_part(segments: &mut [Box<TrajectorySegment>], part: &PartAt) {
+    if let Some(first) = segments.first_mut() {
         first.flags |= SEGMENT_SETS_PART_POSE_FLAG;
         first.part_pose = Pose::from_isometry(&part.pose);
         first.object = part.object;
         first.object_scale = part.scale;
     }
-    (out, firsts)
 }
 
 /// Duration of each segment (s).
