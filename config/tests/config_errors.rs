@@ -24,10 +24,10 @@ fn assert_message(text: &str, fragments: &[&str]) {
 fn shipped_file_equals_the_built_in_defaults() {
     let parsed = parse_str(DEFAULT_CELL_TOML, "cell.toml").unwrap();
     assert_eq!(parsed, CellConfig::default());
-    let on_disk = Cell::from_file(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/cell.toml"
-    )));
+    // Where cargo runs the test from, not where it was built (a build cache shared by
+    // checkouts in other folders keeps the binary).
+    let dir = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".to_string());
+    let on_disk = Cell::from_file(&std::path::Path::new(&dir).join("cell.toml"));
     assert_eq!(on_disk.unwrap().config, CellConfig::default());
 }
 

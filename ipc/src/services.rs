@@ -131,6 +131,12 @@ impl ServiceNames {
         format!("{}/{arm}/link", self.root)
     }
 
+    /// The planner's own wake-up: its planning workers tell its service loop they have
+    /// news (an event service within the one process).
+    pub fn planner_wake(&self) -> String {
+        format!("{}/planner/wake", self.root)
+    }
+
     /// The node name of a process role on this root (`cell/executor-arm1`): whoever lists
     /// the live nodes can tell which processes serve which root.
     pub fn node(&self, role: &str) -> String {
@@ -182,17 +188,56 @@ impl<P> Endpoint<P> {
     }
 }
 
-fn event_pair(node: &Node<Ipc>, name: &str) -> Result<(Notifier<Ipc>, Listener<Ipc>), IpcError> {
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+fn event_service(node: &Node<Ipc>, name: &str) -> Result<EventFactory, IpcError> {
     let service_name = name
         .try_into()
         .map_err(|e| IpcError::new(format!("use service name `{name}`"), e))?;
-    let event = node
-        .service_builder(&service_name)
+    node.service_builder(&service_name)
         .event()
         .max_listeners(16)
         .max_notifiers(16)
         .open_or_create()
-        .map_err(|e| IpcError::new(format!("open event service `{name}`"), e))?;
+        .map_err(|e| IpcError::new(format!("open event service `{name}`"), e))
+}
+
+/// A wake-up another thread sends the one that listens on `<root>/planner/wake`.
+pub struct Wake {
+    notifier: Notifier<Ipc>,
+}
+
+impl Wake {
+    /// Wakes the listener (a lost wake-up only delays it until its own timeout).
+    pub fn notify(&self) {
+        let _ = self.notifier.notify_with_custom_event_id(EVENT_SENT);
+    }
+}
+
+/// A [`Wake`] of `names`' planner, on `node` (one per thread).
+pub fn planner_wake(node: &Node<Ipc>, names: &ServiceNames) -> Result<Wake, IpcError> {
+    let name = names.planner_wake();
+    let notifier = event_service(node, &name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create notifier on `{name}`"), e))?;
+    Ok(Wake { notifier })
+}
+
+/// What [`planner_wake`]'s wake-ups arrive at: attach it to the planner's WaitSet.
+pub fn planner_wake_listener(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<Listener<Ipc>, IpcError> {
+    let name = names.planner_wake();
+    event_service(node, &name)?
+        .listener_builder()
+        .create()
+        .map_err(|e| IpcError::new(format!("create listener on `{name}`"), e))
+}
+
+fn event_pair(node: &Node<Ipc>, name: &str) -> Result<(Notifier<Ipc>, Listener<Ipc>), IpcError> {
+    let event = event_service(node, name)?;
     let notifier = event
         .notifier_builder()
         .create()

@@ -63,8 +63,11 @@ fn report(label: &str, (warm_up, runs): &(Option<f64>, Vec<FirstMotion>)) {
         Some(ms) => println!("  first request (part precomputed): {ms:.1} ms to first motion"),
         None => println!("  a request never moved: no warm-up figure"),
     }
-    let of = |f: Field| runs.iter().map(f).collect::<Vec<f64>>();
-    let rows: [(&str, Field); 4] = [
+    let of = |f: Field| runs.iter().map(f).filter(|v| v.is_finite()).collect();
+    let rows: [(&str, Field); 5] = [
+        ("first move out (planner's own)", |r| {
+            r.first_move_ms.unwrap_or(f64::NAN)
+        }),
         ("planning (the planner's own)", |r| r.planning_ms),
         ("request → planned event", |r| r.planned_ms),
         ("request → first motion tick", |r| r.motion_ms),
@@ -73,7 +76,7 @@ fn report(label: &str, (warm_up, runs): &(Option<f64>, Vec<FirstMotion>)) {
         }),
     ];
     for (what, f) in rows {
-        println!("  {what:<29} {}", summary(of(f), "ms"));
+        println!("  {what:<30} {}", summary(of(f), "ms"));
     }
 }
 

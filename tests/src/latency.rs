@@ -14,6 +14,10 @@ pub struct FirstMotion {
     pub planned_ms: f64,
     pub motion_ms: f64,
     pub planning_ms: f64,
+    /// The planner's own time until the first move went out, as its `planned` event's
+    /// text says it ("first move out after … ms"; `None` from a planner that sends a
+    /// plan whole).
+    pub first_move_ms: Option<f64>,
 }
 
 /// Times to the `planned` event and to the first `JointState` showing the plan active, in
@@ -43,7 +47,7 @@ pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
         let sent = Instant::now();
         let pending = client.send(&request).expect("send");
         let mut planned = None;
-        let mut planning_s = 0.0;
+        let (mut planning_s, mut first_move_ms) = (0.0, None);
         let mut moving = None;
         let mut done = false;
         while !done && sent.elapsed() < Duration::from_secs(60) {
@@ -52,6 +56,7 @@ pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
                     PlanEventKind::Planned => {
                         planned = planned.or(Some(sent.elapsed()));
                         planning_s = r.payload().plan_time_s;
+                        first_move_ms = first_move_out_ms(&r.payload().text.to_display());
                     }
                     k if k.is_terminal() => done = true,
                     _ => {}
@@ -63,17 +68,26 @@ pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
             {
                 moving = Some(sent.elapsed());
             }
-            std::hint::spin_loop();
+            // Polled every 50 µs, not spun: a spinning client takes one of this machine's
+            // two cores from the planner and the executor it measures.
+            std::thread::sleep(Duration::from_micros(50));
         }
         if let (Some(p), Some(m)) = (planned, moving) {
             samples.push(FirstMotion {
                 planned_ms: p.as_secs_f64() * 1e3,
                 motion_ms: m.as_secs_f64() * 1e3,
                 planning_ms: planning_s * 1e3,
+                first_move_ms,
             });
         }
     }
     samples
+}
+
+/// The ms of "first move out after … ms" in a `planned` event's text.
+fn first_move_out_ms(text: &str) -> Option<f64> {
+    let (_, after) = text.split_once("first move out after ")?;
+    after.split_whitespace().next()?.parse().ok()
 }
 
 /// `min, median, max (n runs)` of values in `unit`.

@@ -161,7 +161,8 @@ impl PlanReport {
 
 /// Plans requests for one arm, caching each part's precomputation.
 pub struct RequestPlanner {
-    pub cell: CellModel,
+    /// Shared with whoever draws this arm's plans (the service loop).
+    pub cell: Arc<CellModel>,
     settings: PartSettings,
     cache: HashMap<(String, u64), Arc<PartPlan>>,
     /// Bound on one request's planning (`planner.plan_timeout_s` when serving), checked
@@ -173,7 +174,7 @@ pub struct RequestPlanner {
 impl RequestPlanner {
     pub fn new(config: &CellConfig, robot: RobotModel, arm: &ArmConfig) -> Self {
         Self {
-            cell: CellModel::new(config, robot, arm),
+            cell: Arc::new(CellModel::new(config, robot, arm)),
             settings: PartSettings::from_config(config),
             cache: HashMap::new(),
             plan_timeout: None,

@@ -17,13 +17,13 @@ use iceoryx2::node::Node;
 use cell_ipc::RECOVERY_PLAN_IDS;
 
 use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
-use super::world::{self, NoStart};
+use super::worker::{self, Job, Outcome, Worker};
+use super::world;
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
     event, failed, goal, segments,
 };
-use crate::graph::PartPlan;
-use crate::plan::{BlockMoves, PlanFailure, PlanRequest, RequestPlanner, TablePose};
+use crate::plan::{BlockMoves, PlanFailure, PlanRequest, RequestPlanner};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
@@ -68,11 +68,24 @@ struct RestCheck {
     pose: cell_ipc::Pose,
 }
 
+/// A job the arm's worker has under way.
+struct Planning {
+    job: u64,
+    /// The client's request until its plan starts or fails; `None` for a recovery.
+    request: Option<Request>,
+    payload: cell_ipc::PlacementRequest,
+    began: Instant,
+    /// A streamed plan's request, its moves' first segments, and when its first move
+    /// went out.
+    plan_request: Option<PlanRequest>,
+    firsts: Vec<usize>,
+    first_move_s: f64,
+}
+
 pub(super) struct Arm {
     pub(super) name: String,
     /// For an arm on another host (`bridge.remote_arms`): its link.
     link: Option<RemoteLink>,
-    planner: RequestPlanner,
     trajectory: RequestClient<TrajectorySegment, SegmentAck>,
     commands: RequestClient<cell_ipc::ExecutorCommand, cell_ipc::CommandAck>,
     reset_sent: Option<Instant>,
@@ -91,10 +104,9 @@ pub(super) struct Arm {
     /// A plan whose executor shows no progress for this long is aborted.
     stall_timeout: Duration,
     goal_tolerance: goal::GoalTolerance,
-    /// Plans compared by cost per request (`planner.alternatives`).
-    alternatives: usize,
-    /// The in-flight repair tests' hook ([`crate::plan::BLOCK_MOVE_ENV`]).
-    block: Option<BlockMoves>,
+    /// The arm's planning thread, and the job it has under way.
+    worker: Worker,
+    planning: Option<Planning>,
     /// `planner.held_part = "plan_from_hand"`: a part left in the hand is not put down
     /// first when the next task moves it on from where it is.
     plan_from_hand: bool,
@@ -115,11 +127,19 @@ impl Arm {
             .contains(&arm.name)
             .then(|| RemoteLink::new(config, node, names, &arm.name))
             .transpose()?;
+        let planner = RequestPlanner::new(config, robot.clone(), arm)
+            .with_timeout(Duration::from_secs_f64(config.planner.plan_timeout_s));
+        let settings = worker::Settings {
+            name: arm.name.clone(),
+            alternatives: config.planner.alternatives as usize,
+            stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
+            block: BlockMoves::from_env().map_err(anyhow::Error::msg)?,
+        };
         Ok(Arm {
             name: arm.name.clone(),
             link,
-            planner: RequestPlanner::new(config, robot.clone(), arm)
-                .with_timeout(Duration::from_secs_f64(config.planner.plan_timeout_s)),
+            worker: Worker::start(planner, settings, names)?,
+            planning: None,
             trajectory: services::trajectory_client(node, names, &arm.name)?,
             commands: services::command_client(node, names, &arm.name)?,
             reset_sent: None,
@@ -133,9 +153,7 @@ impl Arm {
             advanced_at: Instant::now(),
             stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
             goal_tolerance: goal::GoalTolerance::of_cell(config),
-            alternatives: config.planner.alternatives as usize,
             plan_from_hand: config.planner.held_part == "plan_from_hand",
-            block: BlockMoves::from_env().map_err(anyhow::Error::msg)?,
         })
     }
 
@@ -161,6 +179,7 @@ impl Arm {
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
         self.drop_cancelled(log);
+        self.from_worker(plans, log)?;
         let mut silent_after = EXECUTOR_TIMEOUT;
         if let Some(link) = &mut self.link {
             let lost_meanwhile = link.poll()?;
@@ -202,7 +221,8 @@ impl Arm {
             }
             return self.stream(plans, log);
         }
-        if !alive {
+        if !alive || self.planning.is_some() {
+            // (A plan under way waits for its worker.)
             return Ok(());
         }
         let mode = self.latest.map_or(ExecutorMode::Fault, |s| {
@@ -229,7 +249,7 @@ impl Arm {
             && !(self.plan_from_hand && next_moves_it)
         {
             self.recovery_tried = true;
-            self.recover(plans, log);
+            self.recover();
             return Ok(());
         }
         if self.queue.is_empty() {
@@ -324,6 +344,7 @@ impl Arm {
         Ok(())
     }
 
+    /// Hands `request` to the arm's worker, unless its id is refused.
     fn start(&mut self, plans: &PlanServer, request: Request, log: &mut PlanLog) {
         let r = *request.payload();
         let own = (r.request_id & RECOVERY_PLAN_IDS != 0).then(|| {
@@ -332,28 +353,8 @@ impl Arm {
                 r.request_id
             )
         });
-        let mut plan_request = segments::plan_request(&r);
-        // Where the part is when the hand holds it: the plan starts from the grip.
-        let mut from_hand = None;
-        let refused = match own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name)) {
-            Some(text) => Some(text),
-            None if r.starts_from_world() => match self.world_start(&r) {
-                Ok(Some((start, kind))) => {
-                    plan_request.start = start;
-                    plan_request.start_kind = kind;
-                    None
-                }
-                Ok(None) => {
-                    let held = self.latest.unwrap_or_default().part_pose.to_isometry();
-                    plan_request.start.x_m = held.translation.x;
-                    plan_request.start.y_m = held.translation.y;
-                    from_hand = Some(held);
-                    None
-                }
-                Err(text) => Some(text),
-            },
-            None => None,
-        };
+        // (Where a request without `from` starts, the worker finds out.)
+        let refused = own.or_else(|| reused_plan_id(self.latest, r.request_id, &self.name));
         if let Some(text) = refused {
             end_with_failure(
                 plans,
@@ -365,72 +366,139 @@ impl Arm {
             );
             return;
         }
-        let start_q = self
-            .latest
-            .map(|s| s.commanded_positions_rad)
-            .unwrap_or(self.planner.cell.home);
-        if from_hand.is_none() && self.alternatives <= 1 {
-            self.start_streamed(plans, request, &plan_request, &start_q, log);
-            return;
-        }
-        let object = r.object.to_display().to_string();
-        let began = Instant::now();
-        let compared = match &from_hand {
-            Some(held) => self
-                .planner
-                .plan_held(&object, r.object_scale, &plan_request, &start_q, held)
-                .map(|report| vec![(0, report)]),
-            None => self.planner.alternatives_from(
-                &object,
-                r.object_scale,
-                &plan_request,
-                (true, &start_q),
-                self.alternatives,
-            ),
-        };
-        let plan_time_s = began.elapsed().as_secs_f64();
-        // The cheapest first; the runners-up are kept for their cost only.
-        let compared = compared.map(|reports| {
-            let mut reports = reports.into_iter().map(|(_, r)| r);
-            let first = reports.next();
-            let costs: Vec<f64> = reports
-                .filter_map(|r| Some(r.motion?.ok()?.duration_s()))
-                .collect();
-            (first, costs)
+        self.submit(Job::Plan {
+            request: r,
+            state: self.latest,
         });
-        let compared = match compared {
-            Ok((Some(report), costs)) => Ok((report, costs)),
-            // (Not reached: the comparison always returns the first search's report.)
-            Ok((None, _)) => Err((
-                FailureReason::Internal,
-                "the planner compared no plans".to_string(),
-            )),
-            Err(e) => Err((FailureReason::UnknownObject, e.to_string())),
+        if let Some(planning) = self.planning.as_mut() {
+            planning.request = Some(request);
+        }
+    }
+
+    /// Hands `job` to the arm's worker (a failure to, which only a worker that panicked
+    /// gives, is printed: the request then waits for nothing and ends by its timeout).
+    fn submit(&mut self, job: Job) {
+        let payload = match &job {
+            Job::Plan { request, .. } => *request,
+            Job::Recover { state } => cell_ipc::PlacementRequest {
+                // The cell's own plan ids: above any client's, one per executor tick.
+                request_id: RECOVERY_PLAN_IDS | state.tick,
+                arm: FixedText::truncated(&self.name),
+                object: state.part_object,
+                object_scale: state.part_scale,
+                ..cell_ipc::PlacementRequest::default()
+            },
         };
-        let (report, runners_up) = match compared {
-            Ok(found) => found,
-            Err((reason, text)) => {
-                end_with_failure(
-                    plans,
-                    log,
-                    Some(&self.name),
-                    &request,
-                    (PlanEventKind::Failed, reason),
-                    &text,
-                );
-                return;
+        match self.worker.submit(job) {
+            Ok(job) => {
+                self.planning = Some(Planning {
+                    job,
+                    request: None,
+                    payload,
+                    began: Instant::now(),
+                    plan_request: None,
+                    firsts: Vec::new(),
+                    first_move_s: 0.0,
+                });
             }
-        };
-        let part_start = match from_hand {
-            Some(held) => Some(held),
-            None => self.part_start(&plan_request, &report),
-        };
-        let (plan, motion, part_start) = match (&report.plan, &report.motion, part_start) {
-            (Ok(plan), Some(Ok(motion)), Some(part_start)) => (plan, motion, part_start),
-            _ => {
-                self.unplanned(plans, &request, &plan_request, &report, part_start, log);
-                return;
+            Err(e) => eprintln!("planner: {}: {e:#}", self.name),
+        }
+    }
+
+    /// Routes what the worker found of the job under way; a former job's news is
+    /// dropped (its request was cancelled or its plan ended meanwhile).
+    fn from_worker(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+        while let Some((job, outcome)) = self.worker.next()? {
+            let Some(planning) = self.planning.as_mut().filter(|p| p.job == job) else {
+                continue;
+            };
+            let r = planning.payload;
+            // The plan streaming to the executor, if it is this job's.
+            let streaming = self
+                .execution
+                .as_ref()
+                .is_some_and(|e| e.plan_id == r.request_id && e.open);
+            match outcome {
+                Outcome::Over => self.planning = None,
+                Outcome::Refused(reason, text) => {
+                    if let Some(request) = planning.request.take() {
+                        let ends = (PlanEventKind::Failed, reason);
+                        end_with_failure(plans, log, Some(&self.name), &request, ends, &text);
+                    }
+                }
+                Outcome::Unplanned {
+                    plan_request,
+                    report,
+                    part_start,
+                } => {
+                    if let Some(request) = planning.request.take() {
+                        self.unplanned(plans, &request, &plan_request, &report, part_start, log);
+                    }
+                }
+                Outcome::Whole {
+                    plan_request,
+                    report,
+                    runners_up,
+                    plan_time_s,
+                    part_start,
+                } => {
+                    if let Some(request) = planning.request.take() {
+                        let planned = (&plan_request, &report, runners_up.as_slice());
+                        self.execute_whole(plans, request, planned, plan_time_s, part_start, log);
+                    }
+                }
+                Outcome::First {
+                    plan_request,
+                    moves,
+                    part_start,
+                } => {
+                    if let Some(request) = planning.request.take() {
+                        planning.plan_request = Some(plan_request);
+                        self.execute_first(plans, request, &moves, part_start, log);
+                    }
+                }
+                Outcome::More(moves) => {
+                    if let Some(exe) = self.execution.as_mut().filter(|_| streaming) {
+                        let firsts = &mut planning.firsts;
+                        segments::append_segments(&mut exe.segments, firsts, r.request_id, &moves);
+                    }
+                }
+                Outcome::Repaired(text) => recovery_note(&self.name, log, &text, Level::Warn),
+                Outcome::Finished {
+                    report,
+                    plan_time_s,
+                    repairs,
+                } => {
+                    if streaming {
+                        self.streamed(plans, &report, plan_time_s, repairs, log);
+                    }
+                }
+                Outcome::Ended(reason, text) => {
+                    if streaming {
+                        self.stop_executor();
+                        self.abort(plans, log, reason, &text);
+                    }
+                }
+                Outcome::Recovery(found) => self.put_down(plans, found, log),
             }
+        }
+        Ok(())
+    }
+
+    /// Executes `request`'s plan, found whole: every segment is known before the first
+    /// goes out.
+    fn execute_whole(
+        &mut self,
+        plans: &PlanServer,
+        request: Request,
+        (plan_request, report, runners_up): (&PlanRequest, &crate::plan::PlanReport, &[f64]),
+        plan_time_s: f64,
+        part_start: nalgebra::Isometry3<f64>,
+        log: &mut PlanLog,
+    ) {
+        let r = *request.payload();
+        let (Ok(plan), Some(Ok(motion))) = (&report.plan, &report.motion) else {
+            return;
         };
         let part = segments::PartAt {
             object: r.object,
@@ -442,7 +510,7 @@ impl Arm {
         let (segments, firsts) = segments::to_segments(r.request_id, motion, new_part);
         let planned = PlanEvent {
             plan_time_s,
-            ..planned_event(&r, &report, &runners_up, segments.len(), "")
+            ..planned_event(&r, report, runners_up, segments.len(), "")
         };
         let mut exe = self.execution_of(Some(request), r, segments);
         exe.part_goal = planned.part_goal;
@@ -457,59 +525,35 @@ impl Arm {
             eprintln!("planner: warning: {e:#}");
         }
         log.plan(&PlanView {
-            runner_up_s: &runners_up,
-            ..self.view(r.request_id, &plan_request, &report, Some(part_start))
+            runner_up_s: runners_up,
+            ..self.view(r.request_id, plan_request, report, Some(part_start))
         });
     }
 
-    /// Starts `request` streamed: its first move goes to the executor as soon as the
-    /// sequence is found and that move is planned and checked; the rest is planned while
-    /// it runs, each piece after the one before, and a piece that fails is repaired from
-    /// where the arm and the part will be (see [`crate::plan::MotionStream`]). When no
-    /// repair is found, the arm stops on its checked path and the task ends with why.
-    fn start_streamed(
+    /// Starts `request`'s streamed plan with its first move (`moves`): it goes to the
+    /// executor now, and the rest follows as the worker plans it (see
+    /// [`crate::plan::MotionStream`]).
+    fn execute_first(
         &mut self,
         plans: &PlanServer,
         request: Request,
-        plan_request: &PlanRequest,
-        start_q: &crate::kinematics::Joints,
+        moves: &[crate::motion::Move],
+        part_start: nalgebra::Isometry3<f64>,
         log: &mut PlanLog,
     ) {
         let r = *request.payload();
-        let object = r.object.to_display().to_string();
-        let began = Instant::now();
-        let started =
-            self.planner
-                .stream(&object, r.object_scale, plan_request, start_q, self.block);
-        let (mut stream, first) = match started {
-            Ok(Ok(started)) => started,
-            Ok(Err(report)) => {
-                let part_start = self.part_start(plan_request, &report);
-                self.unplanned(plans, &request, plan_request, &report, part_start, log);
-                return;
-            }
-            Err(e) => {
-                end_with_failure(
-                    plans,
-                    log,
-                    Some(&self.name),
-                    &request,
-                    (PlanEventKind::Failed, FailureReason::UnknownObject),
-                    &e.to_string(),
-                );
-                return;
-            }
+        let Some(planning) = self.planning.as_mut() else {
+            return;
         };
-        let first_move_s = began.elapsed().as_secs_f64();
-        let part = segments::PartAt {
-            object: r.object,
-            scale: r.object_scale,
-            pose: stream.plan.path[0].world,
-        };
-        let (mut segments, mut firsts) = (Vec::new(), Vec::new());
-        segments::append_segments(&mut segments, &mut firsts, r.request_id, &first);
+        let mut segments = Vec::new();
+        segments::append_segments(&mut segments, &mut planning.firsts, r.request_id, moves);
         // A request from the world state moves the part where the scene has it.
         if !r.starts_from_world() {
+            let part = segments::PartAt {
+                object: r.object,
+                scale: r.object_scale,
+                pose: part_start,
+            };
             segments::set_part(&mut segments, &part);
         }
         let mut exe = self.execution_of(Some(request), r, segments);
@@ -518,93 +562,49 @@ impl Arm {
         if let Err(e) = self.stream(plans, log) {
             eprintln!("planner: warning: {e:#}");
         }
-        // The rest, planned while the first move runs.
-        let mut ended = None;
-        while let Some(piece) = stream.next(&self.planner.cell) {
-            let Some(exe) = self.execution.as_mut() else {
-                // The plan ended meanwhile (its executor refused it or went away).
-                return;
-            };
-            match piece {
-                Ok(moves) => {
-                    segments::append_segments(&mut exe.segments, &mut firsts, r.request_id, &moves);
-                }
-                Err(failure) => {
-                    ended = Some(failure);
-                    break;
-                }
-            }
+        if let Some(planning) = self.planning.as_mut() {
+            planning.first_move_s = planning.began.elapsed().as_secs_f64();
         }
-        for repair in &stream.repairs {
-            let text = format!(
-                "request {}: {}; re-planned in flight from where the part rests then, the arm going on meanwhile",
-                r.request_id, repair.failure
-            );
-            recovery_note(&self.name, log, &text, Level::Warn);
-        }
-        if let Some(failure) = ended {
-            let reason = match &failure {
-                crate::plan::StreamFailure::Repair { search, .. } => {
-                    plan_failure_reason(&Err(search.clone()))
-                }
-                crate::plan::StreamFailure::Motion(_) => FailureReason::GraphDisconnected,
-            };
-            let text =
-                format!("stopped on its checked path, no repair ahead of the arm: {failure}");
-            self.stop_executor();
-            self.abort(plans, log, reason, &text);
-            return;
-        }
-        let repairs = stream.repairs.len();
-        let report = stream.finish();
-        let (Ok(plan), Some(Ok(motion)), Some(exe)) =
-            (&report.plan, &report.motion, self.execution.as_mut())
-        else {
+    }
+
+    /// The streamed plan is complete (`report`): its last segments may say so, and the
+    /// client hears it was planned.
+    fn streamed(
+        &mut self,
+        plans: &PlanServer,
+        report: &crate::plan::PlanReport,
+        plan_time_s: f64,
+        repairs: usize,
+        log: &mut PlanLog,
+    ) {
+        let (Some(planning), Some(exe)) = (self.planning.as_ref(), self.execution.as_mut()) else {
             return;
         };
+        let (Ok(plan), Some(Ok(motion))) = (&report.plan, &report.motion) else {
+            return;
+        };
+        let r = planning.payload;
+        let first_ms = planning.first_move_s * 1e3;
         let note = match repairs {
-            0 => format!(", first move out after {:.1} ms", first_move_s * 1e3),
-            n => format!(
-                ", first move out after {:.1} ms, repaired in flight {n}×",
-                first_move_s * 1e3
-            ),
+            0 => format!("; first move out after {first_ms:.2} ms"),
+            n => format!("; first move out after {first_ms:.2} ms, repaired in flight {n}×"),
         };
         let planned = PlanEvent {
-            plan_time_s: began.elapsed().as_secs_f64(),
-            ..planned_event(&r, &report, &[], exe.segments.len(), &note)
+            plan_time_s,
+            ..planned_event(&r, report, &[], exe.segments.len(), &note)
         };
         exe.open = false;
         exe.durations = segments::durations(&exe.segments);
         exe.part_goal = planned.part_goal;
-        exe.rest_checks = rest_checks(&motion.moves, &firsts, plan);
+        exe.rest_checks = rest_checks(&motion.moves, &planning.firsts, plan);
         if let Some(request) = &exe.request {
             let _ = plans.respond(request, &planned);
         }
+        let plan_request = planning
+            .plan_request
+            .unwrap_or_else(|| segments::plan_request(&r));
         let part_start = plan.path.first().map(|n| n.world);
-        log.plan(&self.view(r.request_id, plan_request, &report, part_start));
-    }
-
-    /// Where the part starts in `report`'s plan: the request's start placement at its
-    /// table pose; `None` for a start placement that does not exist (the plan failed).
-    fn part_start(
-        &self,
-        plan_request: &PlanRequest,
-        report: &crate::plan::PlanReport,
-    ) -> Option<nalgebra::Isometry3<f64>> {
-        let start = plan_request.start;
-        let starts_in = match plan_request.start_kind {
-            crate::placement::PlacementKind::Planar => &report.part.planar,
-            crate::placement::PlacementKind::Pin => &report.part.pin,
-        };
-        starts_in.get(start.placement).map(|p| {
-            PartPlan::world_pose(
-                p,
-                start.x_m,
-                start.y_m,
-                start.yaw_rad,
-                self.planner.cell.fixtures.table_surface_z_m,
-            )
-        })
+        log.plan(&self.view(r.request_id, &plan_request, report, part_start));
     }
 
     /// Ends `request`, whose plan or motion `report` did not find, with why.
@@ -654,86 +654,46 @@ impl Arm {
     /// Puts down the part an aborted task left in the hand: into the nearest planar
     /// placement the grip reaches, then home (the cell's own plan, no client's). When no
     /// spot is found the part stays held and says so; a task without `from` is then
-    /// refused until an operator takes the part.
-    fn recover(&mut self, plans: &PlanServer, log: &mut PlanLog) {
-        let Some(state) = self.latest else {
+    /// refused until an operator takes the part. The worker looks for the spot.
+    fn recover(&mut self) {
+        if let Some(state) = self.latest {
+            self.submit(Job::Recover { state });
+        }
+    }
+
+    /// Executes the put-down the worker `found` for the recovery under way.
+    fn put_down(
+        &mut self,
+        plans: &PlanServer,
+        found: Result<(crate::motion::PutDown, f64), String>,
+        log: &mut PlanLog,
+    ) {
+        let Some(planning) = self.planning.as_ref() else {
             return;
         };
-        let object = state.part_object.to_display().to_string();
-        let t = Instant::now();
-        let part = match self.planner.part(&object, state.part_scale) {
-            Ok((part, _)) => part,
-            Err(e) => {
-                let text = format!("recovery: the held part `{object}` cannot be modelled: {e}");
-                recovery_note(&self.name, log, &text, Level::Error);
-                return;
-            }
+        let payload = planning.payload;
+        let (down, plan_ms) = match found {
+            Ok(found) => found,
+            Err(text) => return recovery_note(&self.name, log, &text, Level::Error),
         };
-        let cell = &self.planner.cell;
-        let q = state.commanded_positions_rad;
-        let part_world = state.part_pose.to_isometry();
-        let Some(down) = crate::motion::put_down(&part, cell, &cell.world, &q, &part_world) else {
-            let text = format!(
-                "recovery: no planar or pin placement within reach of the grip on `{object}`; the part stays in the hand until an operator takes it"
-            );
-            recovery_note(&self.name, log, &text, Level::Error);
-            return;
-        };
-        // The cell's own plan ids: above any client's, one per executor tick.
-        let plan_id = RECOVERY_PLAN_IDS | state.tick;
-        let (segments, _) = segments::to_segments(plan_id, &down.motion, None);
+        let (segments, _) = segments::to_segments(payload.request_id, &down.motion, None);
         let at = down.part_world.translation.vector;
         let text = format!(
-            "recovery: putting the held `{object}` down in {} placement {} at [{:.3}, {:.3}, {:.3}] m ({:.1} ms to plan, {:.1} s of motion)",
+            "recovery: putting the held `{}` down in {} placement {} at [{:.3}, {:.3}, {:.3}] m ({plan_ms:.1} ms to plan, {:.1} s of motion)",
+            payload.object.to_display(),
             down.kind.name(),
             down.placement,
             at.x,
             at.y,
             at.z,
-            t.elapsed().as_secs_f64() * 1e3,
             down.motion.duration_s()
         );
         recovery_note(&self.name, log, &text, Level::Warn);
-        let payload = cell_ipc::PlacementRequest {
-            request_id: plan_id,
-            arm: FixedText::truncated(&self.name),
-            object: state.part_object,
-            object_scale: state.part_scale,
-            ..cell_ipc::PlacementRequest::default()
-        };
         let mut exe = self.execution_of(None, payload, segments);
         exe.part_goal = cell_ipc::Pose::from_isometry(&down.part_world);
         self.execution = Some(exe);
         if let Err(e) = self.stream(plans, log) {
             eprintln!("planner: warning: {e:#}");
-        }
-    }
-
-    /// Where request `r`, which names no start, starts: where the arm's part rests.
-    /// Where a request without a start starts: the placement its part rests in, or `None`
-    /// when the hand holds it (the plan starts from the grip); `Err` with the reason when
-    /// it cannot start.
-    fn world_start(
-        &mut self,
-        r: &cell_ipc::PlacementRequest,
-    ) -> Result<Option<(TablePose, crate::placement::PlacementKind)>, String> {
-        let state = self.latest.unwrap_or_default();
-        let object = r.object.to_display().to_string();
-        let part = match self.planner.part(&object, r.object_scale) {
-            Ok((part, _)) => part,
-            Err(e) => return Err(e.to_string()),
-        };
-        let surface = self.planner.cell.fixtures.table_surface_z_m;
-        let pin = self.planner.cell.world.pin_xy_m();
-        match world::world_start(&state, r, &part, surface, pin) {
-            Ok(start) => Ok(Some(start)),
-            Err(NoStart::Held) => Ok(None),
-            Err(NoStart::Refused(text)) => Err(text),
-            Err(NoStart::Moving) => Err(format!(
-                "arm `{}`'s part was still moving after {:.0} s: a task without `from` starts from a part at rest",
-                self.name,
-                self.stall_timeout.as_secs_f64()
-            )),
         }
     }
 
@@ -751,7 +711,7 @@ impl Arm {
             executor_time_s: self.latest.map(|s| s.time_s),
             request,
             report,
-            cell: &self.planner.cell,
+            cell: &self.worker.cell,
             part_start,
             runner_up_s: &[],
         }
@@ -948,6 +908,15 @@ impl Arm {
             }
             keep
         });
+        if let Some(planning) = self.planning.as_mut()
+            && planning.request.as_ref().is_some_and(|r| !r.is_connected())
+        {
+            // Its worker's news is dropped: nothing of it reaches the executor.
+            planning.request = None;
+            let id = planning.payload.request_id;
+            let text = format!("request {id} cancelled by its client while it was planned");
+            log.event(Some(name), &text, Level::Warn);
+        }
         if let Some(exe) = self.execution.as_ref()
             && exe.request.as_ref().is_some_and(|r| !r.is_connected())
         {
@@ -992,7 +961,9 @@ impl Arm {
 }
 
 /// The wire's reason for a request whose plan `plan` is, or (`Ok`) whose motion failed.
-fn plan_failure_reason(plan: &Result<crate::graph::RegraspPlan, PlanFailure>) -> FailureReason {
+pub(super) fn plan_failure_reason(
+    plan: &Result<crate::graph::RegraspPlan, PlanFailure>,
+) -> FailureReason {
     // The wire has no motion-failure code: blocked motion reads as a graph with no
     // feasible path left, which is what it amounts to after the retries.
     match plan {

@@ -3,12 +3,14 @@
 //!
 //! Every request gets a stream of `PlanEvent`s: accepted → planned (or failed) →
 //! executing (progress) → done, or aborted with a reason. Requests for one arm run one
-//! after the other; arms are independent.
+//! after the other, planned on the arm's own worker thread ([`worker`]); arms are
+//! independent.
 
 mod arm;
 mod goal;
 pub mod segments;
 mod watch;
+mod worker;
 mod world;
 
 use std::time::Duration;
@@ -86,6 +88,8 @@ pub fn serve(
     log: &mut PlanLog,
 ) -> anyhow::Result<()> {
     let plans = services::plan_server(node, names)?;
+    // The arms' workers wake the loop when they have news of a plan.
+    let wake = services::planner_wake_listener(node, names)?;
     log.scene(config);
     let mut arms = config
         .arms
@@ -94,6 +98,7 @@ pub fn serve(
         .collect::<anyhow::Result<Vec<_>>>()?;
     let waitset = WaitSetBuilder::new().create::<services::Ipc>()?;
     let _plans_guard = waitset.attach_notification(plans.listener())?;
+    let _wake_guard = waitset.attach_notification(&wake)?;
     let _tick = waitset.attach_interval(Duration::from_millis(5))?;
     eprintln!(
         "planner: serving `{}` for arms {:?}",
@@ -106,6 +111,7 @@ pub fn serve(
             anyhow::bail!("the launcher (pid {}) is gone; stopping", watch.pid());
         }
         plans.drain_wakeups();
+        let _ = wake.try_wait(|_| {});
         accept_requests(&plans, &mut arms, config, log)?;
         for arm in &mut arms {
             arm.service(&plans, log)?;
