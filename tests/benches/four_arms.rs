@@ -10,7 +10,8 @@
 //! plan is under way at a time; then rounds of four sent together. Every request starts a
 //! fresh L on its arm (alternating between two starts) and runs to its end before that
 //! arm's next. `FOUR_ARMS_BASELINE=DIR` runs the same with the `planner` (and `executor`)
-//! in DIR, an older build, and prints the ratios.
+//! in DIR, an older build, and prints the ratios; `FOUR_ARMS_ROUNDS` sets the rounds of
+//! each kind (10).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -18,12 +19,18 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, Pending, StateSubscriber, create_node};
 use cell_ipc::{FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames};
-use cell_tests::latency::summary;
+use cell_tests::latency::{first_move_out_ms, summary};
 use cell_tests::{Terminated, scratch_dir, unique_root, workspace_binary};
 
 const ARMS: usize = 4;
-/// Rounds of each kind: `ROUNDS * ARMS` samples each.
-const ROUNDS: u64 = 10;
+
+/// Rounds of each kind (`FOUR_ARMS_ROUNDS`, 10 by default): `ARMS` samples a round.
+fn rounds() -> u64 {
+    std::env::var("FOUR_ARMS_ROUNDS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(10)
+}
 
 /// The cell: four arms 1 m apart along y.
 fn cell_file() -> PathBuf {
@@ -44,6 +51,8 @@ fn cell_file() -> PathBuf {
 struct Sample {
     planned_ms: f64,
     motion_ms: f64,
+    /// The planner's own time to the first move, as its `planned` event says.
+    first_move_ms: f64,
 }
 
 /// A request under way on one arm.
@@ -53,6 +62,7 @@ struct Open {
     pending: Pending<PlacementRequest, PlanEvent>,
     planned: Option<f64>,
     moving: Option<f64>,
+    first_move_ms: Option<f64>,
     done: bool,
 }
 
@@ -88,6 +98,7 @@ impl Cell {
             pending,
             planned: None,
             moving: None,
+            first_move_ms: None,
             done: false,
         }
     }
@@ -98,6 +109,7 @@ impl Cell {
             match r.payload().validate().expect("event").0 {
                 PlanEventKind::Planned => {
                     open.planned.get_or_insert(ms(open.sent));
+                    open.first_move_ms = first_move_out_ms(r.payload().text.to_display());
                 }
                 kind if kind.is_terminal() => {
                     assert_eq!(
@@ -144,6 +156,7 @@ fn sample(o: &Open) -> Sample {
     Sample {
         planned_ms: o.planned.unwrap_or(f64::NAN),
         motion_ms: o.moving.unwrap_or(f64::NAN),
+        first_move_ms: o.first_move_ms.unwrap_or(f64::NAN),
     }
 }
 
@@ -189,7 +202,7 @@ fn measure(baseline: Option<&Path>) -> (Vec<Sample>, Vec<Sample>) {
     }
     let mut single = Vec::new();
     let mut running: Vec<(usize, Open)> = Vec::new();
-    for _ in 0..ROUNDS {
+    for _ in 0..rounds() {
         for k in 0..ARMS {
             // Arm k's last request runs to its end first; the others' keep moving.
             if let Some(at) = running.iter().position(|(arm, _)| *arm == k) {
@@ -205,7 +218,7 @@ fn measure(baseline: Option<&Path>) -> (Vec<Sample>, Vec<Sample>) {
     cell.until(&mut running, |o| o.done);
     single.extend(running.drain(..).map(|(_, o)| sample(&o)));
     let mut together = Vec::new();
-    for _ in 0..ROUNDS {
+    for _ in 0..rounds() {
         let mut open: Vec<(usize, Open)> = (0..ARMS).map(|k| (k, cell.send(k))).collect();
         cell.until(&mut open, |o| o.done);
         together.extend(open.iter().map(|(_, o)| sample(o)));
@@ -233,6 +246,10 @@ fn report(label: &str, (single, together): &(Vec<Sample>, Vec<Sample>)) -> (f64,
         println!(
             "  {what}  request → planned event      {}",
             summary(of(samples, |s| s.planned_ms), "ms")
+        );
+        println!(
+            "  {what}  first move out (planner's)   {}",
+            summary(of(samples, |s| s.first_move_ms), "ms")
         );
     }
     let medians = (

@@ -56,7 +56,7 @@ pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
                     PlanEventKind::Planned => {
                         planned = planned.or(Some(sent.elapsed()));
                         planning_s = r.payload().plan_time_s;
-                        first_move_ms = first_move_out_ms(&r.payload().text.to_display());
+                        first_move_ms = first_move_out_ms(r.payload().text.to_display());
                     }
                     k if k.is_terminal() => done = true,
                     _ => {}
@@ -85,7 +85,7 @@ pub fn first_motions(root: &str, runs: u64) -> Vec<FirstMotion> {
 }
 
 /// The ms of "first move out after … ms" in a `planned` event's text.
-fn first_move_out_ms(text: &str) -> Option<f64> {
+pub fn first_move_out_ms(text: &str) -> Option<f64> {
     let (_, after) = text.split_once("first move out after ")?;
     after.split_whitespace().next()?.parse().ok()
 }

@@ -44,7 +44,9 @@ fn every_trial_is_what_the_planner_says_for_its_request() {
     let config = CellConfig::default();
     let cell = CellModel::new(&config, RobotModel::builtin().unwrap(), &config.arms[0]);
     let part = &results.parts[0];
-    for t in results.trials.iter().step_by(3) {
+    // Every trial, planned alone: the trials of a corner share their moments, which must
+    // change nothing a trial finds or counts.
+    for t in &results.trials {
         let spot = [t.point.x_m, t.point.y_m + 0.2];
         let pin = (t.support == SupportMode::Pin).then_some(spot);
         let world: CollisionWorld = cell.with_pin_at(pin);
@@ -55,10 +57,22 @@ fn every_trial_is_what_the_planner_says_for_its_request() {
             planar_spot_xy: Some(spot),
             start_kind: crate::placement::PlacementKind::Planar,
         };
-        let direct = plan_sequence(part, &cell, &world, &request, &mut Default::default());
+        let mut search = Search::default();
+        let direct = plan_sequence(part, &cell, &world, &request, &mut search);
         assert_eq!(t.success, direct.is_ok(), "{t:?}");
         assert_eq!(t.regrasps, direct.as_ref().ok().map(|p| p.regrasps()));
         assert_eq!(t.reason, direct.as_ref().err().map(|e| e.code()));
+        let s = &search.stats;
+        assert_eq!(
+            (
+                t.moments_checked,
+                t.searches,
+                t.removed_edges,
+                t.graph_edges
+            ),
+            (s.moments_checked, s.searches, s.removed_edges, s.edges),
+            "{t:?}"
+        );
     }
 }
 

@@ -179,7 +179,7 @@ impl Arm {
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
         self.drop_cancelled(log);
-        self.from_worker(plans, log)?;
+        self.route_worker_news(plans, log)?;
         let mut silent_after = EXECUTOR_TIMEOUT;
         if let Some(link) = &mut self.link {
             let lost_meanwhile = link.poll()?;
@@ -367,8 +367,8 @@ impl Arm {
             return;
         }
         self.submit(Job::Plan {
-            request: r,
-            state: self.latest,
+            request: Box::new(r),
+            state: self.latest.map(Box::new),
         });
         if let Some(planning) = self.planning.as_mut() {
             planning.request = Some(request);
@@ -379,7 +379,7 @@ impl Arm {
     /// gives, is printed: the request then waits for nothing and ends by its timeout).
     fn submit(&mut self, job: Job) {
         let payload = match &job {
-            Job::Plan { request, .. } => *request,
+            Job::Plan { request, .. } => **request,
             Job::Recover { state } => cell_ipc::PlacementRequest {
                 // The cell's own plan ids: above any client's, one per executor tick.
                 request_id: RECOVERY_PLAN_IDS | state.tick,
@@ -389,13 +389,15 @@ impl Arm {
                 ..cell_ipc::PlacementRequest::default()
             },
         };
+        // Before the worker has it: its first move's time is from here.
+        let began = Instant::now();
         match self.worker.submit(job) {
             Ok(job) => {
                 self.planning = Some(Planning {
                     job,
                     request: None,
                     payload,
-                    began: Instant::now(),
+                    began,
                     plan_request: None,
                     firsts: Vec::new(),
                     first_move_s: 0.0,
@@ -407,7 +409,7 @@ impl Arm {
 
     /// Routes what the worker found of the job under way; a former job's news is
     /// dropped (its request was cancelled or its plan ended meanwhile).
-    fn from_worker(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
+    fn route_worker_news(&mut self, plans: &PlanServer, log: &mut PlanLog) -> anyhow::Result<()> {
         while let Some((job, outcome)) = self.worker.next()? {
             let Some(planning) = self.planning.as_mut().filter(|p| p.job == job) else {
                 continue;
@@ -657,7 +659,9 @@ impl Arm {
     /// refused until an operator takes the part. The worker looks for the spot.
     fn recover(&mut self) {
         if let Some(state) = self.latest {
-            self.submit(Job::Recover { state });
+            self.submit(Job::Recover {
+                state: Box::new(state),
+            });
         }
     }
 

@@ -5,6 +5,7 @@
 //! the executor, states in; one arm's long plan delays no other arm's.
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -20,15 +21,49 @@ use crate::graph::PartPlan;
 use crate::motion::{Move, PutDown};
 use crate::plan::{BlockMoves, PlanReport, PlanRequest, RequestPlanner, StreamFailure, TablePose};
 
+/// How many of the process's workers are planning a request up to its first move. A worker
+/// planning the rest of a streamed plan lets them go first (up to [`YIELD_LIMIT`] a
+/// piece): with four arms asking at once on two cores, each first move is out before the
+/// others' later pieces are planned, which their arms will not reach for a second.
+static FIRST_MOVES_PENDING: AtomicUsize = AtomicUsize::new(0);
+
+/// The longest a piece of a plan's rest waits for other arms' first moves: a long search
+/// on one arm never starves another's stream.
+const YIELD_LIMIT: Duration = Duration::from_millis(5);
+
+/// Counts a first move as pending while it lives.
+struct FirstMovePending;
+
+impl FirstMovePending {
+    fn new() -> Self {
+        FIRST_MOVES_PENDING.fetch_add(1, Ordering::AcqRel);
+        Self
+    }
+}
+
+impl Drop for FirstMovePending {
+    fn drop(&mut self) {
+        FIRST_MOVES_PENDING.fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
+/// Waits while other workers plan first moves, up to [`YIELD_LIMIT`].
+fn let_first_moves_go() {
+    let since = Instant::now();
+    while FIRST_MOVES_PENDING.load(Ordering::Acquire) > 0 && since.elapsed() < YIELD_LIMIT {
+        std::thread::sleep(Duration::from_micros(20));
+    }
+}
+
 /// What an arm's worker is asked to do.
 pub(super) enum Job {
     /// Plan `request` with the arm as `state` shows it (`None`: no state yet).
     Plan {
-        request: PlacementRequest,
-        state: Option<JointState>,
+        request: Box<PlacementRequest>,
+        state: Option<Box<JointState>>,
     },
     /// Find where to put down the part the hand holds in `state`.
-    Recover { state: JointState },
+    Recover { state: Box<JointState> },
 }
 
 /// What a worker found, in the order it found it; every job ends with `Over`.
@@ -185,9 +220,13 @@ fn serve(
             wake.notify();
         };
         match job {
-            Job::Plan { request, state } => {
-                plan(&mut planner, settings, &request, state, &mut send)
-            }
+            Job::Plan { request, state } => plan(
+                &mut planner,
+                settings,
+                &request,
+                state.map(|s| *s),
+                &mut send,
+            ),
             Job::Recover { state } => send(Outcome::Recovery(put_down(&mut planner, &state))),
         }
         send(Outcome::Over);
@@ -203,6 +242,8 @@ fn plan(
     state: Option<JointState>,
     send: &mut impl FnMut(Outcome),
 ) {
+    // Until the first move is out (or the request ends without one).
+    let first_move = FirstMovePending::new();
     let mut plan_request = segments::plan_request(r);
     // Where the part is when the hand holds it: the plan starts from the grip.
     let mut from_hand = None;
@@ -225,7 +266,14 @@ fn plan(
     let object = r.object.to_display().to_string();
     let began = Instant::now();
     if from_hand.is_none() && settings.alternatives <= 1 {
-        return stream(planner, settings, r, &plan_request, &start_q, send);
+        return stream(
+            planner,
+            settings,
+            r,
+            (&plan_request, &start_q),
+            first_move,
+            send,
+        );
     }
     let compared = match &from_hand {
         Some(held) => planner
@@ -284,8 +332,8 @@ fn stream(
     planner: &mut RequestPlanner,
     settings: &Settings,
     r: &PlacementRequest,
-    plan_request: &PlanRequest,
-    start_q: &crate::kinematics::Joints,
+    (plan_request, start_q): (&PlanRequest, &crate::kinematics::Joints),
+    first_move: FirstMovePending,
     send: &mut impl FnMut(Outcome),
 ) {
     let began = Instant::now();
@@ -319,8 +367,12 @@ fn stream(
         moves,
         part_start: stream.plan.path[0].world,
     });
-    // The rest, planned while the first move runs.
-    while let Some(piece) = stream.next(&planner.cell) {
+    drop(first_move);
+    // The rest, planned while the first move runs (other arms' first moves first).
+    while let Some(piece) = {
+        let_first_moves_go();
+        stream.next(&planner.cell)
+    } {
         match piece {
             Ok(moves) => send(Outcome::More(moves)),
             Err(failure) => {
