@@ -4,9 +4,9 @@
 //! waking the loop each time. The loop only routes: requests in, events out, segments to
 //! the executor, states in; one arm's long plan delays no other arm's.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -31,18 +31,50 @@ static FIRST_MOVES_PENDING: AtomicUsize = AtomicUsize::new(0);
 /// on one arm never starves another's stream.
 const YIELD_LIMIT: Duration = Duration::from_millis(5);
 
-/// Counts a first move as pending while it lives.
-struct FirstMovePending;
+/// First moves being planned, at most one per core of the machine: more at once only
+/// share the cores and all come out late, while in turn each comes out as early as the
+/// cores allow. A first move waits for a slot up to [`YIELD_LIMIT`] (a long search on one
+/// arm never holds another's up longer).
+static FIRST_MOVE_SLOTS: (Mutex<usize>, Condvar) = (Mutex::new(0), Condvar::new());
+
+fn cores() -> usize {
+    static CORES: OnceLock<usize> = OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// Counts a first move as pending while it lives, and holds its slot.
+struct FirstMovePending {
+    slot: bool,
+}
 
 impl FirstMovePending {
     fn new() -> Self {
         FIRST_MOVES_PENDING.fetch_add(1, Ordering::AcqRel);
-        Self
+        let (active, turn) = &FIRST_MOVE_SLOTS;
+        let since = Instant::now();
+        let mut active = active.lock().unwrap_or_else(|e| e.into_inner());
+        while *active >= cores() {
+            let Some(left) = YIELD_LIMIT.checked_sub(since.elapsed()) else {
+                return Self { slot: false };
+            };
+            active = turn
+                .wait_timeout(active, left)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+        *active += 1;
+        Self { slot: true }
     }
 }
 
 impl Drop for FirstMovePending {
     fn drop(&mut self) {
+        if self.slot {
+            let (active, turn) = &FIRST_MOVE_SLOTS;
+            let mut active = active.lock().unwrap_or_else(|e| e.into_inner());
+            *active = active.saturating_sub(1);
+            turn.notify_one();
+        }
         FIRST_MOVES_PENDING.fetch_sub(1, Ordering::AcqRel);
     }
 }
