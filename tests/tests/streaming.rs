@@ -195,6 +195,25 @@ fn events_to_the_end(
     })
 }
 
+/// A client of `root`'s planner and arm1's state, on a node named `name`, once the
+/// executor publishes (and half a second more, for the planner to come up).
+fn client_of(
+    root: &str,
+    name: &str,
+) -> (
+    iceoryx2::node::Node<services::Ipc>,
+    RequestClient<cell_ipc::PlacementRequest, PlanEvent>,
+    StateSubscriber,
+) {
+    let names = ServiceNames::new(root);
+    let node = create_node(name).unwrap();
+    let plans = services::plan_client(&node, &names).unwrap();
+    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
+    wait_state(&state, "the executor", |_| true);
+    std::thread::sleep(Duration::from_millis(500));
+    (node, plans, state)
+}
+
 #[test]
 fn an_operators_long_hold_is_waited_for_and_a_frozen_executor_is_a_stall() {
     let cell = cell_file(
@@ -216,13 +235,9 @@ fn an_operators_long_hold_is_waited_for_and_a_frozen_executor_is_a_stall() {
         spawn(&["planner", "serve"]),
     ]);
     let executor_pid = running.0[0].id();
+    let (node, plans, state) = client_of(&root, "stall-test");
     let names = ServiceNames::new(&root);
-    let node = create_node("stall-test").unwrap();
-    let plans = services::plan_client(&node, &names).unwrap();
     let commands = services::command_client(&node, &names, "arm1").unwrap();
-    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
-    wait_state(&state, "the executor", |_| true);
-    std::thread::sleep(Duration::from_millis(500));
 
     // An operator holds the arm for 2.5 s, longer than the stall timeout, then resumes:
     // the hold is on purpose, the plan is not stalled, and it completes.
@@ -404,12 +419,7 @@ fn a_request_whose_third_move_is_blocked_is_repaired_in_flight_or_stopped_on_its
         .spawn()
         .unwrap();
     let mut running = Terminated(vec![executor, planner_blocking(&root, "3")]);
-    let names = ServiceNames::new(&root);
-    let node = create_node("in-flight-test").unwrap();
-    let plans = services::plan_client(&node, &names).unwrap();
-    let state = services::state_subscriber(&node, &names, "arm1").unwrap();
-    wait_state(&state, "the executor", |_| true);
-    std::thread::sleep(Duration::from_millis(500));
+    let (_node, plans, state) = client_of(&root, "in-flight-test");
 
     // The third move (in the order the planner hands them out) is reported blocked once,
     // after the first went to the executor: the planner bans its transfer, searches again

@@ -282,10 +282,7 @@ impl MotionCursor {
     ) -> Result<Vec<Move>, MotionFailure> {
         let transfer = &plan.transfers[k];
         let grasp = &part.grasps[transfer.grasp];
-        let resting = MoveContext {
-            part: PartState::Resting(plan.path[k].world),
-            opening_m: open_for(grasp.width_m, builder),
-        };
+        let resting = resting(&plan.path[k].world, open_for(grasp.width_m, builder));
         let blocked = |hit| MotionFailure::Blocked {
             transfer: k,
             kind: MoveKind::Transit,
@@ -333,10 +330,7 @@ impl MotionCursor {
         let grasp = &part.grasps[transfer.grasp];
         let (from, to) = (&plan.path[k].world, &plan.path[k + 1].world);
         let open = open_for(grasp.width_m, builder);
-        let resting = |at: &Isometry3<f64>| MoveContext {
-            part: PartState::Resting(*at),
-            opening_m: open,
-        };
+        let resting = |at: &Isometry3<f64>| resting(at, open);
         let gripper = &builder.cell().gripper;
         let carried = MoveContext {
             part: PartState::Carried(grasp.flange_in_object(gripper).inverse()),
@@ -409,10 +403,7 @@ impl MotionCursor {
         cell: &CellModel,
     ) -> Result<Vec<Move>, MotionFailure> {
         let n = plan.transfers.len();
-        let context = MoveContext {
-            part: PartState::Resting(plan.path[n].world),
-            opening_m: self.opening_m,
-        };
+        let context = resting(&plan.path[n].world, self.opening_m);
         let home = builder
             .joint_move(&self.q, &cell.home, &context)
             .map_err(|hit| MotionFailure::Blocked {
@@ -427,6 +418,14 @@ impl MotionCursor {
             context,
             None,
         )])
+    }
+}
+
+/// The part resting at `at`, the jaws open by `opening_m`.
+fn resting(at: &Isometry3<f64>, opening_m: f64) -> MoveContext {
+    MoveContext {
+        part: PartState::Resting(*at),
+        opening_m,
     }
 }
 

@@ -144,12 +144,7 @@ impl RequestPlanner {
                 }
             } else {
                 let from_there = PlanRequest {
-                    start: TablePose {
-                        x_m: node.spot[0],
-                        y_m: node.spot[1],
-                        yaw_rad: node.spot[2],
-                        placement: node.placement,
-                    },
+                    start: TablePose::at(&node),
                     start_kind: node.kind,
                     ..stand_in
                 };

@@ -40,6 +40,18 @@ pub struct TablePose {
     pub placement: usize,
 }
 
+impl TablePose {
+    /// Where graph node `node` has its part: its spot and placement index (of its kind).
+    pub fn at(node: &Node) -> Self {
+        Self {
+            x_m: node.spot[0],
+            y_m: node.spot[1],
+            yaw_rad: node.spot[2],
+            placement: node.placement,
+        }
+    }
+}
+
 /// One placement request.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanRequest {

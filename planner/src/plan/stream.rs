@@ -159,7 +159,7 @@ impl RequestPlanner {
             precompute_ms,
             timeout: self.plan_timeout,
         };
-        let plan = match plan.map_err(|e| self.bounded(e)) {
+        let plan = match plan.map_err(|e| bounded(e, self.plan_timeout)) {
             Ok(plan) => plan,
             Err(e) => return Ok(Err(stream.report(Err(e), None))),
         };
@@ -181,15 +181,15 @@ impl RequestPlanner {
         stream.repairs.clear();
         Ok(Ok((stream, first)))
     }
+}
 
-    /// A search's timeout with this planner's bound in it.
-    fn bounded(&self, failure: PlanFailure) -> PlanFailure {
-        match failure {
-            PlanFailure::Timeout { .. } => PlanFailure::Timeout {
-                limit_s: self.plan_timeout.map_or(0.0, |d| d.as_secs_f64()),
-            },
-            other => other,
-        }
+/// A search's timeout with the request's bound `limit` in it (the search knows none).
+fn bounded(failure: PlanFailure, limit: Option<std::time::Duration>) -> PlanFailure {
+    match failure {
+        PlanFailure::Timeout { .. } => PlanFailure::Timeout {
+            limit_s: limit.map_or(0.0, |d| d.as_secs_f64()),
+        },
+        other => other,
     }
 }
 
@@ -255,12 +255,7 @@ impl MotionStream {
             .banned
             .insert((NodeKey::of(&from), NodeKey::of(&to), grasp));
         let request = PlanRequest {
-            start: TablePose {
-                x_m: from.spot[0],
-                y_m: from.spot[1],
-                yaw_rad: from.spot[2],
-                placement: from.placement,
-            },
+            start: TablePose::at(&from),
             start_kind: from.kind,
             ..self.request
         };
@@ -268,12 +263,7 @@ impl MotionStream {
         let found = plan_sequence(&self.part, cell, &cell.world, &request, &mut self.search);
         let mut found = found.map_err(|search| StreamFailure::Repair {
             failure: failure.clone(),
-            search: match search {
-                PlanFailure::Timeout { .. } => PlanFailure::Timeout {
-                    limit_s: self.timeout.map_or(0.0, |d| d.as_secs_f64()),
-                },
-                other => other,
-            },
+            search: bounded(search, self.timeout),
         })?;
         // The repair's start is the old plan's placement k, in its role there.
         if let Some(node) = found.path.first_mut() {

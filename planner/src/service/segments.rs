@@ -42,7 +42,8 @@ pub struct PartAt {
 /// One segment per move (moves longer than a segment's capacity are split, the next
 /// chunk starting at the previous one's last waypoint). With `part`, the first segment
 /// tells the executor which part rests where (a new part in the scene); without, the plan
-/// moves the part the scene has. Also: the index of each move's first segment.
+/// moves the part the scene has. Also: the index of each move's first segment. The sender
+/// sets each segment's `segment_count` (it knows whether more may follow).
 pub fn to_segments(
     plan_id: u64,
     motion: &MotionPlan,
@@ -50,10 +51,6 @@ pub fn to_segments(
 ) -> (Vec<Box<TrajectorySegment>>, Vec<usize>) {
     let (mut out, mut firsts) = (Vec::new(), Vec::new());
     append_segments(&mut out, &mut firsts, plan_id, &motion.moves);
-    let count = out.len() as u32;
-    for s in &mut out {
-        s.segment_count = count;
-    }
     if let Some(part) = part {
         set_part(&mut out, part);
     }
@@ -61,8 +58,7 @@ pub fn to_segments(
 }
 
 /// [`to_segments`] of `moves`, continuing the plan's segments `out` (and the index of
-/// each move's first segment, `firsts`): the segment count is left for the sender to set,
-/// the plan may go on.
+/// each move's first segment, `firsts`).
 pub fn append_segments(
     out: &mut Vec<Box<TrajectorySegment>>,
     firsts: &mut Vec<usize>,
