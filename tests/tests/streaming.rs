@@ -511,3 +511,40 @@ fn events_to_the_end_with(
         std::thread::sleep(Duration::from_millis(5));
     }
 }
+
+#[test]
+fn cell_run_repairs_a_blocked_move_in_flight_or_ends_the_task_with_why() {
+    // The supervised path a user runs: `cell run` and its children, the planner with the
+    // test hook in its environment.
+    let tasks = scratch_dir("in-flight-run").join("tasks.toml");
+    std::fs::write(
+        &tasks,
+        "[[task]]\nname = \"L\"\nobject = \"l\"\nfrom = [0.4, -0.15, 0.3, 0]\nto = [0.55, 0.0, 1.2, 2]\n",
+    )
+    .unwrap();
+    let run = |block: &str| {
+        let (code, stdout, stderr) = run_to_end(
+            cell_tests::cell_command("cell")
+                .args([
+                    "run",
+                    "--no-log",
+                    "--tasks",
+                    tasks.to_str().unwrap(),
+                    "--root",
+                ])
+                .arg(unique_root("in-flight-run"))
+                .env(cell_planner::plan::BLOCK_MOVE_ENV, block),
+        );
+        (code, format!("{stdout}\n{stderr}"))
+    };
+    let (code, out) = run("3");
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("1 of 1 tasks succeeded"), "{out}");
+    assert!(out.contains("re-planned in flight"), "{out}");
+    let (code, out) = run("3+");
+    assert_eq!(code, 1, "{out}");
+    let lines: Vec<String> = out.lines().map(str::to_string).collect();
+    let row = cell_tests::summary_row(&lines, "L");
+    assert!(row.ends_with("aborted: GraphDisconnected"), "{row}\n{out}");
+    assert!(out.contains("no repair ahead of the arm"), "{out}");
+}
