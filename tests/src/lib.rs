@@ -322,6 +322,40 @@ pub fn physics_outcome(out: &[String]) -> bool {
     })
 }
 
+/// A longer hold than this (ms) of a real-time process says the host stalled it.
+pub const HOST_STALL_MS: f64 = 5.0;
+
+/// The longest hold of the real-time processes a run's stderr reports (ms): the
+/// executor's largest cycle jitter and egm-sim's longest cycle past its 4 ms. A shared
+/// 2-core VM now and then holds a process for tens of milliseconds, SCHED_FIFO or not;
+/// when that is egm-sim, the executor hears nothing and faults `robot_silent` on a cycle
+/// of its own that held.
+pub fn host_hold_ms(stderr: &str) -> Option<f64> {
+    let after = |key: &'static str| {
+        stderr
+            .lines()
+            .filter_map(move |l| l.split(key).nth(1))
+            .filter_map(|rest| rest.split_whitespace().next()?.parse::<f64>().ok())
+    };
+    let jitter = after("max jitter ").map(|us| us / 1e3);
+    let robot = after("longest cycle ").map(|ms| ms - 4.0);
+    jitter.chain(robot).reduce(f64::max)
+}
+
+/// Whether a failed run may be run once more: only on its first attempt and only when
+/// the host demonstrably held a real-time process ([`host_hold_ms`]). Says so.
+pub fn host_stalled(attempt: u32, stderr: &str) -> bool {
+    match host_hold_ms(stderr) {
+        Some(ms) if attempt == 1 && ms > HOST_STALL_MS => {
+            eprintln!(
+                "the host held a real-time process for {ms:.1} ms (over {HOST_STALL_MS} ms): this run tests the host, not the cell; running it once more"
+            );
+            true
+        }
+        _ => false,
+    }
+}
+
 /// Sends `segment` and waits (up to 20 s) for the executor's ack.
 pub fn segment_ack(
     client: &cell_ipc::services::RequestClient<cell_ipc::TrajectorySegment, cell_ipc::SegmentAck>,

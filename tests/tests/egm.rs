@@ -73,34 +73,6 @@ fn assert_all_done(out: &[String]) {
     }
 }
 
-/// A larger cycle jitter than this (ms) says the host stalled the real-time processes.
-const HOST_STALL_MS: f64 = 5.0;
-
-/// The executor's largest cycle jitter in a run's stderr (ms), when it reported one.
-fn max_jitter_ms(stderr: &str) -> Option<f64> {
-    stderr
-        .lines()
-        .filter_map(|l| l.split("max jitter ").nth(1))
-        .filter_map(|rest| rest.split_whitespace().next()?.parse::<f64>().ok())
-        .map(|us| us / 1e3)
-        .reduce(f64::max)
-}
-
-/// Whether a failed accuracy run may be run once more: only when the host demonstrably
-/// stalled the cycle (a shared 2-core VM now and then holds every process for over
-/// 10 ms, SCHED_FIFO or not; the placement bar assumes a cycle that held). Says so.
-fn host_stalled(attempt: u32, stderr: &str) -> bool {
-    match max_jitter_ms(stderr) {
-        Some(ms) if attempt == 1 && ms > HOST_STALL_MS => {
-            eprintln!(
-                "the host stalled the cycle by {ms:.1} ms (over {HOST_STALL_MS} ms): this run tests the host, not the cell; running it once more"
-            );
-            true
-        }
-        _ => false,
-    }
-}
-
 /// Whether a failed run may be run once more because a part came to rest off its goal
 /// or the hand ran into it: outcomes of the physics world, whose inputs over EGM depend on
 /// when each robot message lands in the 4 ms tick. About one run in twenty-five here ends
@@ -125,7 +97,7 @@ fn the_default_tasks_run_over_egm_as_they_do_in_process() {
         let out: Vec<String> = lines.iter().collect();
         let ok = run.wait().unwrap().success();
         if !ok
-            && (host_stalled(attempt, &cell_tests::stderr_beside(&config))
+            && (cell_tests::host_stalled(attempt, &cell_tests::stderr_beside(&config))
                 || physics_outcome(attempt, &out))
         {
             continue;
@@ -217,7 +189,8 @@ fn loss_run(attempt: u32) -> bool {
     // The reader thread ends with the pipe; give it the last lines.
     std::thread::sleep(Duration::from_millis(200));
     let cell_log: String = waited.try_iter().collect::<Vec<_>>().join("\n");
-    if !out.status.success() && host_stalled(attempt, &cell_log) {
+    if !out.status.success() && cell_tests::host_stalled(attempt, &format!("{cell_log}\n{sim_log}"))
+    {
         return false;
     }
     assert!(out.status.success(), "{stdout}\n{cell_log}\n{sim_log}");
@@ -368,10 +341,22 @@ fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
 }
 
 #[test]
-fn the_stall_guard_reads_the_executors_jitter_line() {
+fn the_stall_guard_reads_the_executors_jitter_and_the_robots_longest_cycle() {
+    use cell_tests::{host_hold_ms, host_stalled};
     let log = "[executor arm1] executor: stopped after 5081 ticks, 11 overruns, max jitter 12173.7 µs; logged 0 samples";
-    assert_eq!(max_jitter_ms(log), Some(12.1737));
+    assert_eq!(host_hold_ms(log), Some(12.1737));
     assert!(!host_stalled(2, log), "a second stalled run is a failure");
+    assert!(host_stalled(1, log));
     assert!(!host_stalled(1, "max jitter 900.0 µs"));
-    assert_eq!(max_jitter_ms("no such line"), None);
+    // The executor's cycle held; egm-sim's did not: the robot was silent for 104 ms.
+    let robot = "[executor arm1] executor: stopped after 4324 ticks, 0 overruns, max jitter 3510.4 µs; logged 0 samples\n\
+                 [egm-sim arm1] egm-sim: stopped: 5116 sent (0 dropped), 4326 corrections received (0 dropped, 0 unreadable, 0 from elsewhere), longest cycle 108.0 ms";
+    assert_eq!(host_hold_ms(robot), Some(104.0));
+    assert!(host_stalled(1, robot));
+    let held = robot.replace("108.0 ms", "4.9 ms");
+    assert!(
+        !host_stalled(1, &held),
+        "neither process held: a silence is the cell's"
+    );
+    assert_eq!(host_hold_ms("no such line"), None);
 }

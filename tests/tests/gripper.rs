@@ -321,6 +321,9 @@ fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
             eprintln!("a physics outcome over EGM: running once more");
             continue;
         }
+        if !ok && cell_tests::host_stalled(attempt, &cell_tests::stderr_beside(&config)) {
+            continue;
+        }
         assert!(
             ok,
             "{}\n{}",

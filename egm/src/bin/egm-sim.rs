@@ -91,6 +91,10 @@ struct Counts {
     dropped_in: u64,
     unreadable: u64,
     foreign: u64,
+    /// The longest time between two of the controller's cycles (s): over its 4 ms, the
+    /// host held this process (a late wake-up, a stalled vCPU), and the sensor heard
+    /// nothing for that long. Tests read it to tell a host stall from a cell fault.
+    longest_cycle_s: f64,
 }
 
 fn run(args: Args) -> anyhow::Result<()> {
@@ -177,6 +181,7 @@ fn run(args: Args) -> anyhow::Result<()> {
     let mut outbox: VecDeque<(Instant, Vec<u8>)> = VecDeque::new();
     let cycle = Duration::from_secs_f64(CYCLE_S);
     let mut next_cycle = Instant::now();
+    let mut last_cycle: Option<Instant> = None;
     let mut next_report = Instant::now() + Duration::from_secs(10);
     let mut buf = [0u8; 2048];
     while !STOP.load(Ordering::Relaxed) {
@@ -197,6 +202,9 @@ fn run(args: Args) -> anyhow::Result<()> {
         );
         let now = Instant::now();
         if now >= next_cycle {
+            if let Some(last) = last_cycle.replace(now) {
+                counts.longest_cycle_s = counts.longest_cycle_s.max((now - last).as_secs_f64());
+            }
             match irc5.step(CYCLE_S) {
                 Some(Irc5Event::CommTimeout) => eprintln!(
                     "egm-sim: ERR_UDPUC_COMM: no correction for {} s; EGM stopped, holding",
@@ -239,13 +247,14 @@ fn run(args: Args) -> anyhow::Result<()> {
 impl Counts {
     fn line(&self) -> String {
         format!(
-            "{} sent ({} dropped), {} corrections received ({} dropped, {} unreadable, {} from elsewhere)",
+            "{} sent ({} dropped), {} corrections received ({} dropped, {} unreadable, {} from elsewhere), longest cycle {:.1} ms",
             self.sent,
             self.dropped_out,
             self.received,
             self.dropped_in,
             self.unreadable,
-            self.foreign
+            self.foreign,
+            self.longest_cycle_s * 1e3
         )
     }
 }
