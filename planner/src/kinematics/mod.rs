@@ -7,9 +7,14 @@
 //! - [`ArmKinematics::forward`]: the analytic (OPW) forward model, for cross-checks against
 //!   the URDF chain of [`cell_robot::RobotModel`].
 //!
+//! Away from singular poses `nearest` takes the closed-form solutions from [`regular`],
+//! which computes them as the crate does, to the bit, without the crate's singular-pose
+//! machinery and its forward-kinematics checks; near them it asks the crate.
+//!
 //! This is the only module that speaks `rs-opw-kinematics` (and its glam types).
 
 mod opw;
+mod regular;
 
 pub use opw::{ArmKinematics, Joints, irb140_parameters};
 

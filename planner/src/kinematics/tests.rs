@@ -108,3 +108,77 @@ fn unreachable_pose_has_no_solution() {
     assert!(kinematics.solutions(&far).is_empty());
     assert!(kinematics.nearest(&far, &[0.0; 6]).is_none());
 }
+
+/// The closed-form shortcut, with the nearest turns found joint by joint, answers as the
+/// crate with every turn combination tried does, to the bit, on random poses with
+/// near seeds (a straight line's next step), far seeds and the home seed, and on poses at
+/// and around the singularities and reach limits where it must decline or match.
+#[test]
+fn nearest_through_the_shortcut_is_the_crates_answer_to_the_bit() {
+    let robot = RobotModel::builtin().unwrap();
+    let kinematics = ArmKinematics::irb140(&robot);
+    let mut rng = StdRng::seed_from_u64(2323);
+    let same = |a: &Option<Joints>, b: &Option<Joints>| match (a, b) {
+        (Some(a), Some(b)) => a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+        (None, None) => true,
+        _ => false,
+    };
+    let check = |target: &Isometry3<f64>, seed: &Joints| -> bool {
+        let fast = kinematics.nearest(target, seed);
+        let (slow, shortcut) = kinematics.nearest_by_crate(target, seed);
+        assert!(
+            same(&fast, &slow),
+            "target {target:?}, seed {seed:?}: shortcut {fast:?}, crate {slow:?}"
+        );
+        shortcut
+    };
+    let home = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let (mut cases, mut shortcuts) = (0usize, 0usize);
+    for _ in 0..40_000 {
+        let q = random_joints(&mut rng, &robot);
+        // A pose off the configuration by up to 2 cm and 0.05 rad, and out of reach too.
+        let nudge = Isometry3::new(
+            Vector3::from_fn(|_, _| rng.random_range(-0.02..0.02)),
+            Vector3::from_fn(|_, _| rng.random_range(-0.05..0.05)),
+        );
+        let far = Isometry3::translation(rng.random_range(-1.0..1.0), 0.0, 0.0);
+        let near: Joints = std::array::from_fn(|i| q[i] + rng.random_range(-0.02..0.02));
+        let other = random_joints(&mut rng, &robot);
+        for target in [
+            robot.flange(&q),
+            nudge * robot.flange(&q),
+            far * robot.flange(&q),
+        ] {
+            for seed in [&q, &near, &other, &home] {
+                cases += 1;
+                shortcuts += usize::from(check(&target, seed));
+            }
+        }
+    }
+    // At and around the singular poses: the wrist bend (J5) near 0 and the shortcut's
+    // threshold, the elbow stretched, the wrist centre over the J1 axis.
+    let mut edges = 0;
+    for _ in 0..2_000 {
+        let mut q = random_joints(&mut rng, &robot);
+        for j5 in [0.0, 1e-7, 1e-6, 0.99e-4, 1.01e-4, 1e-3, -1e-4] {
+            q[4] = j5;
+            edges += usize::from(check(&robot.flange(&q), &q));
+        }
+        let mut stretched = q;
+        // J3's offset is -90°: the elbow is straight there.
+        stretched[2] = -std::f64::consts::FRAC_PI_2 + rng.random_range(-1e-6..1e-6);
+        check(&robot.flange(&stretched), &q);
+        let over_axis = robot.flange(&q);
+        let mut centre = over_axis;
+        centre.translation.vector.x = rng.random_range(-1e-3..1e-3);
+        centre.translation.vector.y = rng.random_range(-1e-3..1e-3);
+        check(&centre, &q);
+    }
+    eprintln!(
+        "{shortcuts} of {cases} random cases and {edges} of 14000 wrist-bend cases answered by the shortcut"
+    );
+    assert!(
+        shortcuts * 10 > cases * 7,
+        "the shortcut answered only {shortcuts} of {cases}: it would not be worth having"
+    );
+}
