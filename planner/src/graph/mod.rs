@@ -20,10 +20,12 @@ mod sequence;
 
 pub use grasp_set::GraspSet;
 pub use precompute::{GRASP_CLEARANCE_M, PartPlan, PartSettings, PrecomputeTimings, RestFit};
-pub use search::{MomentCache, NodeKey, Search, SearchFailure, TransferKey, lazy_repair};
+pub use search::{Banned, MomentCache, NodeKey, Search, SearchFailure, TransferKey, lazy_repair};
 pub use sequence::{Moment, RegraspPlan, SearchStats, Transfer};
 
-use std::collections::{HashSet, VecDeque};
+use std::collections::VecDeque;
+
+use rustc_hash::FxHashSet;
 
 use nalgebra::Isometry3;
 
@@ -56,7 +58,11 @@ pub struct RegraspGraph {
     pub start: usize,
     pub goal: usize,
     adjacency: Vec<Vec<usize>>,
-    removed: HashSet<(usize, usize)>,
+    /// Beside each adjacency entry: the edge is still allowed. A search visits every
+    /// edge of every node it reaches, so this is a flag beside the entry, not a lookup.
+    allowed: Vec<Vec<bool>>,
+    /// Removed edges (a < b).
+    removed: FxHashSet<(usize, usize)>,
 }
 
 impl RegraspGraph {
@@ -82,8 +88,12 @@ impl RegraspGraph {
             nodes,
             start: 0,
             goal: 1,
+            allowed: adjacency
+                .iter()
+                .map(|next| vec![true; next.len()])
+                .collect(),
             adjacency,
-            removed: HashSet::new(),
+            removed: FxHashSet::default(),
         }
     }
 
@@ -103,6 +113,22 @@ impl RegraspGraph {
     /// Forbids the edge a–b (both directions) for later searches.
     pub fn remove_edge(&mut self, a: usize, b: usize) {
         self.removed.insert((a.min(b), a.max(b)));
+        for (from, to) in [(a, b), (b, a)] {
+            let Some(next) = self.adjacency.get(from) else {
+                continue;
+            };
+            if let Some(k) = next.iter().position(|&n| n == to) {
+                self.allowed[from][k] = false;
+            }
+        }
+    }
+
+    /// The nodes an allowed edge joins to `node`, in the order the edges were built.
+    fn allowed_next(&self, node: usize) -> impl Iterator<Item = usize> + '_ {
+        self.adjacency[node]
+            .iter()
+            .zip(&self.allowed[node])
+            .filter_map(|(&next, &allowed)| allowed.then_some(next))
     }
 
     pub fn removed_edges(&self) -> usize {
@@ -116,11 +142,8 @@ impl RegraspGraph {
         hops[self.goal] = 0;
         let mut queue = VecDeque::from([self.goal]);
         while let Some(node) = queue.pop_front() {
-            for &next in &self.adjacency[node] {
-                if hops[next] != usize::MAX
-                    || next == self.start
-                    || self.removed.contains(&(node.min(next), node.max(next)))
-                {
+            for next in self.allowed_next(node) {
+                if hops[next] != usize::MAX || next == self.start {
                     continue;
                 }
                 hops[next] = hops[node] + 1;
@@ -130,30 +153,35 @@ impl RegraspGraph {
         hops
     }
 
-    /// Fewest-edges path from start to goal over the allowed edges, start first.
+    /// Fewest-edges path from start to goal over the allowed edges, start first: the
+    /// breadth-first search's, each node reached from the first node that found it.
     pub fn shortest_path(&self) -> Option<Vec<usize>> {
         let mut previous = vec![usize::MAX; self.nodes.len()];
         let mut queue = VecDeque::from([self.start]);
         previous[self.start] = self.start;
+        if self.start == self.goal {
+            return Some(vec![self.start]);
+        }
         while let Some(node) = queue.pop_front() {
-            if node == self.goal {
-                let mut path = vec![node];
-                let mut at = node;
-                while at != self.start {
-                    at = previous[at];
-                    path.push(at);
-                }
-                path.reverse();
-                return Some(path);
-            }
-            for &next in &self.adjacency[node] {
-                if previous[next] != usize::MAX
-                    || next == self.start
-                    || self.removed.contains(&(node.min(next), node.max(next)))
-                {
+            for next in self.allowed_next(node) {
+                if previous[next] != usize::MAX || next == self.start {
                     continue;
                 }
                 previous[next] = node;
+                if next == self.goal {
+                    // Its predecessor is set once, here: the rest of the frontier cannot
+                    // change the path. Waiting for the goal to come off the queue
+                    // expanded whole layers of dense graphs (the cross on the table:
+                    // 210 nodes, 21,000 edges, 30 searches a trial).
+                    let mut path = vec![next];
+                    let mut at = next;
+                    while at != self.start {
+                        at = previous[at];
+                        path.push(at);
+                    }
+                    path.reverse();
+                    return Some(path);
+                }
                 queue.push_back(next);
             }
         }

@@ -4,7 +4,7 @@
 //! sequence is found or the graph falls apart. The check (IK, motion, collision) is the
 //! caller's, so the graph knows nothing of the arm.
 
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap, FxHashSet};
 use std::time::Instant;
 
 use super::{Moment, Node, PartPlan, RegraspGraph, RegraspPlan, SearchStats, Transfer};
@@ -30,10 +30,15 @@ impl NodeKey {
 }
 
 /// Checked moments of one request, kept across searches: (node, grasp) → moment or `None`.
-pub type MomentCache = HashMap<(NodeKey, usize), Option<Moment>>;
+/// Looked up only, never iterated: a fast hash (Fx) where the default one (SipHash) was
+/// a few per cent of an experiment trial.
+pub type MomentCache = FxHashMap<(NodeKey, usize), Option<Moment>>;
 
 /// A transfer (from, to, grasp) the motion stage could not connect.
 pub type TransferKey = (NodeKey, NodeKey, usize);
+
+/// Transfers never to be used again, looked up only.
+pub type Banned = FxHashSet<TransferKey>;
 
 /// What searches for one request share: the transfers the motion stage could not connect
 /// (never used again), the moments already checked (reused), and the last search's
@@ -41,7 +46,7 @@ pub type TransferKey = (NodeKey, NodeKey, usize);
 /// trials too). `Search::default()` for a fresh request.
 #[derive(Debug, Default)]
 pub struct Search {
-    pub banned: HashSet<TransferKey>,
+    pub banned: Banned,
     pub moments: MomentCache,
     pub stats: SearchStats,
     /// The search gives up (`Timeout`) once this has passed, checked before each

@@ -3,7 +3,6 @@
 //! placement is one that grip can put the part into, the goal itself first and then the
 //! others by how few steps they are from the goal; from there on it is the usual search.
 
-use std::collections::HashSet;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -153,7 +152,7 @@ impl RequestPlanner {
                     scale,
                     &from_there,
                     (true, &m.retreat),
-                    HashSet::new(),
+                    super::Banned::default(),
                 )?;
                 search_ms += report.timings.graph_build_ms + report.timings.search_ms;
                 motion_ms += report.timings.motion_ms;

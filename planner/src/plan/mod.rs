@@ -20,7 +20,7 @@ mod stream;
 
 pub use crate::cell::{CellModel, MotionParameters};
 pub use crate::graph::{
-    Moment, MomentCache, NodeKey, RegraspPlan, Search, SearchStats, Transfer, TransferKey,
+    Banned, Moment, MomentCache, NodeKey, RegraspPlan, Search, SearchStats, Transfer, TransferKey,
 };
 pub use held::FIRST_PLACES;
 pub use moments::{MomentFailure, moment, moment_flanges};

@@ -1,7 +1,7 @@
 //! The planning API the `planner` process serves: parts cached per name and settings,
 //! one call per request from table poses to timed motion.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -9,7 +9,7 @@ use cell_config::{ArmConfig, CellConfig};
 use cell_robot::RobotModel;
 
 use super::{
-    CellModel, MomentFailure, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search, TransferKey,
+    Banned, CellModel, MomentFailure, NodeKey, PlanFailure, PlanRequest, RegraspPlan, Search,
     plan_sequence,
 };
 use crate::graph::Node;
@@ -228,7 +228,13 @@ impl RequestPlanner {
         with_motion: bool,
         start: &crate::kinematics::Joints,
     ) -> Result<PlanReport, ObjectError> {
-        self.plan_without(object, scale, request, (with_motion, start), HashSet::new())
+        self.plan_without(
+            object,
+            scale,
+            request,
+            (with_motion, start),
+            Banned::default(),
+        )
     }
 
     /// Up to `k` distinct plans of one request with their motion from home, cheapest to
@@ -286,7 +292,7 @@ impl RequestPlanner {
         (with_motion, start): (bool, &crate::kinematics::Joints),
         k: usize,
     ) -> Result<Vec<(usize, PlanReport)>, ObjectError> {
-        let mut banned = HashSet::new();
+        let mut banned = Banned::default();
         let mut found: Vec<(usize, PlanReport)> = Vec::new();
         // One bound for all the searches: the later ones get what the earlier left, and
         // a search cut short by it ends the comparison with the plans found so far.
@@ -334,7 +340,7 @@ impl RequestPlanner {
         scale: f64,
         request: &PlanRequest,
         (with_motion, start): (bool, &crate::kinematics::Joints),
-        banned: HashSet<TransferKey>,
+        banned: Banned,
     ) -> Result<PlanReport, ObjectError> {
         let t = Instant::now();
         let deadline = self.plan_timeout.map(|limit| t + limit);
