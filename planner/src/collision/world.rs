@@ -151,6 +151,9 @@ fn pair<'a>(a: &'a Body, b: &'a Body) -> Pair<'a> {
 /// Whether two bodies share a point (touching counts for a part).
 fn intersects(a: &Body, b: &Body) -> bool {
     match pair(a, b) {
+        // Bodies whose bounding boxes are well apart are apart: the exact test (most of
+        // a moment's collision time) is skipped.
+        Pair::Shapes(..) if boxes_apart(a.bounds(), b.bounds(), SEPARATED_M) => false,
         Pair::Shapes(pa, sa, pb, sb) => {
             parry3d::query::intersection_test(pa, sa, pb, sb).map_or(true, |hit| hit.intersecting)
         }
@@ -529,6 +532,22 @@ type PairVisitor<'v> = dyn FnMut(&dyn Fn() -> Hit, Moving, &Body, &Body) -> bool
 /// The gap between two bodies' bounding boxes: a lower bound of their distance.
 fn bounds_gap(a: &Body, b: &Body) -> f64 {
     boxes_gap(a.bounds(), b.bounds())
+}
+
+/// Bounding boxes this far apart (m) along an axis: the pair cannot touch, and parry's
+/// exact test is skipped. Far above f32 rounding (under a micrometre here) and above the
+/// gaps where parry's f32 GJK has been seen to call a thin cylinder and a box touching
+/// when they are not (2-10 mm: a finger box and the pin, 29 pairs in `planner experiment
+/// --stride 2`), so every verdict nearer than this is still parry's, those included.
+const SEPARATED_M: f64 = 0.02;
+
+/// Whether two (min, max) boxes are more than `margin` apart along some axis.
+fn boxes_apart(
+    (a_lo, a_hi): (Vector3<f64>, Vector3<f64>),
+    (b_lo, b_hi): (Vector3<f64>, Vector3<f64>),
+    margin: f64,
+) -> bool {
+    (0..3).any(|i| a_lo[i] - b_hi[i] > margin || b_lo[i] - a_hi[i] > margin)
 }
 
 /// The gap between two (min, max) boxes.
