@@ -180,11 +180,12 @@ impl ArmKinematics {
             options: [[0.0; 5]; JOINT_COUNT],
             counts: [0; JOINT_COUNT],
         };
-        for i in 0..JOINT_COUNT {
+        for (i, v) in q.iter().enumerate() {
+            let (lower, upper) = (self.lower[i], self.upper[i]);
             for k in -2..=2 {
-                let w = q[i] + k as f64 * TAU;
-                if w >= self.lower[i] - 1e-12 && w <= self.upper[i] + 1e-12 {
-                    turns.options[i][turns.counts[i]] = w.clamp(self.lower[i], self.upper[i]);
+                let w = v + k as f64 * TAU;
+                if w >= lower - 1e-12 && w <= upper + 1e-12 {
+                    turns.options[i][turns.counts[i]] = w.clamp(lower, upper);
                     turns.counts[i] += 1;
                 }
             }
