@@ -67,17 +67,37 @@ impl FirstMovePending {
     }
 }
 
-impl Drop for FirstMovePending {
-    fn drop(&mut self) {
-        if self.slot {
+impl FirstMovePending {
+    /// Gives the slot to the next first move.
+    fn release_slot(&mut self) {
+        if std::mem::take(&mut self.slot) {
             let (active, turn) = &FIRST_MOVE_SLOTS;
             let mut active = active.lock().unwrap_or_else(|e| e.into_inner());
             *active = active.saturating_sub(1);
             turn.notify_one();
         }
+    }
+
+    /// The first move went out: its slot goes to the next first move at once, and the
+    /// move still counts as pending for [`LANDING`], so that no worker plans a later
+    /// piece while the executor takes the move and starts it.
+    fn sent(mut self) {
+        self.release_slot();
+        std::thread::sleep(LANDING);
+    }
+}
+
+impl Drop for FirstMovePending {
+    fn drop(&mut self) {
+        self.release_slot();
         FIRST_MOVES_PENDING.fetch_sub(1, Ordering::AcqRel);
     }
 }
+
+/// How long a first move that went out keeps later pieces waiting: one executor tick at
+/// the default 250 Hz. Four arms at once on two cores: the executors take their first
+/// segments while the cores are not busy with the workers' later pieces.
+const LANDING: Duration = Duration::from_millis(4);
 
 /// Waits while other workers plan first moves, up to [`YIELD_LIMIT`].
 fn let_first_moves_go() {
@@ -399,7 +419,7 @@ fn stream(
         moves,
         part_start: stream.plan.path[0].world,
     });
-    drop(first_move);
+    first_move.sent();
     // The rest, planned while the first move runs (other arms' first moves first).
     while let Some(piece) = {
         let_first_moves_go();
