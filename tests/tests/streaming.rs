@@ -383,8 +383,11 @@ fn a_running_plan_is_replaced_over_ipc_and_a_discontinuous_replacement_is_refuse
         "{text}"
     );
     assert!(text.contains("rad/s"), "{text}");
+    // A state from after the refusal (the newest sample may have been read already, so
+    // wait for one published since).
+    std::thread::sleep(Duration::from_millis(50));
     assert_eq!(
-        latest(&state).unwrap().active_plan_id,
+        wait_state(&state, "a state after the refusal", |_| true).active_plan_id,
         1,
         "the old plan runs on"
     );
