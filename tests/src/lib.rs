@@ -249,12 +249,17 @@ pub fn pid_of(program: &str, needle: &str) -> u32 {
     }
 }
 
-/// The newest state `states` has, waiting for the first one.
+/// The newest state `states` has, waiting for one if none is new (up to 10 s).
 pub fn newest_state(states: &cell_ipc::services::StateSubscriber) -> cell_ipc::JointState {
+    let start = std::time::Instant::now();
     loop {
         if let Some(s) = states.latest().expect("read the state") {
             return *s.payload();
         }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(10),
+            "no state from the executor in 10 s"
+        );
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
 }

@@ -84,8 +84,7 @@ fn a_request_is_planned_streamed_and_executed_to_its_goal() {
     .unwrap();
     let goal = PartPlan::world_pose(&part.planar[5], 0.5, 0.05, 0.5, 0.0);
     std::thread::sleep(Duration::from_millis(50));
-    let sample = state.latest().unwrap().expect("state");
-    let s = *sample.payload();
+    let s = cell_tests::newest_state(&state);
     let error = goal.inverse() * s.part_pose.to_isometry();
     assert!(
         error.translation.vector.norm() < 1e-3,

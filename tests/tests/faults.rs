@@ -58,9 +58,10 @@ fn kind(e: &PlanEvent) -> PlanEventKind {
     e.validate().unwrap().0
 }
 
+/// A state published at least 20 ms from now (waiting for one if the publisher lags).
 fn state_now(state: &StateSubscriber) -> cell_ipc::JointState {
     std::thread::sleep(Duration::from_millis(20));
-    *state.latest().unwrap().expect("state").payload()
+    cell_tests::newest_state(state)
 }
 
 #[test]
