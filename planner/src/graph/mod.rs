@@ -156,12 +156,12 @@ impl RegraspGraph {
     /// Fewest-edges path from start to goal over the allowed edges, start first: the
     /// breadth-first search's, each node reached from the first node that found it.
     pub fn shortest_path(&self) -> Option<Vec<usize>> {
-        let mut previous = vec![usize::MAX; self.nodes.len()];
-        let mut queue = VecDeque::from([self.start]);
-        previous[self.start] = self.start;
         if self.start == self.goal {
             return Some(vec![self.start]);
         }
+        let mut previous = vec![usize::MAX; self.nodes.len()];
+        let mut queue = VecDeque::from([self.start]);
+        previous[self.start] = self.start;
         while let Some(node) = queue.pop_front() {
             for next in self.allowed_next(node) {
                 if previous[next] != usize::MAX || next == self.start {

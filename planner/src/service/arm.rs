@@ -133,6 +133,7 @@ impl Arm {
             name: arm.name.clone(),
             alternatives: config.planner.alternatives as usize,
             stall_timeout: Duration::from_secs_f64(config.planner.stall_timeout_s),
+            executor_tick: Duration::from_secs_f64(1.0 / config.executor.rate_hz),
             block: BlockMoves::from_env().map_err(anyhow::Error::msg)?,
         };
         Ok(Arm {

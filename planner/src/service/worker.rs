@@ -65,9 +65,7 @@ impl FirstMovePending {
         *active += 1;
         Self { slot: true }
     }
-}
 
-impl FirstMovePending {
     /// Gives the slot to the next first move.
     fn release_slot(&mut self) {
         if std::mem::take(&mut self.slot) {
@@ -79,11 +77,13 @@ impl FirstMovePending {
     }
 
     /// The first move went out: its slot goes to the next first move at once, and the
-    /// move still counts as pending for [`LANDING`], so that no worker plans a later
-    /// piece while the executor takes the move and starts it.
-    fn sent(mut self) {
+    /// move still counts as pending for `landing` (one executor tick), so that no worker
+    /// plans a later piece while the executor takes the move and starts it. Four arms at
+    /// once on two cores: the executors take their first segments while the cores are not
+    /// busy with the workers' later pieces.
+    fn sent(mut self, landing: Duration) {
         self.release_slot();
-        std::thread::sleep(LANDING);
+        std::thread::sleep(landing);
     }
 }
 
@@ -93,11 +93,6 @@ impl Drop for FirstMovePending {
         FIRST_MOVES_PENDING.fetch_sub(1, Ordering::AcqRel);
     }
 }
-
-/// How long a first move that went out keeps later pieces waiting: one executor tick at
-/// the default 250 Hz. Four arms at once on two cores: the executors take their first
-/// segments while the cores are not busy with the workers' later pieces.
-const LANDING: Duration = Duration::from_millis(4);
 
 /// Waits while other workers plan first moves, up to [`YIELD_LIMIT`].
 fn let_first_moves_go() {
@@ -165,6 +160,9 @@ pub(super) struct Settings {
     pub name: String,
     pub alternatives: usize,
     pub stall_timeout: Duration,
+    /// One period of the executor's loop: how long a first move that went out keeps the
+    /// workers' later pieces waiting.
+    pub executor_tick: Duration,
     pub block: Option<BlockMoves>,
 }
 
@@ -419,7 +417,7 @@ fn stream(
         moves,
         part_start: stream.plan.path[0].world,
     });
-    first_move.sent();
+    first_move.sent(settings.executor_tick);
     // The rest, planned while the first move runs (other arms' first moves first).
     while let Some(piece) = {
         let_first_moves_go();
