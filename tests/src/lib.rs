@@ -184,17 +184,22 @@ pub fn summary_row(out: &[String], task: &str) -> String {
         .unwrap_or_default()
 }
 
-/// The default tasks' rows after a fault injected during the first: it ended with
-/// `outcome`, and the two after it were done.
+/// Whether the default tasks' rows after a fault injected during the first say it
+/// ended with `outcome` and the two after it were done.
+pub fn first_task_ended_and_the_rest_done(out: &[String], outcome: &str) -> bool {
+    summary_row(out, "lid flip on the pin").ends_with(outcome)
+        && ["L reorientation", "cross relocation"]
+            .iter()
+            .all(|task| summary_row(out, task).ends_with("done"))
+}
+
+/// [`first_task_ended_and_the_rest_done`], or a panic with the rows.
 pub fn assert_first_task_ended_and_the_rest_done(out: &[String], outcome: &str) {
-    let text = out.join("\n");
     assert!(
-        summary_row(out, "lid flip on the pin").ends_with(outcome),
-        "{text}"
+        first_task_ended_and_the_rest_done(out, outcome),
+        "{}",
+        out.join("\n")
     );
-    for task in ["L reorientation", "cross relocation"] {
-        assert!(summary_row(out, task).ends_with("done"), "{text}");
-    }
 }
 
 /// An `EgmRobot` datagram as a controller sends it: feedback `joints_deg`, and when

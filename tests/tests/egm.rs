@@ -219,10 +219,27 @@ fn loss_run(attempt: u32) -> bool {
 #[test]
 fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_the_next_task() {
     let _one = one_cell_at_a_time();
+    for attempt in 1..=2 {
+        if killed_controller_run(attempt) {
+            return;
+        }
+    }
+}
+
+/// One run of the killed-controller test; false when it failed on a host that held a
+/// real-time process, and may be run once more. The cell's stderr and the arm's state,
+/// tick by tick (`state-trace`), stay beside its cell file.
+fn killed_controller_run(attempt: u32) -> bool {
     let config = egm_cell("egm-kill", port(2), true);
     let root = unique_root("egm-kill");
     let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
     cell_tests::wait_for_line(&lines, "executing  lid flip", &config);
+    let trace_path = config.with_file_name("trace.csv");
+    let mut trace = cell_tests::cell_command("state-trace")
+        .args([root.as_str(), "arm1", "120"])
+        .stdout(std::fs::File::create(&trace_path).unwrap())
+        .spawn()
+        .unwrap();
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("egm-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
@@ -266,7 +283,72 @@ fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_th
     drop(node);
     let out: Vec<String> = lines.iter().collect();
     run.wait().unwrap();
-    cell_tests::assert_first_task_ended_and_the_rest_done(&out, "aborted: RobotSilent");
+    let _ = trace.wait();
+    let stderr = cell_tests::stderr_beside(&config);
+    let ok = cell_tests::first_task_ended_and_the_rest_done(&out, "aborted: RobotSilent");
+    if !ok && cell_tests::host_stalled(attempt, &stderr) {
+        return false;
+    }
+    assert!(
+        ok,
+        "{}\n{stderr}\nthe arm's state tick by tick: {}\n{}",
+        out.join("\n"),
+        trace_path.display(),
+        before_last_fault(&trace_path)
+    );
+    true
+}
+
+/// The ticks before the last fault of a `state-trace` file: tick, the period before it,
+/// and the joint furthest from its command with its error.
+fn before_last_fault(trace: &std::path::Path) -> String {
+    let text = std::fs::read_to_string(trace).unwrap_or_default();
+    let mut lines = text.lines();
+    let Some(header) = lines.next() else {
+        return "(no trace)".into();
+    };
+    let column = |name: &str| header.split(',').position(|c| c == name);
+    let (Some(mode), Some(q1), Some(c1), Some(period)) = (
+        column("mode"),
+        column("q1"),
+        column("cmd1"),
+        column("last_period_s"),
+    ) else {
+        return "(no trace columns)".into();
+    };
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .filter(|r: &Vec<f64>| r.len() > period.max(c1 + 5))
+        .collect();
+    if rows.is_empty() {
+        return "(an empty trace)".into();
+    }
+    let fault = f64::from(ExecutorMode::Fault.code());
+    let last_fault = rows
+        .iter()
+        .rposition(|r| r[mode] == fault)
+        // The first tick of that fault.
+        .and_then(|end| rows[..end].iter().rposition(|r| r[mode] != fault))
+        .map(|before| before + 1)
+        .unwrap_or(rows.len().saturating_sub(1));
+    let from = last_fault.saturating_sub(40);
+    let mut said = String::from("tick  period ms  worst joint  error rad\n");
+    for r in &rows[from..=last_fault] {
+        let (joint, error) = (0..6)
+            .map(|j| (j + 1, r[q1 + j] - r[c1 + j]))
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .unwrap_or((0, 0.0));
+        said += &format!(
+            "{:>6} {:>8.2} J{joint} {error:+.4}\n",
+            r[0],
+            r[period] * 1e3
+        );
+    }
+    said
 }
 
 /// An EgmRobot datagram with `joints` (degrees) as feedback, nothing else.

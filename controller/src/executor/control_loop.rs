@@ -253,7 +253,7 @@ fn run_control(
         hook(true);
     }
     let robot_paced = driver.robot_paced();
-    let mut ticks_without_robot = 0u32;
+    let mut robot_clock = RobotClock::default();
     while !channels.stop.load(Ordering::Relaxed) {
         deadline = add_ns(deadline, period_ns);
         // How far the tick moves the trajectory on: a period; with a robot-paced driver
@@ -265,20 +265,14 @@ fn run_control(
             // its timeout it reports the robot silent).
             let started = driver.wait_for_robot(&add_ns(deadline, period_ns / 2));
             let wake = now();
-            match started {
+            let ticks = match started {
                 TickStart::Robot { cycles } => {
                     deadline = wake;
-                    // Ticks already run without a message stood for cycles of the robot's;
-                    // if it was late, not lost, this tick waits for the path to match.
-                    let dt = f64::from(cycles.saturating_sub(ticks_without_robot)) * period;
-                    ticks_without_robot = 0;
-                    (wake, dt)
+                    robot_clock.heard(cycles)
                 }
-                TickStart::Deadline => {
-                    ticks_without_robot += 1;
-                    (wake, period)
-                }
-            }
+                TickStart::Deadline => robot_clock.unheard(),
+            };
+            (wake, f64::from(ticks) * period)
         } else {
             sleep_until(deadline);
             (now(), period)
@@ -357,6 +351,45 @@ fn run_control(
     report.log_dropped = timing.log_dropped;
     report.max_jitter_s = timing.max_jitter_s;
     report
+}
+
+/// Ticks run without the robot's message, longer than this, are a controller that
+/// stopped and went on, not messages late or lost (the EGM driver's catch-up window).
+const MAX_TICKS_AHEAD_OF_ROBOT: u32 = 25;
+
+/// The trajectory clock of a robot-paced loop, in the robot's cycles. A tick that runs
+/// without the robot's message moves the path on a period, ahead of what the robot has
+/// said of its clock; the cycles it reports next pay that back before the path moves
+/// again. So the path keeps the robot's time however its messages come: lost (the
+/// sequence numbers count them), late (the ticks already run stood for them), or from
+/// a controller whose own clock lost cycles (a host that held it): then the path waits
+/// for it, as many ticks as it ran ahead, not just one.
+#[derive(Debug, Default, Clone, Copy)]
+struct RobotClock {
+    /// Ticks run ahead of the robot's reported cycles.
+    ahead: u32,
+}
+
+impl RobotClock {
+    /// A tick without the robot's message: how many periods it moves the path (one).
+    fn unheard(&mut self) -> u32 {
+        self.ahead = self.ahead.saturating_add(1);
+        1
+    }
+
+    /// A tick on a message that reports `cycles` of the robot's since the last: how many
+    /// periods it moves the path (those the ticks run without it have not yet covered).
+    fn heard(&mut self, cycles: u32) -> u32 {
+        if self.ahead > MAX_TICKS_AHEAD_OF_ROBOT {
+            // A silence that long ended the plan (the robot's timeout is shorter): the
+            // returning controller's count starts afresh.
+            self.ahead = 0;
+            return cycles;
+        }
+        let paid = cycles.min(self.ahead);
+        self.ahead -= paid;
+        cycles - paid
+    }
 }
 
 /// Takes this tick's inputs: an urgent stop first, then every queued command, then a few

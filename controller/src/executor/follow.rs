@@ -37,9 +37,11 @@ impl Executor {
                 self.fault(FailureReason::HandCollision, Some(measured.positions_rad));
             }
         } else if let Some(why) = not_ready(measured.health) {
-            // The robot cannot follow: hold the last command until a reset.
+            // The robot cannot follow: hold the last command (a robot that went silent may
+            // still hear it) until it reports itself again, then where it is.
             if self.mode != ExecutorMode::Fault {
                 self.fault(why, None);
+                self.hold_on_robot = true;
             }
         } else if let Some(why) = gripper_not_ready(measured.gripper) {
             // The jaws cannot be trusted: the arm stops where it is until a reset.
@@ -87,7 +89,15 @@ impl Executor {
             }
         }
         match self.mode {
-            ExecutorMode::Fault => self.command.velocities_rad_s = [0.0; 6],
+            ExecutorMode::Fault => {
+                self.command.velocities_rad_s = [0.0; 6];
+                // The robot's own fault: it stands where it reports itself (restarted,
+                // or stopped short of the commands it did not hear). Holding the last
+                // command instead would drive it there, unplanned, as soon as it listens.
+                if self.hold_on_robot && measured.fresh && finite {
+                    self.command.positions_rad = measured.positions_rad;
+                }
+            }
             ExecutorMode::Holding => {
                 self.command.velocities_rad_s = [0.0; 6];
                 if self.pause == Pause::Underrun {
@@ -107,6 +117,7 @@ impl Executor {
     /// command when the measurement cannot be trusted.
     pub(super) fn fault(&mut self, reason: FailureReason, hold_at: Option<Joints>) {
         self.drop_all(reason);
+        self.hold_on_robot = false;
         self.last_abort = reason;
         if let Some(q) = hold_at {
             self.command.positions_rad = q;

@@ -272,6 +272,10 @@ pub struct Executor {
     /// An accepted replacement, waiting for its time (the replacement is queued right
     /// behind the old plan's segment that holds that time).
     switch: Option<Switch>,
+    /// The fault is the robot's (silent, motors off, EGM or RAPID stopped): until the
+    /// reset, the hold is wherever the robot reports itself, so a controller that comes
+    /// back is never driven to a command it did not take.
+    hold_on_robot: bool,
 }
 
 /// Where the running plan gives way to its replacement.
@@ -336,6 +340,7 @@ impl Executor {
             abort_error: 0.0,
             stop_distance_rad: 0.0,
             switch: None,
+            hold_on_robot: false,
         }
     }
 
@@ -632,6 +637,7 @@ impl Executor {
                     return Err(CommandRefusal::Moving(self.mode));
                 }
                 self.operator_stopped = false;
+                self.hold_on_robot = false;
                 self.drop_all(FailureReason::Stopped);
                 if measured.positions_rad.iter().all(|q| q.is_finite()) {
                     self.command.positions_rad = measured.positions_rad;

@@ -74,3 +74,39 @@ fn every_segment_box_has_room_in_the_free_list() {
     }
     assert!(channels.free.is_full());
 }
+
+/// The periods a robot-paced loop moves the path over `ticks` (None: a tick without the
+/// robot's message; Some(c): a message reporting c cycles).
+fn path_periods(ticks: &[Option<u32>]) -> u32 {
+    let mut clock = RobotClock::default();
+    ticks
+        .iter()
+        .map(|t| match t {
+            None => clock.unheard(),
+            Some(cycles) => clock.heard(*cycles),
+        })
+        .sum()
+}
+
+#[test]
+fn the_robot_paced_path_keeps_the_robots_cycles_however_its_messages_come() {
+    // On time: a period a message.
+    assert_eq!(path_periods(&[Some(1); 10]), 10);
+    // One lost: the tick without it moved the path, the next message's count of two pays
+    // it back.
+    assert_eq!(path_periods(&[Some(1), None, Some(2), Some(1)]), 4);
+    // Three late and delivered together: two ticks ran without them.
+    assert_eq!(path_periods(&[Some(1), None, None, Some(3), Some(1)]), 5);
+    // A controller held by its host for three cycles that ran one of them: its clock went
+    // on by two while two ticks ran without it. The path waits the tick it ran ahead
+    // (a rule that forgot it after one message would be a period ahead for good: 5).
+    assert_eq!(
+        path_periods(&[Some(1), None, None, Some(1), Some(1), Some(1)]),
+        4
+    );
+    // Long silence (a controller gone and restarted, counting from one): the ticks run
+    // meanwhile are not paid back by a path frozen after it.
+    let mut ticks = vec![None; 300];
+    ticks.extend([Some(1), Some(1)]);
+    assert_eq!(path_periods(&ticks), 302);
+}

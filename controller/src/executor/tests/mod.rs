@@ -248,22 +248,57 @@ fn a_robot_that_cannot_be_commanded_faults_with_its_reason_and_refuses_reset_unt
         let mut measured = sim.state();
         let before = ex.tick(DT, &measured);
         measured.health = health;
+        // A silent robot sends nothing: its last values are all there is.
+        measured.fresh = health != DriverHealth::Silent;
         let held = ex.tick(DT, &measured);
         assert_eq!(ex.mode(), ExecutorMode::Fault);
         assert_eq!(
             (ex.status().last_abort, ex.status().last_aborted_plan),
             (reason, 1)
         );
-        // Held where it was last told to be, not moving on.
-        assert_eq!(held.positions_rad, before.positions_rad);
         assert_eq!(held.velocities_rad_s, [0.0; 6]);
+        if measured.fresh {
+            // A robot that reports itself unable is held where it says it stands.
+            assert_eq!(held.positions_rad, measured.positions_rad);
+        } else {
+            // Silence: held where it was last told to be (it may still hear), not moving on.
+            assert_eq!(held.positions_rad, before.positions_rad);
+            assert_ne!(held.positions_rad, measured.positions_rad);
+        }
         assert_eq!(
             ex.apply(Order::Reset, &measured),
             Err(CommandRefusal::RobotNotReady(reason))
         );
+        // The controller comes back elsewhere (restarted where its arm stood, or stopped
+        // short of the commands it missed): the hold moves to it, and the arm with it
+        // goes nowhere before the reset.
         measured.health = DriverHealth::Ready;
+        measured.fresh = true;
+        measured.positions_rad[0] -= 0.3;
+        for _ in 0..5 {
+            let hold = ex.tick(DT, &measured);
+            assert_eq!(hold.positions_rad, measured.positions_rad);
+            assert_eq!(hold.velocities_rad_s, [0.0; 6]);
+        }
         assert_eq!(ex.apply(Order::Reset, &measured), Ok(ExecutorMode::Idle));
+        assert_eq!(ex.command().positions_rad, measured.positions_rad);
     }
+}
+
+#[test]
+fn a_fault_of_the_executors_own_holds_where_it_faulted_when_the_robot_moves_on() {
+    // Off its path: the hold is the measured position then, and stays there (the robot is
+    // commanded to it), unlike a fault of the robot's own.
+    let (mut ex, mut sim) = setup();
+    submit(&mut ex, move_j1(1, 0, 1, 0.0, 1.0, 2.0)).unwrap();
+    run(&mut ex, &mut sim, 100);
+    let mut measured = sim.state();
+    measured.positions_rad[0] += 0.2;
+    ex.tick(DT, &measured);
+    assert_eq!(ex.status().last_abort, FailureReason::PathTolerance);
+    let hold = ex.command().positions_rad;
+    measured.positions_rad[0] += 0.1;
+    assert_eq!(ex.tick(DT, &measured).positions_rad, hold);
 }
 
 #[test]
