@@ -82,6 +82,37 @@ impl HermiteCubic {
     }
 }
 
+/// Positions and velocities at `t` seconds from the segment start (held at the ends), and
+/// the index of the waypoint interval `t` falls in.
+pub fn sample(waypoints: &[Waypoint], t: f64) -> ([f64; 6], [f64; 6], usize) {
+    let last = waypoints.len() - 1;
+    if t <= waypoints[0].time_from_start_s {
+        return (waypoints[0].positions_rad, waypoints[0].velocities_rad_s, 0);
+    }
+    if t >= waypoints[last].time_from_start_s {
+        return (
+            waypoints[last].positions_rad,
+            waypoints[last].velocities_rad_s,
+            last,
+        );
+    }
+    // Binary search: the interval [k, k+1] containing t.
+    let k = waypoints.partition_point(|w| w.time_from_start_s <= t) - 1;
+    let (a, b) = (&waypoints[k], &waypoints[k + 1]);
+    let tau = t - a.time_from_start_s;
+    let mut q = [0.0; 6];
+    let mut qd = [0.0; 6];
+    for j in 0..6 {
+        // The same cubic the checks bound: one definition of what the waypoints mean
+        // between the knots, for the executor that follows them and the planner that
+        // replaces them.
+        let cubic = HermiteCubic::new(a, b, j);
+        q[j] = cubic.position(tau);
+        qd[j] = cubic.velocity(tau);
+    }
+    (q, qd, k)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

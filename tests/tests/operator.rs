@@ -225,7 +225,7 @@ fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
 }
 
 #[test]
-fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
+fn cell_cancel_drops_a_queued_task_and_brings_a_running_one_to_rest_on_its_path() {
     let nobody = unique_root("operator-cancel-none");
     let (code, text) = cell(&["cancel", "cross relocation", "--root", &nobody]);
     assert_eq!(code, 1, "{text}");
@@ -245,8 +245,9 @@ fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
         "{text}"
     );
 
-    // The running one: its arm stops on its path (a stop, not a fault), and the next task
-    // runs.
+    // The running one: the planner replaces its plan from a little ahead of the arm by a
+    // slow-down along the same path; the executor completes that and stands idle (no stop
+    // to lift, no reset), and the next task runs.
     let names = ServiceNames::new(&root);
     let node = create_node(&names.node("cancel-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
@@ -257,22 +258,37 @@ fn cell_cancel_drops_a_queued_task_and_stops_a_running_one_on_its_path() {
     assert_eq!(code, 0, "{text}");
     assert!(text.contains("its arm stops on its path"), "{text}");
     let start = Instant::now();
-    let stopped = loop {
+    let mut modes = Vec::new();
+    let rested = loop {
         let s = cell_tests::newest_state(&states);
-        if s.last_aborted_plan_id == before.active_plan_id {
+        let mode = ExecutorMode::try_from(s.mode).unwrap();
+        if modes.last() != Some(&mode) {
+            modes.push(mode);
+        }
+        if s.last_completed_plan_id & cell_ipc::REST_PLAN_IDS != 0 {
             break s;
         }
         assert!(
             start.elapsed() < Duration::from_secs(5),
-            "the arm did not stop"
+            "the arm did not come to rest: modes {modes:?}, last abort {} of plan {}",
+            s.last_abort,
+            s.last_aborted_plan_id
         );
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(2));
     };
+    assert_eq!(rested.last_aborted_plan_id, before.active_plan_id);
     assert_eq!(
-        stopped.last_abort,
-        cell_ipc::FailureReason::Stopped.code(),
-        "stopped by a path stop"
+        rested.last_abort,
+        cell_ipc::FailureReason::Replaced.code(),
+        "replaced, not stopped"
     );
+    assert!(
+        modes
+            .iter()
+            .all(|m| [ExecutorMode::Executing, ExecutorMode::Idle].contains(m)),
+        "no stop, no hold, no fault: {modes:?}"
+    );
+    assert_eq!(rested.commanded_velocities_rad_s, [0.0; 6]);
     let (code, text) = cell(&["cancel", "lid flip on the pin", "--root", &root]);
     assert_eq!(code, 1, "{text}");
     assert!(text.contains("has already ended: cancelled"), "{text}");

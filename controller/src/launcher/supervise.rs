@@ -8,7 +8,8 @@ use anyhow::Context;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     CancelAck, CancelOutcome, CancelRequest, CommandKind, ExecutorCommand, FailureReason,
-    PlacementRequest, PlanEvent, PlanEventKind, RECOVERY_PLAN_IDS, ServiceNames, StartFrom,
+    PlacementRequest, PlanEvent, PlanEventKind, RECOVERY_PLAN_IDS, REST_PLAN_IDS, ServiceNames,
+    StartFrom,
 };
 
 use super::children::Supervised;
@@ -100,9 +101,11 @@ pub(super) fn supervise(
         for (i, s) in states.iter().enumerate() {
             if let Some(sample) = s.latest()? {
                 let state = *sample.payload();
-                // The cell's own plans (a held part put down) finish under ids of their own.
+                // The cell's own plans (a held part put down) finish under ids of their own;
+                // a plan brought to rest on its path is not a part put down.
                 let done = state.last_completed_plan_id;
-                if done & RECOVERY_PLAN_IDS != 0 && !recovered.contains(&done) {
+                let put_down = done & RECOVERY_PLAN_IDS != 0 && done & REST_PLAN_IDS == 0;
+                if put_down && !recovered.contains(&done) {
                     recovered.push(done);
                 }
                 latest[i] = Some(state);

@@ -12,7 +12,9 @@ mod trajectory;
 pub use cancel::{CancelAck, CancelRequest, TASK_NAME_CAPACITY};
 pub use command::{CommandAck, ExecutorCommand};
 pub use link::LinkState;
-pub use placement::{OBJECT_CAPACITY, PlacementRequest, RECOVERY_PLAN_IDS, TablePose};
+pub use placement::{
+    OBJECT_CAPACITY, PlacementRequest, RECOVERY_PLAN_IDS, REST_PLAN_IDS, TablePose,
+};
 pub use plan_event::{MAX_ALTERNATIVES, PlanEvent, RUNNERS_UP, comparison_text};
 pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
 pub use trajectory::{

@@ -9,6 +9,10 @@ use crate::{FixedText, StartFrom, SupportMode};
 /// the planner refuses client requests whose id has it.
 pub const RECOVERY_PLAN_IDS: u64 = 1 << 62;
 
+/// Of the cell's own plans, those with this bit too bring a plan that cannot go on (its
+/// task cancelled, or its rest unplannable) to rest on its own path, replacing it.
+pub const REST_PLAN_IDS: u64 = 1 << 61;
+
 /// Capacity of the object field: a built-in name or a mesh path (bytes).
 pub const OBJECT_CAPACITY: usize = 256;
 

@@ -14,21 +14,25 @@ use cell_ipc::{
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 
-use cell_ipc::RECOVERY_PLAN_IDS;
+use cell_ipc::{RECOVERY_PLAN_IDS, REST_PLAN_IDS};
 
 use super::watch::{Progress, RemoteLink, process_alive, reused_plan_id};
 use super::worker::{self, Job, Outcome, Worker};
 use super::world;
 use super::{
     EXECUTOR_TIMEOUT, LOOKAHEAD_SEGMENTS, PROGRESS_PERIOD, PlanServer, Request, end_with_failure,
-    event, failed, goal, segments,
+    event, failed, goal, rest, segments,
 };
 use crate::plan::{BlockMoves, PlanFailure, PlanRequest, RequestPlanner};
 use crate::viz::{Level, PlanLog, PlanView};
 
 struct Execution {
-    /// The client's request; `None` for the cell's own recovery (a held part put down).
+    /// The client's request; `None` for the cell's own plans (a held part put down, or a
+    /// plan brought to rest on its path).
     request: Option<Request>,
+    /// For a plan that brings another to rest on its path ([`rest::rest_on_path`]): the
+    /// request whose plan it replaces.
+    rest_of: Option<u64>,
     /// What the request asked (for a recovery, its plan id, arm and part).
     payload: cell_ipc::PlacementRequest,
     part_goal: cell_ipc::Pose,
@@ -179,7 +183,7 @@ impl Arm {
             }
         }
         log.at_executor_time(self.latest.map(|s| s.time_s));
-        self.drop_cancelled(log);
+        self.drop_cancelled(plans, log);
         self.route_worker_news(plans, log)?;
         let mut silent_after = EXECUTOR_TIMEOUT;
         if let Some(link) = &mut self.link {
@@ -478,8 +482,10 @@ impl Arm {
                 }
                 Outcome::Ended(reason, text) => {
                     if streaming {
-                        self.stop_executor();
+                        let id = r.request_id;
+                        let rest = self.rest_on_path(&format!("request {id} cannot go on"), log);
                         self.abort(plans, log, reason, &text);
+                        self.install_rest(rest, plans, log);
                     }
                 }
                 Outcome::Recovery(found) => self.put_down(plans, found, log),
@@ -651,6 +657,65 @@ impl Arm {
             progress: Progress::of(&state),
             progress_at: Instant::now(),
             refused: None,
+            rest_of: None,
+        }
+    }
+
+    /// The running plan's end on its own path ([`rest::rest_on_path`]), `why` it ends: a
+    /// plan of the cell's own that replaces it from a little ahead of the arm and slows
+    /// along it to rest (the executor completes it and stands idle), for the caller to
+    /// install once the running plan is done with; or, where none fits, a stop sent now.
+    fn rest_on_path(&self, why: &str, log: &mut PlanLog) -> Option<Execution> {
+        let exe = self.execution.as_ref()?;
+        let rest = self
+            .latest
+            .ok_or_else(|| "no state".to_string())
+            .and_then(|state| {
+                let id = RECOVERY_PLAN_IDS | REST_PLAN_IDS | state.tick;
+                let streamed = exe.sent.saturating_sub(exe.pending.len());
+                let cell = &self.worker.cell;
+                let limits = crate::motion::timing::TimingLimits {
+                    speed_rad_s: cell.robot.velocity_limits(),
+                    accel_rad_s2: cell.params.acceleration_limits_rad_s2,
+                    min_interval_s: cell.params.min_waypoint_interval_s,
+                };
+                let rest = rest::rest_on_path(&exe.segments, streamed, &state, &limits, id)?;
+                Ok((state, id, rest))
+            });
+        let (state, id, rest) = match rest {
+            Ok(found) => found,
+            Err(e) => {
+                self.stop_executor();
+                let text = format!("{why}: the arm stops on its path ({e})");
+                recovery_note(&self.name, log, &text, Level::Warn);
+                return None;
+            }
+        };
+        let text = format!(
+            "{why}: its plan gives way {:.2} s into its motion to a slow-down along its path, standing {:.0} ms later",
+            rest.at_s,
+            rest.stops_in_s * 1e3
+        );
+        recovery_note(&self.name, log, &text, Level::Warn);
+        let payload = cell_ipc::PlacementRequest {
+            request_id: id,
+            arm: FixedText::truncated(&self.name),
+            object: state.part_object,
+            object_scale: state.part_scale,
+            ..cell_ipc::PlacementRequest::default()
+        };
+        let mut own = self.execution_of(None, payload, vec![rest.segment]);
+        own.rest_of = Some(exe.payload.request_id);
+        Some(own)
+    }
+
+    /// Makes `rest` ([`Self::rest_on_path`]) the arm's execution and sends it.
+    fn install_rest(&mut self, rest: Option<Execution>, plans: &PlanServer, log: &mut PlanLog) {
+        if let Some(rest) = rest {
+            self.execution = Some(rest);
+            if let Err(e) = self.stream(plans, log) {
+                eprintln!("planner: warning: {e:#}");
+            }
         }
     }
 
@@ -770,14 +835,23 @@ impl Arm {
         }
         if state.last_completed_plan_id == exe.plan_id {
             let end = goal::completion(&r, exe.part_goal, state.part_pose, self.goal_tolerance);
-            let Some(request) = &exe.request else {
+            if exe.request.is_none() {
+                // The cell's own plan: a held part put down, or a plan brought to rest.
                 let [x, y, z] = state.part_pose.translation_m;
-                let text = format!(
-                    "recovery done: the part rests at [{x:.3}, {y:.3}, {z:.3}] m ({})",
-                    PartStatus::try_from(state.part_status).map_or("unknown", |s| s.name())
-                );
+                let part = PartStatus::try_from(state.part_status).map_or("unknown", |s| s.name());
+                let text = match exe.rest_of {
+                    Some(id) => format!(
+                        "request {id}'s arm came to rest on its path; the part is at [{x:.3}, {y:.3}, {z:.3}] m ({part})"
+                    ),
+                    None => format!(
+                        "recovery done: the part rests at [{x:.3}, {y:.3}, {z:.3}] m ({part})"
+                    ),
+                };
                 recovery_note(&self.name, log, &text, Level::Info);
                 self.execution = None;
+                return Ok(());
+            }
+            let Some(request) = &exe.request else {
                 return Ok(());
             };
             let _ = plans.respond(request, &end);
@@ -835,8 +909,10 @@ impl Arm {
                     tolerance.position_m * 1e3,
                     tolerance.angle_deg
                 );
-                self.stop_executor();
+                let why = format!("request {}: a placed part is off its pose", r.request_id);
+                let rest = self.rest_on_path(&why, log);
                 self.abort(plans, log, FailureReason::PartOffGoal, &text);
+                self.install_rest(rest, plans, log);
                 return Ok(());
             }
         }
@@ -902,7 +978,7 @@ impl Arm {
 
     /// A request whose client let it go (`cell cancel`, or the client is gone) is
     /// cancelled: a queued one is dropped unplanned, a running one's arm stops on its path.
-    fn drop_cancelled(&mut self, log: &mut PlanLog) {
+    fn drop_cancelled(&mut self, plans: &PlanServer, log: &mut PlanLog) {
         let name = &self.name;
         self.queue.retain(|request| {
             let keep = request.is_connected();
@@ -926,10 +1002,9 @@ impl Arm {
             && exe.request.as_ref().is_some_and(|r| !r.is_connected())
         {
             let id = exe.payload.request_id;
-            self.stop_executor();
+            let rest = self.rest_on_path(&format!("request {id} cancelled by its client"), log);
             self.execution = None;
-            let text = format!("request {id} cancelled by its client: the arm stops on its path");
-            log.event(Some(&self.name), &text, Level::Warn);
+            self.install_rest(rest, plans, log);
         }
     }
 
@@ -945,6 +1020,16 @@ impl Arm {
         let Some(exe) = self.execution.take() else {
             return;
         };
+        if let Some(id) = exe.rest_of {
+            // The replacement did not take: the old plan may still run; stop it.
+            self.stop_executor();
+            let text = format!(
+                "request {id}'s slow-down on its path ended ({}): {text}; the arm stops on its path",
+                reason.name()
+            );
+            recovery_note(&self.name, log, &text, Level::Warn);
+            return;
+        }
         match &exe.request {
             Some(request) => end_with_failure(
                 plans,

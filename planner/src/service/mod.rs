@@ -8,6 +8,7 @@
 
 mod arm;
 mod goal;
+mod rest;
 pub mod segments;
 mod watch;
 mod worker;
