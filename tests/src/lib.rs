@@ -289,6 +289,39 @@ pub fn stderr_beside(config: &std::path::Path) -> String {
     std::fs::read_to_string(config.with_file_name("cell.err")).unwrap_or_default()
 }
 
+/// The lines of `lines` up to the first that starts with `prefix`, or `Err` with them
+/// when one starting with `unless` comes first or the output ends (within 60 s; panics
+/// with what came and the cell's stderr otherwise).
+pub fn wait_for_line_unless(
+    lines: &std::sync::mpsc::Receiver<String>,
+    prefix: &str,
+    unless: &str,
+    config: &std::path::Path,
+) -> Result<Vec<String>, Vec<String>> {
+    let start = std::time::Instant::now();
+    let mut seen = Vec::new();
+    while start.elapsed() < std::time::Duration::from_secs(60) {
+        match lines.recv_timeout(std::time::Duration::from_millis(100)) {
+            Ok(line) => {
+                let (found, other) = (line.starts_with(prefix), line.starts_with(unless));
+                seen.push(line);
+                if found {
+                    return Ok(seen);
+                }
+                if other {
+                    return Err(seen);
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return Err(seen),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+        }
+    }
+    panic!(
+        "no line starting with `{prefix}` in {seen:#?}\n{}",
+        stderr_beside(config)
+    );
+}
+
 /// The lines of `lines` up to the first that starts with `prefix` (within 60 s; panics
 /// with what came and the cell's stderr otherwise).
 pub fn wait_for_line(
@@ -352,18 +385,59 @@ pub fn host_hold_ms(stderr: &str) -> Option<f64> {
     jitter.chain(robot).reduce(f64::max)
 }
 
-/// Whether a failed run may be run once more: only on its first attempt and only when
-/// the host demonstrably held a real-time process ([`host_hold_ms`]). Says so.
+/// How many times a real-time run may be tried while each failure came with a host hold.
+/// This VM (a Firecracker microVM) is snapshotted and forked now and then: for minutes
+/// after a restore its memory pages in from the snapshot and the host holds processes
+/// for ~100 ms again and again (a CI run saw every EGM test held so, twice each). The
+/// attempts are spread over that with [`wait_for_a_calm_host`].
+pub const HELD_ATTEMPTS: u32 = 5;
+
+/// Whether a failed run may be tried again: not on its last attempt, and only when the
+/// host demonstrably held a real-time process ([`host_hold_ms`]); a failure without a
+/// hold is the cell's.
+pub fn may_try_again(attempt: u32, stderr: &str) -> Option<f64> {
+    host_hold_ms(stderr).filter(|ms| attempt < HELD_ATTEMPTS && *ms > HOST_STALL_MS)
+}
+
+/// [`may_try_again`], said, and when so, after waiting for the host to calm down.
 pub fn host_stalled(attempt: u32, stderr: &str) -> bool {
-    match host_hold_ms(stderr) {
-        Some(ms) if attempt == 1 && ms > HOST_STALL_MS => {
+    let Some(ms) = may_try_again(attempt, stderr) else {
+        return false;
+    };
+    eprintln!(
+        "the host held a real-time process for {ms:.1} ms (over {HOST_STALL_MS} ms): this run tests the host, not the cell; trying again (attempt {} of {HELD_ATTEMPTS})",
+        attempt + 1
+    );
+    wait_for_a_calm_host(std::time::Duration::from_secs(60));
+    true
+}
+
+/// Waits until this process sleeps 1 ms at a time for 5 s without waking more than
+/// [`HOST_STALL_MS`] late (at most `within`); says what it saw.
+pub fn wait_for_a_calm_host(within: std::time::Duration) {
+    use std::time::{Duration, Instant};
+    let start = Instant::now();
+    let mut calm_since = Instant::now();
+    let mut worst_ms: f64 = 0.0;
+    while start.elapsed() < within {
+        let before = Instant::now();
+        std::thread::sleep(Duration::from_millis(1));
+        let late_ms = (before.elapsed().as_secs_f64() - 1e-3) * 1e3;
+        worst_ms = worst_ms.max(late_ms);
+        if late_ms > HOST_STALL_MS {
+            calm_since = Instant::now();
+        } else if calm_since.elapsed() >= Duration::from_secs(5) {
             eprintln!(
-                "the host held a real-time process for {ms:.1} ms (over {HOST_STALL_MS} ms): this run tests the host, not the cell; running it once more"
+                "the host is calm again after {:.1} s (worst wake-up {worst_ms:.1} ms late)",
+                start.elapsed().as_secs_f64()
             );
-            true
+            return;
         }
-        _ => false,
     }
+    eprintln!(
+        "the host still holds this process after {:.0} s (worst wake-up {worst_ms:.1} ms late); trying anyway",
+        within.as_secs_f64()
+    );
 }
 
 /// Sends `segment` and waits (up to 20 s) for the executor's ack.

@@ -15,8 +15,10 @@ use cell_ipc::services::{self, create_node};
 use cell_ipc::{ExecutorMode, FailureReason, ServiceNames};
 use cell_tests::unique_root;
 
-/// The robot timeout of the tests' cells (ms).
-const TIMEOUT_MS: u64 = 100;
+/// The robot timeout of the tests' cells (ms): this VM holds a process for up to ~100 ms
+/// now and then, and for minutes after it is forked again and again
+/// ([`cell_tests::HELD_ATTEMPTS`]); the default 20 ms would fault `robot_silent` on each.
+const TIMEOUT_MS: u64 = 250;
 
 /// One EGM cell at a time. Each test runs a whole cell (planner, executor, egm-sim) whose
 /// arm tracks a 250 Hz UDP stream within the path tolerance; four at once on a 2-core
@@ -91,7 +93,7 @@ fn physics_outcome(attempt: u32, out: &[String]) -> bool {
 #[test]
 fn the_default_tasks_run_over_egm_as_they_do_in_process() {
     let _one = one_cell_at_a_time();
-    for attempt in 1..=2 {
+    for attempt in 1..=cell_tests::HELD_ATTEMPTS {
         let config = egm_cell("egm-default", port(0), true);
         let (mut run, lines) = cell_tests::cell_run_logged(&config, &unique_root("egm-default"));
         let out: Vec<String> = lines.iter().collect();
@@ -116,7 +118,7 @@ fn the_default_tasks_run_over_egm_as_they_do_in_process() {
 #[test]
 fn with_five_percent_of_datagrams_lost_each_way_the_tasks_still_complete() {
     let _one = one_cell_at_a_time();
-    for attempt in 1..=2 {
+    for attempt in 1..=cell_tests::HELD_ATTEMPTS {
         if loss_run(attempt) {
             return;
         }
@@ -219,21 +221,46 @@ fn loss_run(attempt: u32) -> bool {
 #[test]
 fn a_killed_controller_faults_the_arm_robot_silent_and_a_restarted_one_serves_the_next_task() {
     let _one = one_cell_at_a_time();
-    for attempt in 1..=2 {
+    for attempt in 1..=cell_tests::HELD_ATTEMPTS {
         if killed_controller_run(attempt) {
             return;
         }
     }
 }
 
+/// A run whose first task ended before the test could act on it: false (try again) when
+/// the host held the cell, a panic with what it printed otherwise.
+fn ended_early(
+    attempt: u32,
+    seen: Vec<String>,
+    lines: &std::sync::mpsc::Receiver<String>,
+    run: &mut std::process::Child,
+    config: &std::path::Path,
+) -> bool {
+    let out: Vec<String> = seen.into_iter().chain(lines.iter()).collect();
+    run.wait().unwrap();
+    let stderr = cell_tests::stderr_beside(config);
+    if cell_tests::host_stalled(attempt, &stderr) {
+        return false;
+    }
+    panic!("the first task ended early:\n{}\n{stderr}", out.join("\n"));
+}
+
 /// One run of the killed-controller test; false when it failed on a host that held a
-/// real-time process, and may be run once more. The cell's stderr and the arm's state,
+/// real-time process, and may be run again. The cell's stderr and the arm's state,
 /// tick by tick (`state-trace`), stay beside its cell file.
 fn killed_controller_run(attempt: u32) -> bool {
     let config = egm_cell("egm-kill", port(2), true);
     let root = unique_root("egm-kill");
     let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
-    cell_tests::wait_for_line(&lines, "executing  lid flip", &config);
+    if let Err(seen) = cell_tests::wait_for_line_unless(
+        &lines,
+        "executing  lid flip",
+        "aborted    lid flip",
+        &config,
+    ) {
+        return ended_early(attempt, seen, &lines, &mut run, &config);
+    }
     let trace_path = config.with_file_name("trace.csv");
     let mut trace = cell_tests::cell_command("state-trace")
         .args([root.as_str(), "arm1", "120"])
@@ -244,11 +271,13 @@ fn killed_controller_run(attempt: u32) -> bool {
     let node = create_node(&names.node("egm-test")).unwrap();
     let states = services::state_subscriber(&node, &names, "arm1").unwrap();
     let latest = || cell_tests::newest_state(&states);
+    // What went wrong, said at the end (a held host may explain it, and the run is tried
+    // again then).
+    let mut problems = Vec::new();
     let before = latest();
-    assert_eq!(
-        ExecutorMode::try_from(before.mode).ok(),
-        Some(ExecutorMode::Executing)
-    );
+    if ExecutorMode::try_from(before.mode).ok() != Some(ExecutorMode::Executing) {
+        problems.push(format!("the arm was not executing at the kill: {before:?}"));
+    }
     let sim = cell_tests::pid_of("egm-sim", config.to_str().unwrap());
     let killed = Instant::now();
     assert!(
@@ -261,37 +290,41 @@ fn killed_controller_run(attempt: u32) -> bool {
     let fault = loop {
         let s = latest();
         if ExecutorMode::try_from(s.mode).ok() == Some(ExecutorMode::Fault) {
-            break s;
+            break Some(s);
         }
-        assert!(
-            killed.elapsed() < Duration::from_secs(2),
-            "no fault 2 s after the kill"
-        );
+        if killed.elapsed() > Duration::from_secs(2) {
+            problems.push("no fault 2 s after the kill".into());
+            break None;
+        }
     };
-    assert_eq!(
-        FailureReason::try_from(fault.last_abort).ok(),
-        Some(FailureReason::RobotSilent)
-    );
-    // Within the timeout and one cycle, counted in the loop's own ticks: the ticks run
-    // without a message between the kill and the fault.
-    let silent_ticks = fault.timing.driver_timeouts - before.timing.driver_timeouts;
-    assert!(
-        silent_ticks <= TIMEOUT_MS / 4 + 1,
-        "{silent_ticks} ticks without a message before the fault"
-    );
+    if let Some(fault) = fault {
+        if FailureReason::try_from(fault.last_abort).ok() != Some(FailureReason::RobotSilent) {
+            problems.push(format!("the fault was not robot_silent: {fault:?}"));
+        }
+        // Within the timeout and one cycle, counted in the loop's own ticks: the ticks
+        // run without a message between the kill and the fault.
+        let silent_ticks = fault.timing.driver_timeouts - before.timing.driver_timeouts;
+        if silent_ticks > TIMEOUT_MS / 4 + 1 {
+            problems.push(format!(
+                "{silent_ticks} ticks without a message before the fault"
+            ));
+        }
+    }
     drop(states);
     drop(node);
     let out: Vec<String> = lines.iter().collect();
     run.wait().unwrap();
     let _ = trace.wait();
     let stderr = cell_tests::stderr_beside(&config);
-    let ok = cell_tests::first_task_ended_and_the_rest_done(&out, "aborted: RobotSilent");
+    let ok = problems.is_empty()
+        && cell_tests::first_task_ended_and_the_rest_done(&out, "aborted: RobotSilent");
     if !ok && cell_tests::host_stalled(attempt, &stderr) {
         return false;
     }
     assert!(
         ok,
-        "{}\n{stderr}\nthe arm's state tick by tick: {}\n{}",
+        "{}\n{}\n{stderr}\nthe arm's state tick by tick: {}\n{}",
+        problems.join("\n"),
         out.join("\n"),
         trace_path.display(),
         before_last_fault(&trace_path)
@@ -359,11 +392,23 @@ fn robot_message(seqno: u32, joints: &[f64]) -> Vec<u8> {
 #[test]
 fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
     let _one = one_cell_at_a_time();
+    for attempt in 1..=cell_tests::HELD_ATTEMPTS {
+        if garbage_run(attempt) {
+            return;
+        }
+    }
+}
+
+/// One run of the hostile-datagram test; false when it failed on a host that held a
+/// real-time process, and may be run again.
+fn garbage_run(attempt: u32) -> bool {
     let port = port(3);
     let config = egm_cell("egm-garbage", port, true);
     let root = unique_root("egm-garbage");
     let (mut run, lines) = cell_tests::cell_run_logged(&config, &root);
-    cell_tests::wait_for_line(&lines, "executing", &config);
+    if let Err(seen) = cell_tests::wait_for_line_unless(&lines, "executing", "aborted", &config) {
+        return ended_early(attempt, seen, &lines, &mut run, &config);
+    }
     let target = ("127.0.0.1", port);
     let local = UdpSocket::bind("127.0.0.1:0").unwrap();
     let foreign = UdpSocket::bind("127.0.0.2:0").unwrap();
@@ -418,17 +463,28 @@ fn malformed_and_foreign_datagrams_are_counted_and_the_run_completes() {
     drop(states);
     drop(node);
     let out: Vec<String> = lines.iter().collect();
-    assert!(run.wait().unwrap().success(), "{}", out.join("\n"));
+    let ok = run.wait().unwrap().success();
+    let stderr = cell_tests::stderr_beside(&config);
+    if !ok && cell_tests::host_stalled(attempt, &stderr) {
+        return false;
+    }
+    assert!(ok, "{}\n{stderr}", out.join("\n"));
     assert_all_done(&out);
+    true
 }
 
 #[test]
 fn the_stall_guard_reads_the_executors_jitter_and_the_robots_longest_cycle() {
-    use cell_tests::{host_hold_ms, host_stalled};
+    use cell_tests::{HELD_ATTEMPTS, host_hold_ms};
+    let host_stalled = |attempt, log| cell_tests::may_try_again(attempt, log).is_some();
     let log = "[executor arm1] executor: stopped after 5081 ticks, 11 overruns, max jitter 12173.7 µs; logged 0 samples";
     assert_eq!(host_hold_ms(log), Some(12.1737));
-    assert!(!host_stalled(2, log), "a second stalled run is a failure");
+    assert!(
+        !host_stalled(HELD_ATTEMPTS, log),
+        "a stalled last attempt is a failure"
+    );
     assert!(host_stalled(1, log));
+    assert!(host_stalled(HELD_ATTEMPTS - 1, log));
     assert!(!host_stalled(1, "max jitter 900.0 µs"));
     // The executor's cycle held; egm-sim's did not: the robot was silent for 104 ms.
     let robot = "[executor arm1] executor: stopped after 4324 ticks, 0 overruns, max jitter 3510.4 µs; logged 0 samples\n\

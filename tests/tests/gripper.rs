@@ -305,7 +305,7 @@ fn rewrite(config: &Path, edits: &[(&str, String)]) {
 fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
     let _one = one_cell_at_a_time();
     // The arm over EGM (egm-sim), the jaws over Modbus (gripper-sim), the physics world.
-    for attempt in 1..=2 {
+    for attempt in 1..=cell_tests::HELD_ATTEMPTS {
         let config = robotiq_cell("robotiq-egm", &Line::Tcp(port(4)), true);
         rewrite(
             &config,
@@ -313,7 +313,7 @@ fn the_robotiq_gripper_runs_beside_the_egm_arm_and_with_the_exact_hand() {
                 ("driver = \"sim\"", "driver = \"egm\"".to_string()),
                 ("port = 6511", format!("port = {}", port(5))),
                 // A shared 2-core VM stalls a process now and then (see the EGM tests).
-                ("timeout_ms = 20 ", "timeout_ms = 100".to_string()),
+                ("timeout_ms = 20 ", "timeout_ms = 250".to_string()),
             ],
         );
         let (out, ok) = run_to_end(&config, &unique_root("robotiq-egm"));
