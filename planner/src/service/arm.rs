@@ -835,7 +835,7 @@ impl Arm {
         }
         if state.last_completed_plan_id == exe.plan_id {
             let end = goal::completion(&r, exe.part_goal, state.part_pose, self.goal_tolerance);
-            if exe.request.is_none() {
+            let Some(request) = &exe.request else {
                 // The cell's own plan: a held part put down, or a plan brought to rest.
                 let [x, y, z] = state.part_pose.translation_m;
                 let part = PartStatus::try_from(state.part_status).map_or("unknown", |s| s.name());
@@ -849,9 +849,6 @@ impl Arm {
                 };
                 recovery_note(&self.name, log, &text, Level::Info);
                 self.execution = None;
-                return Ok(());
-            }
-            let Some(request) = &exe.request else {
                 return Ok(());
             };
             let _ = plans.respond(request, &end);
