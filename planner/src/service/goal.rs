@@ -1,9 +1,13 @@
 //! Is a completed plan's part at its goal? The executor reports where the part came to
 //! rest (with physics, the measured pose); the task is done only within the cell's
-//! `[tasks]` tolerances.
+//! `[tasks]` tolerances. And is a part the plan set down on the way still where it was
+//! set when the arm comes back for it? [`super::stream`] asks both.
 
 use cell_config::CellConfig;
 use cell_ipc::{FailureReason, PlanEvent, PlanEventKind, Pose};
+
+use super::events::{event, failed};
+use super::execution::RestCheck;
 
 /// How far from its goal a part may rest for its task to be done.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,7 +53,7 @@ pub fn completion(
         progress: 1.0,
         part_goal: goal,
         part_final: rest,
-        ..super::event(request, PlanEventKind::Done)
+        ..event(request, PlanEventKind::Done)
     };
     if tolerance.holds(m, deg) {
         return event;
@@ -65,13 +69,30 @@ pub fn completion(
         progress: 1.0,
         part_goal: goal,
         part_final: rest,
-        ..super::failed(
+        ..failed(
             request,
             PlanEventKind::Failed,
             FailureReason::PartOffGoal,
             &text,
         )
     }
+}
+
+/// Why the part placed for regrasp `check.transfer` is off the pose the plan set it on,
+/// with it at `rest`; `None` while it is within `tolerance`.
+pub fn placed_part_off(check: &RestCheck, rest: &Pose, tolerance: GoalTolerance) -> Option<String> {
+    let (m, deg) = pose_error(&check.pose, rest);
+    if tolerance.holds(m, deg) {
+        return None;
+    }
+    Some(format!(
+        "regrasp {}: the part rests {:.2} mm and {:.2}° from the placement the plan set it on (tolerance {:.2} mm, {:.2}°): it slid or toppled; stopped before going back for it",
+        check.transfer,
+        m * 1e3,
+        deg,
+        tolerance.position_m * 1e3,
+        tolerance.angle_deg
+    ))
 }
 
 #[cfg(test)]

@@ -3,13 +3,32 @@
 //!
 //! Every request gets a stream of `PlanEvent`s: accepted → planned (or failed) →
 //! executing (progress) → done, or aborted with a reason. Requests for one arm run one
-//! after the other, planned on the arm's own worker thread ([`worker`]); arms are
-//! independent.
+//! after the other, planned on the arm's own worker thread; arms are independent.
+//!
+//! Where a request goes, in order:
+//! - [`serve`] (this file) takes it from `cell/plan` and queues it on its arm;
+//! - [`arm`]: the arm's state machine, a loop turn at a time: start the next request,
+//!   stream the running plan, watch the executor, end the plan;
+//! - [`worker`]: the arm's planning thread (plan, stream the later pieces, repair in
+//!   flight, find a put-down; [`first_moves`] shares the cores between arms), whose news
+//!   [`planned`] turns into executions;
+//! - [`execution`]: a plan on its way to the executor; [`stream`] advances it;
+//! - [`goal`]: is the part where the plan put it; [`rest`]: a plan brought to rest on
+//!   its path; [`recovery`]: a held part put down; [`events`]: every text a client or
+//!   operator reads;
+//! - [`segments`] (plans as trajectory segments), [`watch`] (executor and link),
+//!   [`world`] (where the part is) are the leaves.
 
 mod arm;
+mod events;
+mod execution;
+mod first_moves;
 mod goal;
+mod planned;
+mod recovery;
 mod rest;
 pub mod segments;
+mod stream;
 mod watch;
 mod worker;
 mod world;
@@ -17,68 +36,18 @@ mod world;
 use std::time::Duration;
 
 use cell_config::CellConfig;
-use cell_ipc::services::{self, Active, RequestServer};
-use cell_ipc::{
-    FailureReason, FixedText, PlacementRequest, PlanEvent, PlanEventKind, ServiceNames,
-};
+use cell_ipc::services;
+use cell_ipc::{FailureReason, PlanEventKind, ServiceNames};
 use cell_robot::RobotModel;
 use iceoryx2::node::Node;
 use iceoryx2::prelude::WaitSetBuilder;
 
 use crate::viz::{Level, PlanLog};
 use arm::Arm;
+use events::{PlanServer, end_with_failure, event};
 
-/// Segments sent ahead of the one executing.
-pub const LOOKAHEAD_SEGMENTS: usize = 3;
-/// An executor whose state has not advanced for this long is gone if its process is, and
-/// frozen or starved (given the stall timeout) if not.
-pub const EXECUTOR_TIMEOUT: Duration = Duration::from_millis(50);
-/// Progress events at most this often.
-const PROGRESS_PERIOD: Duration = Duration::from_millis(500);
-
-type PlanServer = RequestServer<PlacementRequest, PlanEvent>;
-type Request = Active<PlacementRequest, PlanEvent>;
-
-fn event(request: &PlacementRequest, kind: PlanEventKind) -> PlanEvent {
-    PlanEvent::new(request.request_id, kind)
-}
-
-fn failed(
-    request: &PlacementRequest,
-    kind: PlanEventKind,
-    reason: FailureReason,
-    text: &str,
-) -> PlanEvent {
-    PlanEvent {
-        reason: reason.code(),
-        text: FixedText::truncated(text),
-        ..event(request, kind)
-    }
-}
-
-/// Ends `request` with a failed or aborted event, and logs why: "refused" for a request
-/// no arm took (`arm` is `None`), "failed" or "aborted" for an arm's.
-fn end_with_failure(
-    plans: &PlanServer,
-    log: &mut PlanLog,
-    arm: Option<&str>,
-    request: &Request,
-    (kind, reason): (PlanEventKind, FailureReason),
-    text: &str,
-) {
-    let r = *request.payload();
-    let verb = match (kind, arm) {
-        (PlanEventKind::Aborted, _) => "aborted",
-        (_, None) => "refused",
-        _ => "failed",
-    };
-    log.event(
-        arm,
-        &format!("request {} {verb}: {text}", r.request_id),
-        Level::Error,
-    );
-    let _ = plans.respond(request, &failed(&r, kind, reason, text));
-}
+pub use stream::LOOKAHEAD_SEGMENTS;
+pub use watch::EXECUTOR_TIMEOUT;
 
 /// Serves `cell/plan` for every arm of `config` until SIGINT/SIGTERM.
 pub fn serve(
@@ -160,23 +129,7 @@ fn accept_requests(
         };
         let _ = plans.respond(&request, &event(&r, PlanEventKind::Accepted));
         log.at_executor_time(arm.latest.map(|s| s.time_s));
-        log.event(
-            Some(&arm.name),
-            &format!(
-                "request {} accepted: {} from ({:.3}, {:.3}, {:.0}°, P{}) to ({:.3}, {:.3}, {:.0}°, P{})",
-                r.request_id,
-                r.object.to_display(),
-                r.start.x_m,
-                r.start.y_m,
-                r.start.yaw_rad.to_degrees(),
-                r.start.placement_id,
-                r.goal.x_m,
-                r.goal.y_m,
-                r.goal.yaw_rad.to_degrees(),
-                r.goal.placement_id
-            ),
-            Level::Info,
-        );
+        log.event(Some(&arm.name), &events::accepted_text(&r), Level::Info);
         arm.queue.push_back(request);
     }
     Ok(())

@@ -4,13 +4,16 @@
 //! to a standstill (σ(τ) = t₀ + τ − τ²/2T), within every joint's limits as the executor
 //! interpolates it. The executor then completes that plan and stands idle: no stop to
 //! lift, no reset. Where it cannot be (too little motion streamed, the arm held or
-//! slowing already), the caller stops the arm instead.
+//! slowing already), the caller stops the arm instead. [`replacement`] is what
+//! [`super::arm`] calls: the running plan's rest as a plan of the cell's own.
 
 use cell_ipc::hermite::HermiteCubic;
 use cell_ipc::{
     ExecutorMode, JointState, SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG, TrajectorySegment, Waypoint,
 };
 
+use super::execution::{Execution, own_plan_payload};
+use crate::cell::CellModel;
 use crate::kinematics::Joints;
 use crate::motion::timing::TimingLimits;
 
@@ -203,6 +206,34 @@ impl<'a> PlanPath<'a> {
         let end = self.starts[self.starts.len() - 1];
         (end, false)
     }
+}
+
+/// The running plan `exe` of arm `arm` brought to rest on its path ([`rest_on_path`]) as
+/// a plan of the cell's own to install once `exe` is done with, with the note that says
+/// where it takes over; `Err` says why none fits (the caller stops the arm instead).
+pub fn replacement(
+    exe: &Execution,
+    state: Option<JointState>,
+    cell: &CellModel,
+    arm: &str,
+) -> Result<(Execution, String), String> {
+    let state = state.ok_or_else(|| "no state".to_string())?;
+    let id = cell_ipc::RECOVERY_PLAN_IDS | cell_ipc::REST_PLAN_IDS | state.tick;
+    let limits = TimingLimits {
+        speed_rad_s: cell.robot.velocity_limits(),
+        accel_rad_s2: cell.params.acceleration_limits_rad_s2,
+        min_interval_s: cell.params.min_waypoint_interval_s,
+    };
+    let rest = rest_on_path(&exe.segments, exe.streamed(), &state, &limits, id)?;
+    let text = format!(
+        "its plan gives way {:.2} s into its motion to a slow-down along its path, standing {:.0} ms later",
+        rest.at_s,
+        rest.stops_in_s * 1e3
+    );
+    let payload = own_plan_payload(id, arm, &state);
+    let mut own = Execution::new(None, payload, vec![rest.segment], Some(state));
+    own.rest_of = Some(exe.payload.request_id);
+    Ok((own, text))
 }
 
 #[cfg(test)]

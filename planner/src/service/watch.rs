@@ -9,6 +9,10 @@ use cell_ipc::services::{self, LinkSubscriber};
 use cell_ipc::{JointState, LinkState, ServiceNames};
 use iceoryx2::node::Node;
 
+/// An executor whose state has not advanced for this long is gone if its process is, and
+/// frozen or starved (given the stall timeout) if not.
+pub const EXECUTOR_TIMEOUT: Duration = Duration::from_millis(50);
+
 /// The link to a remote arm's host, as this host's bridge reports it.
 pub(super) struct RemoteLink {
     subscriber: LinkSubscriber,

@@ -4,9 +4,8 @@
 //! waking the loop each time. The loop only routes: requests in, events out, segments to
 //! the executor, states in; one arm's long plan delays no other arm's.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
-use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -14,93 +13,13 @@ use cell_ipc::services::{self, Wake};
 use cell_ipc::{FailureReason, JointState, PlacementRequest, ServiceNames};
 use nalgebra::Isometry3;
 
+use super::first_moves::{FirstMovePending, let_first_moves_go};
 use super::segments;
 use super::world::{self, NoStart};
 use crate::cell::CellModel;
 use crate::graph::PartPlan;
 use crate::motion::{Move, PutDown};
 use crate::plan::{BlockMoves, PlanReport, PlanRequest, RequestPlanner, StreamFailure, TablePose};
-
-/// How many of the process's workers are planning a request up to its first move. A worker
-/// planning the rest of a streamed plan lets them go first (up to [`YIELD_LIMIT`] a
-/// piece): with four arms asking at once on two cores, each first move is out before the
-/// others' later pieces are planned, which their arms will not reach for a second.
-static FIRST_MOVES_PENDING: AtomicUsize = AtomicUsize::new(0);
-
-/// The longest a piece of a plan's rest waits for other arms' first moves: a long search
-/// on one arm never starves another's stream.
-const YIELD_LIMIT: Duration = Duration::from_millis(5);
-
-/// First moves being planned, at most one per core of the machine: more at once only
-/// share the cores and all come out late, while in turn each comes out as early as the
-/// cores allow. A first move waits for a slot up to [`YIELD_LIMIT`] (a long search on one
-/// arm never holds another's up longer).
-static FIRST_MOVE_SLOTS: (Mutex<usize>, Condvar) = (Mutex::new(0), Condvar::new());
-
-fn cores() -> usize {
-    static CORES: OnceLock<usize> = OnceLock::new();
-    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-}
-
-/// Counts a first move as pending while it lives, and holds its slot.
-struct FirstMovePending {
-    slot: bool,
-}
-
-impl FirstMovePending {
-    fn new() -> Self {
-        FIRST_MOVES_PENDING.fetch_add(1, Ordering::AcqRel);
-        let (active, turn) = &FIRST_MOVE_SLOTS;
-        let since = Instant::now();
-        let mut active = active.lock().unwrap_or_else(|e| e.into_inner());
-        while *active >= cores() {
-            let Some(left) = YIELD_LIMIT.checked_sub(since.elapsed()) else {
-                return Self { slot: false };
-            };
-            active = turn
-                .wait_timeout(active, left)
-                .unwrap_or_else(|e| e.into_inner())
-                .0;
-        }
-        *active += 1;
-        Self { slot: true }
-    }
-
-    /// Gives the slot to the next first move.
-    fn release_slot(&mut self) {
-        if std::mem::take(&mut self.slot) {
-            let (active, turn) = &FIRST_MOVE_SLOTS;
-            let mut active = active.lock().unwrap_or_else(|e| e.into_inner());
-            *active = active.saturating_sub(1);
-            turn.notify_one();
-        }
-    }
-
-    /// The first move went out: its slot goes to the next first move at once, and the
-    /// move still counts as pending for `landing` (one executor tick), so that no worker
-    /// plans a later piece while the executor takes the move and starts it. Four arms at
-    /// once on two cores: the executors take their first segments while the cores are not
-    /// busy with the workers' later pieces.
-    fn sent(mut self, landing: Duration) {
-        self.release_slot();
-        std::thread::sleep(landing);
-    }
-}
-
-impl Drop for FirstMovePending {
-    fn drop(&mut self) {
-        self.release_slot();
-        FIRST_MOVES_PENDING.fetch_sub(1, Ordering::AcqRel);
-    }
-}
-
-/// Waits while other workers plan first moves, up to [`YIELD_LIMIT`].
-fn let_first_moves_go() {
-    let since = Instant::now();
-    while FIRST_MOVES_PENDING.load(Ordering::Acquire) > 0 && since.elapsed() < YIELD_LIMIT {
-        std::thread::sleep(Duration::from_micros(20));
-    }
-}
 
 /// What an arm's worker is asked to do.
 pub(super) enum Job {
@@ -429,7 +348,7 @@ fn stream(
                 report_repairs(&stream.repairs, r.request_id, send);
                 let reason = match &failure {
                     StreamFailure::Repair { search, .. } => {
-                        super::arm::plan_failure_reason(&Err(search.clone()))
+                        super::events::plan_failure_reason(&Err(search.clone()))
                     }
                     StreamFailure::Motion(_) => FailureReason::GraphDisconnected,
                 };
