@@ -12,10 +12,10 @@ use iceoryx2::node::Node;
 
 use crate::frame;
 use crate::link::Link;
-use crate::planner_side::command_refused;
-use crate::{
-    Counters, Keys, Options, Pub, Step, Sub, hear_beats, hear_message, next_bytes, publisher,
-    say_lost, subscriber,
+use crate::options::Options;
+use crate::transport::{
+    Counters, Keys, Pub, Step, Sub, command_refused, hear_beats, hear_message, next_bytes,
+    publisher, say_lost, subscriber,
 };
 
 /// A request the executor has not answered in this long is given up (its answer could only

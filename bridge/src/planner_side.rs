@@ -5,15 +5,16 @@ use std::time::Instant;
 use cell_ipc::services::{self, Active, Ipc, LinkPublisher, RequestServer, StatePublisher};
 use cell_ipc::wire::decode_into;
 use cell_ipc::{
-    CommandAck, ExecutorCommand, ExecutorMode, FixedText, JointState, LinkState, RejectReason,
-    SegmentAck, ServiceNames, TrajectorySegment,
+    CommandAck, ExecutorCommand, JointState, LinkState, RejectReason, SegmentAck, ServiceNames,
+    TrajectorySegment,
 };
 use iceoryx2::node::Node;
 
 use crate::frame;
 use crate::link::Link;
-use crate::{
-    Counters, Keys, LINK_STATE_PERIOD, Options, Pub, Step, Sub, hear_beats, hear_message,
+use crate::options::Options;
+use crate::transport::{
+    Counters, Keys, LINK_STATE_PERIOD, Pub, Step, Sub, command_refused, hear_beats, hear_message,
     next_bytes, publisher, say_lost, subscriber,
 };
 
@@ -276,15 +277,5 @@ impl Step for RemoteArm {
         }
         self.publish_link_state(now);
         Ok(())
-    }
-}
-
-/// A command the bridge answers itself: refused, for `why`.
-pub(crate) fn command_refused(command: &ExecutorCommand, why: &str) -> CommandAck {
-    CommandAck {
-        sequence: command.sequence,
-        accepted: 0,
-        mode: ExecutorMode::Fault.code(),
-        text: FixedText::truncated(why),
     }
 }

@@ -234,7 +234,11 @@ fn run_control(
     channels: &Channels,
     mut log: Option<LogTap>,
 ) -> LoopReport {
-    let realtime = make_realtime(settings);
+    let realtime = make_realtime(
+        settings.realtime_priority,
+        settings.cpu,
+        settings.low_latency_idle,
+    );
     let period = 1.0 / settings.rate_hz;
     let period_ns = (period * 1e9).round() as i64;
     let mut report = LoopReport {

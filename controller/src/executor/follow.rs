@@ -8,10 +8,9 @@ use cell_ipc::{
 
 use cell_sim::{PartName, PartPlacement};
 
+use super::health::{gripper_not_ready, not_ready};
 use super::{Active, Executor, PATH_LOOKAHEAD_TICKS, PATH_WINDOW_TICKS, Pause, ramp};
-use crate::driver::{
-    DriverCommand, DriverHealth, DriverState, GripperHealth, GripperTarget, Joints,
-};
+use crate::driver::{DriverCommand, DriverState, GripperHealth, GripperTarget, Joints};
 use crate::trajectory::sample;
 
 impl Executor {
@@ -457,27 +456,5 @@ impl Executor {
             self.command.velocities_rad_s[j] = slower;
         }
         true
-    }
-}
-
-/// The fault a gripper's health means, if any (activating is a wait, not a fault).
-pub(super) fn gripper_not_ready(health: GripperHealth) -> Option<FailureReason> {
-    match health {
-        GripperHealth::Ready | GripperHealth::Activating => None,
-        GripperHealth::Silent => Some(FailureReason::GripperSilent),
-        GripperHealth::Fault(_) | GripperHealth::ActivationFailed | GripperHealth::Deactivated => {
-            Some(FailureReason::GripperFault)
-        }
-    }
-}
-
-/// The fault a driver's health means, if any.
-pub(super) fn not_ready(health: DriverHealth) -> Option<FailureReason> {
-    match health {
-        DriverHealth::Ready => None,
-        DriverHealth::Silent => Some(FailureReason::RobotSilent),
-        DriverHealth::MotorsOff => Some(FailureReason::MotorsOff),
-        DriverHealth::EgmNotRunning => Some(FailureReason::EgmNotRunning),
-        DriverHealth::RapidStopped => Some(FailureReason::RapidStopped),
     }
 }

@@ -1,8 +1,6 @@
 //! What the control thread asks of the kernel (SCHED_FIFO, locked memory, low CPU wake-up
 //! latency, a CPU of its own) and how late its wake-ups were.
 
-use super::control_loop::LoopSettings;
-
 /// Wake-up lateness in 1 µs bins up to 50 ms (the last bin collects the rest). Allocated
 /// once, before the loop starts.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,16 +95,17 @@ fn request_cpu_latency() -> Option<std::fs::File> {
     }
 }
 
-/// SCHED_FIFO, locked memory, low CPU latency and CPU pinning when permitted; warns when not.
-pub(super) fn make_realtime(settings: &LoopSettings) -> Realtime {
+/// SCHED_FIFO at `priority` (0: none), locked memory, low CPU latency (with
+/// `low_latency_idle`) and pinning to `cpu` (negative: none) when permitted; warns when not.
+pub(super) fn make_realtime(priority: u32, cpu: i32, low_latency_idle: bool) -> Realtime {
     let mut ok = true;
     let mut cpu_latency = None;
-    if settings.realtime_priority > 0 {
-        if settings.low_latency_idle {
+    if priority > 0 {
+        if low_latency_idle {
             cpu_latency = request_cpu_latency();
         }
         let param = libc::sched_param {
-            sched_priority: settings.realtime_priority as i32,
+            sched_priority: priority as i32,
         };
         // SAFETY: plain syscalls on the calling thread with valid arguments.
         let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
@@ -114,7 +113,7 @@ pub(super) fn make_realtime(settings: &LoopSettings) -> Realtime {
             ok = false;
             eprintln!(
                 "executor: warning: SCHED_FIFO priority {} not permitted ({}); the control loop runs with normal priority and more jitter",
-                settings.realtime_priority,
+                priority,
                 std::io::Error::last_os_error()
             );
         }
@@ -126,15 +125,15 @@ pub(super) fn make_realtime(settings: &LoopSettings) -> Realtime {
             );
         }
     }
-    if settings.cpu >= 0 {
+    if cpu >= 0 {
         // SAFETY: a zeroed cpu_set_t is valid; CPU_SET writes within it.
         unsafe {
             let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(settings.cpu as usize, &mut set);
+            libc::CPU_SET(cpu as usize, &mut set);
             if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
                 eprintln!(
                     "executor: warning: cannot pin the control thread to CPU {}",
-                    settings.cpu
+                    cpu
                 );
             }
         }
