@@ -2,8 +2,8 @@
 //!
 //! - [`World`] ([`world`]): table, support pin and part, under the cell's contact model or
 //!   the planner's; [`World::step`], [`World::part_pose`].
-//! - The hand ([`hand`]): [`World::add_hand`], [`World::step_hand`]: the 2F-85's pads as
-//!   kinematic bodies; a grasp holds only what both pads touch.
+//! - The hand ([`hand`], [`hand_step`]): [`World::add_hand`], [`World::step_hand`]: the
+//!   2F-85's pads as kinematic bodies; a grasp holds only what both pads touch.
 //! - [`PhysicsLink`] ([`thread`]): the world on a thread of its own, in lockstep with a
 //!   control loop that never waits on a lock or allocates.
 //! - [`placement_drift`] ([`check`]): does a placement stay put?
@@ -15,6 +15,7 @@
 pub mod check;
 mod convert;
 pub mod hand;
+mod hand_step;
 pub mod part;
 pub mod thread;
 pub mod world;

@@ -25,9 +25,9 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use super::children::Supervised;
-use super::{Next, RunOptions, TaskFeed, TaskResult};
+use super::tasks::{Next, RunOptions, TaskFeed, TaskResult};
 use chaos::{Action, Chaos, ChaosEvent};
-use memory::{MemoryWatch, ProcessMemory};
+use memory::{MemoryWatch, ProcessMemory, RSS_CHECKED_LIFE};
 
 /// Options of `cell soak`.
 pub struct SoakOptions {
@@ -51,9 +51,6 @@ const EXTRA_TASKS: usize = 5;
 /// A long-lived process may grow this much between a quarter of its life and its end
 /// (KiB): caches of newly seen parts fill early; steady growth past that is a leak.
 pub const RSS_GROWTH_BOUND_KIB: u64 = 16 * 1024;
-
-/// Only processes that lived this long are held to the bound.
-pub const RSS_CHECKED_LIFE: Duration = Duration::from_secs(60);
 
 /// The built-in parts of the planner (`planner parts`): every one has at least four
 /// planar placements.
@@ -280,7 +277,7 @@ pub fn soak(options: &SoakOptions) -> anyhow::Result<SoakReport> {
         hung: run
             .tasks
             .iter()
-            .filter(|r| r.outcome.starts_with(super::TIMED_OUT))
+            .filter(|r| r.outcome.starts_with(super::tasks::TIMED_OUT))
             .count(),
         off_goal: run
             .tasks

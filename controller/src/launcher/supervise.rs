@@ -13,7 +13,7 @@ use cell_ipc::{
 };
 
 use super::children::Supervised;
-use super::{
+use super::tasks::{
     Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, Tracked,
     gripper_label, placement_request, robot_label,
 };

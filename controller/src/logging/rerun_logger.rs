@@ -22,7 +22,7 @@ use cell_robot::{GripperModel, Primitive, RobotModel};
 use nalgebra::Isometry3;
 use rerun::{EntityPath, RecordingStream};
 
-use super::LoggerReport;
+use super::tap::{LogSamples, LoggerReport};
 
 /// The executor's clock in the recording.
 pub const EXECUTOR_TIMELINE: &str = "executor_time";
@@ -45,7 +45,7 @@ const PADS: [usize; 2] = [3, 4];
 pub fn spawn(
     stream: RecordingStream,
     scene: ArmScene,
-    samples: super::LogSamples,
+    samples: LogSamples,
 ) -> std::io::Result<JoinHandle<LoggerReport>> {
     std::thread::Builder::new()
         .name(format!("logger-{}", scene.arm))

@@ -2,10 +2,10 @@
 //! direct one is blocked) and straight-line Cartesian moves of the flange.
 
 use cell_ipc::GripperCommand;
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Translation3, Vector3};
 
+use super::moves::{LineFailure, Move, MoveContext, MoveKind, PartState};
 use super::timing::{TimedWaypoint, TimingLimits, time_path};
-use super::{Move, MoveKind};
 use crate::cell::CellModel;
 use crate::collision::SolidShape;
 use crate::collision::{CollisionWorld, Hit, Situation};
@@ -25,32 +25,6 @@ const VIA_LIFT_M: f64 = 0.15;
 /// Largest joint change between two IK points of a straight line before it counts as a
 /// jump to another branch (rad).
 const MAX_LINE_JUMP_RAD: f64 = 0.2;
-
-/// Why a straight-line move is impossible.
-#[derive(Debug, Clone, PartialEq)]
-pub enum LineFailure {
-    /// A point of the line has no IK solution within the limits.
-    Unreachable,
-    /// The IK solution jumps to another branch (a singularity on the way).
-    Discontinuous,
-    Blocked(Hit),
-}
-
-/// Where the part is during a move.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PartState {
-    /// Resting at this world pose.
-    Resting(Isometry3<f64>),
-    /// Held: the part's pose in the flange frame.
-    Carried(Isometry3<f64>),
-}
-
-/// The part and the jaw opening during a move.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MoveContext {
-    pub part: PartState,
-    pub opening_m: f64,
-}
 
 /// Builds moves for one plan.
 pub struct MoveBuilder<'a> {

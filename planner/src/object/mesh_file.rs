@@ -5,7 +5,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::ObjectError;
+use super::error::ObjectError;
 use crate::geometry::TriMesh;
 
 /// Vertices closer than this are one vertex (m).

@@ -9,6 +9,7 @@
 //! writes exactly this mesh).
 
 pub mod catalogue;
+mod error;
 pub mod mesh_file;
 
 use std::path::Path;
@@ -17,29 +18,7 @@ use nalgebra::Point3;
 
 use crate::collision::SolidShape;
 use crate::geometry::{ConvexHull, Face, MeshError, TriMesh, faces};
-
-/// Why an object cannot be used.
-#[derive(Debug, thiserror::Error)]
-pub enum ObjectError {
-    #[error("unknown object `{name}`: use one of {known} or a path to an .stl or .obj file")]
-    Unknown { name: String, known: String },
-    #[error("cannot read mesh file `{path}`: {detail}")]
-    Read { path: String, detail: String },
-    #[error("mesh file `{path}` is not a usable part: {error}")]
-    BadMesh { path: String, error: MeshError },
-    #[error(
-        "mesh file `{path}` has {triangles} triangles; the planner takes up to {max} (placements and grasps need no finer surface): simplify it first, e.g. with MeshLab's Quadric Edge Collapse Decimation or Blender's Decimate modifier"
-    )]
-    TooLarge {
-        path: String,
-        triangles: usize,
-        max: usize,
-    },
-    #[error(
-        "scale {scale} is outside 0.001 … 1000 (1.0 = 100 %; 0.001 reads a file in millimetres as metres)"
-    )]
-    BadScale { scale: f64 },
-}
+pub use error::ObjectError;
 
 /// A part with everything the planner derives from its shape.
 #[derive(Clone)]

@@ -38,6 +38,8 @@ pub struct Report {
     pub long_functions: Vec<LongFunction>,
     /// Each circle of files that import one another, smallest file first.
     pub cycles: Vec<Vec<PathBuf>>,
+    /// The imports inside those circles: from, its line, to, the path as written.
+    pub cycle_imports: Vec<(PathBuf, usize, PathBuf, String)>,
     /// Files that could not be read or parsed, with why: a rule cannot be checked there.
     pub unreadable: Vec<(PathBuf, String)>,
 }
@@ -74,6 +76,16 @@ pub fn check(root: &Path, limits: Limits) -> Report {
         .into_iter()
         .map(|circle| circle.iter().map(|path| relative(path)).collect())
         .collect();
+    for circle in &report.cycles {
+        for ((from, to), (line, written)) in &scanned.evidence {
+            let (from, to) = (relative(from), relative(to));
+            if circle.contains(&from) && circle.contains(&to) {
+                report
+                    .cycle_imports
+                    .push((from, *line, to, written.clone()));
+            }
+        }
+    }
     report.long_files.sort();
     report
         .long_functions

@@ -65,6 +65,15 @@ fn print(report: &Report, limits: Limits) {
     for circle in &report.cycles {
         let names: Vec<String> = circle.iter().map(|p| p.display().to_string()).collect();
         println!("  {}", names.join(" <-> "));
+        for (from, line, to, written) in &report.cycle_imports {
+            if circle.contains(from) {
+                println!(
+                    "      {}:{line} uses {} ({written})",
+                    from.display(),
+                    to.display()
+                );
+            }
+        }
     }
     for (file, why) in &report.unreadable {
         println!("unreadable: {}: {why}", file.display());

@@ -24,12 +24,15 @@ pub struct LongFunction {
 pub struct Scanned {
     pub functions: Vec<LongFunction>,
     pub imports: BTreeMap<PathBuf, BTreeSet<PathBuf>>,
+    /// For each import, where it is first made: the line and the path as written.
+    pub evidence: BTreeMap<(PathBuf, PathBuf), (usize, String)>,
 }
 
 pub fn scan(tree: &Tree) -> Scanned {
     let mut scanned = Scanned {
         functions: Vec::new(),
         imports: BTreeMap::new(),
+        evidence: BTreeMap::new(),
     };
     for krate in &tree.crates {
         for (file, module, parsed) in &krate.files {
@@ -91,7 +94,7 @@ impl FileVisitor<'_> {
             .cloned()
     }
 
-    fn import(&mut self, segments: &[String], facade: bool) {
+    fn import(&mut self, segments: &[String], facade: bool, line: usize) {
         let Some(target) = self.resolve(segments) else {
             return;
         };
@@ -108,6 +111,9 @@ impl FileVisitor<'_> {
                 return;
             }
         }
+        let written = segments.join("::");
+        let key = (self.file.clone(), target.clone());
+        self.scanned.evidence.entry(key).or_insert((line, written));
         self.scanned
             .imports
             .entry(self.file.clone())
@@ -169,15 +175,16 @@ impl<'ast> Visit<'ast> for FileVisitor<'_> {
         let mut paths = Vec::new();
         flatten(&item.tree, &mut Vec::new(), &mut paths);
         let facade = !matches!(item.vis, syn::Visibility::Inherited);
+        let line = item.span().start().line;
         for path in paths {
-            self.import(&path, facade);
+            self.import(&path, facade, line);
         }
     }
 
     fn visit_path(&mut self, path: &'ast syn::Path) {
         let segments: Vec<String> = path.segments.iter().map(|s| s.ident.to_string()).collect();
         if segments.len() > 1 {
-            self.import(&segments, false);
+            self.import(&segments, false, path.span().start().line);
         }
         visit::visit_path(self, path);
     }

@@ -5,7 +5,10 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use super::{RSS_CHECKED_LIFE, Supervised};
+use crate::launcher::children::Supervised;
+
+/// Only processes that lived this long are held to the growth bound.
+pub const RSS_CHECKED_LIFE: Duration = Duration::from_secs(60);
 
 /// One process's resident memory over its life.
 #[derive(Debug, Clone)]
