@@ -20,9 +20,10 @@ use crossbeam::queue::ArrayQueue;
 
 pub use super::realtime::LatenessHistogram;
 use super::realtime::make_realtime;
+use super::tick_clock::TickClock;
 use super::{CommandRefusal, Executor, Order};
-use crate::clock::{add_ns, elapsed_s, now, sleep_until};
-use crate::driver::{DriverCounters, GripperHealth, RobotDriver, TickStart};
+use crate::clock::{elapsed_s, now};
+use crate::driver::{DriverCounters, GripperHealth, RobotDriver};
 use crate::logging::LogTap;
 use crate::trajectory::Rejection;
 
@@ -240,7 +241,6 @@ fn run_control(
         settings.low_latency_idle,
     );
     let period = 1.0 / settings.rate_hz;
-    let period_ns = (period * 1e9).round() as i64;
     let mut report = LoopReport {
         realtime: realtime.scheduled,
         ..Default::default()
@@ -249,60 +249,23 @@ fn run_control(
         nominal_period_s: period,
         ..Default::default()
     };
-    let mut deadline = now();
-    let mut last_wake = deadline;
     let mut clock_s = 0.0;
     let mut lost = 0;
     if let Some(hook) = settings.realtime_section {
         hook(true);
     }
-    let robot_paced = driver.robot_paced();
-    let mut robot_clock = RobotClock::default();
+    let mut ticks = TickClock::new(period, driver.robot_paced());
     while !channels.stop.load(Ordering::Relaxed) {
-        deadline = add_ns(deadline, period_ns);
-        // How far the tick moves the trajectory on: a period; with a robot-paced driver
-        // as far as the robot's clock went, counted in its cycles.
-        let (wake, dt) = if robot_paced {
-            // The robot's message starts the tick; half a period past the nominal time
-            // without one (lost, or late), the tick runs anyway and the path goes on with
-            // the robot's clock (the driver sends it unasked and counts the tick; after
-            // its timeout it reports the robot silent).
-            let started = driver.wait_for_robot(&add_ns(deadline, period_ns / 2));
-            let wake = now();
-            let ticks = match started {
-                TickStart::Robot { cycles } => {
-                    deadline = wake;
-                    robot_clock.heard(cycles)
-                }
-                TickStart::Deadline => robot_clock.unheard(),
-            };
-            (wake, f64::from(ticks) * period)
-        } else {
-            sleep_until(deadline);
-            (now(), period)
-        };
-        let measured_period = elapsed_s(last_wake, wake);
-        let late_s = if robot_paced {
-            // Past one period after the previous tick: the robot's jitter and our wake-up.
-            (measured_period - period).max(0.0)
-        } else {
-            elapsed_s(deadline, wake)
-        };
-        last_wake = wake;
-        report.lateness.record(late_s);
-        if late_s > 2.0 * period {
-            // Frozen (SIGSTOP, a debugger, a stalled VM): the ticks it slept through are
-            // gone. Running them back to back would sweep the command through the lost
-            // time at once; the trajectory resumes where it stopped instead.
-            let missed = (late_s / period) as u64;
-            timing.overruns += missed;
-            report.skipped_ticks += missed;
-            deadline = wake;
-        }
+        let tick = ticks.wait(driver.as_mut());
+        report.lateness.record(tick.late_s);
+        timing.overruns += tick.missed;
+        report.skipped_ticks += tick.missed;
         if report.ticks > 0 {
-            timing.last_period_s = measured_period;
-            timing.max_jitter_s = timing.max_jitter_s.max((measured_period - period).abs());
+            timing.last_period_s = tick.measured_period_s;
+            let jitter = (tick.measured_period_s - period).abs();
+            timing.max_jitter_s = timing.max_jitter_s.max(jitter);
         }
+        let (wake, dt) = (tick.wake, tick.dt_s);
 
         serve_inputs(&mut executor, driver.as_mut(), channels, &mut lost);
         let measured = driver.state();
@@ -340,7 +303,7 @@ fn run_control(
         }
         let end = now();
         report.max_work_s = report.max_work_s.max(elapsed_s(wake, end));
-        if elapsed_s(deadline, end) > period {
+        if ticks.overran(end) {
             timing.overruns += 1;
         }
     }
@@ -355,45 +318,6 @@ fn run_control(
     report.log_dropped = timing.log_dropped;
     report.max_jitter_s = timing.max_jitter_s;
     report
-}
-
-/// Ticks run without the robot's message, longer than this, are a controller that
-/// stopped and went on, not messages late or lost (the EGM driver's catch-up window).
-const MAX_TICKS_AHEAD_OF_ROBOT: u32 = 25;
-
-/// The trajectory clock of a robot-paced loop, in the robot's cycles. A tick that runs
-/// without the robot's message moves the path on a period, ahead of what the robot has
-/// said of its clock; the cycles it reports next pay that back before the path moves
-/// again. So the path keeps the robot's time however its messages come: lost (the
-/// sequence numbers count them), late (the ticks already run stood for them), or from
-/// a controller whose own clock lost cycles (a host that held it): then the path waits
-/// for it, as many ticks as it ran ahead, not just one.
-#[derive(Debug, Default, Clone, Copy)]
-struct RobotClock {
-    /// Ticks run ahead of the robot's reported cycles.
-    ahead: u32,
-}
-
-impl RobotClock {
-    /// A tick without the robot's message: how many periods it moves the path (one).
-    fn unheard(&mut self) -> u32 {
-        self.ahead = self.ahead.saturating_add(1);
-        1
-    }
-
-    /// A tick on a message that reports `cycles` of the robot's since the last: how many
-    /// periods it moves the path (those the ticks run without it have not yet covered).
-    fn heard(&mut self, cycles: u32) -> u32 {
-        if self.ahead > MAX_TICKS_AHEAD_OF_ROBOT {
-            // A silence that long ended the plan (the robot's timeout is shorter): the
-            // returning controller's count starts afresh.
-            self.ahead = 0;
-            return cycles;
-        }
-        let paid = cycles.min(self.ahead);
-        self.ahead -= paid;
-        cycles - paid
-    }
 }
 
 /// Takes this tick's inputs: an urgent stop first, then every queued command, then a few

@@ -32,6 +32,7 @@ pub mod server;
 mod settings;
 pub mod setup;
 mod submit;
+mod tick_clock;
 
 use std::collections::VecDeque;
 

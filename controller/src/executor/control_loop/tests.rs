@@ -4,6 +4,7 @@ use nalgebra::Isometry3;
 
 use super::*;
 use crate::executor::setup;
+use crate::executor::tick_clock::RobotClock;
 
 /// A segment that starts where the simulated arm rests and moves J1 a little.
 fn small_move(plan: u64) -> Box<TrajectorySegment> {
