@@ -6,6 +6,7 @@ pub mod children;
 pub mod recording;
 pub mod soak;
 mod supervise;
+mod task_events;
 mod tasks;
 
 use std::time::Duration;
@@ -107,7 +108,7 @@ pub(crate) fn launch(
         }),
     };
     let (mut processes, roles) = start_children(cell, &common, &recording, &host)?;
-    let rules = supervise::TaskRules {
+    let rules = tasks::TaskRules {
         position_m: cell.config.tasks.goal_tolerance_mm * 1e-3,
         angle_deg: cell.config.tasks.goal_tolerance_deg,
         retries: cell.config.tasks.retries,

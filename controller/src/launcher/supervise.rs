@@ -8,25 +8,15 @@ use anyhow::Context;
 use cell_ipc::services::{self, Pending, RequestClient, StateSubscriber, create_node};
 use cell_ipc::{
     CancelAck, CancelOutcome, CancelRequest, CommandKind, ExecutorCommand, FailureReason,
-    PlacementRequest, PlanEvent, PlanEventKind, RECOVERY_PLAN_IDS, REST_PLAN_IDS, ServiceNames,
-    StartFrom,
+    PlacementRequest, PlanEvent, RECOVERY_PLAN_IDS, REST_PLAN_IDS, ServiceNames,
 };
 
 use super::children::Supervised;
+use super::task_events::poll_task;
 use super::tasks::{
-    Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, Tracked,
-    gripper_label, placement_request, robot_label,
+    Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, TaskRules, Tracked,
+    aborted, gripper_label, placement_request, robot_label,
 };
-
-/// The cell's `[tasks]` rules: how far from its goal a done task's part may rest (the
-/// planner judges a completion by them, and the launcher checks its word), and how often
-/// an aborted task runs again.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct TaskRules {
-    pub(super) position_m: f64,
-    pub(super) angle_deg: f64,
-    pub(super) retries: u32,
-}
 
 pub(super) fn supervise(
     options: &RunOptions,
@@ -47,11 +37,14 @@ pub(super) fn supervise(
         .iter()
         .map(|a| services::command_client(&node, &names, a))
         .collect::<Result<_, _>>()?;
-    let mut latest: Vec<Option<cell_ipc::JointState>> = vec![None; arm_names.len()];
+    let mut cell = Watched {
+        arm_names,
+        latest: vec![None; arm_names.len()],
+        resets: Vec::new(),
+        recovered: Vec::new(),
+    };
     let mut tracked: Vec<Tracked> = Vec::new();
-    let mut resets: Vec<RobotReset> = Vec::new();
     let mut settled: Vec<(u64, TaskResult)> = Vec::new();
-    let mut recovered: Vec<u64> = Vec::new();
     // Request ids are plan ids on the executors, and an executor on another host outlives
     // this run and remembers the plans it finished or ended by id: start past any earlier
     // run's (microseconds since the epoch).
@@ -63,89 +56,22 @@ pub(super) fn supervise(
     // when the whole cell has gone quiet for the task timeout.
     let mut last_activity = Instant::now();
     while feed_open || !tracked.is_empty() {
-        while feed_open {
-            match feed.next(tracked.len()) {
-                Next::Task(task) => {
-                    let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
-                    let request = placement_request(next_id, &arm, &task)?;
-                    next_id += 1;
-                    tracked.push(Tracked {
-                        task,
-                        arm,
-                        request,
-                        pending: None,
-                        result: None,
-                        planned: None,
-                        started: None,
-                        retries: 0,
-                    });
-                }
-                Next::Later => break,
-                Next::End => feed_open = false,
-            }
+        if feed_open {
+            feed_open = take_tasks(feed, &mut tracked, arm_names, &mut next_id)?;
         }
         submit_more(&mut tracked, &client)?;
         serve_cancels(&cancels, &mut tracked, &settled)?;
         if node.wait(Duration::from_millis(10)).is_err() {
-            eprintln!("cell: interrupted: stopping the arms");
-            for (i, c) in commands.iter().enumerate() {
-                let _ = c.send(&ExecutorCommand::from_cell(i as u64, CommandKind::Stop));
-            }
-            std::thread::sleep(Duration::from_millis(1500));
-            for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
-                let result = aborted(t, "interrupted");
-                t.finish(result);
-            }
+            stop_on_interrupt(&commands, &mut tracked);
             feed_open = false;
         }
-        for (i, s) in states.iter().enumerate() {
-            if let Some(sample) = s.latest()? {
-                let state = *sample.payload();
-                // The cell's own plans (a held part put down) finish under ids of their own;
-                // a plan brought to rest on its path is not a part put down.
-                let done = state.last_completed_plan_id;
-                let put_down = done & RECOVERY_PLAN_IDS != 0 && done & REST_PLAN_IDS == 0;
-                if put_down && !recovered.contains(&done) {
-                    recovered.push(done);
-                }
-                latest[i] = Some(state);
-            }
-        }
+        cell.read_states(&states)?;
         for p in processes.iter_mut() {
-            p.pump();
-            if let Some(how) = p.died() {
-                let robot = arm_names.iter().position(|a| p.label == robot_label(a));
-                let gripper = arm_names.iter().position(|a| p.label == gripper_label(a));
-                let restart = match robot {
-                    // A controller takes a while to come back, and comes back where its
-                    // arm stands: the executor meanwhile sees it gone.
-                    Some(arm) => Restart {
-                        after: ROBOT_REBOOT,
-                        extra: latest[arm].map_or_else(Vec::new, |s| {
-                            let q: Vec<String> =
-                                s.positions_rad.iter().map(|q| q.to_string()).collect();
-                            vec!["--initial-joints".to_string(), q.join(",")]
-                        }),
-                    },
-                    // A gripper takes a while to power up again: its arm sees it silent.
-                    None if gripper.is_some() => Restart {
-                        after: GRIPPER_POWER_UP,
-                        extra: Vec::new(),
-                    },
-                    None => Restart::default(),
-                };
-                handle_death(p, &how, &mut tracked, &client, restart)?;
-                if let Some(arm) = robot {
-                    resets.push(RobotReset::new(arm, "its robot controller is back"));
-                }
-                if let Some(arm) = gripper {
-                    // The executor faulted gripper_silent; a reset activates the gripper
-                    // anew once it answers.
-                    resets.push(RobotReset::new(arm, "its gripper is re-activated"));
-                }
-            }
+            cell.watch_child(p, &mut tracked, &client)?;
         }
-        resets.retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
+        let latest = &cell.latest;
+        cell.resets
+            .retain_mut(|r| !r.serve(&commands[r.arm], &arm_names[r.arm], latest[r.arm]));
         feed.watch(processes);
         for t in tracked.iter_mut().filter(|t| t.in_flight()) {
             if poll_task(t, options.progress, rules, &mut next_id)? {
@@ -169,7 +95,128 @@ pub(super) fn supervise(
     }
     settled.sort_by_key(|(id, _)| *id);
     let tasks = settled.into_iter().map(|(_, r)| r).collect();
-    Ok((tasks, latest, recovered.len()))
+    Ok((tasks, cell.latest, cell.recovered.len()))
+}
+
+/// Takes the tasks the feed has now; false once it says no more will come.
+fn take_tasks(
+    feed: &mut dyn TaskFeed,
+    tracked: &mut Vec<Tracked>,
+    arm_names: &[String],
+    next_id: &mut u64,
+) -> anyhow::Result<bool> {
+    loop {
+        match feed.next(tracked.len()) {
+            Next::Task(task) => {
+                let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
+                let request = placement_request(*next_id, &arm, &task)?;
+                *next_id += 1;
+                tracked.push(Tracked {
+                    task,
+                    arm,
+                    request,
+                    pending: None,
+                    result: None,
+                    planned: None,
+                    started: None,
+                    retries: 0,
+                });
+            }
+            Next::Later => return Ok(true),
+            Next::End => return Ok(false),
+        }
+    }
+}
+
+/// SIGINT/SIGTERM: every arm is stopped, and every open task ends `interrupted`.
+fn stop_on_interrupt(
+    commands: &[RequestClient<ExecutorCommand, cell_ipc::CommandAck>],
+    tracked: &mut [Tracked],
+) {
+    eprintln!("cell: interrupted: stopping the arms");
+    for (i, c) in commands.iter().enumerate() {
+        let _ = c.send(&ExecutorCommand::from_cell(i as u64, CommandKind::Stop));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    for t in tracked.iter_mut().filter(|t| t.result.is_none()) {
+        let result = aborted(t, "interrupted");
+        t.finish(result);
+    }
+}
+
+/// What the loop keeps of the arms: each one's latest state, the resets owed to arms
+/// whose robot or gripper came back, and the held parts the cell put down.
+struct Watched<'a> {
+    arm_names: &'a [String],
+    latest: Vec<Option<cell_ipc::JointState>>,
+    resets: Vec<RobotReset>,
+    recovered: Vec<u64>,
+}
+
+impl Watched<'_> {
+    /// Each arm's newest state; a put-down of the cell's own counted once.
+    fn read_states(&mut self, states: &[StateSubscriber]) -> anyhow::Result<()> {
+        for (i, s) in states.iter().enumerate() {
+            if let Some(sample) = s.latest()? {
+                let state = *sample.payload();
+                // The cell's own plans (a held part put down) finish under ids of their own;
+                // a plan brought to rest on its path is not a part put down.
+                let done = state.last_completed_plan_id;
+                let put_down = done & RECOVERY_PLAN_IDS != 0 && done & REST_PLAN_IDS == 0;
+                if put_down && !self.recovered.contains(&done) {
+                    self.recovered.push(done);
+                }
+                self.latest[i] = Some(state);
+            }
+        }
+        Ok(())
+    }
+
+    /// A child that died is restarted (a robot controller where its arm stands, after a
+    /// reboot's wait; a gripper after its power-up) and its arm is reset once it is back.
+    fn watch_child(
+        &mut self,
+        p: &mut Supervised,
+        tracked: &mut [Tracked],
+        client: &RequestClient<PlacementRequest, PlanEvent>,
+    ) -> anyhow::Result<()> {
+        p.pump();
+        let Some(how) = p.died() else {
+            return Ok(());
+        };
+        let arm_names = self.arm_names;
+        let robot = arm_names.iter().position(|a| p.label == robot_label(a));
+        let gripper = arm_names.iter().position(|a| p.label == gripper_label(a));
+        let restart = match robot {
+            // A controller takes a while to come back, and comes back where its
+            // arm stands: the executor meanwhile sees it gone.
+            Some(arm) => Restart {
+                after: ROBOT_REBOOT,
+                extra: self.latest[arm].map_or_else(Vec::new, |s| {
+                    let q: Vec<String> = s.positions_rad.iter().map(|q| q.to_string()).collect();
+                    vec!["--initial-joints".to_string(), q.join(",")]
+                }),
+            },
+            // A gripper takes a while to power up again: its arm sees it silent.
+            None if gripper.is_some() => Restart {
+                after: GRIPPER_POWER_UP,
+                extra: Vec::new(),
+            },
+            None => Restart::default(),
+        };
+        handle_death(p, &how, tracked, client, restart)?;
+        if let Some(arm) = robot {
+            self.resets
+                .push(RobotReset::new(arm, "its robot controller is back"));
+        }
+        if let Some(arm) = gripper {
+            // The executor faulted gripper_silent; a reset activates the gripper
+            // anew once it answers.
+            self.resets
+                .push(RobotReset::new(arm, "its gripper is re-activated"));
+        }
+        Ok(())
+    }
 }
 
 /// An arm to reset once its restarted robot controller is heard from: its executor
@@ -331,19 +378,6 @@ fn cancel_task(tracked: &mut [Tracked], settled: &[(u64, TaskResult)], name: &st
     CancelAck::new(outcome, &format!("task `{name}` {said}"))
 }
 
-fn aborted(t: &Tracked, why: &str) -> TaskResult {
-    TaskResult {
-        name: t.task.name.clone(),
-        outcome: format!("aborted: {why}"),
-        success: false,
-        regrasps: t.planned.map(|p| p.regrasps),
-        plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
-        execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
-        pose_error: None,
-        retries: t.retries,
-    }
-}
-
 /// How a dead child is started again.
 #[derive(Default)]
 struct Restart {
@@ -409,135 +443,4 @@ fn handle_death(
         }
     }
     Ok(())
-}
-
-/// Takes the task's new events; true when there was one.
-fn poll_task(
-    t: &mut Tracked,
-    progress: bool,
-    rules: TaskRules,
-    next_id: &mut u64,
-) -> anyhow::Result<bool> {
-    let mut heard = false;
-    loop {
-        let Some(pending) = &t.pending else {
-            return Ok(heard);
-        };
-        let Some(response) = pending.receive()? else {
-            return Ok(heard);
-        };
-        heard = true;
-        let event = *response.payload();
-        let Ok((kind, reason)) = event.validate() else {
-            continue;
-        };
-        match kind {
-            PlanEventKind::Accepted => {}
-            PlanEventKind::Planned => {
-                println!(
-                    "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments{}{}",
-                    t.task.name,
-                    event.regrasps,
-                    event.plan_time_s * 1e3,
-                    event.duration_s,
-                    event.segments,
-                    if event.from_hand == 1 {
-                        ", from the hand (it begins with a place)"
-                    } else {
-                        ""
-                    },
-                    cell_ipc::comparison_text(event.alternatives as usize, event.runners_up())
-                );
-                t.planned = Some(event);
-                t.started = Some(Instant::now());
-            }
-            PlanEventKind::Executing if progress => println!(
-                "executing  {}: {:.0} %",
-                t.task.name,
-                (event.progress * 100.0).max(0.0)
-            ),
-            PlanEventKind::Executing => {}
-            PlanEventKind::Done => {
-                // Where the part came to rest when the executor completed the plan (the
-                // planner judged it within the cell's tolerances): by now the arm's state
-                // may show the next task's part.
-                let (m, deg) = pose_error(&event);
-                let at = event.part_final.translation_m;
-                println!(
-                    "done       {}: the part rests {:.4} mm {:.3}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
-                    t.task.name,
-                    m * 1e3,
-                    deg,
-                    at[0],
-                    at[1],
-                    at[2]
-                );
-                t.finish(TaskResult {
-                    name: t.task.name.clone(),
-                    outcome: "done".into(),
-                    success: m <= rules.position_m && deg <= rules.angle_deg,
-                    retries: t.retries,
-                    regrasps: t.planned.map(|p| p.regrasps),
-                    plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
-                    execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
-                    pose_error: Some((m, deg)),
-                });
-                return Ok(true);
-            }
-            // An abort the operator did not ask for runs again, from where the part is
-            // (the planner puts a held part down first).
-            PlanEventKind::Aborted
-                if t.retries < rules.retries && !matches!(reason, FailureReason::Stopped) =>
-            {
-                t.retries += 1;
-                println!(
-                    "retrying   {}: {} ({}); retry {} of {}, from where its part is",
-                    t.task.name,
-                    reason.name(),
-                    event.text.to_display(),
-                    t.retries,
-                    rules.retries
-                );
-                t.request.request_id = *next_id;
-                *next_id += 1;
-                t.request.start_from = StartFrom::World.code();
-                t.pending = None;
-                t.planned = None;
-                t.started = None;
-                return Ok(true);
-            }
-            PlanEventKind::Failed | PlanEventKind::Aborted => {
-                let verb = if kind == PlanEventKind::Failed {
-                    "failed"
-                } else {
-                    "aborted"
-                };
-                println!(
-                    "{verb:<10} {}: {} ({})",
-                    t.task.name,
-                    reason.name(),
-                    event.text.to_display()
-                );
-                let mut result = aborted(
-                    t,
-                    &format!("{} — {}", reason.name(), event.text.to_display()),
-                );
-                result.outcome = format!("{verb}: {}", reason.name());
-                if reason == FailureReason::PartOffGoal {
-                    result.pose_error = Some(pose_error(&event));
-                }
-                t.finish(result);
-                return Ok(true);
-            }
-        }
-    }
-}
-
-/// Where the part came to rest against its goal: (m, degrees).
-fn pose_error(event: &PlanEvent) -> (f64, f64) {
-    let error = event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
-    (
-        error.translation.vector.norm(),
-        error.rotation.angle().to_degrees(),
-    )
 }

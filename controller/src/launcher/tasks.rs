@@ -149,3 +149,27 @@ pub(crate) trait TaskFeed {
     /// A task has its result.
     fn settled(&mut self, _result: &TaskResult) {}
 }
+
+/// The cell's `[tasks]` rules: how far from its goal a done task's part may rest (the
+/// planner judges a completion by them, and the launcher checks its word), and how often
+/// an aborted task runs again.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TaskRules {
+    pub(crate) position_m: f64,
+    pub(crate) angle_deg: f64,
+    pub(crate) retries: u32,
+}
+
+/// The result of task `t` aborted for `why`, with what it got to.
+pub(crate) fn aborted(t: &Tracked, why: &str) -> TaskResult {
+    TaskResult {
+        name: t.task.name.clone(),
+        outcome: format!("aborted: {why}"),
+        success: false,
+        regrasps: t.planned.map(|p| p.regrasps),
+        plan_ms: t.planned.map(|p| p.plan_time_s * 1e3),
+        execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
+        pose_error: None,
+        retries: t.retries,
+    }
+}
