@@ -189,6 +189,9 @@ impl<'ast> Visit<'ast> for FileVisitor<'_> {
         visit::visit_path(self, path);
     }
 
+    /// `pub(in crate::x)` names a module it is visible in, not one it uses.
+    fn visit_vis_restricted(&mut self, _: &'ast syn::VisRestricted) {}
+
     fn visit_macro(&mut self, mac: &'ast syn::Macro) {
         let parser = Punctuated::<syn::Expr, syn::Token![,]>::parse_terminated;
         if let Ok(arguments) = mac.parse_body_with(parser) {

@@ -6,230 +6,23 @@
 //! builds, so the tests need no rerun CLI.
 
 use std::collections::HashMap;
-use std::collections::HashSet;
 use std::io::BufReader;
 use std::path::Path;
 use std::process::Command;
-use std::task::{Context, Poll, Waker};
 
 use cell_config::{CellConfig, parse_tasks};
 use cell_planner::graph::PartPlan;
 use cell_planner::plan::RequestPlanner;
 use cell_robot::RobotModel;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use re_log_encoding::{DecoderApp, RrdManifest};
-use rerun::components::{RotationQuat, Translation3D};
-use rerun::external::arrow::array::Array as _;
-use rerun::external::re_sdk_types::reflection::{ComponentDescriptorExt as _, generate_reflection};
+use nalgebra::Isometry3;
+use re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
-use rerun::{ComponentIdentifier, TimelineName};
 
-const TIMELINE: &str = "executor_time";
+mod read;
+mod rrd_check;
 
-/// Every chunk of the file, by entity path.
-fn chunks_by_entity(path: &Path) -> HashMap<String, Vec<Chunk>> {
-    let file = std::fs::File::open(path).expect("recording file");
-    let mut by_entity: HashMap<String, Vec<Chunk>> = HashMap::new();
-    for message in DecoderApp::decode_lazy(BufReader::new(file)) {
-        if let LogMsg::ArrowMsg(_, arrow) = message.expect("decodable message") {
-            let chunk = Chunk::from_arrow_msg(&arrow).expect("chunk");
-            by_entity
-                .entry(chunk.entity_path().to_string())
-                .or_default()
-                .push(chunk);
-        }
-    }
-    by_entity
-}
-
-fn has_component(chunks: &HashMap<String, Vec<Chunk>>, entity: &str, component: &str) -> bool {
-    chunks.get(entity).is_some_and(|list| {
-        list.iter().any(|c| {
-            c.component_descriptors()
-                .any(|d| d.component.as_str() == component)
-        })
-    })
-}
-
-/// (executor time in ns, pose) of every transform logged at `entity` on the executor clock,
-/// in time order.
-fn poses(chunks: &HashMap<String, Vec<Chunk>>, entity: &str) -> Vec<(i64, Isometry3<f64>)> {
-    let timeline = TimelineName::from(TIMELINE);
-    let translation: ComponentIdentifier = rerun::Transform3D::descriptor_translation().component;
-    let rotation: ComponentIdentifier = rerun::Transform3D::descriptor_quaternion().component;
-    let mut out = Vec::new();
-    for chunk in chunks.get(entity).into_iter().flatten() {
-        if chunk.is_static() || !chunk.timelines().contains_key(&timeline) {
-            continue;
-        }
-        let times = chunk.iter_component_indices(timeline, translation);
-        let translations = chunk.iter_component::<Translation3D>(translation);
-        let rotations = chunk.iter_component::<RotationQuat>(rotation);
-        for (((time, _), t), q) in times.zip(translations).zip(rotations) {
-            let [x, y, z] = t[0].0.0;
-            let [qx, qy, qz, qw] = q[0].0.0;
-            let pose = Isometry3::from_parts(
-                Translation3::new(x.into(), y.into(), z.into()),
-                UnitQuaternion::from_quaternion(Quaternion::new(
-                    qw.into(),
-                    qx.into(),
-                    qy.into(),
-                    qz.into(),
-                )),
-            );
-            out.push((time.as_i64(), pose));
-        }
-    }
-    out.sort_by_key(|(t, _)| *t);
-    out
-}
-
-/// The times (raw: ns for the executor clock) of every row of `entity` on `timeline`,
-/// sorted.
-fn sample_times(
-    chunks: &HashMap<String, Vec<Chunk>>,
-    entity: &str,
-    timeline: &'static str,
-) -> Vec<i64> {
-    let timeline = TimelineName::from(timeline);
-    let mut times: Vec<i64> = chunks
-        .get(entity)
-        .into_iter()
-        .flatten()
-        .filter_map(|c| c.timelines().get(&timeline))
-        .flat_map(|column| column.times_raw().iter().copied())
-        .collect();
-    times.sort_unstable();
-    times
-}
-
-/// What would keep rerun's viewer from reading the recording at `path` as written, one
-/// line each: a message that does not decode; a rerun component column whose rows are not
-/// that component's Arrow type, or that is deprecated or unknown to this rerun version; a
-/// column filed under an archetype field that this version gives another component type; a
-/// file without a footer, or a footer whose manifest does not list exactly the chunks of
-/// the stream, each readable at the offset it gives. Empty when the file is sound.
-fn recording_problems(path: &Path) -> Vec<String> {
-    let reflection = generate_reflection().expect("rerun's reflection");
-    let mut problems = Vec::new();
-    let open = || std::fs::File::open(path).expect("recording file");
-    let mut streamed: HashMap<_, HashSet<_>> = HashMap::new();
-    let mut messages = DecoderApp::decode_lazy(BufReader::new(open()));
-    for message in messages.by_ref() {
-        let (store, arrow) = match message {
-            Ok(LogMsg::ArrowMsg(store, arrow)) => (store, arrow),
-            Ok(_) => continue,
-            Err(error) => {
-                problems.push(format!("undecodable message: {error}"));
-                break;
-            }
-        };
-        let chunk = match Chunk::from_arrow_msg(&arrow) {
-            Ok(chunk) => chunk,
-            Err(error) => {
-                problems.push(format!("a message that is not a chunk: {error}"));
-                continue;
-            }
-        };
-        streamed.entry(store).or_default().insert(chunk.id());
-        for column in chunk.components().0.values() {
-            let descriptor = &column.descriptor;
-            let Some(component_type) = descriptor.component_type else {
-                continue;
-            };
-            if !component_type.full_name().starts_with("rerun.") {
-                continue;
-            }
-            let at = format!("{}:{}", chunk.entity_path(), descriptor.component);
-            let Some(known) = reflection.components.get(&component_type) else {
-                problems.push(format!("{at}: {component_type} is unknown to rerun 0.36.3"));
-                continue;
-            };
-            if let Some(notice) = known.deprecation_summary {
-                problems.push(format!("{at}: {component_type} is deprecated ({notice})"));
-            }
-            let list = &column.list_array;
-            if let Some(error) = (0..list.len())
-                .filter(|&row| list.is_valid(row))
-                .find_map(|row| (known.verify_arrow_array)(list.value(row).as_ref()).err())
-            {
-                problems.push(format!("{at}: rows are not {component_type}: {error}"));
-            }
-            let Some(archetype) = descriptor.archetype else {
-                continue;
-            };
-            if !archetype.full_name().starts_with("rerun.") {
-                continue;
-            }
-            let field = reflection
-                .archetypes
-                .get(&archetype)
-                .and_then(|a| a.field_by_name(descriptor.archetype_field_name()));
-            match field {
-                None => problems.push(format!("{at}: {archetype} has no such field")),
-                Some(field) if field.component_type != component_type => problems.push(format!(
-                    "{at}: {archetype} holds {} there, not {component_type}",
-                    field.component_type
-                )),
-                Some(_) => {}
-            }
-        }
-    }
-
-    let manifests = match messages.rrd_manifests() {
-        Ok(manifests) => manifests,
-        Err(error) => return [problems, vec![format!("corrupt footer: {error}")]].concat(),
-    };
-    if manifests.is_empty() {
-        problems.push("no footer (the writer did not finish the file)".to_owned());
-    }
-    let file = open();
-    for raw in &manifests {
-        let store = raw.store_id.recording_id().to_string();
-        let manifest = match RrdManifest::try_new(raw) {
-            Ok(manifest) => manifest,
-            Err(error) => {
-                problems.push(format!("recording {store}: unreadable manifest: {error}"));
-                continue;
-            }
-        };
-        let listed: HashSet<_> = manifest.col_chunk_ids().iter().copied().collect();
-        if streamed.get(&raw.store_id) != Some(&listed) {
-            problems.push(format!(
-                "recording {store}: the footer lists {} chunks, the stream holds {}",
-                listed.len(),
-                streamed.get(&raw.store_id).map_or(0, HashSet::len)
-            ));
-        }
-        let read = already_ready(re_log_encoding::read_chunks(
-            &file,
-            &manifest,
-            manifest.col_chunk_ids(),
-        ));
-        match read {
-            Ok(chunks) if chunks.iter().map(|c| c.id()).collect::<HashSet<_>>() == listed => {}
-            Ok(_) => problems.push(format!(
-                "recording {store}: the chunks at the footer's offsets are not the ones it names"
-            )),
-            Err(error) => problems.push(format!(
-                "recording {store}: a chunk is unreadable at the footer's offset: {error}"
-            )),
-        }
-    }
-    problems
-}
-
-/// The output of a future that never waits: rerun's reader of a local file reads in place.
-fn already_ready<F: Future>(future: F) -> F::Output {
-    let mut future = std::pin::pin!(future);
-    match future
-        .as_mut()
-        .poll(&mut Context::from_waker(Waker::noop()))
-    {
-        Poll::Ready(output) => output,
-        Poll::Pending => panic!("reading a local file waited on something"),
-    }
-}
+use read::{TIMELINE, chunks_by_entity, has_component, poses, sample_times};
+use rrd_check::recording_problems;
 
 /// The world pose of the last default task's goal, as the planner defines it.
 fn last_goal() -> Isometry3<f64> {
