@@ -141,22 +141,12 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         }),
         _ => list,
     };
-    let checks: Option<Vec<(PhysicsCheck, [bool; 2])>> =
-        if let (true, Some(shape)) = (command.physics, &shape) {
-            Some(slow("checking placements in the physics world", || {
-                use rayon::prelude::*;
-                list.par_iter()
-                    .map(|p| {
-                        let check = check_placement(&models, shape, p, pin_length);
-                        let disturbed = [models.planner, models.cell]
-                            .map(|m| holds_when_disturbed(m, &models, shape, p, pin_length));
-                        (check, disturbed)
-                    })
-                    .collect()
-            }))
-        } else {
-            None
-        };
+    let checks = match (command.physics, &shape) {
+        (true, Some(shape)) => Some(slow("checking placements in the physics world", || {
+            physics_checks(&models, shape, &list, pin_length)
+        })),
+        _ => None,
+    };
     let check = |i: usize| checks.as_ref().map(|c| &c[i]);
     if command.json {
         return Ok(json!({
@@ -173,20 +163,72 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         })
         .to_string());
     }
+    let found = Found {
+        list: &list,
+        found,
+        robust,
+        checks: checks.as_deref(),
+        shape: shape.as_ref(),
+    };
+    Ok(placements_text(
+        config,
+        command,
+        &found,
+        (scale, mu, support),
+    ))
+}
+
+/// What `planner placements` found: the placements it lists (all found, or with
+/// `robust` those that hold in physics), how many were found, and each one's physics
+/// check with the body it was checked with, when asked for.
+struct Found<'a> {
+    list: &'a [Placement],
+    found: usize,
+    robust: bool,
+    checks: Option<&'a [(PhysicsCheck, [bool; 2])]>,
+    shape: Option<&'a cell_sim::PartShape>,
+}
+
+/// Each placement's drift in physics under both models, and whether it holds nudged.
+fn physics_checks(
+    models: &PhysicsModels,
+    shape: &cell_sim::PartShape,
+    list: &[Placement],
+    pin_length: f64,
+) -> Vec<(PhysicsCheck, [bool; 2])> {
+    use rayon::prelude::*;
+    list.par_iter()
+        .map(|p| {
+            let check = check_placement(models, shape, p, pin_length);
+            let disturbed = [models.planner, models.cell]
+                .map(|m| holds_when_disturbed(m, models, shape, p, pin_length));
+            (check, disturbed)
+        })
+        .collect()
+}
+
+/// The table `planner placements` prints.
+fn placements_text(
+    config: &CellConfig,
+    command: &PlacementsCommand,
+    found: &Found,
+    (scale, mu, support): (f64, f64, &str),
+) -> String {
     let mut out = format!(
         "{} {support} placements of `{}` (scale {scale}):\n",
-        list.len(),
+        found.list.len(),
         command.object
     );
-    if robust {
+    if found.robust {
         out.push_str(&format!(
-            "({} of the {found} found hold in physics as placed, under the planner's model and the cell's, and nudged by 1 mm and 1° under the {}'s: [planner] robust_placements, robust_model)\n",
-            list.len(),
+            "({} of the {} found hold in physics as placed, under the planner's model and the cell's, and nudged by 1 mm and 1° under the {}'s: [planner] robust_placements, robust_model)\n",
+            found.list.len(),
+            found.found,
             config.planner.robust_model
         ));
     }
     out.push_str("  id  up (object frame)          COM height  d/h");
-    if checks.is_some() {
+    if found.checks.is_some() {
         out.push_str("    drift, planner model    drift, cell             disturbed");
     }
     out.push('\n');
@@ -194,7 +236,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         let verdict = if d.stable { "stable" } else { "moves" };
         format!("{:>6.2} mm {:>5.2}° {verdict:<6}", d.drift_mm, d.drift_deg)
     };
-    for (i, p) in list.iter().enumerate() {
+    for (i, p) in found.list.iter().enumerate() {
         let up = p.pose.rotation.inverse() * Vector3::z();
         out.push_str(&format!(
             "  {:>2}  [{:>6.3}, {:>6.3}, {:>6.3}]   {:>6.1} mm  {:.3}",
@@ -205,7 +247,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
             p.com.z * 1e3,
             p.stability_margin
         ));
-        if let Some((c, disturbed)) = check(i) {
+        if let Some((c, disturbed)) = found.checks.map(|c| &c[i]) {
             out.push_str(&format!(
                 "  {}  {}  {}",
                 drift(&c.planner_model),
@@ -220,39 +262,49 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
         }
         out.push('\n');
     }
-    if let (Some(_), Some(shape)) = (&checks, &shape) {
-        out.push_str(&format!(
-            "physics body: {} convex piece(s) holding {:.1} % of the solid's volume{}\n",
-            shape.pieces.len(),
-            shape.decomposition_volume_ratio * 100.0,
-            if shape.decomposition_volume_ratio == 1.0 {
-                " (exact)"
-            } else {
-                " (a mesh file's convex decomposition: its drifts carry that error)"
-            }
-        ));
+    if let (Some(checks), Some(shape)) = (found.checks, found.shape) {
+        out.push_str(&physics_summary(config, checks, shape, mu));
     }
-    if let Some(checks) = &checks {
-        let stable = |f: fn(&PhysicsCheck) -> bool| checks.iter().filter(|c| f(&c.0)).count();
-        out.push_str(&format!(
-            "physics ({:.0} s each, moved < {} mm and {}°): {} of {} stable under the planner's model (frictionless table, pin μ {}), {} under the cell's (table μ {}, part μ {}, pin μ {}); the {} pin of {:.1} mm radius in both; disturbed by 1 mm and 1°, {} hold under the planner's model and {} under the cell's\n",
-            cell_sim::CHECK_DURATION_S,
-            cell_sim::STABLE_MM,
-            cell_sim::STABLE_DEG,
-            stable(|c| c.planner_model.stable),
-            checks.len(),
-            mu,
-            stable(|c| c.cell.stable),
-            config.physics.table_friction,
-            config.physics.part_friction,
-            config.physics.pin_friction,
-            config.pin.tip,
-            config.pin.radius_m * 1e3,
-            checks.iter().filter(|c| c.1[0]).count(),
-            checks.iter().filter(|c| c.1[1]).count(),
-        ));
-    }
-    Ok(out.trim_end().to_string())
+    out.trim_end().to_string()
+}
+
+/// The physics lines under the table: the body's pieces and the verdicts' tally.
+fn physics_summary(
+    config: &CellConfig,
+    checks: &[(PhysicsCheck, [bool; 2])],
+    shape: &cell_sim::PartShape,
+    mu: f64,
+) -> String {
+    let mut out = String::new();
+    out.push_str(&format!(
+        "physics body: {} convex piece(s) holding {:.1} % of the solid's volume{}\n",
+        shape.pieces.len(),
+        shape.decomposition_volume_ratio * 100.0,
+        if shape.decomposition_volume_ratio == 1.0 {
+            " (exact)"
+        } else {
+            " (a mesh file's convex decomposition: its drifts carry that error)"
+        }
+    ));
+    let stable = |f: fn(&PhysicsCheck) -> bool| checks.iter().filter(|c| f(&c.0)).count();
+    out.push_str(&format!(
+        "physics ({:.0} s each, moved < {} mm and {}°): {} of {} stable under the planner's model (frictionless table, pin μ {}), {} under the cell's (table μ {}, part μ {}, pin μ {}); the {} pin of {:.1} mm radius in both; disturbed by 1 mm and 1°, {} hold under the planner's model and {} under the cell's\n",
+        cell_sim::CHECK_DURATION_S,
+        cell_sim::STABLE_MM,
+        cell_sim::STABLE_DEG,
+        stable(|c| c.planner_model.stable),
+        checks.len(),
+        mu,
+        stable(|c| c.cell.stable),
+        config.physics.table_friction,
+        config.physics.part_friction,
+        config.physics.pin_friction,
+        config.pin.tip,
+        config.pin.radius_m * 1e3,
+        checks.iter().filter(|c| c.1[0]).count(),
+        checks.iter().filter(|c| c.1[1]).count(),
+    ));
+    out
 }
 
 /// `planner grasps`: the object's grasps in the object frame.

@@ -3,6 +3,7 @@
 //! placement is one that grip can put the part into, the goal itself first and then the
 //! others by how few steps they are from the goal; from there on it is the usual search.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -11,7 +12,8 @@ use super::{
     PlanFailure, PlanReport, PlanRequest, RegraspPlan, Rejections, RequestPlanner, RequestTimings,
     TablePose, build_graph, moment,
 };
-use crate::graph::{Moment, Node, NodeRole, SearchStats};
+use crate::graph::{Moment, Node, NodeRole, PartPlan, RegraspGraph, SearchStats};
+use crate::grasp::Grasp;
 use crate::kinematics::Joints;
 use crate::motion::{Hold, MotionPlan, generate_motion};
 use crate::object::ObjectError;
@@ -74,7 +76,6 @@ impl RequestPlanner {
             Err(e) => return Ok(failed(Err(e), rejected, t)),
         };
         let graph_build_ms = built.elapsed().as_secs_f64() * 1e3;
-        let hops = graph.hops_to_goal();
         let Some(hold) = Hold::new(&part, &self.cell, &self.cell.world, q, part_world) else {
             return Ok(failed(
                 Err(PlanFailure::NoPlaceFromHand { tried: 0 }),
@@ -83,28 +84,7 @@ impl RequestPlanner {
             ));
         };
         let grip = hold.grip.clone();
-        let mut order: Vec<usize> = (0..graph.nodes.len())
-            .filter(|&i| i != graph.start && hops[i] != usize::MAX)
-            .filter(|&i| {
-                let n = &graph.nodes[i];
-                part.grasp_set(n.kind, n.placement).contains(grip.id)
-            })
-            .collect();
-        order.sort_by_key(|&i| (hops[i], i));
-        // The first placements whose moment with the grip is feasible, nearest the goal
-        // first.
-        let solid = &part.object.solid;
-        let mut firsts: Vec<(Node, Moment)> = Vec::new();
-        for i in order {
-            if firsts.len() == FIRST_PLACES {
-                break;
-            }
-            let node = &graph.nodes[i];
-            match moment(&self.cell, &self.cell.world, solid, &node.world, &grip) {
-                Ok(m) => firsts.push((node.clone(), m)),
-                Err(why) => rejected.moments.push((node.clone(), grip.id, why)),
-            }
-        }
+        let firsts = self.first_places(&part, &graph, &grip, &mut rejected);
         drop(hold);
         let tried = firsts.len();
         let (mut search_ms, mut motion_ms) = (0.0, 0.0);
@@ -122,58 +102,11 @@ impl RequestPlanner {
                 rejected.from_hand.push((node, why.to_string()));
                 continue;
             };
-            let (plan, motion) = if node.role == NodeRole::Goal {
-                // Put down at the goal: nothing left but the way home.
-                let plan = RegraspPlan {
-                    path: vec![node.clone()],
-                    transfers: Vec::new(),
-                    stats: SearchStats::default(),
-                };
-                let t_motion = Instant::now();
-                let home = generate_motion(&plan, &part, &self.cell, &self.cell.world, &m.retreat);
-                motion_ms += t_motion.elapsed().as_secs_f64() * 1e3;
-                match home {
-                    Ok(motion) => (plan, motion),
-                    Err(e) => {
-                        rejected
-                            .from_hand
-                            .push((node, format!("no way home from it: {e}")));
-                        continue;
-                    }
-                }
-            } else {
-                let from_there = PlanRequest {
-                    start: TablePose::at(&node),
-                    start_kind: node.kind,
-                    ..stand_in
-                };
-                let report = self.plan_without(
-                    object,
-                    scale,
-                    &from_there,
-                    (true, &m.retreat),
-                    super::Banned::default(),
-                )?;
-                search_ms += report.timings.graph_build_ms + report.timings.search_ms;
-                motion_ms += report.timings.motion_ms;
-                let mut report = report;
-                rejected.moments.append(&mut report.rejected.moments);
-                rejected.edges.append(&mut report.rejected.edges);
-                rejected.banned.append(&mut report.rejected.banned);
-                match (report.plan, report.motion) {
-                    (Ok(plan), Some(Ok(motion))) => (plan, motion),
-                    (plan, motion) => {
-                        let why = match (plan, motion) {
-                            (Err(e), _) => e.to_string(),
-                            (_, Some(Err(e))) => e.to_string(),
-                            _ => "no motion".to_string(),
-                        };
-                        rejected
-                            .from_hand
-                            .push((node, format!("no plan on from there: {why}")));
-                        continue;
-                    }
-                }
+            let on = (object, scale, &stand_in);
+            let timings = (&mut search_ms, &mut motion_ms);
+            let Some((plan, motion)) = self.on_from(&part, node, &m, on, timings, &mut rejected)?
+            else {
+                continue;
             };
             let mut moves = place;
             moves.extend(motion.moves);
@@ -197,5 +130,99 @@ impl RequestPlanner {
             rejected,
             t,
         ))
+    }
+
+    /// The first placements the grip `grip` can put the part into (up to [`FIRST_PLACES`]),
+    /// nearest the goal first, each with its feasible moment; the others' moment failures
+    /// go to `rejected`.
+    fn first_places(
+        &self,
+        part: &PartPlan,
+        graph: &RegraspGraph,
+        grip: &Grasp,
+        rejected: &mut Rejections,
+    ) -> Vec<(Node, Moment)> {
+        let hops = graph.hops_to_goal();
+        let mut order: Vec<usize> = (0..graph.nodes.len())
+            .filter(|&i| i != graph.start && hops[i] != usize::MAX)
+            .filter(|&i| {
+                let n = &graph.nodes[i];
+                part.grasp_set(n.kind, n.placement).contains(grip.id)
+            })
+            .collect();
+        order.sort_by_key(|&i| (hops[i], i));
+        let solid = &part.object.solid;
+        let mut firsts: Vec<(Node, Moment)> = Vec::new();
+        for i in order {
+            if firsts.len() == FIRST_PLACES {
+                break;
+            }
+            let node = &graph.nodes[i];
+            match moment(&self.cell, &self.cell.world, solid, &node.world, grip) {
+                Ok(m) => firsts.push((node.clone(), m)),
+                Err(why) => rejected.moments.push((node.clone(), grip.id, why)),
+            }
+        }
+        firsts
+    }
+
+    /// The plan on from the first placement `node` (put down there with moment `m`): the
+    /// way home when it is the goal, else the usual search from it for `object` at
+    /// `scale` (the request `stand_in` with its start there). `None`, with why in
+    /// `rejected`, when there is none; the search's and the motion's times are added up.
+    fn on_from(
+        &mut self,
+        part: &Arc<PartPlan>,
+        node: Node,
+        m: &Moment,
+        (object, scale, stand_in): (&str, f64, &PlanRequest),
+        (search_ms, motion_ms): (&mut f64, &mut f64),
+        rejected: &mut Rejections,
+    ) -> Result<Option<(RegraspPlan, MotionPlan)>, ObjectError> {
+        if node.role == NodeRole::Goal {
+            // Put down at the goal: nothing left but the way home.
+            let plan = RegraspPlan {
+                path: vec![node.clone()],
+                transfers: Vec::new(),
+                stats: SearchStats::default(),
+            };
+            let t_motion = Instant::now();
+            let home = generate_motion(&plan, part, &self.cell, &self.cell.world, &m.retreat);
+            *motion_ms += t_motion.elapsed().as_secs_f64() * 1e3;
+            return Ok(match home {
+                Ok(motion) => Some((plan, motion)),
+                Err(e) => {
+                    let why = format!("no way home from it: {e}");
+                    rejected.from_hand.push((node, why));
+                    None
+                }
+            });
+        }
+        let from_there = PlanRequest {
+            start: TablePose::at(&node),
+            start_kind: node.kind,
+            ..*stand_in
+        };
+        let with_motion = (true, &m.retreat);
+        let banned = super::Banned::default();
+        let mut report = self.plan_without(object, scale, &from_there, with_motion, banned)?;
+        *search_ms += report.timings.graph_build_ms + report.timings.search_ms;
+        *motion_ms += report.timings.motion_ms;
+        rejected.moments.append(&mut report.rejected.moments);
+        rejected.edges.append(&mut report.rejected.edges);
+        rejected.banned.append(&mut report.rejected.banned);
+        Ok(match (report.plan, report.motion) {
+            (Ok(plan), Some(Ok(motion))) => Some((plan, motion)),
+            (plan, motion) => {
+                let why = match (plan, motion) {
+                    (Err(e), _) => e.to_string(),
+                    (_, Some(Err(e))) => e.to_string(),
+                    _ => "no motion".to_string(),
+                };
+                let why = format!("no plan on from there: {why}");
+                rejected.from_hand.push((node, why));
+                None
+            }
+        })
     }
 }
