@@ -135,45 +135,7 @@ enum Command {
     /// optionally sweeping pin length, grasp density or object scale. Writes trials.csv,
     /// summary.csv, grid.csv and PNG plots into --out.
     #[command(args_conflicts_with_subcommands = true)]
-    Experiment {
-        #[command(subcommand)]
-        action: Option<ExperimentAction>,
-        /// "all" or a comma list of built-in names and .stl/.obj paths.
-        #[arg(long, default_value = "all")]
-        objects: String,
-        /// Comma list of intermediate supports to compare: planar, pin, mixed.
-        #[arg(long, default_value = "planar,pin")]
-        supports: String,
-        /// Trials per grid corner; default from the cell file (10, as in the paper).
-        #[arg(long)]
-        trials: Option<usize>,
-        /// Seed of the random start and goal placements and yaws.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Use every N-th grid corner along each axis (1 = all 336).
-        #[arg(long, default_value_t = 1)]
-        stride: usize,
-        /// Setting to sweep; without it the cell file's settings are used.
-        #[arg(long, value_enum)]
-        sweep: Option<cli::SweepArg>,
-        /// Comma list of sweep values (pin length in m, density as a count, scale as a
-        /// factor); default: the paper's.
-        #[arg(long)]
-        values: Option<String>,
-        /// Output folder.
-        #[arg(long, default_value = "out/experiments")]
-        out: PathBuf,
-        /// Worker threads; default: one per core.
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Write the CSV tables only.
-        #[arg(long)]
-        no_plots: bool,
-        /// Run only the I-th of N disjoint slices of the trials (e.g. 3/8), one per
-        /// cluster job; join the N folders with `planner experiment merge`.
-        #[arg(long, default_value = "1/1")]
-        shard: cell_planner::experiment::Shard,
-    },
+    Experiment(ExperimentArgs),
     /// Write an object's mesh (object frame, metres) as binary STL.
     ExportMesh {
         #[arg(long)]
@@ -183,6 +145,48 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// `planner experiment`'s arguments.
+#[derive(clap::Args)]
+struct ExperimentArgs {
+    #[command(subcommand)]
+    action: Option<ExperimentAction>,
+    /// "all" or a comma list of built-in names and .stl/.obj paths.
+    #[arg(long, default_value = "all")]
+    objects: String,
+    /// Comma list of intermediate supports to compare: planar, pin, mixed.
+    #[arg(long, default_value = "planar,pin")]
+    supports: String,
+    /// Trials per grid corner; default from the cell file (10, as in the paper).
+    #[arg(long)]
+    trials: Option<usize>,
+    /// Seed of the random start and goal placements and yaws.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Use every N-th grid corner along each axis (1 = all 336).
+    #[arg(long, default_value_t = 1)]
+    stride: usize,
+    /// Setting to sweep; without it the cell file's settings are used.
+    #[arg(long, value_enum)]
+    sweep: Option<cli::SweepArg>,
+    /// Comma list of sweep values (pin length in m, density as a count, scale as a
+    /// factor); default: the paper's.
+    #[arg(long)]
+    values: Option<String>,
+    /// Output folder.
+    #[arg(long, default_value = "out/experiments")]
+    out: PathBuf,
+    /// Worker threads; default: one per core.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Write the CSV tables only.
+    #[arg(long)]
+    no_plots: bool,
+    /// Run only the I-th of N disjoint slices of the trials (e.g. 3/8), one per
+    /// cluster job; join the N folders with `planner experiment merge`.
+    #[arg(long, default_value = "1/1")]
+    shard: cell_planner::experiment::Shard,
 }
 
 #[derive(Subcommand)]
@@ -222,39 +226,14 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let cell = Cell::load(args.config.as_deref())?;
     let robot = cell_robot::RobotModel::for_cell(&cell).context("loading the robot model")?;
     let output = match args.command {
-        Command::Serve { root, log } => {
-            // Before anything of ours exists (the recording file included): one planner
-            // per root.
-            let names = cell_ipc::ServiceNames::new(&root);
-            cell_ipc::services::claim_root(&names, &["planner"])?;
-            let settings = LogSettings::resolve(&cell.config.logging, &log, "planner")
-                .map_err(anyhow::Error::msg)?;
-            let mut log = PlanLog::open(&settings)?;
-            let node = cell_ipc::services::create_node(&names.node("planner"))?;
-            cell_planner::service::serve(&cell.config, &robot, &names, &node, &mut log)?;
-            return Ok(ExitCode::SUCCESS);
-        }
+        Command::Serve { root, log } => return serve(&cell, &robot, &root, &log),
         Command::Inspect {
             object,
             scale,
             support,
             out,
             spawn,
-        } => {
-            let mut settings =
-                LogSettings::resolve(&cell.config.logging, &LogOverrides::default(), "inspect")
-                    .map_err(anyhow::Error::msg)?;
-            settings.sink = if spawn {
-                LogSink::Spawn
-            } else {
-                LogSink::File(out)
-            };
-            let mut log = PlanLog::open(&settings)?;
-            if !log.is_enabled() {
-                anyhow::bail!("planner inspect needs the `rerun` feature (this build has none)");
-            }
-            cli::inspect(&cell.config, robot, &object, scale, support, &mut log)?
-        }
+        } => inspect(&cell, robot, (&object, scale, support), out, spawn)?,
         Command::Plan {
             object,
             scale,
@@ -277,13 +256,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                 json,
                 alternatives,
             };
-            let (text, planned) = cli::plan(&cell.config, robot, &command)?;
-            println!("{text}");
-            return Ok(if planned {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(2)
-            });
+            return plan(&cell, robot, &command);
         }
         Command::Fk { joints } => cli::forward(&robot, &joints)?,
         Command::Ik { pose, seed } => cli::inverse(&robot, &PoseCommand { pose, seed })?,
@@ -313,50 +286,102 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             density,
             json,
         } => cli::grasps(&cell.config, &object, scale, density, json)?,
-        Command::Experiment {
-            action:
-                Some(ExperimentAction::Merge {
-                    dirs,
-                    out,
-                    no_plots,
-                }),
-            ..
-        } => cli::merge_experiment(&dirs, &out, !no_plots)?,
-        Command::Experiment {
-            action: None,
-            objects,
-            supports,
-            trials,
-            seed,
-            stride,
-            sweep,
-            values,
-            out,
-            jobs,
-            no_plots,
-            shard,
-        } => cli::run_experiment(
-            &cell.config,
-            robot,
-            &cli::ExperimentCommand {
-                objects: &objects,
-                supports: &supports,
-                trials,
-                seed,
-                stride,
-                sweep,
-                values: values.as_deref(),
-                out: &out,
-                jobs,
-                plots: !no_plots,
-                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
-                shard,
-            },
-        )?,
+        Command::Experiment(experiment) => run_experiment(&cell, robot, experiment)?,
         Command::ExportMesh { object, scale, out } => {
             cli::export_mesh(&cell.config, &object, scale, &out)?
         }
     };
     println!("{output}");
     Ok(ExitCode::SUCCESS)
+}
+
+/// `planner serve`: the planner's service on root `root` until SIGINT/SIGTERM.
+fn serve(
+    cell: &Cell,
+    robot: &cell_robot::RobotModel,
+    root: &str,
+    log: &LogOverrides,
+) -> anyhow::Result<ExitCode> {
+    // Before anything of ours exists (the recording file included): one planner per root.
+    let names = cell_ipc::ServiceNames::new(root);
+    cell_ipc::services::claim_root(&names, &["planner"])?;
+    let settings =
+        LogSettings::resolve(&cell.config.logging, log, "planner").map_err(anyhow::Error::msg)?;
+    let mut log = PlanLog::open(&settings)?;
+    let node = cell_ipc::services::create_node(&names.node("planner"))?;
+    cell_planner::service::serve(&cell.config, robot, &names, &node, &mut log)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `planner inspect`: an object's placements, grasps and graph into a recording at `out`,
+/// or a spawned viewer.
+fn inspect(
+    cell: &Cell,
+    robot: cell_robot::RobotModel,
+    (object, scale, support): (&str, Option<f64>, SupportModeArg),
+    out: PathBuf,
+    spawn: bool,
+) -> anyhow::Result<String> {
+    let mut settings =
+        LogSettings::resolve(&cell.config.logging, &LogOverrides::default(), "inspect")
+            .map_err(anyhow::Error::msg)?;
+    settings.sink = if spawn {
+        LogSink::Spawn
+    } else {
+        LogSink::File(out)
+    };
+    let mut log = PlanLog::open(&settings)?;
+    if !log.is_enabled() {
+        anyhow::bail!("planner inspect needs the `rerun` feature (this build has none)");
+    }
+    cli::inspect(&cell.config, robot, object, scale, support, &mut log)
+}
+
+/// `planner plan`: prints the plan; exits 2 when none was found.
+fn plan(
+    cell: &Cell,
+    robot: cell_robot::RobotModel,
+    command: &PlanCommand,
+) -> anyhow::Result<ExitCode> {
+    let (text, planned) = cli::plan(&cell.config, robot, command)?;
+    println!("{text}");
+    Ok(if planned {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+/// `planner experiment` (or `experiment merge`).
+fn run_experiment(
+    cell: &Cell,
+    robot: cell_robot::RobotModel,
+    e: ExperimentArgs,
+) -> anyhow::Result<String> {
+    if let Some(ExperimentAction::Merge {
+        dirs,
+        out,
+        no_plots,
+    }) = e.action
+    {
+        return cli::merge_experiment(&dirs, &out, !no_plots);
+    }
+    cli::run_experiment(
+        &cell.config,
+        robot,
+        &cli::ExperimentCommand {
+            objects: &e.objects,
+            supports: &e.supports,
+            trials: e.trials,
+            seed: e.seed,
+            stride: e.stride,
+            sweep: e.sweep,
+            values: e.values.as_deref(),
+            out: &e.out,
+            jobs: e.jobs,
+            plots: !e.no_plots,
+            progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            shard: e.shard,
+        },
+    )
 }

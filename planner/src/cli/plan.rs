@@ -113,20 +113,7 @@ pub fn plan(
     robot: RobotModel,
     command: &PlanCommand,
 ) -> anyhow::Result<(String, bool)> {
-    let arm = match command.arm {
-        Some(name) => config
-            .arms
-            .iter()
-            .find(|a| a.name == name)
-            .with_context(|| {
-                let names: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
-                format!(
-                    "--arm `{name}` is not an arm of this cell; arms: {}",
-                    names.join(", ")
-                )
-            })?,
-        None => &config.arms[0],
-    };
+    let arm = arm_of(config, command.arm)?;
     let scale = command.scale.unwrap_or(config.planner.object_scale);
     let request = PlanRequest {
         start: parse_table_pose(command.from, "--from")?,
@@ -138,21 +125,7 @@ pub fn plan(
     let mut planner = RequestPlanner::new(config, robot, arm);
     check_on_table(config, &request.start, "--from")?;
     check_on_table(config, &request.goal, "--to")?;
-    // Bad input, not a missing plan: a placement the part does not have.
-    if let Ok((part, _)) = planner.part(command.object, scale) {
-        for (pose, flag) in [(&request.start, "--from"), (&request.goal, "--to")] {
-            if pose.placement >= part.planar.len() {
-                anyhow::bail!(
-                    "{flag}: placement {} is out of range: `{}` has {} planar placements (0 … {}); list them with `planner placements --object {} --support planar`",
-                    pose.placement,
-                    command.object,
-                    part.planar.len(),
-                    part.planar.len().saturating_sub(1),
-                    command.object
-                );
-            }
-        }
-    }
+    check_placements_exist(&mut planner, command, &request, scale)?;
     if !(1..=10).contains(&command.alternatives) {
         anyhow::bail!(
             "--alternatives {}: give 1 to 10 plans to compare",
@@ -175,12 +148,69 @@ pub fn plan(
     };
     let report = &reports[0].1;
     let success = report.success();
-    let text = if command.json {
-        let mut value = json_report(&planner, report);
+    let text = plan_output(&planner, command, &reports);
+    Ok((text, success))
+}
+
+/// The arm `--arm` names, or the cell's first.
+fn arm_of<'a>(
+    config: &'a CellConfig,
+    name: Option<&str>,
+) -> anyhow::Result<&'a cell_config::ArmConfig> {
+    Ok(match name {
+        Some(name) => config
+            .arms
+            .iter()
+            .find(|a| a.name == name)
+            .with_context(|| {
+                let names: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
+                format!(
+                    "--arm `{name}` is not an arm of this cell; arms: {}",
+                    names.join(", ")
+                )
+            })?,
+        None => &config.arms[0],
+    })
+}
+
+/// Bad input, not a missing plan: a placement the part does not have.
+fn check_placements_exist(
+    planner: &mut RequestPlanner,
+    command: &PlanCommand,
+    request: &PlanRequest,
+    scale: f64,
+) -> anyhow::Result<()> {
+    if let Ok((part, _)) = planner.part(command.object, scale) {
+        for (pose, flag) in [(&request.start, "--from"), (&request.goal, "--to")] {
+            if pose.placement >= part.planar.len() {
+                anyhow::bail!(
+                    "{flag}: placement {} is out of range: `{}` has {} planar placements (0 … {}); list them with `planner placements --object {} --support planar`",
+                    pose.placement,
+                    command.object,
+                    part.planar.len(),
+                    part.planar.len().saturating_sub(1),
+                    command.object
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What `planner plan` prints of its plans (`reports`, the chosen first): JSON, or the
+/// text report with the alternatives compared.
+fn plan_output(
+    planner: &RequestPlanner,
+    command: &PlanCommand,
+    reports: &[(usize, PlanReport)],
+) -> String {
+    let report = &reports[0].1;
+    if command.json {
+        let mut value = json_report(planner, report);
         if command.alternatives > 1 {
             value["alternatives"] = reports
                 .iter()
-                .map(|(found, r)| alternative_json(&planner, *found, r))
+                .map(|(found, r)| alternative_json(planner, *found, r))
                 .collect();
         }
         value.to_string()
@@ -193,7 +223,7 @@ pub fn plan(
                 command.alternatives
             ));
             for (i, (found, r)) in reports.iter().enumerate() {
-                let a = alternative_json(&planner, *found, r);
+                let a = alternative_json(planner, *found, r);
                 let what = match command.motion {
                     true => "of motion",
                     false => "at least (joint-distance bound, no motion planned)",
@@ -208,8 +238,7 @@ pub fn plan(
             }
         }
         text
-    };
-    Ok((text, success))
+    }
 }
 
 fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {

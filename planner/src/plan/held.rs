@@ -77,11 +77,8 @@ impl RequestPlanner {
         };
         let graph_build_ms = built.elapsed().as_secs_f64() * 1e3;
         let Some(hold) = Hold::new(&part, &self.cell, &self.cell.world, q, part_world) else {
-            return Ok(failed(
-                Err(PlanFailure::NoPlaceFromHand { tried: 0 }),
-                rejected,
-                t,
-            ));
+            let none = Err(PlanFailure::NoPlaceFromHand { tried: 0 });
+            return Ok(failed(none, rejected, t));
         };
         let grip = hold.grip.clone();
         let firsts = self.first_places(&part, &graph, &grip, &mut rejected);
@@ -125,11 +122,8 @@ impl RequestPlanner {
                 from_hand: true,
             });
         }
-        Ok(failed(
-            Err(PlanFailure::NoPlaceFromHand { tried }),
-            rejected,
-            t,
-        ))
+        let none = Err(PlanFailure::NoPlaceFromHand { tried });
+        Ok(failed(none, rejected, t))
     }
 
     /// The first placements the grip `grip` can put the part into (up to [`FIRST_PLACES`]),
