@@ -14,7 +14,6 @@ pub mod robotiq;
 mod sim;
 
 pub use egm::{EgmDriver, NotReady};
-pub use robotiq::GripperHealth;
 pub use sim::SimDriver;
 
 use nalgebra::Isometry3;
@@ -70,6 +69,24 @@ pub struct DriverState {
 }
 
 /// Whether the robot behind a driver can be commanded, and if not, why.
+/// Where the gripper stands, as the driver sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GripperHealth {
+    #[default]
+    Ready,
+    /// Activating (at start or after a reset): commands wait.
+    Activating,
+    /// No valid answer within the timeout.
+    Silent,
+    /// The gripper reported this gFLT code.
+    Fault(u8),
+    /// The activation or the calibration did not finish in time.
+    ActivationFailed,
+    /// The gripper reports itself not activated any more (it was power-cycled or reset
+    /// by someone else): its stroke and state are unknown until a new activation.
+    Deactivated,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum DriverHealth {
     #[default]

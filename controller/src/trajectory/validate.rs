@@ -95,6 +95,7 @@ pub fn check_segment(segment: &TrajectorySegment, limits: &MotionLimits) -> Resu
             RejectReason::UnknownFlags,
             Problem::UnknownFlags {
                 flags: segment.flags,
+                unknown: segment.flags & !KNOWN_SEGMENT_FLAGS,
             },
         ));
     }

@@ -1,7 +1,7 @@
 //! The random requests of the trials: a generator seeded per trial, the same on every
 //! platform, so a seed's trials repeat in any order, on any thread and in any shard.
 
-use super::GridPoint;
+use super::spec::GridPoint;
 use crate::graph::PartPlan;
 use crate::plan::TablePose;
 

@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use super::{GridCell, Parameter, Results, Summary, Trial, grid_cells, plots};
+use super::plots;
+use super::spec::{GridPoint, Parameter, Results, Trial};
+use super::summary::{FAILURE_CODES, GridCell, Summary, grid_cells};
 
 fn value_text(value: Option<f64>) -> String {
     value.map(|v| v.to_string()).unwrap_or_default()
@@ -65,7 +67,7 @@ fn corner_values(
     parameter: Parameter,
     value: Option<f64>,
     support: crate::plan::SupportMode,
-    point: &super::GridPoint,
+    point: &GridPoint,
 ) -> Vec<String> {
     vec![
         object.to_string(),
@@ -124,7 +126,7 @@ pub fn write_summary(path: &Path, results: &Results, rows: &[Summary]) -> anyhow
         "successes",
         "success_rate",
     ];
-    header.extend(super::FAILURE_CODES);
+    header.extend(FAILURE_CODES);
     header.extend([
         "mean_regrasps",
         "mean_graph_nodes",

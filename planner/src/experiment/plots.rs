@@ -15,7 +15,8 @@ use anyhow::{Context, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{GridCell, Parameter, Results, Summary};
+use super::spec::{ExperimentSpec, Parameter, Results};
+use super::summary::{GridCell, Summary};
 use crate::plan::SupportMode;
 
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -157,7 +158,7 @@ pub(super) fn file_stem(object: &str) -> String {
 
 fn bars(
     file: &Path,
-    spec: &super::ExperimentSpec,
+    spec: &ExperimentSpec,
     summary: &[Summary],
     label: &str,
     metric: impl Fn(&Summary) -> Option<f64>,
@@ -241,7 +242,7 @@ fn bars(
 fn map(
     file: &Path,
     object: &str,
-    spec: &super::ExperimentSpec,
+    spec: &ExperimentSpec,
     cells: &[GridCell],
     workspace: &cell_config::WorkspaceConfig,
 ) -> anyhow::Result<()> {
@@ -317,7 +318,7 @@ fn map(
 
 fn sweep(
     file: &Path,
-    spec: &super::ExperimentSpec,
+    spec: &ExperimentSpec,
     summary: &[Summary],
     label: &str,
     metric: Metric,

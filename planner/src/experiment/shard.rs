@@ -11,69 +11,24 @@
 //! shards agree on all of it and that each of 1..N is there once with exactly its slice.
 
 use std::collections::HashMap;
-use std::fmt;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use anyhow::{Context, bail};
 use cell_config::{CellConfig, WorkspaceConfig};
 use serde::{Deserialize, Serialize};
 
-use super::{
-    ExperimentSpec, FAILURE_CODES, GridPoint, Parameter, Results, Setting, Trial, grid_points,
-    job_list,
+pub use super::spec::Shard;
+use super::spec::{
+    ExperimentSpec, GridPoint, Job, Parameter, Results, Setting, Trial, grid_points, job_list,
+    setting_keys,
 };
+use super::summary::FAILURE_CODES;
 use crate::plan::{SupportMode, TablePose};
 
 /// The file each run writes beside its tables.
 pub const MANIFEST: &str = "experiment.json";
 /// Bumped when the manifest or `trials.csv` changes meaning.
 const FORMAT: u32 = 1;
-
-/// The I-th (from 1) of `count` slices of a run's trial list.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole run.
-    pub const WHOLE: Shard = Shard { index: 1, count: 1 };
-
-    /// Whether trial `k` of the whole run's list is in this slice.
-    pub fn holds(self, k: usize) -> bool {
-        k % self.count == self.index - 1
-    }
-
-    pub(super) fn check(self) -> anyhow::Result<()> {
-        if self.count == 0 || self.index == 0 || self.index > self.count {
-            bail!("shard {self} does not exist: give I/N with 1 ≤ I ≤ N (e.g. 1/4 … 4/4)");
-        }
-        Ok(())
-    }
-}
-
-impl fmt::Display for Shard {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
-impl FromStr for Shard {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Self, Self::Err> {
-        let bad = || format!("`{text}` is not a shard: give I/N, e.g. 3/8 for the third of eight");
-        let (i, n) = text.split_once('/').ok_or_else(bad)?;
-        let shard = Shard {
-            index: i.trim().parse().map_err(|_| bad())?,
-            count: n.trim().parse().map_err(|_| bad())?,
-        };
-        shard.check().map_err(|e| e.to_string())?;
-        Ok(shard)
-    }
-}
 
 /// What `experiment.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -254,7 +209,30 @@ fn read_trials(
     let mut trials = Vec::new();
     for (line, record) in reader.records().enumerate() {
         let record = record.with_context(|| format!("reading {}", path.display()))?;
-        let row = line + 2;
+        let row = Row {
+            path,
+            line: line + 2,
+            record: &record,
+            at: &at,
+        };
+        trials.push(row.trial(spec, points)?);
+    }
+    Ok(trials)
+}
+
+/// One line of a `trials.csv`: its file and line number, its fields, and each column's
+/// place.
+struct Row<'a> {
+    path: &'a Path,
+    line: usize,
+    record: &'a csv::StringRecord,
+    at: &'a HashMap<&'a str, usize>,
+}
+
+impl Row<'_> {
+    /// The trial the line holds, on the grid `points` of a run of `spec`.
+    fn trial(&self, spec: &ExperimentSpec, points: &[GridPoint]) -> anyhow::Result<Trial> {
+        let (path, row, record, at) = (self.path, self.line, self.record, self.at);
         let field = |name: &str| record.get(at[name]).unwrap_or("");
         let number = |name: &str| -> anyhow::Result<usize> {
             field(name).parse().with_context(|| {
@@ -303,7 +281,7 @@ fn read_trials(
                     })?,
             ),
         };
-        trials.push(Trial {
+        Ok(Trial {
             object: field("object").to_string(),
             parameter: spec.parameter,
             value: match field("value") {
@@ -329,9 +307,8 @@ fn read_trials(
             moments_checked: number("moments_checked")?,
             build_ms: real("build_ms")?,
             search_ms: real("search_ms")?,
-        });
+        })
     }
-    Ok(trials)
 }
 
 /// A merged run: its results and the workspace its plots are drawn on.
@@ -358,75 +335,16 @@ pub fn merge(dirs: &[PathBuf]) -> anyhow::Result<Merged> {
         .iter()
         .map(|d| load(d))
         .collect::<anyhow::Result<_>>()?;
+    check_shards(dirs, &manifests)?;
     let first = &manifests[0];
-    for (dir, m) in dirs.iter().zip(&manifests).skip(1) {
-        for ((name, a), (_, b)) in first.run_identity().into_iter().zip(m.run_identity()) {
-            if a != b {
-                bail!(
-                    "{} and {} are not shards of one run: their {name} differs ({a} vs {b})",
-                    dirs[0].display(),
-                    dir.display()
-                );
-            }
-        }
-    }
     let count = first.shard.count;
-    let mut by_index: Vec<Option<&Path>> = vec![None; count];
-    for (dir, m) in dirs.iter().zip(&manifests) {
-        if !m.merged_from.is_empty() {
-            bail!(
-                "{} is already a merge; name the shards' own folders",
-                dir.display()
-            );
-        }
-        let slot = &mut by_index[m.shard.index - 1];
-        if let Some(other) = slot {
-            bail!(
-                "shard {} is given twice ({} and {}): name each shard's folder once",
-                m.shard,
-                other.display(),
-                dir.display()
-            );
-        }
-        *slot = Some(dir);
-    }
-    let missing: Vec<String> = (1..=count)
-        .filter(|i| by_index[i - 1].is_none())
-        .map(|i| format!("{i}/{count}"))
-        .collect();
-    if !missing.is_empty() {
-        bail!(
-            "shard(s) {} missing: the merge needs all {count} shards of the run",
-            missing.join(", ")
-        );
-    }
-
     let whole = ExperimentSpec {
         shard: Shard::WHOLE,
         ..first.spec()?
     };
     let points = grid_points(&first.workspace, whole.stride);
     let jobs = job_list(&whole, &points);
-    let keys = super::setting_keys(&whole);
-    let position: HashMap<TrialKey, usize> = jobs
-        .iter()
-        .enumerate()
-        .map(|(k, job)| {
-            let (object, value) = &keys[job.setting];
-            let pin_sweep_planar =
-                whole.parameter == Parameter::PinLength && job.support == SupportMode::Planar;
-            let value = if pin_sweep_planar { None } else { *value };
-            let key = (
-                object.clone(),
-                value.map(f64::to_bits),
-                job.support.name(),
-                job.point.ix,
-                job.point.iy,
-                job.index,
-            );
-            (key, k)
-        })
-        .collect();
+    let position = trial_positions(&whole, &jobs);
     let mut slots: Vec<Option<Trial>> = vec![None; jobs.len()];
     for (dir, m) in dirs.iter().zip(&manifests) {
         let path = dir.join("trials.csv");
@@ -479,4 +397,76 @@ pub fn merge(dirs: &[PathBuf]) -> anyhow::Result<Merged> {
         workspace: first.workspace.clone(),
         manifest,
     })
+}
+
+/// The shards `dirs` (with their `manifests`) are every shard of one run, each once, and
+/// none a merge itself.
+fn check_shards(dirs: &[PathBuf], manifests: &[Manifest]) -> anyhow::Result<()> {
+    let first = &manifests[0];
+    for (dir, m) in dirs.iter().zip(manifests).skip(1) {
+        for ((name, a), (_, b)) in first.run_identity().into_iter().zip(m.run_identity()) {
+            if a != b {
+                bail!(
+                    "{} and {} are not shards of one run: their {name} differs ({a} vs {b})",
+                    dirs[0].display(),
+                    dir.display()
+                );
+            }
+        }
+    }
+    let count = first.shard.count;
+    let mut by_index: Vec<Option<&Path>> = vec![None; count];
+    for (dir, m) in dirs.iter().zip(manifests) {
+        if !m.merged_from.is_empty() {
+            bail!(
+                "{} is already a merge; name the shards' own folders",
+                dir.display()
+            );
+        }
+        let slot = &mut by_index[m.shard.index - 1];
+        if let Some(other) = slot {
+            bail!(
+                "shard {} is given twice ({} and {}): name each shard's folder once",
+                m.shard,
+                other.display(),
+                dir.display()
+            );
+        }
+        *slot = Some(dir);
+    }
+    let missing: Vec<String> = (1..=count)
+        .filter(|i| by_index[i - 1].is_none())
+        .map(|i| format!("{i}/{count}"))
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "shard(s) {} missing: the merge needs all {count} shards of the run",
+            missing.join(", ")
+        );
+    }
+
+    Ok(())
+}
+
+/// Where each trial of the whole run `whole` (its `jobs`) stands in the run, by its key.
+fn trial_positions(whole: &ExperimentSpec, jobs: &[Job]) -> HashMap<TrialKey, usize> {
+    let keys = setting_keys(whole);
+    jobs.iter()
+        .enumerate()
+        .map(|(k, job)| {
+            let (object, value) = &keys[job.setting];
+            let pin_sweep_planar =
+                whole.parameter == Parameter::PinLength && job.support == SupportMode::Planar;
+            let value = if pin_sweep_planar { None } else { *value };
+            let key = (
+                object.clone(),
+                value.map(f64::to_bits),
+                job.support.name(),
+                job.point.ix,
+                job.point.iy,
+                job.index,
+            );
+            (key, k)
+        })
+        .collect()
 }

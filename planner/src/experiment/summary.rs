@@ -1,7 +1,7 @@
 //! The figures of a run's trials: per setting (the success rate and regrasp length of the
 //! paper's tables) and per grid corner (its spatial maps).
 
-use super::{GridPoint, Trial};
+use super::spec::{GridPoint, Trial};
 use crate::plan::SupportMode;
 
 /// Success rate and lengths of one (object, value, support).

@@ -16,7 +16,10 @@
 mod opw;
 mod regular;
 
-pub use opw::{ArmKinematics, Joints, irb140_parameters};
+pub use opw::{ArmKinematics, irb140_parameters};
+
+/// Joint values, radians, J1 first.
+pub type Joints = [f64; cell_robot::JOINT_COUNT];
 
 #[cfg(test)]
 mod tests;

@@ -9,10 +9,7 @@ use rs_opw_kinematics::kinematic_traits::{Kinematics, Pose};
 use rs_opw_kinematics::kinematics_impl::OPWKinematics;
 use rs_opw_kinematics::parameters::opw_kinematics::Parameters;
 
-use super::regular;
-
-/// Joint values, radians, J1 first.
-pub type Joints = [f64; JOINT_COUNT];
+use super::{Joints, regular};
 
 /// IRB140 OPW parameters (DESIGN §4).
 pub fn irb140_parameters() -> Parameters {

@@ -2,10 +2,11 @@
 //! `impl`, a trait's default) and every path that names a module of the same crate (`use`
 //! trees and paths in code, macro arguments that parse as expressions included). A `pub
 //! use` of a module below the current one is a facade, not an import: a parent that
-//! re-exports its children does not depend on them for its own code. Called by `check`.
+//! re-exports its children does not depend on them for its own code, unless that code
+//! names what it re-exports (then it imports the child). Called by `check`.
 
 use crate::modules::{Crate, ModulePath, Tree};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
 use syn::punctuated::Punctuated;
 use syn::spanned::Spanned;
@@ -28,7 +29,11 @@ pub struct Scanned {
     pub evidence: BTreeMap<(PathBuf, PathBuf), (usize, String)>,
 }
 
+/// Per file: a name it re-exports, and the file that name comes from.
+type Defined = HashMap<PathBuf, HashMap<String, PathBuf>>;
+
 pub fn scan(tree: &Tree) -> Scanned {
+    let defined = reexports(tree);
     let mut scanned = Scanned {
         functions: Vec::new(),
         imports: BTreeMap::new(),
@@ -41,8 +46,17 @@ pub fn scan(tree: &Tree) -> Scanned {
                 file,
                 modules: vec![module.clone()],
                 owners: Vec::new(),
+                nodes: Vec::new(),
+                reexports: HashMap::new(),
+                defined: &defined,
                 scanned: &mut scanned,
             };
+            // What the file re-exports first, so its code naming them anywhere counts.
+            for item in &parsed.items {
+                if let syn::Item::Use(used) = item {
+                    visitor.visit_item_use(used);
+                }
+            }
             visitor.visit_file(parsed);
         }
     }
@@ -56,67 +70,141 @@ struct FileVisitor<'a> {
     modules: Vec<ModulePath>,
     /// The `impl` or trait a function belongs to, for its name.
     owners: Vec<String>,
+    /// The inline test modules entered (each counted as a node of its own).
+    nodes: Vec<PathBuf>,
+    /// Names the file's `pub use` brings in from modules below it, with their files.
+    reexports: HashMap<String, PathBuf>,
+    /// Every file's re-exports, to find where a re-exported name is defined.
+    defined: &'a Defined,
     scanned: &'a mut Scanned,
 }
 
+/// The module `segments` names from module `current` of `krate`: the file of its longest
+/// module prefix, the path made absolute, and that prefix's length.
+fn resolve_module(
+    krate: &Crate,
+    current: &ModulePath,
+    segments: &[String],
+) -> Option<(PathBuf, Vec<String>, usize)> {
+    let first = segments.first()?;
+    let absolute: Vec<String> = match first.as_str() {
+        "crate" => segments[1..].to_vec(),
+        "self" => current.iter().chain(&segments[1..]).cloned().collect(),
+        "super" => {
+            let ups = segments.iter().take_while(|s| *s == "super").count();
+            let base = current.get(..current.len().checked_sub(ups)?)?;
+            base.iter().chain(&segments[ups..]).cloned().collect()
+        }
+        _ => {
+            let mut child = current.clone();
+            child.push(first.clone());
+            if !krate.modules.contains_key(&child) {
+                return None;
+            }
+            current.iter().chain(segments).cloned().collect()
+        }
+    };
+    let len = (0..=absolute.len())
+        .rev()
+        .find(|len| krate.modules.contains_key(&absolute[..*len]))?;
+    let file = krate.modules[&absolute[..len]].clone();
+    Some((file, absolute, len))
+}
+
+/// For each file, the names its top-level `pub use` items re-export, with the file each
+/// comes from (one step: a chain is followed where it is used).
+fn reexports(tree: &Tree) -> Defined {
+    let mut defined = Defined::new();
+    for krate in &tree.crates {
+        for (file, module, parsed) in &krate.files {
+            for item in &parsed.items {
+                let syn::Item::Use(used) = item else { continue };
+                if matches!(used.vis, syn::Visibility::Inherited) {
+                    continue;
+                }
+                let mut paths = Vec::new();
+                flatten(&used.tree, &mut Vec::new(), &mut paths);
+                for (path, local) in paths {
+                    let Some((from, absolute, len)) = resolve_module(krate, module, &path) else {
+                        continue;
+                    };
+                    // `pub use child::Item`: the item's name, from the child's file (a
+                    // module re-exported whole is the module's own file).
+                    if !local.is_empty() && from != *file && len + 1 >= absolute.len() {
+                        defined.entry(file.clone()).or_default().insert(local, from);
+                    }
+                }
+            }
+        }
+    }
+    defined
+}
+
+/// `#[cfg(test)]`.
+fn is_cfg_test(attr: &syn::Attribute) -> bool {
+    attr.path().is_ident("cfg")
+        && attr
+            .parse_args::<syn::Ident>()
+            .is_ok_and(|ident| ident == "test")
+}
+
 impl FileVisitor<'_> {
+    /// Where imports are counted from now: the file, or an inline test module in it.
+    fn node(&self) -> &PathBuf {
+        self.nodes.last().unwrap_or(self.file)
+    }
+
     fn current(&self) -> &ModulePath {
         self.modules
             .last()
             .expect("the file's own module is always there")
     }
 
-    /// The file holding the module that a path starting with `segments` names, if it is
-    /// one of this crate's.
+    /// The file that defines what a path starting with `segments` names, if it is one of
+    /// this crate's: the file of the longest module prefix, or, where that file only
+    /// re-exports the next name, the file it re-exports it from.
     fn resolve(&self, segments: &[String]) -> Option<PathBuf> {
-        let current = self.current();
-        let first = segments.first()?;
-        let absolute: Vec<String> = match first.as_str() {
-            "crate" => segments[1..].to_vec(),
-            "self" => current.iter().chain(&segments[1..]).cloned().collect(),
-            "super" => {
-                let ups = segments.iter().take_while(|s| *s == "super").count();
-                let base = current.get(..current.len().checked_sub(ups)?)?;
-                base.iter().chain(&segments[ups..]).cloned().collect()
-            }
-            _ => {
-                let mut child = current.clone();
-                child.push(first.clone());
-                if !self.krate.modules.contains_key(&child) {
-                    return None;
-                }
-                current.iter().chain(segments).cloned().collect()
-            }
-        };
-        (0..=absolute.len())
-            .rev()
-            .find_map(|len| self.krate.modules.get(&absolute[..len]))
-            .cloned()
+        let (mut file, absolute, mut len) = resolve_module(self.krate, self.current(), segments)?;
+        // A re-export chain is short; the bound only stops a circle of `pub use`s.
+        for _ in 0..8 {
+            let Some(next) = absolute
+                .get(len)
+                .and_then(|name| self.defined.get(&file)?.get(name))
+            else {
+                break;
+            };
+            file = next.clone();
+            len += 1;
+        }
+        Some(file)
     }
 
-    fn import(&mut self, segments: &[String], facade: bool, line: usize) {
+    fn import(&mut self, segments: &[String], facade: Option<&str>, line: usize) {
         let Some(target) = self.resolve(segments) else {
             return;
         };
-        if &target == self.file {
+        if target == *self.node() {
             return;
         }
-        if facade {
+        if let Some(name) = facade {
             let below = self
                 .krate
                 .modules
                 .iter()
                 .any(|(path, file)| *file == target && path.starts_with(self.current()));
             if below {
+                if !name.is_empty() {
+                    self.reexports.insert(name.to_string(), target);
+                }
                 return;
             }
         }
         let written = segments.join("::");
-        let key = (self.file.clone(), target.clone());
+        let key = (self.node().clone(), target.clone());
         self.scanned.evidence.entry(key).or_insert((line, written));
         self.scanned
             .imports
-            .entry(self.file.clone())
+            .entry(self.node().clone())
             .or_default()
             .insert(target);
     }
@@ -137,21 +225,27 @@ impl FileVisitor<'_> {
     }
 }
 
-fn flatten(tree: &syn::UseTree, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+/// Each path a `use` tree names, with the name it is known by here (empty for a glob).
+fn flatten(tree: &syn::UseTree, prefix: &mut Vec<String>, out: &mut Vec<(Vec<String>, String)>) {
     match tree {
         syn::UseTree::Path(path) => {
             prefix.push(path.ident.to_string());
             flatten(&path.tree, prefix, out);
             prefix.pop();
         }
-        syn::UseTree::Name(name) if name.ident == "self" => out.push(prefix.clone()),
+        syn::UseTree::Name(name) if name.ident == "self" => {
+            let local = prefix.last().cloned().unwrap_or_default();
+            out.push((prefix.clone(), local))
+        }
         syn::UseTree::Name(name) => {
-            out.push([prefix.clone(), vec![name.ident.to_string()]].concat())
+            let local = name.ident.to_string();
+            out.push(([prefix.clone(), vec![local.clone()]].concat(), local))
         }
         syn::UseTree::Rename(rename) => {
-            out.push([prefix.clone(), vec![rename.ident.to_string()]].concat())
+            let path = [prefix.clone(), vec![rename.ident.to_string()]].concat();
+            out.push((path, rename.rename.to_string()))
         }
-        syn::UseTree::Glob(_) => out.push(prefix.clone()),
+        syn::UseTree::Glob(_) => out.push((prefix.clone(), String::new())),
         syn::UseTree::Group(group) => {
             for item in &group.items {
                 flatten(item, prefix, out);
@@ -166,7 +260,17 @@ impl<'ast> Visit<'ast> for FileVisitor<'_> {
             let mut inner = self.current().clone();
             inner.push(item.ident.to_string());
             self.modules.push(inner);
+            // An inline test module is a node of its own: what only the tests use is
+            // their import, not the file's.
+            let test = item.attrs.iter().any(is_cfg_test);
+            if test {
+                let name = format!("{} (tests)", self.file.display());
+                self.nodes.push(PathBuf::from(name));
+            }
             visit::visit_item_mod(self, item);
+            if test {
+                self.nodes.pop();
+            }
             self.modules.pop();
         }
     }
@@ -174,17 +278,31 @@ impl<'ast> Visit<'ast> for FileVisitor<'_> {
     fn visit_item_use(&mut self, item: &'ast syn::ItemUse) {
         let mut paths = Vec::new();
         flatten(&item.tree, &mut Vec::new(), &mut paths);
-        let facade = !matches!(item.vis, syn::Visibility::Inherited);
+        let public = !matches!(item.vis, syn::Visibility::Inherited);
         let line = item.span().start().line;
-        for path in paths {
-            self.import(&path, facade, line);
+        for (path, local) in paths {
+            self.import(&path, public.then_some(local.as_str()), line);
         }
     }
 
     fn visit_path(&mut self, path: &'ast syn::Path) {
         let segments: Vec<String> = path.segments.iter().map(|s| s.ident.to_string()).collect();
+        let line = path.span().start().line;
+        if let Some(target) = segments.first().and_then(|s| self.reexports.get(s)) {
+            let key = (self.node().clone(), target.clone());
+            self.scanned
+                .evidence
+                .entry(key)
+                .or_insert((line, segments.join("::")));
+            let target = target.clone();
+            self.scanned
+                .imports
+                .entry(self.node().clone())
+                .or_default()
+                .insert(target);
+        }
         if segments.len() > 1 {
-            self.import(&segments, false, path.span().start().line);
+            self.import(&segments, None, line);
         }
         visit::visit_path(self, path);
     }

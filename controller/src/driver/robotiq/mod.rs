@@ -26,27 +26,9 @@ use cell_config::CellConfig;
 use cell_gripper::client::Counters;
 use cell_gripper::robotiq::Object;
 
-use super::GripperTarget;
+use super::{GripperHealth, GripperTarget};
 
 pub use link::RobotiqLink;
-
-/// Where the gripper stands, as the driver sees it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum GripperHealth {
-    #[default]
-    Ready,
-    /// Activating (at start or after a reset): commands wait.
-    Activating,
-    /// No valid answer within the timeout.
-    Silent,
-    /// The gripper reported this gFLT code.
-    Fault(u8),
-    /// The activation or the calibration did not finish in time.
-    ActivationFailed,
-    /// The gripper reports itself not activated any more (it was power-cycled or reset
-    /// by someone else): its stroke and state are unknown until a new activation.
-    Deactivated,
-}
 
 /// One status report of the thread.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

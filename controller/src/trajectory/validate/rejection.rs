@@ -3,8 +3,6 @@
 
 use cell_ipc::{ExecutorMode, RejectReason, SEGMENT_CAPACITY};
 
-use super::KNOWN_SEGMENT_FLAGS;
-
 /// Which number of a waypoint was not finite.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaypointField {
@@ -26,6 +24,8 @@ pub enum Problem {
     },
     UnknownFlags {
         flags: u32,
+        /// The bits of `flags` the executor does not know.
+        unknown: u32,
     },
     PartPoseInvalid,
     /// The flagged part's name is not text, or is empty, or its scale is not in 0.1 … 10.
@@ -221,11 +221,9 @@ fn segment_text(p: Problem, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result
                 "segment_index {index} is not below segment_count {count}"
             )
         }
-        Problem::UnknownFlags { flags } => write!(
-            f,
-            "flags {flags:#x} carry unknown bits {:#x}",
-            flags & !KNOWN_SEGMENT_FLAGS
-        ),
+        Problem::UnknownFlags { flags, unknown } => {
+            write!(f, "flags {flags:#x} carry unknown bits {unknown:#x}")
+        }
         Problem::PartPoseInvalid => {
             write!(f, "part_pose is not a finite pose with a unit quaternion")
         }
