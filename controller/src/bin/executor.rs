@@ -7,10 +7,10 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use cell_config::Cell;
-use cell_controller::executor::control_loop::{self, Channels, LoopSettings};
+use cell_controller::executor::control_loop::{self, Channels, LoopReport, LoopSettings};
 use cell_controller::executor::server::ExecutorServer;
 use cell_controller::executor::setup;
-use cell_controller::logging;
+use cell_controller::logging::{self, LoggerReport};
 use cell_ipc::ServiceNames;
 use cell_ipc::services::{self, create_node};
 use cell_recording::{LogOverrides, LogSettings};
@@ -54,7 +54,7 @@ fn main() -> ExitCode {
 fn run(args: Args) -> anyhow::Result<()> {
     let cell = Cell::load(args.config.as_deref())?;
     let config = &cell.config;
-    let Some(arm) = config.arms.iter().find(|a| a.name == args.arm) else {
+    let Some(index) = config.arms.iter().position(|a| a.name == args.arm) else {
         let names: Vec<&str> = config.arms.iter().map(|a| a.name.as_str()).collect();
         bail!(
             "--arm `{}` is not an arm of this cell; arms: {}",
@@ -62,6 +62,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             names.join(", ")
         );
     };
+    let arm = &config.arms[index];
     let rate_hz = args.rate.unwrap_or(config.executor.rate_hz);
     if !(10.0..=2000.0).contains(&rate_hz) {
         bail!("--rate {rate_hz} is outside 10 … 2000 Hz");
@@ -87,11 +88,6 @@ fn run(args: Args) -> anyhow::Result<()> {
         None => (None, None),
     };
     let limits = setup::motion_limits(config, &robot, &gripper, &base);
-    let index = config
-        .arms
-        .iter()
-        .position(|a| a.name == args.arm)
-        .expect("the arm was found above");
     let (executor, driver) = setup::arm(config, robot, base, index, |why| {
         eprintln!("executor: waiting for the robot controller: {why}");
         true
@@ -131,6 +127,17 @@ fn run(args: Args) -> anyhow::Result<()> {
     let report = control_loop::join(control)?;
     // The control thread dropped its tap: the logger drains what is queued, then ends.
     let logged = logger.map(|l| l.join());
+    print_report(config, &report, logged);
+    Ok(result?)
+}
+
+/// The executor's stop lines: its loop's timing and logging, the EGM link's and the
+/// gripper's counts, and what went wrong on the way.
+fn print_report(
+    config: &cell_config::CellConfig,
+    report: &LoopReport,
+    logged: Option<std::thread::Result<LoggerReport>>,
+) {
     eprintln!(
         "executor: stopped after {} ticks, {} overruns, max jitter {:.1} µs{}; logged {} samples, dropped {}",
         report.ticks,
@@ -166,5 +173,4 @@ fn run(args: Args) -> anyhow::Result<()> {
             report.lost_results
         );
     }
-    Ok(result?)
 }

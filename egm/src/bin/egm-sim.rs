@@ -98,22 +98,7 @@ struct Counts {
 }
 
 fn run(args: Args) -> anyhow::Result<()> {
-    if !(0.0..=0.5).contains(&args.loss) {
-        bail!("--loss {} is out of range: give 0 … 0.5", args.loss);
-    }
-    if !(0.0..=100.0).contains(&args.lag_ms) {
-        bail!("--lag-ms {} is out of range: give 0 … 100", args.lag_ms);
-    }
-    if !(args.delay_ms >= 0.0 && args.jitter_ms >= 0.0 && args.delay_ms + args.jitter_ms <= 1000.0)
-    {
-        bail!("--delay-ms and --jitter-ms must be ≥ 0 and add up to at most 1000");
-    }
-    if !(args.comm_timeout_s > 0.0 && args.comm_timeout_s <= 600.0) {
-        bail!(
-            "--comm-timeout-s {} is out of range: give 0 < s ≤ 600",
-            args.comm_timeout_s
-        );
-    }
+    check(&args)?;
     let cell = Cell::load(args.config.as_deref())?;
     let config = &cell.config;
     let index = cell
@@ -140,29 +125,11 @@ fn run(args: Args) -> anyhow::Result<()> {
     let mut settings = Irc5Settings::irb140(&robot, servo_acceleration);
     settings.lag_s = args.lag_ms * 1e-3;
     settings.comm_timeout_s = args.comm_timeout_s;
-    let q0 = match &args.initial_joints {
-        Some(q) if q.len() == JOINTS && q.iter().all(|v| v.is_finite()) => {
-            std::array::from_fn(|i| q[i])
-        }
-        Some(q) => bail!(
-            "--initial-joints takes 6 finite joint values in radians (\"q1,…,q6\"), not {q:?}"
-        ),
-        None => cell_robot::HOME,
-    };
+    let q0 = initial_joints(&args)?;
     let socket =
         UdpSocket::bind((bind, 0)).with_context(|| format!("binding a UDP socket on {bind}"))?;
     socket.set_nonblocking(true)?;
-    // SAFETY: installing a handler that only stores to an atomic.
-    unsafe {
-        libc::signal(
-            libc::SIGTERM,
-            request_stop as *const () as libc::sighandler_t,
-        );
-        libc::signal(
-            libc::SIGINT,
-            request_stop as *const () as libc::sighandler_t,
-        );
-    }
+    install_signals();
     eprintln!(
         "egm-sim: streaming EgmRobot every {:.0} ms to {sensor} from {} (loss {:.0} %, delay {} ms + jitter {} ms, servo lag {} ms)",
         CYCLE_S * 1e3,
@@ -175,7 +142,64 @@ fn run(args: Args) -> anyhow::Result<()> {
     // A robot controller keeps its cycle whatever else runs: the same real-time priority
     // as the executor's control thread, when permitted.
     realtime(config.executor.realtime_priority);
-    let mut irc5 = Irc5::new(settings, q0);
+    let counts = run_cycles(Irc5::new(settings, q0), &socket, sensor, &args);
+    eprintln!("egm-sim: stopped: {}", counts.line());
+    Ok(())
+}
+
+/// The arguments' ranges.
+fn check(args: &Args) -> anyhow::Result<()> {
+    if !(0.0..=0.5).contains(&args.loss) {
+        bail!("--loss {} is out of range: give 0 … 0.5", args.loss);
+    }
+    if !(0.0..=100.0).contains(&args.lag_ms) {
+        bail!("--lag-ms {} is out of range: give 0 … 100", args.lag_ms);
+    }
+    if !(args.delay_ms >= 0.0 && args.jitter_ms >= 0.0 && args.delay_ms + args.jitter_ms <= 1000.0)
+    {
+        bail!("--delay-ms and --jitter-ms must be ≥ 0 and add up to at most 1000");
+    }
+    if !(args.comm_timeout_s > 0.0 && args.comm_timeout_s <= 600.0) {
+        bail!(
+            "--comm-timeout-s {} is out of range: give 0 < s ≤ 600",
+            args.comm_timeout_s
+        );
+    }
+    Ok(())
+}
+
+/// Where the arm starts: `--initial-joints`, or home.
+fn initial_joints(args: &Args) -> anyhow::Result<[f64; JOINTS]> {
+    Ok(match &args.initial_joints {
+        Some(q) if q.len() == JOINTS && q.iter().all(|v| v.is_finite()) => {
+            std::array::from_fn(|i| q[i])
+        }
+        Some(q) => bail!(
+            "--initial-joints takes 6 finite joint values in radians (\"q1,…,q6\"), not {q:?}"
+        ),
+        None => cell_robot::HOME,
+    })
+}
+
+/// SIGTERM and SIGINT end the cycle loop.
+fn install_signals() {
+    // SAFETY: installing a handler that only stores to an atomic.
+    unsafe {
+        libc::signal(
+            libc::SIGTERM,
+            request_stop as *const () as libc::sighandler_t,
+        );
+        libc::signal(
+            libc::SIGINT,
+            request_stop as *const () as libc::sighandler_t,
+        );
+    }
+}
+
+/// The controller's cycle until a stop signal: every 4 ms a step of the arm and an
+/// EgmRobot message out (lost, delayed and jittered as asked), corrections taken in
+/// between. Returns what it counted.
+fn run_cycles(mut irc5: Irc5, socket: &UdpSocket, sensor: SocketAddr, args: &Args) -> Counts {
     let mut rng = StdRng::seed_from_u64(args.seed);
     let mut counts = Counts::default();
     let mut outbox: VecDeque<(Instant, Vec<u8>)> = VecDeque::new();
@@ -192,7 +216,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             std::thread::sleep(wait);
         }
         receive(
-            &socket,
+            socket,
             sensor,
             &mut buf,
             &mut irc5,
@@ -240,8 +264,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             eprintln!("egm-sim: {}", counts.line());
         }
     }
-    eprintln!("egm-sim: stopped: {}", counts.line());
-    Ok(())
+    counts
 }
 
 impl Counts {

@@ -174,118 +174,140 @@ impl ConvexHull {
         let points = &mesh.vertices;
         let triangles = convex_hull_triangles(points)?;
         let tree = PointTree::new(points);
-        let area = |t: &[usize; 3]| {
-            (points[t[1]] - points[t[0]])
-                .cross(&(points[t[2]] - points[t[0]]))
-                .norm()
-        };
-        let mut neighbours: std::collections::HashMap<(usize, usize), Vec<usize>> =
-            std::collections::HashMap::with_capacity(3 * triangles.len());
-        for (k, t) in triangles.iter().enumerate() {
-            for e in 0..3 {
-                let (a, b) = (t[e], t[(e + 1) % 3]);
-                neighbours.entry((a.min(b), a.max(b))).or_default().push(k);
-            }
+        let mut facets = grow_facets(points, &triangles, &tree);
+        outline_facets(&mut facets, points, &tree);
+        let edges = hull_edges(&facets, points);
+        Some(Self { facets, edges })
+    }
+}
+
+/// The hull's facets from its triangles: each plane from its largest triangle, grown over
+/// the neighbouring triangles in it; a plane with a point beyond it is no facet.
+fn grow_facets(
+    points: &[Point3<f64>],
+    triangles: &[[usize; 3]],
+    tree: &PointTree,
+) -> Vec<HullFacet> {
+    let area = |t: &[usize; 3]| {
+        (points[t[1]] - points[t[0]])
+            .cross(&(points[t[2]] - points[t[0]]))
+            .norm()
+    };
+    let mut neighbours: std::collections::HashMap<(usize, usize), Vec<usize>> =
+        std::collections::HashMap::with_capacity(3 * triangles.len());
+    for (k, t) in triangles.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            neighbours.entry((a.min(b), a.max(b))).or_default().push(k);
         }
-        // Largest first: a facet's plane comes from its best-conditioned triangle, and
-        // grows over the neighbouring triangles (slivers too) that lie in that plane.
-        let mut order: Vec<usize> = (0..triangles.len()).collect();
-        order.sort_by(|&a, &b| area(&triangles[b]).total_cmp(&area(&triangles[a])));
-        let mut assigned = vec![false; triangles.len()];
-        let mut facets: Vec<HullFacet> = Vec::new();
-        for &k in &order {
-            let t = triangles[k];
-            if assigned[k] {
-                continue;
-            }
-            let normal = (points[t[1]] - points[t[0]]).cross(&(points[t[2]] - points[t[0]]));
-            if normal.norm() == 0.0 {
-                continue;
-            }
-            let normal = normal.normalize();
-            let offset = normal.dot(&points[t[0]].coords);
-            // parry builds the hull in f32; a sliver of nearly collinear points can carry a
-            // plane that cuts through the part. A facet has every point on its inner side.
-            if tree.any_beyond(&normal, offset + ON_PLANE_M) {
-                continue;
-            }
-            let lies_in = |u: &[usize; 3]| {
-                let n = (points[u[1]] - points[u[0]]).cross(&(points[u[2]] - points[u[0]]));
-                (n.norm() == 0.0 || n.normalize().dot(&normal) > 0.99)
-                    && u.iter()
-                        .all(|&i| (normal.dot(&points[i].coords) - offset).abs() <= ON_PLANE_M)
-            };
-            assigned[k] = true;
-            let mut stack = vec![k];
-            while let Some(u) = stack.pop() {
-                let tu = triangles[u];
-                for e in 0..3 {
-                    let (a, b) = (tu[e], tu[(e + 1) % 3]);
-                    for &v in &neighbours[&(a.min(b), a.max(b))] {
-                        if !assigned[v] && lies_in(&triangles[v]) {
-                            assigned[v] = true;
-                            stack.push(v);
-                        }
+    }
+    // Largest first: a facet's plane comes from its best-conditioned triangle, and
+    // grows over the neighbouring triangles (slivers too) that lie in that plane.
+    let mut order: Vec<usize> = (0..triangles.len()).collect();
+    order.sort_by(|&a, &b| area(&triangles[b]).total_cmp(&area(&triangles[a])));
+    let mut assigned = vec![false; triangles.len()];
+    let mut facets: Vec<HullFacet> = Vec::new();
+    for &k in &order {
+        let t = triangles[k];
+        if assigned[k] {
+            continue;
+        }
+        let normal = (points[t[1]] - points[t[0]]).cross(&(points[t[2]] - points[t[0]]));
+        if normal.norm() == 0.0 {
+            continue;
+        }
+        let normal = normal.normalize();
+        let offset = normal.dot(&points[t[0]].coords);
+        // parry builds the hull in f32; a sliver of nearly collinear points can carry a
+        // plane that cuts through the part. A facet has every point on its inner side.
+        if tree.any_beyond(&normal, offset + ON_PLANE_M) {
+            continue;
+        }
+        let lies_in = |u: &[usize; 3]| {
+            let n = (points[u[1]] - points[u[0]]).cross(&(points[u[2]] - points[u[0]]));
+            (n.norm() == 0.0 || n.normalize().dot(&normal) > 0.99)
+                && u.iter()
+                    .all(|&i| (normal.dot(&points[i].coords) - offset).abs() <= ON_PLANE_M)
+        };
+        assigned[k] = true;
+        let mut stack = vec![k];
+        while let Some(u) = stack.pop() {
+            let tu = triangles[u];
+            for e in 0..3 {
+                let (a, b) = (tu[e], tu[(e + 1) % 3]);
+                for &v in &neighbours[&(a.min(b), a.max(b))] {
+                    if !assigned[v] && lies_in(&triangles[v]) {
+                        assigned[v] = true;
+                        stack.push(v);
                     }
                 }
             }
-            facets.push(HullFacet {
-                normal,
-                offset,
-                polygon: Vec::new(),
-            });
         }
-        for facet in &mut facets {
-            let on_plane = tree.on_plane(&facet.normal, facet.offset, ON_PLANE_M);
-            // On a 1e-12 m grid: the same facet of a differently triangulated (or ordered)
-            // mesh, whose plane differs in the last bits, then starts its polygon at the
-            // same corner, so its placement's frame is the same.
-            let projected: Vec<Point2<f64>> = on_plane
-                .iter()
-                .map(|&i| facet.project(&points[i]).map(|c| (c * 1e12).round() / 1e12))
-                .collect();
-            facet.polygon = polygon::convex_hull(&projected, 1e-12)
-                .into_iter()
-                .map(|k| on_plane[k])
-                .collect();
-        }
-        facets.retain(|f| f.polygon.len() >= 3);
-        // A plane reached twice (its triangles met only through ones taken first) is one
-        // facet: the same corners.
-        let mut seen = std::collections::HashSet::new();
-        facets.retain(|f| {
-            let mut corners = f.polygon.clone();
-            corners.sort_unstable();
-            seen.insert(corners)
+        facets.push(HullFacet {
+            normal,
+            offset,
+            polygon: Vec::new(),
         });
-        // Placement ids follow the facets: largest first (placement 0 is the broadest
-        // base), equal ones by their planes, not by how the hull's triangles came.
-        facets.sort_by_cached_key(|f| {
-            let corners: Vec<Point2<f64>> =
-                f.polygon.iter().map(|&i| f.project(&points[i])).collect();
-            let area = polygon::area(&corners);
-            [-area * 1e6, f.normal.x, f.normal.y, f.normal.z, f.offset]
-                .map(|v| (v * 1e9).round() as i64)
-        });
-        // Each edge from its lower corner to its higher (by coordinates, to 1e-12 m), in
-        // that order: pin placements follow the edges, and their frames run along them.
-        let corner = |i: usize| points[i].coords.map(|c| (c * 1e12).round() as i64);
-        let key = |i: usize| {
-            let c = corner(i);
-            [c.x, c.y, c.z]
-        };
-        let mut edges: Vec<[usize; 2]> = facets
-            .iter()
-            .flat_map(|f| {
-                let n = f.polygon.len();
-                (0..n).map(move |i| (f.polygon[i], f.polygon[(i + 1) % n]))
-            })
-            .map(|(a, b)| if key(a) <= key(b) { [a, b] } else { [b, a] })
-            .collect();
-        edges.sort_by_key(|&[a, b]| (key(a), key(b)));
-        edges.dedup();
-        Some(Self { facets, edges })
     }
+    facets
+}
+
+/// Each facet's polygon (the hull of the points on its plane), facets without one or
+/// reached twice dropped, the rest in placement order.
+fn outline_facets(facets: &mut Vec<HullFacet>, points: &[Point3<f64>], tree: &PointTree) {
+    for facet in facets.iter_mut() {
+        let on_plane = tree.on_plane(&facet.normal, facet.offset, ON_PLANE_M);
+        // On a 1e-12 m grid: the same facet of a differently triangulated (or ordered)
+        // mesh, whose plane differs in the last bits, then starts its polygon at the
+        // same corner, so its placement's frame is the same.
+        let projected: Vec<Point2<f64>> = on_plane
+            .iter()
+            .map(|&i| facet.project(&points[i]).map(|c| (c * 1e12).round() / 1e12))
+            .collect();
+        facet.polygon = polygon::convex_hull(&projected, 1e-12)
+            .into_iter()
+            .map(|k| on_plane[k])
+            .collect();
+    }
+    facets.retain(|f| f.polygon.len() >= 3);
+    // A plane reached twice (its triangles met only through ones taken first) is one
+    // facet: the same corners.
+    let mut seen = std::collections::HashSet::new();
+    facets.retain(|f| {
+        let mut corners = f.polygon.clone();
+        corners.sort_unstable();
+        seen.insert(corners)
+    });
+    // Placement ids follow the facets: largest first (placement 0 is the broadest
+    // base), equal ones by their planes, not by how the hull's triangles came.
+    facets.sort_by_cached_key(|f| {
+        let corners: Vec<Point2<f64>> = f.polygon.iter().map(|&i| f.project(&points[i])).collect();
+        let area = polygon::area(&corners);
+        [-area * 1e6, f.normal.x, f.normal.y, f.normal.z, f.offset]
+            .map(|v| (v * 1e9).round() as i64)
+    });
+}
+
+/// The hull's edges, each once.
+fn hull_edges(facets: &[HullFacet], points: &[Point3<f64>]) -> Vec<[usize; 2]> {
+    // Each edge from its lower corner to its higher (by coordinates, to 1e-12 m), in
+    // that order: pin placements follow the edges, and their frames run along them.
+    let corner = |i: usize| points[i].coords.map(|c| (c * 1e12).round() as i64);
+    let key = |i: usize| {
+        let c = corner(i);
+        [c.x, c.y, c.z]
+    };
+    let mut edges: Vec<[usize; 2]> = facets
+        .iter()
+        .flat_map(|f| {
+            let n = f.polygon.len();
+            (0..n).map(move |i| (f.polygon[i], f.polygon[(i + 1) % n]))
+        })
+        .map(|(a, b)| if key(a) <= key(b) { [a, b] } else { [b, a] })
+        .collect();
+    edges.sort_by_key(|&[a, b]| (key(a), key(b)));
+    edges.dedup();
+    edges
 }
 
 #[cfg(test)]
