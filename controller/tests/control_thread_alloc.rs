@@ -349,6 +349,64 @@ fn the_control_thread_never_allocates_with_the_robotiq_gripper_either() {
     assert!(writes > 4, "{writes} action requests reached the gripper");
 }
 
+/// What the session does through the executor's services: plan 1 in two segments with a
+/// speed override, a hold and a resume, refused segments and commands, plan 2 stopped
+/// half-way, a reset and plan 3.
+fn drive_session(client: &Client) {
+    // Plan 1 in two segments, with a hold and a resume in the middle.
+    assert_accepted(&client.send(&half_of_a_move(1, 0, 0.0, 0.6)), client);
+    // Refused by the IPC thread (a NaN) and by the control thread (plan 1 is open).
+    let mut nan = half_of_a_move(5, 0, 0.0, 0.6);
+    nan.waypoints[3].positions_rad[2] = f64::NAN;
+    let ack = client.send(&nan);
+    assert_eq!(
+        ack.validate(),
+        Ok((AckStatus::Rejected, RejectReason::NonFinite))
+    );
+    let ack = client.send(&half_of_a_move(6, 0, 0.0, 0.6));
+    assert_eq!(
+        ack.validate(),
+        Ok((AckStatus::Rejected, RejectReason::OutOfSequence))
+    );
+    assert_eq!(client.command(77).accepted, 0, "an unknown command code");
+    let too_fast = client.send_command(ExecutorCommand::speed(10, 1.5));
+    assert_eq!(too_fast.accepted, 0, "a speed over 100 %");
+    client.wait_for("plan 1 running", |s| s.active_plan_id == 1);
+    // A speed override and back, while moving.
+    assert_eq!(
+        client
+            .send_command(ExecutorCommand::speed(11, 0.4))
+            .accepted,
+        1
+    );
+    client.wait_for("40 %", |s| s.time_scale == 0.4);
+    assert_eq!(
+        client
+            .send_command(ExecutorCommand::speed(12, 1.0))
+            .accepted,
+        1
+    );
+    assert_eq!(client.command(CommandKind::Hold.code()).accepted, 1);
+    client.wait_for("the hold", |s| mode(s) == ExecutorMode::Holding);
+    assert_accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6)), client);
+    assert_eq!(client.command(CommandKind::Resume.code()).accepted, 1);
+    let done = client.wait_for("plan 1 done", |s| s.last_completed_plan_id == 1);
+    assert!((done.commanded_positions_rad[0] - 0.6).abs() < 1e-9);
+
+    // Plan 2 stopped half-way, then a reset and plan 3.
+    assert_accepted(&client.send(&half_of_a_move(2, 0, 0.6, -0.6)), client);
+    client.wait_for("plan 2 running", |s| s.active_plan_id == 2);
+    assert_eq!(client.command(CommandKind::Stop.code()).accepted, 1);
+    let stopped = client.wait_for("the stop", |s| s.last_aborted_plan_id == 2);
+    assert_eq!(mode(&stopped), ExecutorMode::Holding);
+    assert_eq!(client.command(CommandKind::Reset.code()).accepted, 1);
+    let idle = client.wait_for("idle", |s| mode(s) == ExecutorMode::Idle);
+    let from = idle.commanded_positions_rad[0];
+    assert_accepted(&client.send(&half_of_a_move(3, 0, from, 0.2)), client);
+    assert_accepted(&client.send(&half_of_a_move(3, 1, from, 0.2)), client);
+    client.wait_for("plan 3 done", |s| s.last_completed_plan_id == 3);
+}
+
 /// Drives the real loop with `driver`, the real IPC server and real shared memory through
 /// a whole session, and checks that the control thread never allocated.
 fn session(
@@ -413,58 +471,7 @@ fn session(
     };
     client.wait_for("the first state", |s| s.tick > 10);
 
-    // Plan 1 in two segments, with a hold and a resume in the middle.
-    assert_accepted(&client.send(&half_of_a_move(1, 0, 0.0, 0.6)), &client);
-    // Refused by the IPC thread (a NaN) and by the control thread (plan 1 is open).
-    let mut nan = half_of_a_move(5, 0, 0.0, 0.6);
-    nan.waypoints[3].positions_rad[2] = f64::NAN;
-    let ack = client.send(&nan);
-    assert_eq!(
-        ack.validate(),
-        Ok((AckStatus::Rejected, RejectReason::NonFinite))
-    );
-    let ack = client.send(&half_of_a_move(6, 0, 0.0, 0.6));
-    assert_eq!(
-        ack.validate(),
-        Ok((AckStatus::Rejected, RejectReason::OutOfSequence))
-    );
-    assert_eq!(client.command(77).accepted, 0, "an unknown command code");
-    let too_fast = client.send_command(ExecutorCommand::speed(10, 1.5));
-    assert_eq!(too_fast.accepted, 0, "a speed over 100 %");
-    client.wait_for("plan 1 running", |s| s.active_plan_id == 1);
-    // A speed override and back, while moving.
-    assert_eq!(
-        client
-            .send_command(ExecutorCommand::speed(11, 0.4))
-            .accepted,
-        1
-    );
-    client.wait_for("40 %", |s| s.time_scale == 0.4);
-    assert_eq!(
-        client
-            .send_command(ExecutorCommand::speed(12, 1.0))
-            .accepted,
-        1
-    );
-    assert_eq!(client.command(CommandKind::Hold.code()).accepted, 1);
-    client.wait_for("the hold", |s| mode(s) == ExecutorMode::Holding);
-    assert_accepted(&client.send(&half_of_a_move(1, 1, 0.0, 0.6)), &client);
-    assert_eq!(client.command(CommandKind::Resume.code()).accepted, 1);
-    let done = client.wait_for("plan 1 done", |s| s.last_completed_plan_id == 1);
-    assert!((done.commanded_positions_rad[0] - 0.6).abs() < 1e-9);
-
-    // Plan 2 stopped half-way, then a reset and plan 3.
-    assert_accepted(&client.send(&half_of_a_move(2, 0, 0.6, -0.6)), &client);
-    client.wait_for("plan 2 running", |s| s.active_plan_id == 2);
-    assert_eq!(client.command(CommandKind::Stop.code()).accepted, 1);
-    let stopped = client.wait_for("the stop", |s| s.last_aborted_plan_id == 2);
-    assert_eq!(mode(&stopped), ExecutorMode::Holding);
-    assert_eq!(client.command(CommandKind::Reset.code()).accepted, 1);
-    let idle = client.wait_for("idle", |s| mode(s) == ExecutorMode::Idle);
-    let from = idle.commanded_positions_rad[0];
-    assert_accepted(&client.send(&half_of_a_move(3, 0, from, 0.2)), &client);
-    assert_accepted(&client.send(&half_of_a_move(3, 1, from, 0.2)), &client);
-    client.wait_for("plan 3 done", |s| s.last_completed_plan_id == 3);
+    drive_session(&client);
 
     channels.stop.store(true, Ordering::Relaxed);
     let report = control_loop::join(control).unwrap();

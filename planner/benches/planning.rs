@@ -48,22 +48,7 @@ fn main() {
     println!(
         "planner benchmark: {REQUESTS} seeded random mixed-support requests per object, release build"
     );
-    println!(
-        "{:<6} {:>10} {:>6} {:>5} {:>6} | {:>9} {:>9} | {:>9} {:>9} | {:>9} {:>9} {:>7} | {:>5}",
-        "object",
-        "precompute",
-        "grasps",
-        "plan.",
-        "pin",
-        "seq p50",
-        "seq p90",
-        "mot p50",
-        "mot p90",
-        "lazy",
-        "eager",
-        "ratio",
-        "ok"
-    );
+    print_header();
     let mut failures = Vec::new();
     for name in catalogue::NAMES {
         // Precompute, best of 3 (first run also warms caches).
@@ -98,34 +83,7 @@ fn main() {
             }
         }
 
-        // Lazy search vs eager: check every (node, grasp) moment before searching.
-        let (mut lazy_total, mut eager_total) = (0.0, 0.0);
-        for r in requests.iter().take(EAGER_REQUESTS) {
-            let t = Instant::now();
-            let _ = cell_planner::plan::plan_sequence(
-                &part,
-                &planner.cell,
-                &planner.cell.world,
-                r,
-                &mut Default::default(),
-            );
-            lazy_total += t.elapsed().as_secs_f64() * 1e3;
-            let t = Instant::now();
-            if let Ok(graph) = build_graph(&part, &planner.cell, &planner.cell.world, r) {
-                for node in &graph.nodes {
-                    for g in part.grasp_set(node.kind, node.placement).iter() {
-                        let _ = moment(
-                            &planner.cell,
-                            &planner.cell.world,
-                            &part.object.solid,
-                            &node.world,
-                            &part.grasps[g],
-                        );
-                    }
-                }
-            }
-            eager_total += t.elapsed().as_secs_f64() * 1e3;
-        }
+        let (lazy_total, eager_total) = lazy_and_eager(&part, &planner, &requests);
         println!(
             "{:<6} {:>7.2} ms {:>6} {:>5} {:>6} | {:>6.2} ms {:>6.2} ms | {:>6.2} ms {:>6.2} ms | {:>6.1} ms {:>6.1} ms {:>6.1}x | {:>2}/{}",
             name,
@@ -156,6 +114,63 @@ fn main() {
         "lazy / eager = mean ms per request of the lazy search vs checking every node's grasps first (baseline)"
     );
     cost_choice(&config, &robot, &settings);
+}
+
+/// The table's column names.
+fn print_header() {
+    println!(
+        "{:<6} {:>10} {:>6} {:>5} {:>6} | {:>9} {:>9} | {:>9} {:>9} | {:>9} {:>9} {:>7} | {:>5}",
+        "object",
+        "precompute",
+        "grasps",
+        "plan.",
+        "pin",
+        "seq p50",
+        "seq p90",
+        "mot p50",
+        "mot p90",
+        "lazy",
+        "eager",
+        "ratio",
+        "ok"
+    );
+}
+
+/// Total ms of the lazy search on the first [`EAGER_REQUESTS`] requests, and of the eager
+/// baseline that checks every (node, grasp) moment before searching.
+fn lazy_and_eager(
+    part: &PartPlan,
+    planner: &RequestPlanner,
+    requests: &[PlanRequest],
+) -> (f64, f64) {
+    let (mut lazy_total, mut eager_total) = (0.0, 0.0);
+    for r in requests.iter().take(EAGER_REQUESTS) {
+        let t = Instant::now();
+        let _ = cell_planner::plan::plan_sequence(
+            &part,
+            &planner.cell,
+            &planner.cell.world,
+            r,
+            &mut Default::default(),
+        );
+        lazy_total += t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        if let Ok(graph) = build_graph(&part, &planner.cell, &planner.cell.world, r) {
+            for node in &graph.nodes {
+                for g in part.grasp_set(node.kind, node.placement).iter() {
+                    let _ = moment(
+                        &planner.cell,
+                        &planner.cell.world,
+                        &part.object.solid,
+                        &node.world,
+                        &part.grasps[g],
+                    );
+                }
+            }
+        }
+        eager_total += t.elapsed().as_secs_f64() * 1e3;
+    }
+    (lazy_total, eager_total)
 }
 
 /// Requests per object in the cost comparison.

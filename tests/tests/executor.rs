@@ -122,52 +122,7 @@ fn executes_valid_segments_rejects_malformed_ones_and_cleans_up() {
         assert_eq!(moved.mode, ExecutorMode::Idle.code());
         let here = moved.positions_rad;
 
-        let mut nan = move_j1(2, here, 0.2, 1.0);
-        nan.waypoints[20].positions_rad[3] = f64::NAN;
-        let mut over_limit = move_j1(3, here, 0.2, 1.0);
-        over_limit.waypoints[30].positions_rad[1] = 2.5;
-        let fast = move_j1(4, here, 2.0, 0.2);
-        let mut backwards = move_j1(5, here, 0.2, 1.0);
-        backwards.waypoints[10].time_from_start_s = 0.9;
-        let mut jump = move_j1(6, here, 0.2, 1.0);
-        for w in &mut jump.waypoints[..41] {
-            w.positions_rad[2] += 0.3;
-        }
-        let mut over_capacity = move_j1(7, here, 0.2, 1.0);
-        over_capacity.waypoint_count = SEGMENT_CAPACITY as u32 + 1;
-        // All knots at one position, the middle one moving at 3.4 rad/s: a swing of J1
-        // between accepted knots.
-        let mut swing = move_j1(8, here, 0.0, 2.0);
-        swing.waypoints[20].velocities_rad_s[0] = 3.4;
-        // 0 → 3.4 rad/s within 4 ms.
-        let mut kick = move_j1(9, here, 0.0, 1.0);
-        kick.segment_count = 2;
-        kick.waypoint_count = 2;
-        kick.waypoints[1].time_from_start_s = 0.004;
-        kick.waypoints[1].velocities_rad_s[0] = 3.4;
-        let mut endless = move_j1(10, here, 0.0, 1.0);
-        endless.waypoints[40].time_from_start_s = 1e300;
-        let mut squeeze = move_j1(11, here, 0.2, 1.0);
-        squeeze.waypoints[5].gripper_width_m = -5.0;
-        let mut flagged = move_j1(12, here, 0.2, 1.0);
-        flagged.flags = 0x80;
-        let mut far_part = move_j1(13, here, 0.2, 1.0);
-        far_part.flags = cell_ipc::SEGMENT_SETS_PART_POSE_FLAG;
-        far_part.part_pose.translation_m = [1e300, 0.0, 0.0];
-        for (segment, expected) in [
-            (nan, RejectReason::NonFinite),
-            (over_limit, RejectReason::JointLimit),
-            (fast, RejectReason::VelocityLimit),
-            (backwards, RejectReason::TimeNotMonotonic),
-            (jump, RejectReason::Discontinuous),
-            (over_capacity, RejectReason::Capacity),
-            (swing, RejectReason::AccelerationLimit),
-            (kick, RejectReason::AccelerationLimit),
-            (endless, RejectReason::Timing),
-            (squeeze, RejectReason::GripperWidth),
-            (flagged, RejectReason::UnknownFlags),
-            (far_part, RejectReason::PartPose),
-        ] {
+        for (segment, expected) in malformed_segments(here) {
             let ack = send(&client, &segment);
             assert_eq!(
                 ack.validate(),
@@ -208,6 +163,56 @@ fn executes_valid_segments_rejects_malformed_ones_and_cleans_up() {
         .cloned()
         .collect();
     assert!(leaked.is_empty(), "left behind: {leaked:?}");
+}
+
+/// Segments from `here` that the executor must refuse, each with the reason it must give.
+fn malformed_segments(here: [f64; 6]) -> Vec<(TrajectorySegment, RejectReason)> {
+    let mut nan = move_j1(2, here, 0.2, 1.0);
+    nan.waypoints[20].positions_rad[3] = f64::NAN;
+    let mut over_limit = move_j1(3, here, 0.2, 1.0);
+    over_limit.waypoints[30].positions_rad[1] = 2.5;
+    let fast = move_j1(4, here, 2.0, 0.2);
+    let mut backwards = move_j1(5, here, 0.2, 1.0);
+    backwards.waypoints[10].time_from_start_s = 0.9;
+    let mut jump = move_j1(6, here, 0.2, 1.0);
+    for w in &mut jump.waypoints[..41] {
+        w.positions_rad[2] += 0.3;
+    }
+    let mut over_capacity = move_j1(7, here, 0.2, 1.0);
+    over_capacity.waypoint_count = SEGMENT_CAPACITY as u32 + 1;
+    // All knots at one position, the middle one moving at 3.4 rad/s: a swing of J1
+    // between accepted knots.
+    let mut swing = move_j1(8, here, 0.0, 2.0);
+    swing.waypoints[20].velocities_rad_s[0] = 3.4;
+    // 0 → 3.4 rad/s within 4 ms.
+    let mut kick = move_j1(9, here, 0.0, 1.0);
+    kick.segment_count = 2;
+    kick.waypoint_count = 2;
+    kick.waypoints[1].time_from_start_s = 0.004;
+    kick.waypoints[1].velocities_rad_s[0] = 3.4;
+    let mut endless = move_j1(10, here, 0.0, 1.0);
+    endless.waypoints[40].time_from_start_s = 1e300;
+    let mut squeeze = move_j1(11, here, 0.2, 1.0);
+    squeeze.waypoints[5].gripper_width_m = -5.0;
+    let mut flagged = move_j1(12, here, 0.2, 1.0);
+    flagged.flags = 0x80;
+    let mut far_part = move_j1(13, here, 0.2, 1.0);
+    far_part.flags = cell_ipc::SEGMENT_SETS_PART_POSE_FLAG;
+    far_part.part_pose.translation_m = [1e300, 0.0, 0.0];
+    vec![
+        (nan, RejectReason::NonFinite),
+        (over_limit, RejectReason::JointLimit),
+        (fast, RejectReason::VelocityLimit),
+        (backwards, RejectReason::TimeNotMonotonic),
+        (jump, RejectReason::Discontinuous),
+        (over_capacity, RejectReason::Capacity),
+        (swing, RejectReason::AccelerationLimit),
+        (kick, RejectReason::AccelerationLimit),
+        (endless, RejectReason::Timing),
+        (squeeze, RejectReason::GripperWidth),
+        (flagged, RejectReason::UnknownFlags),
+        (far_part, RejectReason::PartPose),
+    ]
 }
 
 #[test]

@@ -7,6 +7,7 @@
 //! says why; it never passes without having run.
 
 use std::io::{BufRead, BufReader};
+use std::path::Path;
 use std::process::Stdio;
 use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex};
@@ -140,17 +141,7 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
         &mut seen,
     );
     // The arm was stopped on its path and holds, on its own host.
-    let mut status = String::new();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while Instant::now() < deadline && !status.contains("arm1: Holding") {
-        std::thread::sleep(Duration::from_millis(200));
-        let out = hosts
-            .beside(arm_pid, &cell)
-            .args(["status", "--config", &config])
-            .output()
-            .expect("cell status on the arm host");
-        status = String::from_utf8_lossy(&out.stdout).into_owned();
-    }
+    let status = arm_status(&hosts, arm_pid, &cell, &config, "arm1: Holding");
     assert!(
         status.contains("arm1: Holding"),
         "the arm does not hold after the cut: {status}\n{}",
@@ -182,9 +173,34 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
     );
     eprintln!("{context}");
 
-    // 3. The arm host's bridge is killed mid-task: its launcher restarts it, the arm holds
-    // once its queued segments run out (the executor's underrun stop), the planner ends
-    // the task with LinkLost, and the next tasks run over the new bridge.
+    bridge_killed_mid_task(&planner_run, arm_pid, &arm_text);
+}
+
+/// `cell status` beside the arm host's cell (pid `arm_pid`), asked every 200 ms for up to
+/// 10 s until it shows `want`; the last answer.
+fn arm_status(hosts: &TwoHosts, arm_pid: u32, cell: &Path, config: &str, want: &str) -> String {
+    let mut status = String::new();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline && !status.contains(want) {
+        std::thread::sleep(Duration::from_millis(200));
+        let out = hosts
+            .beside(arm_pid, cell)
+            .args(["status", "--config", config])
+            .output()
+            .expect("cell status on the arm host");
+        status = String::from_utf8_lossy(&out.stdout).into_owned();
+    }
+    status
+}
+
+/// 3. The arm host's bridge is killed mid-task: its launcher restarts it, the arm holds
+/// once its queued segments run out (the executor's underrun stop), the planner ends
+/// the task with LinkLost, and the next tasks run over the new bridge.
+fn bridge_killed_mid_task(
+    planner_run: &dyn Fn() -> std::process::Command,
+    arm_pid: u32,
+    arm_text: &dyn Fn() -> String,
+) {
     let mut command = planner_run();
     command.stderr(Stdio::null());
     let (mut planner_host, lines) = cell_tests::spawn_with_lines(&mut command);

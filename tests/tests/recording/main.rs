@@ -127,41 +127,55 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         "part ends at {last:?}, goal {goal:?}"
     );
 
+    assert_plans_and_scene_logged(&chunks);
+    assert_joint_series_at_its_rate(&chunks, &stdout);
+
+    // The viewer reads the file as it was written.
+    assert_eq!(recording_problems(&file), Vec::<String>::new());
+}
+
+/// The plans' placements, grasps and the regrasp graph, the scene, the grasp weld and
+/// the part's speed are in the recording.
+fn assert_plans_and_scene_logged(chunks: &HashMap<String, Vec<Chunk>>) {
     // The plans' placements, grasps and the regrasp graph.
     assert!(has_component(
-        &chunks,
+        chunks,
         "/world/plans/arm1/step_0/part",
         "Mesh3D:vertex_positions"
     ));
     assert!(has_component(
-        &chunks,
+        chunks,
         "/world/plans/arm1/step_0/grasps",
         "LineStrips3D:strips"
     ));
-    assert!(has_component(&chunks, "/graph/arm1", "GraphNodes:node_ids"));
-    assert!(has_component(&chunks, "/graph/arm1", "GraphEdges:edges"));
+    assert!(has_component(chunks, "/graph/arm1", "GraphNodes:node_ids"));
+    assert!(has_component(chunks, "/graph/arm1", "GraphEdges:edges"));
     assert!(has_component(
-        &chunks,
+        chunks,
         "/world/parts/arm1",
         "Mesh3D:vertex_positions"
     ));
-    assert!(has_component(&chunks, "/world/pin", "Cylinders3D:lengths"));
+    assert!(has_component(chunks, "/world/pin", "Cylinders3D:lengths"));
     // The grasp weld while held, and the part's speed as it settles.
     assert!(has_component(
-        &chunks,
+        chunks,
         "/world/arm1/gripper/weld",
         "LineStrips3D:strips"
     ));
-    let speeds = sample_times(&chunks, "/series/arm1/part_speed_mm_s", TIMELINE);
+    let speeds = sample_times(chunks, "/series/arm1/part_speed_mm_s", TIMELINE);
     assert!(speeds.len() > 100, "{} part speed samples", speeds.len());
-    assert!(has_component(&chunks, "/log/arm1", "TextLog:text"));
+    assert!(has_component(chunks, "/log/arm1", "TextLog:text"));
+}
 
+/// The joint series holds the rate limit's samples over the run (the summary in `stdout`
+/// says how many were logged and dropped), plus the ones sent at once at transitions.
+fn assert_joint_series_at_its_rate(chunks: &HashMap<String, Vec<Chunk>>, stdout: &str) {
     // The joint series: the rate limit (50 Hz) over the run, plus the samples sent at once
     // for mode, plan and grip changes (those follow another sample closer than the
     // period), less what was dropped.
     let rate = CellConfig::default().logging.state_rate_hz;
-    let times = sample_times(&chunks, "/series/arm1/joints_measured_rad", TIMELINE);
-    let (logged, dropped) = logged_and_dropped(&stdout);
+    let times = sample_times(chunks, "/series/arm1/joints_measured_rad", TIMELINE);
+    let (logged, dropped) = logged_and_dropped(stdout);
     let span_s = (times[times.len() - 1] - times[0]) as f64 * 1e-9;
     // As the tap decides: a sample at least a period after the last regular one is regular.
     let period_ns = (1e9 / rate) as i64;
@@ -189,9 +203,6 @@ fn the_recording_of_a_default_run_holds_the_whole_cell() {
         "{extra} of {} samples at transitions",
         times.len()
     );
-
-    // The viewer reads the file as it was written.
-    assert_eq!(recording_problems(&file), Vec::<String>::new());
 }
 
 #[test]
