@@ -1,3 +1,6 @@
+//! The logging tap: its rate limit, the transitions that bypass it, and what a full queue
+//! drops; with rerun, the logger thread's recording.
+
 use cell_ipc::{ExecutorMode, JointState, LoopTiming};
 
 use super::LogTap;

@@ -1,3 +1,6 @@
+//! The EGM wire: messages round-trip, and random or mutated datagrams are refused, never
+//! a panic.
+
 use prost::Message;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

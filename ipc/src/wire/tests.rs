@@ -1,3 +1,6 @@
+//! The bridge's wire frames: every message round-trips, and truncated, mutated or
+//! hostile frames are refused with their reason.
+
 use super::*;
 use crate::codes::{
     CommandKind, ExecutorMode, FailureReason, GripperCommand, PlanEventKind, RejectReason,

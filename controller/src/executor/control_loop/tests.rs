@@ -1,3 +1,7 @@
+//! The control loop's threads and channels: an urgent stop reaches the logic on the next
+//! tick, every segment box comes back to the free list, and the robot-paced clock keeps
+//! the robot's time however its messages come.
+
 use cell_config::CellConfig;
 use cell_robot::RobotModel;
 use nalgebra::Isometry3;

@@ -1,3 +1,6 @@
+//! Segment validation: every limit and malformation refused with its reason and the
+//! values involved, and valid motion accepted.
+
 use cell_ipc::{Pose, Waypoint};
 
 use super::*;
