@@ -147,7 +147,7 @@ fn lazy_and_eager(
     for r in requests.iter().take(EAGER_REQUESTS) {
         let t = Instant::now();
         let _ = cell_planner::plan::plan_sequence(
-            &part,
+            part,
             &planner.cell,
             &planner.cell.world,
             r,
@@ -155,7 +155,7 @@ fn lazy_and_eager(
         );
         lazy_total += t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        if let Ok(graph) = build_graph(&part, &planner.cell, &planner.cell.world, r) {
+        if let Ok(graph) = build_graph(part, &planner.cell, &planner.cell.world, r) {
             for node in &graph.nodes {
                 for g in part.grasp_set(node.kind, node.placement).iter() {
                     let _ = moment(

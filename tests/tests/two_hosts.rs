@@ -193,7 +193,7 @@ fn arm_status(hosts: &TwoHosts, arm_pid: u32, cell: &Path, config: &str, want: &
     status
 }
 
-/// 3. The arm host's bridge is killed mid-task: its launcher restarts it, the arm holds
+/// Phase 3: the arm host's bridge is killed mid-task. Its launcher restarts it, the arm holds
 /// once its queued segments run out (the executor's underrun stop), the planner ends
 /// the task with LinkLost, and the next tasks run over the new bridge.
 fn bridge_killed_mid_task(
