@@ -47,16 +47,9 @@ pub fn scan(tree: &Tree) -> Scanned {
                 modules: vec![module.clone()],
                 owners: Vec::new(),
                 nodes: Vec::new(),
-                reexports: HashMap::new(),
                 defined: &defined,
                 scanned: &mut scanned,
             };
-            // What the file re-exports first, so its code naming them anywhere counts.
-            for item in &parsed.items {
-                if let syn::Item::Use(used) = item {
-                    visitor.visit_item_use(used);
-                }
-            }
             visitor.visit_file(parsed);
         }
     }
@@ -72,8 +65,6 @@ struct FileVisitor<'a> {
     owners: Vec<String>,
     /// The inline test modules entered (each counted as a node of its own).
     nodes: Vec<PathBuf>,
-    /// Names the file's `pub use` brings in from modules below it, with their files.
-    reexports: HashMap<String, PathBuf>,
     /// Every file's re-exports, to find where a re-exported name is defined.
     defined: &'a Defined,
     scanned: &'a mut Scanned,
@@ -179,27 +170,28 @@ impl FileVisitor<'_> {
         Some(file)
     }
 
-    fn import(&mut self, segments: &[String], facade: Option<&str>, line: usize) {
+    fn import(&mut self, segments: &[String], facade: bool, line: usize) {
         let Some(target) = self.resolve(segments) else {
             return;
         };
         if target == *self.node() {
             return;
         }
-        if let Some(name) = facade {
+        if facade {
             let below = self
                 .krate
                 .modules
                 .iter()
                 .any(|(path, file)| *file == target && path.starts_with(self.current()));
             if below {
-                if !name.is_empty() {
-                    self.reexports.insert(name.to_string(), target);
-                }
                 return;
             }
         }
-        let written = segments.join("::");
+        self.record(target, line, segments.join("::"));
+    }
+
+    /// An import of `target`'s file from here, first seen at `line` as `written`.
+    fn record(&mut self, target: PathBuf, line: usize, written: String) {
         let key = (self.node().clone(), target.clone());
         self.scanned.evidence.entry(key).or_insert((line, written));
         self.scanned
@@ -280,29 +272,24 @@ impl<'ast> Visit<'ast> for FileVisitor<'_> {
         flatten(&item.tree, &mut Vec::new(), &mut paths);
         let public = !matches!(item.vis, syn::Visibility::Inherited);
         let line = item.span().start().line;
-        for (path, local) in paths {
-            self.import(&path, public.then_some(local.as_str()), line);
+        for (path, _) in paths {
+            self.import(&path, public, line);
         }
     }
 
     fn visit_path(&mut self, path: &'ast syn::Path) {
         let segments: Vec<String> = path.segments.iter().map(|s| s.ident.to_string()).collect();
         let line = path.span().start().line;
-        if let Some(target) = segments.first().and_then(|s| self.reexports.get(s)) {
-            let key = (self.node().clone(), target.clone());
-            self.scanned
-                .evidence
-                .entry(key)
-                .or_insert((line, segments.join("::")));
-            let target = target.clone();
-            self.scanned
-                .imports
-                .entry(self.node().clone())
-                .or_default()
-                .insert(target);
+        // A name this file re-exports, used in its own code: an import of where it is from.
+        let reexported = segments
+            .first()
+            .and_then(|name| self.defined.get(self.file)?.get(name))
+            .cloned();
+        if let Some(target) = reexported {
+            self.record(target, line, segments.join("::"));
         }
         if segments.len() > 1 {
-            self.import(&segments, None, line);
+            self.import(&segments, false, line);
         }
         visit::visit_path(self, path);
     }

@@ -105,6 +105,31 @@ fn long_files_long_functions_and_circles_are_found_and_a_facade_is_not_a_circle(
         report.cycles,
         vec![vec![PathBuf::from("src/a.rs"), PathBuf::from("src/b.rs")]]
     );
+    // A sibling that names the parent's re-export depends on the child it comes from, not
+    // on the parent (which may use the sibling).
+    write(&root, "src/facade/child.rs", "pub struct C;\n");
+    write(
+        &root,
+        "src/facade/mod.rs",
+        "mod child;\nmod other;\npub use child::C;\npub fn g() { other::o(C) }\n",
+    );
+    write(&root, "src/facade/other.rs", "pub fn o(_: super::C) {}\n");
+    let report = check(&root, limits);
+    assert_eq!(report.cycles.len(), 1, "{:?}", report.cycles);
+    // A parent whose own code names what it re-exports imports the child: a circle.
+    write(
+        &root,
+        "src/facade/child.rs",
+        "use super::P;\npub struct C(pub P);\n",
+    );
+    write(
+        &root,
+        "src/facade/mod.rs",
+        "mod child;\npub use child::C;\npub struct P;\npub fn h(_: C) {}\n",
+    );
+    let _ = fs::remove_file(root.join("src/facade/other.rs"));
+    let report = check(&root, limits);
+    assert_eq!(report.cycles.len(), 2, "{:?}", report.cycles);
     // The same parent using its child in its own code is a circle.
     write(
         &root,
