@@ -372,10 +372,33 @@ pub struct BridgeConfig {
     /// arms stop on their paths and hold, the planner aborts their tasks with `link_lost`
     /// (s).
     pub link_timeout_s: f64,
+    /// Who may use the link between the hosts.
+    pub security: BridgeSecurity,
+}
+
+/// How the hosts' bridges know each other (`[bridge.security]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeSecurity {
+    /// `"mtls"`: both hosts prove who they are with a certificate of the cell's own CA,
+    /// over `tls/` endpoints, and each may send only what its role sends (the default).
+    /// `"none"`: plain `tcp/`, anyone who reaches the port can drive the arms; must be
+    /// written out, and every start warns.
+    pub mode: String,
+    /// The folder `cell certs init` wrote: `ca.pem` and this host's `planner.pem` /
+    /// `planner.key` or `arms.pem` / `arms.key`. Relative to the cell file's folder.
+    pub certs: String,
+}
+
+impl BridgeSecurity {
+    /// True when the link is mutually authenticated (`mode = "mtls"`).
+    pub fn is_mtls(&self) -> bool {
+        self.mode == "mtls"
+    }
 }
 
 /// Where one host's bridge listens and whom it connects to (Zenoh endpoints such as
-/// `tcp/10.0.0.1:7447`).
+/// `tls/10.0.0.1:7447`, or `tcp/…` with `security.mode = "none"`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BridgeEndpoints {

@@ -223,14 +223,24 @@ impl Default for BridgeConfig {
         Self {
             remote_arms: Vec::new(),
             planner_host: BridgeEndpoints {
-                listen: vec!["tcp/0.0.0.0:7447".into()],
+                listen: vec!["tls/127.0.0.1:7447".into()],
                 connect: Vec::new(),
             },
             arm_host: BridgeEndpoints {
                 listen: Vec::new(),
-                connect: vec!["tcp/127.0.0.1:7447".into()],
+                connect: vec!["tls/127.0.0.1:7447".into()],
             },
             link_timeout_s: 0.5,
+            security: BridgeSecurity::default(),
+        }
+    }
+}
+
+impl Default for BridgeSecurity {
+    fn default() -> Self {
+        Self {
+            mode: "mtls".into(),
+            certs: "certs".into(),
         }
     }
 }

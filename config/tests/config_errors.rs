@@ -236,13 +236,22 @@ fn missing_file_names_the_path() {
 #[test]
 fn a_split_cell_parses_and_keeps_the_other_endpoints() {
     let config = parse_str(
-        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tcp/10.0.0.1:7447\"]\narm_host.connect = [\"tcp/10.0.0.1:7447\"]\n",
+        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tls/10.0.0.1:7447\"]\narm_host.connect = [\"tls/10.0.0.1:7447\"]\n",
         "split.toml",
     )
     .unwrap();
     assert_eq!(config.bridge.remote_arms, ["arm1"]);
     assert!(config.bridge.planner_host.connect.is_empty());
     assert_eq!(config.bridge.link_timeout_s, 0.5);
+    // Mutual TLS unless "none" is written out.
+    assert!(config.bridge.security.is_mtls());
+    assert_eq!(config.bridge.security.certs, "certs");
+    let plain = parse_str(
+        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tcp/10.0.0.1:7447\"]\narm_host.connect = [\"tcp/10.0.0.1:7447\"]\n[bridge.security]\nmode = \"none\"\n",
+        "plain.toml",
+    )
+    .unwrap();
+    assert!(!plain.bridge.security.is_mtls());
 }
 
 #[test]
@@ -257,12 +266,36 @@ fn bridge_mistakes_name_the_key_and_the_fix() {
     );
     assert_message(
         "[bridge]\nplanner_host.listen = [\"10.0.0.1:7447\"]\n",
-        &["bridge.planner_host.listen[0]", "tcp/HOST:PORT"],
+        &["bridge.planner_host.listen[0]", "tls/HOST:PORT"],
     );
     assert_message(
-        "[bridge]\narm_host.connect = [\"tcp/10.0.0.1:0\"]\n",
+        "[bridge]\narm_host.connect = [\"tls/10.0.0.1:0\"]\n",
+        &["bridge.arm_host.connect[0]", "tls/HOST:PORT"],
+    );
+    // Plain TCP only when the cell file says so, and TLS then is a mistake.
+    assert_message(
+        "[bridge]\narm_host.connect = [\"tcp/10.0.0.1:7447\"]\n",
+        &[
+            "bridge.arm_host.connect[0]",
+            "tls/HOST:PORT",
+            "mode = \"none\"",
+        ],
+    );
+    assert_message(
+        "[bridge]\narm_host.connect = [\"tls/10.0.0.1:7447\"]\nplanner_host.listen = [\"tcp/10.0.0.1:7447\"]\n[bridge.security]\nmode = \"none\"\n",
         &["bridge.arm_host.connect[0]", "tcp/HOST:PORT"],
     );
+    assert_message(
+        "[bridge.security]\nmode = \"tls\"\n",
+        &["bridge.security.mode", "\"tls\"", "\"mtls\"", "\"none\""],
+    );
+    // Every interface is not an address the other host connects to.
+    for wildcard in ["tls/0.0.0.0:7447", "tls/[::]:7447"] {
+        assert_message(
+            &format!("[bridge]\nplanner_host.listen = [\"{wildcard}\"]\n"),
+            &["bridge.planner_host.listen[0]", "not every interface"],
+        );
+    }
     assert_message(
         "[bridge]\nremote_arms = [\"arm1\"]\narm_host.connect = []\n",
         &[

@@ -62,13 +62,40 @@ pub fn check_bridge(c: &mut Checker, config: &CellConfig) {
             );
         }
     }
+    let security = &b.security;
+    let scheme = match security.mode.as_str() {
+        "mtls" => Some("tls"),
+        "none" => Some("tcp"),
+        _ => {
+            c.fail(
+                "bridge.security.mode",
+                format!("\"{}\"", security.mode),
+                "must be \"mtls\" (certificates of the cell's CA, `cell certs init`) or \"none\" (plain TCP: anyone who reaches the port can drive the arms)",
+            );
+            None
+        }
+    };
+    if security.certs.trim().is_empty() {
+        c.fail(
+            "bridge.security.certs",
+            "\"\"",
+            "must name the folder `cell certs init` wrote (e.g. \"certs\")",
+        );
+    }
     for (side, endpoints) in [("planner_host", &b.planner_host), ("arm_host", &b.arm_host)] {
         for (kind, list) in [
             ("listen", &endpoints.listen),
             ("connect", &endpoints.connect),
         ] {
             for (i, e) in list.iter().enumerate() {
-                if let Err(why) = check_endpoint(e) {
+                let checked = check_endpoint(e, scheme.unwrap_or("tls")).and_then(|host| {
+                    if kind == "listen" && is_every_interface(host) {
+                        Err("must name this host's own address (the one the other host connects to), not every interface".to_string())
+                    } else {
+                        Ok(())
+                    }
+                });
+                if let Err(why) = checked {
                     c.fail(
                         format!("bridge.{side}.{kind}[{i}]"),
                         format!("\"{e}\""),
@@ -96,19 +123,33 @@ pub fn check_bridge(c: &mut Checker, config: &CellConfig) {
     );
 }
 
-/// A Zenoh TCP endpoint: `tcp/HOST:PORT`.
-fn check_endpoint(endpoint: &str) -> Result<(), String> {
-    let shape = "must be a Zenoh TCP endpoint tcp/HOST:PORT, e.g. \"tcp/10.0.0.1:7447\"";
-    let Some(address) = endpoint.strip_prefix("tcp/") else {
-        return Err(shape.to_string());
+/// A Zenoh endpoint of `scheme` (`tls` or `tcp`): `SCHEME/HOST:PORT`; its host.
+fn check_endpoint<'a>(endpoint: &'a str, scheme: &str) -> Result<&'a str, String> {
+    let shape = if scheme == "tls" {
+        "must be a Zenoh TLS endpoint tls/HOST:PORT, e.g. \"tls/10.0.0.1:7447\" (with bridge.security.mode = \"mtls\"; plain tcp/ needs mode = \"none\")".to_string()
+    } else {
+        "must be a Zenoh TCP endpoint tcp/HOST:PORT, e.g. \"tcp/10.0.0.1:7447\" (with bridge.security.mode = \"none\")".to_string()
+    };
+    let Some(address) = endpoint
+        .strip_prefix(scheme)
+        .and_then(|rest| rest.strip_prefix('/'))
+    else {
+        return Err(shape);
     };
     let Some((host, port)) = address.rsplit_once(':') else {
-        return Err(shape.to_string());
+        return Err(shape);
     };
     match port.parse::<u16>() {
-        Ok(p) if p > 0 && !host.is_empty() => Ok(()),
-        _ => Err(shape.to_string()),
+        Ok(p) if p > 0 && !host.is_empty() => Ok(host),
+        _ => Err(shape),
     }
+}
+
+/// `0.0.0.0`, `[::]` and the like: a listener on every interface.
+fn is_every_interface(host: &str) -> bool {
+    let bare = host.trim_start_matches('[').trim_end_matches(']');
+    bare.parse::<std::net::IpAddr>()
+        .is_ok_and(|ip| ip.is_unspecified())
 }
 
 pub fn check_physics_and_tasks(c: &mut Checker, config: &CellConfig) {
