@@ -246,10 +246,16 @@ wire_enum! {
     /// Who sent an executor command. An operator's stop keeps the arm stopped until the
     /// operator resumes or resets it; a stop the cell's own software sent (the planner
     /// ending a plan, the launcher, a bridge that lost its link) may be reset by the
-    /// planner to go on with the next task.
+    /// planner to go on with the next task. The arm host's bridge marks what it carries
+    /// from the planner's host as remote: a stop the operator gave on the arm's own host
+    /// is lifted only from there.
     CommandOrigin, "command origin" {
         Operator = 0,
         Cell = 1,
+        /// An operator's command from the planner's host, carried by the bridge.
+        RemoteOperator = 2,
+        /// The cell's own command from the planner's host, carried by the bridge.
+        RemoteCell = 3,
     }
 }
 

@@ -151,7 +151,49 @@ pub fn create_node(name: &str) -> Result<Node<Ipc>, IpcError> {
     NodeBuilder::new()
         .name(&node_name)
         .create::<Ipc>()
-        .map_err(|e| IpcError::new(format!("create node `{name}`"), e))
+        .map_err(|e| match not_permitted() {
+            Some(why) => IpcError {
+                what: format!("create node `{name}`"),
+                detail: why,
+            },
+            None => IpcError::new(format!("create node `{name}`"), e),
+        })
+}
+
+/// Where iceoryx2 keeps its node and service files (its segments are in `/dev/shm`).
+pub const SERVICE_FILES: &str = "/tmp/iceoryx2";
+
+/// Why this user cannot use the cell's services, when that is why: the folder of
+/// iceoryx2's files belongs to another user and is closed to this one.
+pub fn not_permitted() -> Option<String> {
+    use std::os::unix::fs::MetadataExt;
+    let dir = std::path::Path::new(SERVICE_FILES);
+    let meta = std::fs::metadata(dir).ok()?;
+    let denied = std::fs::read_dir(dir.join("services"))
+        .or_else(|_| std::fs::read_dir(dir))
+        .is_err_and(|e| e.kind() == std::io::ErrorKind::PermissionDenied);
+    if !denied {
+        return None;
+    }
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    let owner = user_name(meta.uid()).unwrap_or_else(|| format!("uid {}", meta.uid()));
+    Some(format!(
+        "permission denied: the cell's services ({SERVICE_FILES} and its segments in /dev/shm, mode {:03o}) belong to user `{owner}`, and this command runs as {}; only that user can command or watch the cell: run it as `{owner}` (e.g. `sudo -u {owner} cell …`)",
+        meta.mode() & 0o777,
+        user_name(me).map_or_else(|| format!("uid {me}"), |n| format!("`{n}`"))
+    ))
+}
+
+/// The login name of `uid`, from /etc/passwd.
+fn user_name(uid: u32) -> Option<String> {
+    let passwd = std::fs::read_to_string("/etc/passwd").ok()?;
+    passwd.lines().find_map(|line| {
+        let mut fields = line.split(':');
+        let name = fields.next()?;
+        let id: u32 = fields.nth(1)?.parse().ok()?;
+        (id == uid).then(|| name.to_string())
+    })
 }
 
 /// A port plus the notifier and listener of its paired event service.

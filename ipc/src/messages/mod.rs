@@ -11,7 +11,7 @@ mod trajectory;
 
 pub use cancel::{CancelAck, CancelRequest, TASK_NAME_CAPACITY};
 pub use command::{CommandAck, ExecutorCommand};
-pub use link::LinkState;
+pub use link::{LinkState, REFUSAL_KINDS, REFUSALS, refusal_summary};
 pub use placement::{
     OBJECT_CAPACITY, PlacementRequest, RECOVERY_PLAN_IDS, REST_PLAN_IDS, TablePose,
 };
