@@ -5,17 +5,17 @@ use std::time::{Duration, Instant};
 use cell_ipc::services::{self, Ipc, Pending, RequestClient, StateSubscriber};
 use cell_ipc::wire::decode_into;
 use cell_ipc::{
-    CommandAck, CommandKind, ExecutorCommand, ExecutorMode, JointState, RejectReason, SegmentAck,
-    ServiceNames, TrajectorySegment,
+    CommandAck, CommandKind, CommandOrigin, ExecutorCommand, ExecutorMode, JointState,
+    RejectReason, SegmentAck, ServiceNames, TrajectorySegment,
 };
 use iceoryx2::node::Node;
 
-use crate::frame;
+use crate::frame::{self, Stamper};
 use crate::link::Link;
 use crate::options::Options;
 use crate::transport::{
-    Counters, Keys, Pub, Step, Sub, command_refused, hear_beats, hear_message, next_bytes,
-    publisher, say_lost, subscriber,
+    Counters, Inbox, Keys, Pub, Step, command_refused, hear_beats, hear_message, publisher,
+    say_lost,
 };
 
 /// A request the executor has not answered in this long is given up (its answer could only
@@ -41,9 +41,10 @@ pub(crate) struct LocalArm {
     open_commands: Vec<Open<Pending<ExecutorCommand, CommandAck>>>,
     stop_sequence: u64,
     segment: Box<TrajectorySegment>,
-    segments_in: Sub,
-    commands_in: Sub,
-    beats: Sub,
+    segments_in: Inbox,
+    commands_in: Inbox,
+    beats: Inbox,
+    stamper: Stamper,
     segment_acks: Pub,
     command_acks: Pub,
     state_out: Pub,
@@ -60,7 +61,9 @@ impl LocalArm {
         arm: &str,
         keys: Keys,
         options: &Options,
+        session_id: u64,
     ) -> anyhow::Result<Self> {
+        let timeout = options.link_timeout;
         Ok(Self {
             name: arm.to_string(),
             link: Link::new(options.link_timeout),
@@ -73,9 +76,10 @@ impl LocalArm {
             open_commands: Vec::new(),
             stop_sequence: 0,
             segment: Box::default(),
-            segments_in: subscriber(session, &keys.segment)?,
-            commands_in: subscriber(session, &keys.command)?,
-            beats: subscriber(session, &keys.beat_planner)?,
+            segments_in: Inbox::new(session, &keys.segment, timeout)?,
+            commands_in: Inbox::new(session, &keys.command, timeout)?,
+            beats: Inbox::new(session, &keys.beat_planner, timeout)?,
+            stamper: Stamper::new(session_id),
             segment_acks: publisher(session, &keys.segment_ack)?,
             command_acks: publisher(session, &keys.command_ack)?,
             state_out: publisher(session, &keys.state)?,
@@ -107,15 +111,21 @@ impl LocalArm {
         }
     }
 
-    /// The message in `bytes` when it is current (ending what was in flight first when
-    /// hearing it ended the link as it was).
+    /// The message in `bytes`, a segment or (`commands`) a command, when it is current and
+    /// new (ending what was in flight first when hearing it ended the link as it was).
     fn hear_message<'a>(
         &mut self,
+        commands: bool,
         bytes: &'a [u8],
         now: Instant,
         counters: &mut Counters,
     ) -> Option<(u64, &'a [u8])> {
-        let (message, lost) = hear_message(&mut self.link, &self.name, bytes, now, counters);
+        let inbox = if commands {
+            &mut self.commands_in
+        } else {
+            &mut self.segments_in
+        };
+        let (message, lost) = hear_message(&mut self.link, inbox, &self.name, bytes, now, counters);
         if lost {
             self.end_in_flight();
         }
@@ -123,11 +133,11 @@ impl LocalArm {
     }
 
     fn take_from_other_host(&mut self, now: Instant, counters: &mut Counters) {
-        if hear_beats(&self.beats, &mut self.link, &self.name, now, counters) {
+        if hear_beats(&mut self.beats, &mut self.link, &self.name, now, counters) {
             self.end_in_flight();
         }
-        while let Some(bytes) = next_bytes(&self.segments_in) {
-            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+        while let Some(bytes) = self.segments_in.next() {
+            let Some((correlation, wire)) = self.hear_message(false, &bytes, now, counters) else {
                 continue;
             };
             let answer = match decode_into(wire, &mut *self.segment) {
@@ -162,14 +172,17 @@ impl LocalArm {
                 self.send(correlation, &ack, counters, Channel::SegmentAck);
             }
         }
-        while let Some(bytes) = next_bytes(&self.commands_in) {
-            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+        while let Some(bytes) = self.commands_in.next() {
+            let Some((correlation, wire)) = self.hear_message(true, &bytes, now, counters) else {
                 continue;
             };
             let mut command = ExecutorCommand::new(0, CommandKind::Stop);
             let answer = match decode_into(wire, &mut command) {
                 Ok(()) => {
                     counters.received += 1;
+                    // From the planner's host, whatever it says: a stop given on this
+                    // host is lifted only here.
+                    command.origin = remote_origin(command.origin);
                     match self.commands.send(&command) {
                         Ok(pending) => {
                             self.open_commands.push(Open {
@@ -209,6 +222,7 @@ impl LocalArm {
         frame::message(
             &mut self.out,
             self.link.generation(),
+            self.stamper.stamp(),
             correlation,
             message,
             &mut self.scratch,
@@ -261,6 +275,15 @@ where
     answers
 }
 
+/// The origin a command from the planner's host has here.
+fn remote_origin(origin: u32) -> u32 {
+    let remote = match CommandOrigin::try_from(origin) {
+        Ok(CommandOrigin::Cell | CommandOrigin::RemoteCell) => CommandOrigin::RemoteCell,
+        _ => CommandOrigin::RemoteOperator,
+    };
+    remote.code()
+}
+
 #[derive(Clone, Copy)]
 enum Channel {
     SegmentAck,
@@ -269,20 +292,15 @@ enum Channel {
 }
 
 impl Step for LocalArm {
-    fn step(
-        &mut self,
-        now: Instant,
-        beat: Option<u64>,
-        counters: &mut Counters,
-    ) -> anyhow::Result<()> {
+    fn step(&mut self, now: Instant, beat: bool, counters: &mut Counters) -> anyhow::Result<()> {
         self.take_from_other_host(now, counters);
         if self.link.tick(now) {
             say_lost(&self.name, &self.link, self.timeout);
             self.end_in_flight();
         }
         self.take_from_executor(now, counters)?;
-        if let Some(session) = beat {
-            frame::heartbeat(&mut self.out, self.link.generation(), session);
+        if beat {
+            frame::heartbeat(&mut self.out, self.link.generation(), self.stamper.stamp());
             counters.beat(&self.beat_out, &self.out);
         }
         Ok(())

@@ -16,12 +16,20 @@
 //! `link_lost`; on the arm's host it stops the arm on its path (the executor's controlled
 //! stop) and holds. When the link is back the planner resets the held arm and the next
 //! task runs.
+//!
+//! Who may use the link ([`security`]): with `bridge.security.mode = "mtls"` each host
+//! shows its role's certificate of the cell's CA and may send only what its role sends;
+//! refused connections and unexpected peers are counted ([`refusals`]). Every frame is
+//! checked against the link's generation and against replays ([`replay`]).
 
 mod arm_side;
 pub mod frame;
 pub mod link;
 mod options;
 mod planner_side;
+pub mod refusals;
+pub mod replay;
+pub mod security;
 mod transport;
 
 use std::time::{Duration, Instant};
@@ -32,6 +40,8 @@ use cell_ipc::services::create_node;
 use zenoh::Wait;
 
 pub use options::{Options, Side};
+use refusals::{PeerWatch, Refusals};
+use security::Security;
 pub use transport::{Counters, HEARTBEAT_PERIOD, open_session};
 use transport::{Keys, Step, zenoh_error};
 
@@ -47,34 +57,49 @@ const IDLE_AFTER: Duration = Duration::from_millis(200);
 pub fn run(options: &Options) -> anyhow::Result<()> {
     let names = ServiceNames::new(&options.root);
     let node = create_node(&names.node(&format!("bridge-{}", options.side.name())))?;
-    let session = open_session(&options.listen, &options.connect)?;
+    let mut refusals = Refusals::default();
+    refusals::install(&refusals);
+    let (session, mut peers) = secured_session(options)?;
+    // The start time: a restarted bridge's session is higher (see `replay`).
     let session_id = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-        ^ u64::from(std::process::id()) << 32;
+        .map_or(1, |d| d.as_nanos() as u64);
     let mut counters = Counters::default();
     let mut arms: Vec<Box<dyn Step>> = Vec::new();
     for arm in &options.arms {
         let keys = Keys::new(&options.root, arm);
         arms.push(match options.side {
             Side::Planner => Box::new(
-                planner_side::RemoteArm::new(&node, &names, &session, arm, keys, options)
-                    .with_context(|| format!("bridging arm `{arm}`"))?,
+                planner_side::RemoteArm::new(
+                    &node, &names, &session, arm, keys, options, session_id,
+                )
+                .with_context(|| format!("bridging arm `{arm}`"))?,
             ),
             Side::Arms => Box::new(
-                arm_side::LocalArm::new(&node, &names, &session, arm, keys, options)
+                arm_side::LocalArm::new(&node, &names, &session, arm, keys, options, session_id)
                     .with_context(|| format!("bridging arm `{arm}`"))?,
             ),
         });
     }
     eprintln!(
-        "bridge: serving arms {:?} on `{}` ({} side; listen {:?}, connect {:?}, link timeout {:.2} s)",
+        "bridge: serving arms {:?} on `{}` ({} side; listen {:?}, connect {:?}, link timeout {:.2} s, {})",
         options.arms,
         options.root,
         options.side.name(),
         options.listen,
         options.connect,
-        options.link_timeout.as_secs_f64()
+        options.link_timeout.as_secs_f64(),
+        match &options.security {
+            Security::None => "NO authentication".to_string(),
+            Security::Mtls { certs, .. } => format!(
+                "mutual TLS with {}, peer `{}` only",
+                certs.display(),
+                options
+                    .security
+                    .peer_name(&options.root)
+                    .unwrap_or_default()
+            ),
+        }
     );
     let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     let mut last_beat = Instant::now() - HEARTBEAT_PERIOD;
@@ -100,21 +125,64 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         if beat {
             last_beat = now;
         }
+        refusals.report(now);
+        counters.refused = refusals.counts();
+        if let Some(peers) = &mut peers {
+            peers.look();
+            counters.unexpected_peers = peers.unexpected;
+        }
         for arm in &mut arms {
-            arm.step(now, beat.then_some(session_id), &mut counters)?;
+            arm.step(now, beat, &mut counters)?;
         }
     }
-    eprintln!(
-        "bridge: stopped; {} messages sent, {} received, {} malformed, {} stale, {} send failures",
-        counters.sent,
-        counters.received,
-        counters.malformed,
-        counters.stale,
-        counters.send_failures
-    );
+    say_stopped(&counters);
     drop(arms);
     session
         .close()
         .wait()
         .map_err(zenoh_error("close the Zenoh session"))
+}
+
+/// The Zenoh session `options` asks for, and with mutual TLS the watch on its peers' names.
+fn secured_session(options: &Options) -> anyhow::Result<(zenoh::Session, Option<PeerWatch>)> {
+    let settings = match &options.security {
+        Security::None => {
+            say_unsecured(options);
+            Vec::new()
+        }
+        Security::Mtls { certs, role } => {
+            security::mtls_settings(certs, *role, &options.root, &options.arms)
+        }
+    };
+    let session = open_session(&options.listen, &options.connect, &settings)?;
+    let peers = match options.security.peer_name(&options.root) {
+        Some(name) => Some(PeerWatch::new(&session, name)?),
+        None => None,
+    };
+    Ok((session, peers))
+}
+
+/// The bridge's stop line: what it carried and what it refused.
+fn say_stopped(counters: &Counters) {
+    eprintln!(
+        "bridge: stopped; {} messages sent, {} received, {} malformed, {} stale, {} out of range, {} replayed, {} send failures; {} connections refused, {} unexpected peers",
+        counters.sent,
+        counters.received,
+        counters.malformed,
+        counters.stale,
+        counters.out_of_range,
+        counters.replayed,
+        counters.send_failures,
+        cell_ipc::refusal_summary(&counters.refused),
+        counters.unexpected_peers
+    );
+}
+
+/// The warning every start of an unsecured bridge gives.
+fn say_unsecured(options: &Options) {
+    let reach: Vec<&String> = options.listen.iter().chain(&options.connect).collect();
+    eprintln!(
+        "bridge: WARNING: bridge.security.mode = \"none\": no certificate and no access control on {reach:?}. Anyone who reaches that port can stop, resume, reset and re-speed the arms {:?}, send them trajectory segments that pass the executor's limits, open their grippers mid-carry, and read their state. Use mode = \"mtls\" with `cell certs init`.",
+        options.arms
+    );
 }

@@ -8,8 +8,16 @@
 //! when TCP delivers it late once the cable is back. The link is up again when both ends
 //! hear each other at the same count. A heartbeat from a new session (the other bridge
 //! restarted) is a loss as well: whatever was in flight to the old one is gone.
+//!
+//! A count can only grow by one per loss, so a frame from the known peer session more than
+//! one ahead, or any frame beyond [`GENERATION_LIMIT`], cannot be the other end's: it is
+//! refused and changes nothing.
 
 use std::time::{Duration, Instant};
+
+/// No link counts this far (a loss every 50 ms for six years): a frame that says so is
+/// refused, whoever sent it.
+pub const GENERATION_LIMIT: u64 = 1 << 32;
 
 /// What a received frame means for the link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,6 +32,8 @@ pub enum Heard {
     /// From a new session at an older generation: end what was in flight, drop it; the
     /// new session will adopt this end's generation from its heartbeats.
     LostStale,
+    /// A generation no end of this link can have counted to: drop it, nothing changes.
+    OutOfRange,
 }
 
 #[derive(Debug)]
@@ -79,6 +89,21 @@ impl Link {
 
     /// A heartbeat of `session` or (with `None`) a message, at `generation`.
     pub fn heard(&mut self, generation: u64, session: Option<u64>, now: Instant) -> Heard {
+        // A peer session heard before counts up one loss at a time; a new one (or the first)
+        // may be anywhere below the limit.
+        let known = match session {
+            Some(s) => self.peer_session == Some(s),
+            None => self.peer_session.is_some(),
+        };
+        let next = self.generation.saturating_add(1);
+        let reach = if known {
+            next
+        } else {
+            next.max(GENERATION_LIMIT)
+        };
+        if generation > reach {
+            return Heard::OutOfRange;
+        }
         let mut lost = false;
         if let Some(session) = session {
             if self.peer_session.is_some_and(|s| s != session) {
@@ -114,7 +139,7 @@ impl Link {
             .is_none_or(|t| now.duration_since(t) > self.timeout);
         if self.up && silent {
             self.lose();
-            self.generation += 1;
+            self.generation = self.generation.saturating_add(1);
             return true;
         }
         false
@@ -183,6 +208,38 @@ mod tests {
         let mut restarted = Link::new(T);
         assert_eq!(restarted.heard(1, Some(9), at(t0, 740)), Heard::Current);
         assert_eq!(restarted.losses(), 0);
+    }
+
+    #[test]
+    fn generations_no_end_can_have_reached_are_refused_and_change_nothing() {
+        let t0 = Instant::now();
+        let mut link = Link::new(T);
+        assert_eq!(link.heard(u64::MAX, Some(1), t0), Heard::OutOfRange);
+        assert_eq!(
+            link.heard(GENERATION_LIMIT + 1, None, t0),
+            Heard::OutOfRange
+        );
+        assert!(!link.is_up());
+        // A fresh end adopts what the other end counted so far.
+        assert_eq!(link.heard(41, Some(1), t0), Heard::Current);
+        assert_eq!(link.generation(), 41);
+        // From then on one loss at a time: two ahead is no loss the other end saw.
+        assert_eq!(link.heard(43, Some(1), at(t0, 10)), Heard::OutOfRange);
+        assert_eq!(link.heard(43, None, at(t0, 10)), Heard::OutOfRange);
+        assert_eq!((link.generation(), link.losses()), (41, 0));
+        assert_eq!(link.heard(42, Some(1), at(t0, 20)), Heard::LostThenCurrent);
+        // The far future from a new session is refused as well, and the session is not
+        // taken for a restart.
+        assert_eq!(link.heard(u64::MAX, Some(7), at(t0, 30)), Heard::OutOfRange);
+        assert_eq!(link.peer_session(), Some(1));
+        // Counting at the limit saturates instead of overflowing.
+        let mut far = Link::new(T);
+        far.heard(GENERATION_LIMIT, Some(1), t0);
+        for i in 1..4 {
+            far.heard(far.generation(), Some(1), at(t0, 1000 * i));
+            assert!(far.tick(at(t0, 1000 * i + 600)));
+        }
+        assert_eq!(far.generation(), GENERATION_LIMIT + 3);
     }
 
     #[test]

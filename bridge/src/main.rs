@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::bail;
+use cell_bridge::security::Security;
 use cell_bridge::{Options, Side};
 use cell_config::Cell;
 use clap::{Parser, ValueEnum};
@@ -90,6 +91,18 @@ fn options(args: Args) -> anyhow::Result<Options> {
             }
         );
     }
+    let security = if bridge.security.is_mtls() {
+        let certs = cell_certs::certs_dir(&cell);
+        let role = side.role();
+        let own =
+            cell_certs::read::check_own(&certs, role, &args.root, cell_certs::read::now_unix())?;
+        for warning in &own.warnings {
+            eprintln!("bridge: warning: {warning}");
+        }
+        Security::Mtls { certs, role }
+    } else {
+        Security::None
+    };
     Ok(Options {
         side,
         root: args.root,
@@ -101,6 +114,7 @@ fn options(args: Args) -> anyhow::Result<Options> {
         listen,
         connect,
         link_timeout: Duration::from_secs_f64(bridge.link_timeout_s),
+        security,
     })
 }
 

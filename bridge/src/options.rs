@@ -1,5 +1,5 @@
 //! What one bridge process is told to do: its side, its cell's root, its arms, its
-//! endpoints and the link timeout (`cell-bridge`'s arguments, which `cell run` writes).
+//! endpoints, the link timeout and its security (`cell-bridge`'s arguments, which `cell run` writes).
 
 use std::time::Duration;
 
@@ -19,6 +19,14 @@ impl Side {
             Side::Arms => "arms",
         }
     }
+
+    /// The certificate role of this side's host.
+    pub fn role(self) -> cell_certs::Role {
+        match self {
+            Side::Planner => cell_certs::Role::Planner,
+            Side::Arms => cell_certs::Role::Arms,
+        }
+    }
 }
 
 /// What one bridge process does.
@@ -32,4 +40,6 @@ pub struct Options {
     pub listen: Vec<String>,
     pub connect: Vec<String>,
     pub link_timeout: Duration,
+    /// How the link is secured.
+    pub security: crate::security::Security,
 }

@@ -10,13 +10,21 @@ use cell_ipc::{
 };
 use iceoryx2::node::Node;
 
-use crate::frame;
+use crate::frame::{self, Stamper};
 use crate::link::Link;
 use crate::options::Options;
 use crate::transport::{
-    Counters, Keys, LINK_STATE_PERIOD, Pub, Step, Sub, command_refused, hear_beats, hear_message,
-    next_bytes, publisher, say_lost, subscriber,
+    Counters, Inbox, Keys, LINK_STATE_PERIOD, Pub, Step, command_refused, hear_beats, hear_message,
+    publisher, say_lost,
 };
+
+/// Which of the other host's keys a message came on.
+#[derive(Clone, Copy)]
+enum From {
+    SegmentAcks,
+    CommandAcks,
+    States,
+}
 
 type SegmentRequest = Active<TrajectorySegment, SegmentAck>;
 type CommandRequest = Active<ExecutorCommand, CommandAck>;
@@ -38,10 +46,11 @@ pub(crate) struct RemoteArm {
     segment_out: Pub,
     command_out: Pub,
     beat_out: Pub,
-    segment_acks: Sub,
-    command_acks: Sub,
-    states: Sub,
-    beats: Sub,
+    segment_acks: Inbox,
+    command_acks: Inbox,
+    states: Inbox,
+    beats: Inbox,
+    stamper: Stamper,
     out: Vec<u8>,
     scratch: Vec<u8>,
 }
@@ -54,7 +63,9 @@ impl RemoteArm {
         arm: &str,
         keys: Keys,
         options: &Options,
+        session_id: u64,
     ) -> anyhow::Result<Self> {
+        let timeout = options.link_timeout;
         Ok(Self {
             name: arm.to_string(),
             link: Link::new(options.link_timeout),
@@ -71,10 +82,11 @@ impl RemoteArm {
             segment_out: publisher(session, &keys.segment)?,
             command_out: publisher(session, &keys.command)?,
             beat_out: publisher(session, &keys.beat_planner)?,
-            segment_acks: subscriber(session, &keys.segment_ack)?,
-            command_acks: subscriber(session, &keys.command_ack)?,
-            states: subscriber(session, &keys.state)?,
-            beats: subscriber(session, &keys.beat_arms)?,
+            segment_acks: Inbox::new(session, &keys.segment_ack, timeout)?,
+            command_acks: Inbox::new(session, &keys.command_ack, timeout)?,
+            states: Inbox::new(session, &keys.state, timeout)?,
+            beats: Inbox::new(session, &keys.beat_arms, timeout)?,
+            stamper: Stamper::new(session_id),
             out: Vec::with_capacity(32 * 1024),
             scratch: Vec::with_capacity(32 * 1024),
         })
@@ -101,16 +113,21 @@ impl RemoteArm {
         }
     }
 
-    /// Reads one envelope: the message inside when it is current.
-    /// The message in `bytes` when it is current (ending what was in flight first when
-    /// hearing it ended the link as it was).
+    /// The message in `bytes`, come `from` a key of the other host, when it is current and
+    /// new (ending what was in flight first when hearing it ended the link as it was).
     fn hear_message<'a>(
         &mut self,
+        from: From,
         bytes: &'a [u8],
         now: Instant,
         counters: &mut Counters,
     ) -> Option<(u64, &'a [u8])> {
-        let (message, lost) = hear_message(&mut self.link, &self.name, bytes, now, counters);
+        let inbox = match from {
+            From::SegmentAcks => &mut self.segment_acks,
+            From::CommandAcks => &mut self.command_acks,
+            From::States => &mut self.states,
+        };
+        let (message, lost) = hear_message(&mut self.link, inbox, &self.name, bytes, now, counters);
         if lost {
             self.end_in_flight();
         }
@@ -118,11 +135,13 @@ impl RemoteArm {
     }
 
     fn take_from_other_host(&mut self, now: Instant, counters: &mut Counters) {
-        if hear_beats(&self.beats, &mut self.link, &self.name, now, counters) {
+        if hear_beats(&mut self.beats, &mut self.link, &self.name, now, counters) {
             self.end_in_flight();
         }
-        while let Some(bytes) = next_bytes(&self.segment_acks) {
-            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+        while let Some(bytes) = self.segment_acks.next() {
+            let Some((correlation, wire)) =
+                self.hear_message(From::SegmentAcks, &bytes, now, counters)
+            else {
                 continue;
             };
             let Some(at) = self
@@ -148,8 +167,10 @@ impl RemoteArm {
             };
             let _ = self.trajectory.respond(&request, &ack);
         }
-        while let Some(bytes) = next_bytes(&self.command_acks) {
-            let Some((correlation, wire)) = self.hear_message(&bytes, now, counters) else {
+        while let Some(bytes) = self.command_acks.next() {
+            let Some((correlation, wire)) =
+                self.hear_message(From::CommandAcks, &bytes, now, counters)
+            else {
                 continue;
             };
             let Some(at) = self
@@ -178,8 +199,8 @@ impl RemoteArm {
         }
         // Only the newest state matters; older ones still count as heard.
         let mut newest = None;
-        while let Some(bytes) = next_bytes(&self.states) {
-            if let Some((_, wire)) = self.hear_message(&bytes, now, counters) {
+        while let Some(bytes) = self.states.next() {
+            if let Some((_, wire)) = self.hear_message(From::States, &bytes, now, counters) {
                 newest = Some(wire.to_vec());
             }
         }
@@ -206,6 +227,7 @@ impl RemoteArm {
             frame::message(
                 &mut self.out,
                 self.link.generation(),
+                self.stamper.stamp(),
                 correlation,
                 request.payload(),
                 &mut self.scratch,
@@ -223,6 +245,7 @@ impl RemoteArm {
             frame::message(
                 &mut self.out,
                 self.link.generation(),
+                self.stamper.stamp(),
                 correlation,
                 request.payload(),
                 &mut self.scratch,
@@ -239,7 +262,7 @@ impl RemoteArm {
         c
     }
 
-    fn publish_link_state(&mut self, now: Instant) {
+    fn publish_link_state(&mut self, now: Instant, counters: &Counters) {
         if now.duration_since(self.link_published) < LINK_STATE_PERIOD {
             return;
         }
@@ -251,18 +274,15 @@ impl RemoteArm {
             bridge_pid: std::process::id(),
             losses: self.link.losses(),
             silent_s: self.link.silent_for(now).map_or(-1.0, |d| d.as_secs_f64()),
+            refused: counters.refused,
+            unexpected_peers: counters.unexpected_peers,
         };
         let _ = self.link_state.publish(&state, false);
     }
 }
 
 impl Step for RemoteArm {
-    fn step(
-        &mut self,
-        now: Instant,
-        beat: Option<u64>,
-        counters: &mut Counters,
-    ) -> anyhow::Result<()> {
+    fn step(&mut self, now: Instant, beat: bool, counters: &mut Counters) -> anyhow::Result<()> {
         self.take_from_other_host(now, counters);
         if self.link.tick(now) {
             say_lost(&self.name, &self.link, self.timeout);
@@ -271,11 +291,11 @@ impl Step for RemoteArm {
         self.trajectory.drain_wakeups();
         self.commands.drain_wakeups();
         self.take_from_planner(counters)?;
-        if let Some(session) = beat {
-            frame::heartbeat(&mut self.out, self.link.generation(), session);
+        if beat {
+            frame::heartbeat(&mut self.out, self.link.generation(), self.stamper.stamp());
             counters.beat(&self.beat_out, &self.out);
         }
-        self.publish_link_state(now);
+        self.publish_link_state(now, counters);
         Ok(())
     }
 }

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use cell_ipc::{CommandAck, ExecutorCommand, ExecutorMode, FixedText};
 use zenoh::Wait;
 
+use crate::replay::{Replay, Replayed};
 use crate::{frame, link};
 /// How often each end says it is there.
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(50);
@@ -47,33 +48,60 @@ pub(crate) type Sub =
     zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
 pub(crate) type Pub = zenoh::pubsub::Publisher<'static>;
 
+/// One key's subscriber and its record of the frames it took.
+pub(crate) struct Inbox {
+    sub: Sub,
+    replay: Replay,
+}
+
+impl Inbox {
+    pub(crate) fn new(
+        session: &zenoh::Session,
+        key: &str,
+        timeout: Duration,
+    ) -> anyhow::Result<Self> {
+        Ok(Self {
+            sub: subscriber(session, key)?,
+            replay: Replay::new(timeout),
+        })
+    }
+
+    /// The next envelope's bytes, if any.
+    pub(crate) fn next(&self) -> Option<Vec<u8>> {
+        next_bytes(&self.sub)
+    }
+}
+
 pub(crate) fn zenoh_error(what: &str) -> impl Fn(zenoh::Error) -> anyhow::Error + '_ {
     move |e| anyhow::anyhow!("cannot {what}: {e}")
 }
 
-/// A Zenoh peer session with multicast scouting off and exactly these endpoints.
-pub fn open_session(listen: &[String], connect: &[String]) -> anyhow::Result<zenoh::Session> {
+/// A Zenoh peer session with multicast scouting off, exactly these endpoints, and the
+/// settings of `security` (mutual TLS and its access control; see [`crate::security`]).
+pub fn open_session(
+    listen: &[String],
+    connect: &[String],
+    security: &[(String, serde_json::Value)],
+) -> anyhow::Result<zenoh::Session> {
     let mut config = zenoh::Config::default();
-    let list = |endpoints: &[String]| {
-        let quoted: Vec<String> = endpoints.iter().map(|e| format!("\"{e}\"")).collect();
-        format!("[{}]", quoted.join(","))
-    };
-    let settings = [
-        ("mode", "\"peer\"".to_string()),
-        ("scouting/multicast/enabled", "false".to_string()),
-        ("listen/endpoints", list(listen)),
-        ("connect/endpoints", list(connect)),
-        ("transport/link/tx/lease", TRANSPORT_LEASE_MS.to_string()),
-        ("transport/link/tx/keep_alive", "4".to_string()),
+    let list = |endpoints: &[String]| serde_json::json!(endpoints);
+    let mut settings: Vec<(String, serde_json::Value)> = vec![
+        ("mode".into(), "peer".into()),
+        ("scouting/multicast/enabled".into(), false.into()),
+        ("listen/endpoints".into(), list(listen)),
+        ("connect/endpoints".into(), list(connect)),
+        ("transport/link/tx/lease".into(), TRANSPORT_LEASE_MS.into()),
+        ("transport/link/tx/keep_alive".into(), 4.into()),
     ];
-    for (key, value) in settings {
+    settings.extend(security.iter().cloned());
+    for (key, value) in &settings {
         config
-            .insert_json5(key, &value)
+            .insert_json5(key, &value.to_string())
             .map_err(|e| anyhow::anyhow!("cannot set Zenoh {key} = {value}: {e}"))?;
     }
     zenoh::open(config).wait().map_err(|e| {
         anyhow::anyhow!(
-            "cannot open the Zenoh session (listen {}, connect {}): {e}; is another bridge listening on that port?",
+            "cannot open the Zenoh session (listen {}, connect {}): {e}; is another bridge listening on that port, or a certificate file missing?",
             list(listen),
             list(connect)
         )
@@ -113,8 +141,16 @@ pub struct Counters {
     pub malformed: u64,
     /// Frames of an older link generation, dropped.
     pub stale: u64,
+    /// Frames of a generation no end can have counted to, refused.
+    pub out_of_range: u64,
+    /// Frames taken before, or of a session that is over, refused.
+    pub replayed: u64,
     /// Zenoh refused to send.
     pub send_failures: u64,
+    /// Connections the TLS listener refused, by reason (`cell_ipc::REFUSALS`).
+    pub refused: [u64; cell_ipc::REFUSAL_KINDS],
+    /// Peers with a certificate name other than the other host's.
+    pub unexpected_peers: u64,
 }
 
 impl Counters {
@@ -142,13 +178,8 @@ impl Counters {
 /// One arm's side of a bridge, given a turn of the loop.
 pub(crate) trait Step {
     /// Takes what arrived on both sides and forwards it; with `beat`, also sends a
-    /// heartbeat of that session id.
-    fn step(
-        &mut self,
-        now: Instant,
-        beat: Option<u64>,
-        counters: &mut Counters,
-    ) -> anyhow::Result<()>;
+    /// heartbeat.
+    fn step(&mut self, now: Instant, beat: bool, counters: &mut Counters) -> anyhow::Result<()>;
 }
 
 /// What a frame heard at `generation` means, and what to print about the link.
@@ -163,8 +194,10 @@ pub(crate) fn hear(
     let was_up = link.is_up();
     let restarted = session.is_some_and(|s| link.peer_session().is_some_and(|p| p != s));
     let heard = link.heard(generation, session, now);
-    if matches!(heard, link::Heard::Stale | link::Heard::LostStale) {
-        counters.stale += 1;
+    match heard {
+        link::Heard::Stale | link::Heard::LostStale => counters.stale += 1,
+        link::Heard::OutOfRange => counters.out_of_range += 1,
+        _ => {}
     }
     if restarted {
         eprintln!(
@@ -182,10 +215,23 @@ pub(crate) fn hear(
     heard
 }
 
-/// One message envelope from `bytes`: its correlation id and wire frame when it counts,
-/// and whether hearing it ended the link as it was (the caller ends what was in flight).
+/// Whether `replay` takes a frame of `stamp`; counts a refusal.
+fn fresh(replay: &mut Replay, stamp: frame::Stamp, now: Instant, counters: &mut Counters) -> bool {
+    match replay.take(stamp, now) {
+        Ok(()) => true,
+        Err(Replayed::Again | Replayed::PastSession) => {
+            counters.replayed += 1;
+            false
+        }
+    }
+}
+
+/// One message envelope from `bytes`, taken from `inbox`: its correlation id and wire
+/// frame when it counts, and whether hearing it ended the link as it was (the caller ends
+/// what was in flight).
 pub(crate) fn hear_message<'a>(
     link: &mut link::Link,
+    inbox: &mut Inbox,
     arm: &str,
     bytes: &'a [u8],
     now: Instant,
@@ -194,14 +240,20 @@ pub(crate) fn hear_message<'a>(
     match frame::open(bytes) {
         Ok(frame::Envelope::Message {
             generation,
+            stamp,
             correlation,
             frame,
-        }) => match hear(link, arm, generation, None, now, counters) {
-            link::Heard::Current => (Some((correlation, frame)), false),
-            link::Heard::LostThenCurrent => (Some((correlation, frame)), true),
-            link::Heard::Stale => (None, false),
-            link::Heard::LostStale => (None, true),
-        },
+        }) => {
+            if !fresh(&mut inbox.replay, stamp, now, counters) {
+                return (None, false);
+            }
+            match hear(link, arm, generation, None, now, counters) {
+                link::Heard::Current => (Some((correlation, frame)), false),
+                link::Heard::LostThenCurrent => (Some((correlation, frame)), true),
+                link::Heard::Stale | link::Heard::OutOfRange => (None, false),
+                link::Heard::LostStale => (None, true),
+            }
+        }
         _ => {
             counters.malformed += 1;
             (None, false)
@@ -209,22 +261,22 @@ pub(crate) fn hear_message<'a>(
     }
 }
 
-/// Takes every heartbeat waiting on `beats`; true when one ended the link as it was.
+/// Takes every heartbeat waiting in `beats`; true when one ended the link as it was.
 pub(crate) fn hear_beats(
-    beats: &Sub,
+    beats: &mut Inbox,
     link: &mut link::Link,
     arm: &str,
     now: Instant,
     counters: &mut Counters,
 ) -> bool {
     let mut lost = false;
-    while let Some(bytes) = next_bytes(beats) {
+    while let Some(bytes) = beats.next() {
         match frame::open(&bytes) {
-            Ok(frame::Envelope::Heartbeat {
-                generation,
-                session,
-            }) => {
-                let heard = hear(link, arm, generation, Some(session), now, counters);
+            Ok(frame::Envelope::Heartbeat { generation, stamp }) => {
+                if !fresh(&mut beats.replay, stamp, now, counters) {
+                    continue;
+                }
+                let heard = hear(link, arm, generation, Some(stamp.session), now, counters);
                 lost |= matches!(heard, link::Heard::LostThenCurrent | link::Heard::LostStale);
             }
             _ => counters.malformed += 1,
