@@ -53,3 +53,72 @@ fn cell_config_check_and_cell_run_refuse_two_arms_on_one_base() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn cell_certs_makes_and_shows_a_split_cells_certificates_and_run_refuses_without_them() {
+    let dir = std::env::temp_dir().join(format!("cell-certs-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("split.toml");
+    std::fs::write(
+        &file,
+        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tls/10.0.0.1:7447\"]\narm_host.connect = [\"tls/10.0.0.1:7447\"]\n",
+    )
+    .unwrap();
+    let cell = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_cell"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let config = file.to_str().unwrap();
+    // Before any certificate: neither host starts, and each says what is missing.
+    for (args, role) in [
+        (vec!["run", "--config", config, "--no-log"], "planner"),
+        (
+            vec!["run", "--arms-only", "--config", config, "--no-log"],
+            "arms",
+        ),
+    ] {
+        let (code, _, stderr) = cell(&args);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains(&format!("this host's certificate (the {role} host)"))
+                && stderr.contains("ca.pem")
+                && stderr.contains("cell certs init"),
+            "{stderr}"
+        );
+    }
+    let certs = dir.join("certs");
+    let (code, stdout, stderr) = cell(&[
+        "certs",
+        "init",
+        "--config",
+        config,
+        "--out",
+        certs.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stdout.contains("planner.key") && stdout.contains("keep ca.key off both"),
+        "{stdout}"
+    );
+    let (code, stdout, _) = cell(&["certs", "show", "--config", config]);
+    assert_eq!(code, Some(0));
+    assert!(
+        stdout.contains("planner.pem: CN=cell-planner") && stdout.contains("SANs:        10.0.0.1"),
+        "{stdout}"
+    );
+    let (code, _, stderr) = cell(&["certs", "renew", "--config", config, "--role", "robot"]);
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("no role `robot`: say planner or arms"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -113,6 +113,63 @@ enum Command {
         #[command(subcommand)]
         command: ConfigCommand,
     },
+    /// The certificates of a split cell's hosts (mutual TLS between their bridges).
+    Certs {
+        #[command(subcommand)]
+        command: CertsCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum CertsCommand {
+    /// Make the cell's CA and one certificate per host role in DIR: ca.pem and ca.key (keep
+    /// it off the hosts), planner.pem/.key, arms.pem/.key; names from the cell file.
+    Init {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+        /// How long the host certificates are valid (days).
+        #[arg(long, default_value_t = cell_certs::HOST_DAYS)]
+        days: u32,
+    },
+    /// Print each certificate's subject, names, issuer, validity, days left, fingerprint.
+    Show {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The folder (default: the cell file's bridge.security.certs).
+        #[arg(long, value_name = "DIR")]
+        certs: Option<PathBuf>,
+    },
+    /// A new key and certificate for ROLE (planner or arms) under the same CA.
+    Renew {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, value_name = "DIR")]
+        certs: Option<PathBuf>,
+        #[arg(long)]
+        role: String,
+        #[arg(long, default_value_t = cell_certs::HOST_DAYS)]
+        days: u32,
+        /// The CA key (default: ca.key in the folder).
+        #[arg(long, value_name = "FILE")]
+        ca_key: Option<PathBuf>,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+    },
+    /// A new CA beside the old one (ca.pem trusts both) and new certificates for both hosts.
+    Rollover {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        #[arg(long, value_name = "DIR")]
+        certs: Option<PathBuf>,
+        #[arg(long, default_value_t = cell_certs::HOST_DAYS)]
+        days: u32,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+    },
 }
 
 /// Which arm of which running cell.
@@ -205,16 +262,7 @@ fn main() -> ExitCode {
         Command::Hold(a) => operator(a, ExecutorCommand::new(0, CommandKind::Hold)),
         Command::Resume(a) => operator(a, ExecutorCommand::new(0, CommandKind::Resume)),
         Command::Reset(a) => operator(a, ExecutorCommand::new(0, CommandKind::Reset)),
-        Command::Speed { arm, percent } => {
-            if (0.0..=100.0).contains(&percent) {
-                operator(arm, ExecutorCommand::speed(0, percent / 100.0))
-            } else {
-                Err(anyhow::anyhow!(
-                    "PERCENT must be a number from 0 to 100 (got {percent}); e.g. `cell speed {} 30`",
-                    arm.arm
-                ))
-            }
-        }
+        Command::Speed { arm, percent } => speed(arm, percent),
         Command::Cancel { task, root } => cli::operator::cancel(&root, &task),
         Command::Config {
             command: ConfigCommand::Check { file },
@@ -222,6 +270,7 @@ fn main() -> ExitCode {
         Command::Config {
             command: ConfigCommand::Default,
         } => Ok(cli::config::default_text().trim_end().to_string()),
+        Command::Certs { command } => certs(command),
     };
     match result {
         Ok(text) => {
@@ -232,6 +281,51 @@ fn main() -> ExitCode {
             eprintln!("cell: error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+fn certs(command: CertsCommand) -> anyhow::Result<String> {
+    use cli::certs;
+    match command {
+        CertsCommand::Init {
+            config,
+            out,
+            root,
+            days,
+        } => certs::init(config.as_deref(), &root, &out, days),
+        CertsCommand::Show { config, certs } => certs::show(config.as_deref(), certs.as_deref()),
+        CertsCommand::Renew {
+            config,
+            certs,
+            role,
+            days,
+            ca_key,
+            root,
+        } => certs::renew(
+            config.as_deref(),
+            &root,
+            certs.as_deref(),
+            &role,
+            days,
+            ca_key.as_deref(),
+        ),
+        CertsCommand::Rollover {
+            config,
+            certs,
+            days,
+            root,
+        } => certs::rollover(config.as_deref(), &root, certs.as_deref(), days),
+    }
+}
+
+fn speed(arm: OperatorArgs, percent: f64) -> anyhow::Result<String> {
+    if (0.0..=100.0).contains(&percent) {
+        operator(arm, ExecutorCommand::speed(0, percent / 100.0))
+    } else {
+        Err(anyhow::anyhow!(
+            "PERCENT must be a number from 0 to 100 (got {percent}); e.g. `cell speed {} 30`",
+            arm.arm
+        ))
     }
 }
 

@@ -85,8 +85,38 @@ pub fn status(config: Option<&Path>, root: &str) -> anyhow::Result<String> {
             }
         };
         out.push(line);
+        if cell.config.bridge.remote_arms.contains(&arm.name) {
+            out.push(link_line(&node, &names, &arm.name)?);
+        }
     }
     Ok(out.join("\n"))
+}
+
+/// What this host's bridge says of a remote arm's link: up or lost, losses, the
+/// connections its TLS listener refused by reason, and peers of an unexpected name.
+fn link_line(
+    node: &iceoryx2::node::Node<services::Ipc>,
+    names: &ServiceNames,
+    arm: &str,
+) -> anyhow::Result<String> {
+    let link = services::link_subscriber(node, names, arm)?;
+    let start = Instant::now();
+    let mut sample = None;
+    while sample.is_none() && start.elapsed() < Duration::from_millis(300) {
+        sample = link.latest()?.map(|s| *s.payload());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(match sample {
+        None => format!("  {arm} link: no state (no bridge on this host serves it)"),
+        Some(s) => format!(
+            "  {arm} link: {}, {} losses, bridge pid {}, refused connections: {}, unexpected peers: {}",
+            if s.up == 1 { "up" } else { "LOST" },
+            s.losses,
+            s.bridge_pid,
+            cell_ipc::refusal_summary(&s.refused),
+            s.unexpected_peers
+        ),
+    })
 }
 
 /// What the state says of the arm's part: "part `l` (scale 1) resting at [x, y, z] m",

@@ -5,7 +5,7 @@
 use cell_ipc::{ExecutorMode, FailureReason};
 
 use super::health::not_ready;
-use super::{CommandRefusal, Executor, Order, PATH_WINDOW_TICKS, Pause};
+use super::{CommandRefusal, Executor, Order, PATH_WINDOW_TICKS, Pause, StoppedBy};
 use crate::driver::DriverState;
 
 impl Executor {
@@ -15,6 +15,10 @@ impl Executor {
         order: Order,
         measured: &DriverState,
     ) -> Result<ExecutorMode, CommandRefusal> {
+        let remote = matches!(order, Order::RemoteResume | Order::RemoteReset);
+        if remote && self.operator_stopped == Some(StoppedBy::ItsHost) {
+            return Err(CommandRefusal::StoppedOnItsHost);
+        }
         match order {
             Order::Speed(fraction) => {
                 self.speed = if fraction.is_finite() {
@@ -26,10 +30,14 @@ impl Executor {
                     self.target_scale = self.speed;
                 }
             }
-            Order::Stop | Order::CellStop => {
+            Order::Stop | Order::RemoteStop | Order::CellStop => {
                 // An operator's stop stands until the operator lifts it; the cell's own
-                // does not override one.
-                self.operator_stopped |= order == Order::Stop;
+                // does not override one, nor a remote one the arm's own host's.
+                self.operator_stopped = match (order, self.operator_stopped) {
+                    (Order::Stop, _) => Some(StoppedBy::ItsHost),
+                    (Order::RemoteStop, None) => Some(StoppedBy::PlannerHost),
+                    (_, kept) => kept,
+                };
                 if self.mode == ExecutorMode::Fault {
                     self.drop_all(FailureReason::Stopped);
                 } else if self.active.is_some() {
@@ -57,11 +65,11 @@ impl Executor {
                     };
                 }
             }
-            Order::Resume => {
+            Order::Resume | Order::RemoteResume => {
                 if self.mode == ExecutorMode::Fault {
                     return Err(CommandRefusal::ResumeInFault);
                 }
-                self.operator_stopped = false;
+                self.operator_stopped = None;
                 if self.pause != Pause::Stop {
                     self.pause = Pause::None;
                     self.target_scale = self.speed;
@@ -73,7 +81,7 @@ impl Executor {
                     };
                 }
             }
-            Order::Reset => {
+            Order::Reset | Order::RemoteReset => {
                 if let Some(why) = not_ready(measured.health) {
                     return Err(CommandRefusal::RobotNotReady(why));
                 }
@@ -81,7 +89,7 @@ impl Executor {
                 if moving && self.mode != ExecutorMode::Fault {
                     return Err(CommandRefusal::Moving(self.mode));
                 }
-                self.operator_stopped = false;
+                self.operator_stopped = None;
                 self.hold_on_robot = false;
                 self.drop_all(FailureReason::Stopped);
                 if measured.positions_rad.iter().all(|q| q.is_finite()) {

@@ -335,7 +335,7 @@ fn serve_inputs(
     }
     while let Some((id, order)) = channels.commands.pop() {
         let result = executor.apply(order, &driver.state());
-        if order == Order::Reset && result.is_ok() {
+        if order.is_reset() && result.is_ok() {
             driver.reset();
         }
         if channels

@@ -88,6 +88,15 @@ impl Active {
     }
 }
 
+/// Where an operator's stop was given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StoppedBy {
+    /// On the arm's own host (`cell stop` there): only a resume or reset there lifts it.
+    ItsHost,
+    /// On the planner's host, carried by the bridge.
+    PlannerHost,
+}
+
 /// Why the trajectory clock is ramping to (or held at) zero.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Pause {
@@ -112,8 +121,9 @@ pub struct Executor {
     target_scale: f64,
     /// The operator's speed override: the rate the clock runs at when nothing pauses it.
     speed: f64,
-    /// The last stop was the operator's: the arm stays stopped until resume or reset.
-    operator_stopped: bool,
+    /// The last stop was the operator's, and where it was given: the arm stays stopped
+    /// until resume or reset (from its own host, when it was stopped there).
+    operator_stopped: Option<StoppedBy>,
     pause: Pause,
     underrun_waited_s: f64,
     command: DriverCommand,
@@ -193,7 +203,7 @@ impl Executor {
             time_scale: 1.0,
             target_scale: 1.0,
             speed: 1.0,
-            operator_stopped: false,
+            operator_stopped: None,
             pause: Pause::None,
             underrun_waited_s: 0.0,
             command,
@@ -252,7 +262,7 @@ impl Executor {
             time_scale: self.time_scale,
             operator_hold: self.pause == Pause::Operator
                 || self.speed == 0.0
-                || (self.operator_stopped
+                || (self.operator_stopped.is_some()
                     && matches!(self.mode, ExecutorMode::Stopping | ExecutorMode::Holding)),
             abort_joint: self.abort_joint,
             abort_error: self.abort_error,

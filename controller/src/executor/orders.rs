@@ -8,13 +8,20 @@ use cell_ipc::{CommandKind, CommandOrigin, ExecutorMode, FailureReason};
 /// An operator's command, as the control logic takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Order {
-    /// An operator's stop: the arm stays stopped until the operator resumes or resets.
+    /// An operator's stop on the arm's own host: the arm stays stopped until the operator
+    /// resumes or resets it there.
     Stop,
+    /// An operator's stop from the planner's host (over the bridge): lifted from either.
+    RemoteStop,
     /// A stop the cell's own software sent: the planner may reset the arm to go on.
     CellStop,
     Hold,
     Resume,
+    /// A resume from the planner's host: refused while the arm's own host has it stopped.
+    RemoteResume,
     Reset,
+    /// A reset from the planner's host: refused while the arm's own host has it stopped.
+    RemoteReset,
     /// The speed override: the clock's rate, 0 … 1 (clamped).
     Speed(f64),
 }
@@ -22,14 +29,35 @@ pub enum Order {
 impl Order {
     /// The order a validated command message carries.
     pub fn of(kind: CommandKind, origin: CommandOrigin, speed_fraction: f64) -> Self {
+        let remote = matches!(
+            origin,
+            CommandOrigin::RemoteOperator | CommandOrigin::RemoteCell
+        );
         match kind {
-            CommandKind::Stop if origin == CommandOrigin::Cell => Order::CellStop,
+            CommandKind::Stop
+                if matches!(origin, CommandOrigin::Cell | CommandOrigin::RemoteCell) =>
+            {
+                Order::CellStop
+            }
+            CommandKind::Stop if remote => Order::RemoteStop,
             CommandKind::Stop => Order::Stop,
             CommandKind::Hold => Order::Hold,
+            CommandKind::Resume if remote => Order::RemoteResume,
             CommandKind::Resume => Order::Resume,
+            CommandKind::Reset if remote => Order::RemoteReset,
             CommandKind::Reset => Order::Reset,
             CommandKind::Speed => Order::Speed(speed_fraction),
         }
+    }
+
+    /// A stop of any origin.
+    pub fn is_stop(self) -> bool {
+        matches!(self, Order::Stop | Order::RemoteStop | Order::CellStop)
+    }
+
+    /// A reset of any origin.
+    pub fn is_reset(self) -> bool {
+        matches!(self, Order::Reset | Order::RemoteReset)
     }
 }
 
@@ -42,6 +70,9 @@ pub enum CommandRefusal {
     RobotNotReady(FailureReason),
     /// Reset while the arm moves: it would stop dead, beyond any acceleration limit.
     Moving(ExecutorMode),
+    /// Resume or reset from the planner's host while the arm's own host's operator has it
+    /// stopped.
+    StoppedOnItsHost,
 }
 
 impl std::fmt::Display for CommandRefusal {
@@ -55,6 +86,10 @@ impl std::fmt::Display for CommandRefusal {
                 f,
                 "the arm is moving ({}): stop or hold it first, then reset",
                 mode.name()
+            ),
+            CommandRefusal::StoppedOnItsHost => write!(
+                f,
+                "the operator stopped this arm on its own host: resume or reset it there"
             ),
         }
     }

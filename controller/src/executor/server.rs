@@ -192,11 +192,7 @@ impl Bookkeeping {
             }
             self.open_commands.insert(self.next_id, (request, sequence));
         }
-        if self
-            .backlog
-            .iter()
-            .any(|(_, _, order)| matches!(order, Order::Stop | Order::CellStop))
-        {
+        if self.backlog.iter().any(|(_, _, order)| order.is_stop()) {
             // A stop does not wait behind other commands.
             self.channels.urgent_stop.store(true, Ordering::Release);
         }

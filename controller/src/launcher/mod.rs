@@ -25,6 +25,14 @@ pub use tasks::{RunOptions, RunReport, TaskResult};
 /// stopped).
 pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
     let cell = Cell::load(options.config.as_deref())?;
+    let role = if options.arms_only {
+        cell_certs::Role::Arms
+    } else {
+        cell_certs::Role::Planner
+    };
+    for warning in crate::cli::certs::check_before_start(&cell, role, &options.root)? {
+        eprintln!("cell: warning: {warning}");
+    }
     if options.arms_only {
         if cell.config.bridge.remote_arms.is_empty() {
             bail!(

@@ -15,6 +15,7 @@ const HOME: Joints = [0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
 
 mod faults;
 mod limits;
+mod origin;
 mod streaming;
 
 /// The default cell's executor settings and a simulated arm at HOME.
