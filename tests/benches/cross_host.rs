@@ -5,9 +5,16 @@
 //! - request → planned event and → first motion tick, as `first_motion` measures them:
 //!   planner and executor on one host, then the planner on one and the executor on the
 //!   other (`cell run --arms-only` there, a planner-side `cell-bridge` here);
+//! - a segment's round trip: sent to the remote executor through the bridges, timed to
+//!   its acknowledgement;
 //! - `JointState` one-way: a publisher stamps each state with the wall clock (both hosts
 //!   share this machine's clock) and a subscriber on the other side reads it, through
-//!   iceoryx2 alone, then through both bridges and the veth link.
+//!   iceoryx2 alone, then through both bridges and the veth link;
+//! - the handshake: a Zenoh client session opened to the planner host's bridge, start to
+//!   connected.
+//!
+//! All of it twice in one run, over plain TCP (`mode = "none"`) and over mutual TLS with
+//! the access control, and the TLS/TCP ratios of the medians at the end.
 //!
 //! Run as root: `cargo bench -p cell-tests --bench cross_host` (after `cargo build
 //! --release --workspace`, which builds the binaries it spawns).
@@ -17,7 +24,7 @@ use std::time::{Duration, Instant};
 
 use cell_ipc::services::{self, create_node};
 use cell_ipc::{JointState, ServiceNames};
-use cell_tests::hosts::{Host, TwoHosts, split_cell};
+use cell_tests::hosts::{Host, PLANNER_IP, SplitCell, TwoHosts, split_cell, split_cell_plain};
 use cell_tests::latency::{first_motion, summary, wall_clock_s};
 use cell_tests::{Terminated, scratch_dir, workspace_binary};
 
@@ -36,6 +43,21 @@ fn main() {
         Ok("stamp") => stamp(&std::env::var("CELL_STAMP_ROOT").expect("stamp root")),
         _ => outer(),
     }
+}
+
+/// `MEDIAN name value` lines a role printed, for the ratios.
+fn medians(out: &str) -> Vec<(String, f64)> {
+    out.lines()
+        .filter_map(|l| {
+            let mut words = l.strip_prefix("MEDIAN ")?.split_whitespace();
+            Some((words.next()?.to_string(), words.next()?.parse().ok()?))
+        })
+        .collect()
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 fn me() -> std::path::PathBuf {
@@ -66,22 +88,62 @@ fn outer() {
         panic!("this bench needs root for its two network namespaces: {e}");
     });
     let dir = scratch_dir("cross-host");
-    let cell_file = split_cell(&dir);
-    let config = cell_file.display().to_string();
+    let plain = split_cell_plain(&dir.join("tcp"));
+    let secure = split_cell(&dir.join("tls"));
+    // CELL_CROSS_HOST_TLS_FIRST=1 runs the TLS half first, to see what the order does.
+    let (tcp, tls) = if std::env::var("CELL_CROSS_HOST_TLS_FIRST").as_deref() == Ok("1") {
+        let tls = one_setup(&hosts, &dir, &secure, "tls");
+        (one_setup(&hosts, &dir, &plain, "tcp"), tls)
+    } else {
+        let tcp = one_setup(&hosts, &dir, &plain, "tcp");
+        (tcp, one_setup(&hosts, &dir, &secure, "tls"))
+    };
+    println!("TLS / TCP, medians:");
+    for (name, t) in &tls {
+        if let Some((_, p)) = tcp.iter().find(|(n, _)| n == name) {
+            println!("  {name:<28} {t:>9.3} / {p:>9.3} = {:.2}×", t / p);
+        }
+    }
+}
+
+/// The motion, state and handshake measurements on `split` (`label` says which link);
+/// the medians the planner host's parts printed.
+fn one_setup(
+    hosts: &TwoHosts,
+    dir: &std::path::Path,
+    split: &SplitCell,
+    label: &str,
+) -> Vec<(String, f64)> {
+    std::fs::create_dir_all(dir.join(label)).expect("scratch");
+    let planner_config = split.planner.display().to_string();
+    let arm_config = split.arms.display().to_string();
     let cell = workspace_binary("cell");
-    let in_planner_host = |role: &str| {
-        let status = hosts
+    let mut found = Vec::new();
+    let mut in_planner_host = |role: &str| {
+        let out = hosts
             .command(Host::Planner, &me())
             .env(ROLE, role)
-            .env(CELL_FILE, &config)
-            .current_dir(&dir)
-            .status()
+            .env(CELL_FILE, &planner_config)
+            .env("CELL_CROSS_HOST_LABEL", label)
+            .env(
+                "CELL_CROSS_HOST_ARMS_CERTS",
+                split.store.display().to_string(),
+            )
+            .current_dir(dir)
+            .stderr(Stdio::inherit())
+            .output()
             .expect("run the planner host's part");
-        assert!(status.success(), "the planner host's part ({role}) failed");
+        let text = String::from_utf8_lossy(&out.stdout);
+        print!("{text}");
+        assert!(
+            out.status.success(),
+            "the planner host's part ({role}) failed"
+        );
+        found.extend(medians(&text));
     };
 
     // The arm host runs its cell, as an operator would start it there.
-    let mut arm = hosts.start_arm_cell(&cell, &cell_file, &dir);
+    let mut arm = hosts.start_arm_cell(&cell, &split.arms, dir);
     wait_ready(&mut arm, "bridge: serving");
     let arm_cell = Terminated(vec![arm]);
     in_planner_host("motion");
@@ -90,7 +152,7 @@ fn outer() {
     // States: the arm host has only its bridge and a stamping publisher.
     let mut bridge = hosts
         .command(Host::Arm, &workspace_binary("cell-bridge"))
-        .args(["--side", "arms", "--config", &config])
+        .args(["--side", "arms", "--config", &arm_config])
         .stderr(Stdio::piped())
         .spawn()
         .expect("start the arm host's bridge");
@@ -103,6 +165,7 @@ fn outer() {
         .expect("start the stamping publisher");
     let _arm_side = Terminated(vec![stamp, bridge]);
     in_planner_host("states");
+    found
 }
 
 /// On the planner host: first motion with a local executor, then with the remote one.
@@ -131,12 +194,22 @@ fn motion() {
     ]);
     wait_for_link();
     let (remote_planned, remote_motion) = first_motion(ROOT, RUNS);
+    let trips = segment_round_trips(ROOT, 200);
     drop(processes);
+    println!("MEDIAN segment_round_trip_ms {}", median(trips.clone()));
+    println!(
+        "segment → its acknowledgement, bridged: {}",
+        summary(trips, "ms")
+    );
     // Planning time varies from run to run by more than the link costs: the gap between
     // the planned event and the plan's first tick, per run, is what streaming adds.
     let gap = |planned: &[f64], motion: &[f64]| -> Vec<f64> {
         planned.iter().zip(motion).map(|(p, m)| m - p).collect()
     };
+    println!(
+        "MEDIAN request_to_motion_ms {}",
+        median(remote_motion.clone())
+    );
     let local_gap = gap(&local_planned, &local_motion);
     let remote_gap = gap(&remote_planned, &remote_motion);
     println!(
@@ -163,6 +236,29 @@ fn motion() {
         "planned → first motion, bridged: {}",
         summary(remote_gap, "ms")
     );
+}
+
+/// `n` segments sent to arm1's executor through the planner host's bridge, one at a time,
+/// each timed from the request to its acknowledgement (ms). They are empty, so the
+/// executor refuses them without moving: the trip, not the motion, is what is timed.
+fn segment_round_trips(root: &str, n: usize) -> Vec<f64> {
+    let names = ServiceNames::new(root);
+    let node = create_node("cross-host-bench-segments").expect("node");
+    let client = services::trajectory_client(&node, &names, "arm1").expect("client");
+    let segment = Box::<cell_ipc::TrajectorySegment>::default();
+    (0..n)
+        .map(|_| {
+            let start = Instant::now();
+            let pending = client.send(&segment).expect("send a segment");
+            loop {
+                if pending.receive().expect("the answer").is_some() {
+                    return start.elapsed().as_secs_f64() * 1e3;
+                }
+                assert!(start.elapsed() < Duration::from_secs(5), "no answer in 5 s");
+                std::hint::spin_loop();
+            }
+        })
+        .collect()
 }
 
 /// Until the planner-side bridge says the link to arm1's host is up.
@@ -229,7 +325,19 @@ fn states() {
     ]);
     wait_for_link();
     let bridged_delays = one_way(ROOT);
+    let handshakes = handshakes();
     drop(bridge);
+    println!("MEDIAN state_one_way_us {}", median(bridged_delays.clone()));
+    println!("MEDIAN handshake_ms {}", median(handshakes.clone()));
+    println!(
+        "[{}] handshake (client session to the planner host's bridge): {}",
+        std::env::var("CELL_CROSS_HOST_LABEL").unwrap_or_default(),
+        summary(handshakes, "ms")
+    );
+    println!(
+        "[{}]",
+        std::env::var("CELL_CROSS_HOST_LABEL").unwrap_or_default()
+    );
     println!(
         "JointState one-way, local (iceoryx2):          {}",
         summary(local_delays, "µs")
@@ -238,6 +346,51 @@ fn states() {
         "JointState one-way, bridged (Zenoh over veth): {}",
         summary(bridged_delays, "µs")
     );
+}
+
+/// Opens 20 Zenoh client sessions to the planner host's bridge, one after another, each
+/// with the arm host's certificate when the link is TLS; how long each took (ms).
+fn handshakes() -> Vec<f64> {
+    use zenoh::Wait;
+    let tls = std::env::var("CELL_CROSS_HOST_LABEL").as_deref() == Ok("tls");
+    let certs =
+        std::path::PathBuf::from(std::env::var("CELL_CROSS_HOST_ARMS_CERTS").unwrap_or_default());
+    let (scheme, mut settings) = ("tcp", vec![("mode", "\"client\"".to_string())]);
+    let scheme = if tls {
+        let file = |p: std::path::PathBuf| format!("\"{}\"", p.display());
+        settings.push((
+            "transport/link/tls/root_ca_certificate",
+            file(cell_certs::ca_cert_path(&certs)),
+        ));
+        settings.push(("transport/link/tls/enable_mtls", "true".into()));
+        settings.push((
+            "transport/link/tls/connect_certificate",
+            file(cell_certs::Role::Arms.cert_path(&certs)),
+        ));
+        settings.push((
+            "transport/link/tls/connect_private_key",
+            file(cell_certs::Role::Arms.key_path(&certs)),
+        ));
+        "tls"
+    } else {
+        scheme
+    };
+    let endpoint = format!("[\"{scheme}/{PLANNER_IP}:7447\"]");
+    settings.push(("connect/endpoints", endpoint));
+    settings.push(("scouting/multicast/enabled", "false".into()));
+    (0..20)
+        .map(|_| {
+            let mut config = zenoh::Config::default();
+            for (key, value) in &settings {
+                config.insert_json5(key, value).expect("a zenoh setting");
+            }
+            let start = Instant::now();
+            let session = zenoh::open(config).wait().expect("a session to the bridge");
+            let took = start.elapsed().as_secs_f64() * 1e3;
+            let _ = session.close().wait();
+            took
+        })
+        .collect()
 }
 
 /// Publishes a `JointState` every 4 ms (the executor's rate) whose `time_s` is the wall

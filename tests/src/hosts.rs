@@ -7,7 +7,7 @@
 //! which may live under `/tmp`, stay reachable. Needs root, iproute2 (`ip netns`) and
 //! util-linux (`unshare`, `nsenter`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 /// Which of the two hosts.
@@ -26,18 +26,67 @@ pub const PLANNER_IP: &str = "10.77.0.1";
 /// The arm host's address.
 pub const ARM_IP: &str = "10.77.0.2";
 
-/// Writes the default cell with arm1 on the arm host, its bridges on the veth link, to
-/// `dir`; returns the file's path.
-pub fn split_cell(dir: &Path) -> std::path::PathBuf {
-    let path = dir.join("split-cell.toml");
-    std::fs::write(
-        &path,
-        format!(
-            "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"tcp/{PLANNER_IP}:7447\"]\narm_host.connect = [\"tcp/{PLANNER_IP}:7447\"]\nlink_timeout_s = 0.5\n"
-        ),
+/// The default cell split over the two hosts: arm1 on the arm host, the bridges on the veth
+/// link. Each host has its own folder with its own cell file and, with mutual TLS, only the
+/// files that host needs (`certs/ca.pem` and its role's certificate and key); the CA key
+/// stays in `store`, where `cell certs init` wrote everything.
+pub struct SplitCell {
+    /// The planner host's cell file.
+    pub planner: PathBuf,
+    /// The arm host's cell file.
+    pub arms: PathBuf,
+    /// `cell certs init`'s whole output (with `ca.key`); empty without TLS.
+    pub store: PathBuf,
+}
+
+/// The cell file of a split cell, with `security` as its `[bridge.security]` section.
+pub fn split_cell_text(scheme: &str, security: &str) -> String {
+    format!(
+        "[bridge]\nremote_arms = [\"arm1\"]\nplanner_host.listen = [\"{scheme}/{PLANNER_IP}:7447\"]\narm_host.connect = [\"{scheme}/{PLANNER_IP}:7447\"]\nlink_timeout_s = 0.5\n\n[bridge.security]\n{security}\n"
     )
-    .expect("write the cell file");
-    path
+}
+
+/// Writes the split cell with mutual TLS under `dir`: the certificates made with
+/// `cell_certs` (what `cell certs init` runs), each host given its own.
+pub fn split_cell(dir: &Path) -> SplitCell {
+    let text = split_cell_text("tls", "mode = \"mtls\"\ncerts = \"certs\"");
+    let store = dir.join("ca-store");
+    let config = cell_config::parse_str(&text, "split-cell.toml").expect("the split cell parses");
+    cell_certs::issue::init(&config, "cell", &store, 30).expect("make the cell's certificates");
+    let mut hosts = Vec::new();
+    for role in cell_certs::Role::ALL {
+        let home = dir.join(format!("{}-host", role.name()));
+        let certs = home.join("certs");
+        std::fs::create_dir_all(&certs).expect("host folder");
+        for file in [
+            cell_certs::ca_cert_path(&store),
+            role.cert_path(&store),
+            role.key_path(&store),
+        ] {
+            let to = certs.join(file.file_name().expect("a file"));
+            std::fs::copy(&file, &to).expect("copy a certificate file");
+        }
+        let cell_file = home.join("split-cell.toml");
+        std::fs::write(&cell_file, &text).expect("write the cell file");
+        hosts.push(cell_file);
+    }
+    SplitCell {
+        arms: hosts.pop().expect("arms"),
+        planner: hosts.pop().expect("planner"),
+        store,
+    }
+}
+
+/// Writes the split cell without security (`mode = "none"`, plain TCP) to `dir`.
+pub fn split_cell_plain(dir: &Path) -> SplitCell {
+    std::fs::create_dir_all(dir).expect("the cell's folder");
+    let path = dir.join("split-cell-plain.toml");
+    std::fs::write(&path, split_cell_text("tcp", "mode = \"none\"")).expect("write the cell file");
+    SplitCell {
+        planner: path.clone(),
+        arms: path,
+        store: PathBuf::new(),
+    }
 }
 
 fn ip(args: &[&str]) -> Result<(), String> {
@@ -59,7 +108,9 @@ fn ip(args: &[&str]) -> Result<(), String> {
 impl TwoHosts {
     /// Creates the two namespaces and the link; `Err` says what is missing (run as root).
     pub fn create() -> Result<Self, String> {
-        let tag = format!("rgc{}", std::process::id() % 1_000_000);
+        static MADE: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed) % 10;
+        let tag = format!("rgc{}{n}", std::process::id() % 100_000);
         let hosts = TwoHosts { tag };
         let (p, a) = (hosts.ns(Host::Planner), hosts.ns(Host::Arm));
         let (vp, va) = (hosts.veth(Host::Planner), hosts.veth(Host::Arm));

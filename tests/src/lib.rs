@@ -3,6 +3,7 @@
 
 pub mod hosts;
 pub mod latency;
+pub mod lines;
 pub mod meshes;
 pub mod run;
 pub mod samples;

@@ -1,81 +1,20 @@
-//! The planner on one host, the arm on another: two network namespaces joined by a veth
-//! pair, each process with its own shared memory. The default tasks complete across the
-//! bridges; a link cut mid-task stops the arm on its path and holds it, the planner ends
+//! The planner on one host, the arm on another, over mutual TLS as a user sets them up:
+//! two network namespaces joined by a veth pair, each process with its own shared memory.
+//! The default tasks complete across the bridges; a link cut mid-task stops the arm on its path and holds it, the planner ends
 //! that task with `LinkLost`, and once the link is back the next tasks complete.
 //!
 //! Needs root (CI runs as root). Where the namespaces cannot be made the test fails and
 //! says why; it never passes without having run.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::Stdio;
-use std::sync::mpsc::Receiver;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use cell_tests::hosts::{Host, TwoHosts, split_cell};
+use cell_tests::lines::{
+    child_pid, keep_lines, read_until, read_until_or, wait_for, wait_until_done,
+};
 use cell_tests::{Terminated, assert_first_task_ended_and_the_rest_done, scratch_dir};
-
-/// Lines of a child's stderr, kept for the assertions and for a failure's message.
-fn keep_lines(reader: impl std::io::Read + Send + 'static) -> Arc<Mutex<Vec<String>>> {
-    let lines = Arc::new(Mutex::new(Vec::new()));
-    let sink = lines.clone();
-    std::thread::spawn(move || {
-        for line in BufReader::new(reader).lines().map_while(Result::ok) {
-            sink.lock().expect("lines").push(line);
-        }
-    });
-    lines
-}
-
-fn wait_for(lines: &Arc<Mutex<Vec<String>>>, text: &str, within: Duration) -> bool {
-    let deadline = Instant::now() + within;
-    while Instant::now() < deadline {
-        if lines
-            .lock()
-            .expect("lines")
-            .iter()
-            .any(|l| l.contains(text))
-        {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    false
-}
-
-/// Stdout lines until one contains `text`; all lines read so far go to `seen`.
-fn read_until(rx: &Receiver<String>, text: &str, within: Duration, seen: &mut Vec<String>) {
-    read_until_or(rx, text, within, seen, String::new);
-}
-
-/// [`read_until`], with `context` (the other host's log) in the failure's message.
-fn read_until_or(
-    rx: &Receiver<String>,
-    text: &str,
-    within: Duration,
-    seen: &mut Vec<String>,
-    context: impl Fn() -> String,
-) {
-    let deadline = Instant::now() + within;
-    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
-        match rx.recv_timeout(left) {
-            Ok(line) => {
-                let found = line.contains(text);
-                seen.push(line);
-                if found {
-                    return;
-                }
-            }
-            Err(_) => break,
-        }
-    }
-    panic!(
-        "no line with `{text}` within {within:?}:\n{}\narm host:\n{}",
-        seen.join("\n"),
-        context()
-    );
-}
 
 #[test]
 fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_link_lost() {
@@ -83,11 +22,13 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
         panic!("this test runs the cell on two hosts made of network namespaces and needs root for them: {e}")
     });
     let dir = scratch_dir("two-hosts");
-    let cell_file = split_cell(&dir);
-    let config = cell_file.display().to_string();
+    // The normal setup: mutual TLS, each host with only its own certificate.
+    let split = split_cell(&dir);
+    let config = split.planner.display().to_string();
+    let arm_config = split.arms.display().to_string();
     let cell = cell_tests::workspace_binary("cell");
 
-    let mut arm_host = hosts.start_arm_cell(&cell, &cell_file, &dir);
+    let mut arm_host = hosts.start_arm_cell(&cell, &split.arms, &dir);
     let arm_pid = arm_host.id();
     let arm_log = keep_lines(arm_host.stderr.take().expect("piped stderr"));
     let _arm_host = Terminated(vec![arm_host]);
@@ -141,7 +82,7 @@ fn tasks_run_across_hosts_and_a_link_cut_holds_the_arm_and_ends_the_task_with_li
         &mut seen,
     );
     // The arm was stopped on its path and holds, on its own host.
-    let status = arm_status(&hosts, arm_pid, &cell, &config, "arm1: Holding");
+    let status = arm_status(&hosts, arm_pid, &cell, &arm_config, "arm1: Holding");
     assert!(
         status.contains("arm1: Holding"),
         "the arm does not hold after the cut: {status}\n{}",
@@ -226,45 +167,4 @@ fn bridge_killed_mid_task(
         arm_text().contains("bridge (pid") && arm_text().contains("bridge restarted"),
         "the arm host's launcher did not restart its bridge: {context}"
     );
-}
-
-/// The pid of `parent`'s child running `name`.
-fn child_pid(parent: u32, name: &str) -> u32 {
-    let out = std::process::Command::new("pgrep")
-        .args(["-P", &parent.to_string(), "-x", name])
-        .output()
-        .expect("pgrep");
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .next()
-        .and_then(|l| l.trim().parse().ok())
-        .unwrap_or_else(|| panic!("no child `{name}` of pid {parent}"))
-}
-
-/// Waits up to 400 s for `child` to exit, collecting its stdout lines; its exit code.
-fn wait_until_done(
-    child: &mut std::process::Child,
-    lines: &Receiver<String>,
-    seen: &mut Vec<String>,
-) -> Option<i32> {
-    let deadline = Instant::now() + Duration::from_secs(400);
-    let code = loop {
-        while let Ok(line) = lines.try_recv() {
-            seen.push(line);
-        }
-        if let Some(status) = child.try_wait().expect("poll the child") {
-            break status.code();
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the planner host did not finish:\n{}", seen.join("\n"));
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    // The reader thread may still hold the last lines.
-    std::thread::sleep(Duration::from_millis(200));
-    while let Ok(line) = lines.try_recv() {
-        seen.push(line);
-    }
-    code
 }
