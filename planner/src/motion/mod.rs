@@ -10,9 +10,15 @@
 //!   executor runs.
 
 mod moves;
+#[cfg(test)]
+mod optimality;
 pub mod path;
 pub mod put_down;
+pub mod spline;
 pub mod timing;
+pub mod topp;
+#[cfg(test)]
+mod topp_reference;
 
 use cell_ipc::GripperCommand;
 use nalgebra::Isometry3;

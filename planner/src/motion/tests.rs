@@ -5,7 +5,10 @@ use crate::plan::{PlanRequest, SupportMode, TablePose, plan_sequence};
 
 use crate::plan::test_cell as setup;
 
-fn motions(object: &str, support: SupportMode) -> (PartPlan, CellModel, Vec<MotionPlan>) {
+pub(super) fn motions(
+    object: &str,
+    support: SupportMode,
+) -> (PartPlan, CellModel, Vec<MotionPlan>) {
     let (part, cell) = setup(object);
     let mut out = Vec::new();
     let n = part.planar.len();

@@ -1,13 +1,17 @@
 //! Time-parameterisation of a joint path within speed and acceleration limits.
 //!
-//! The path is a polyline of joint configurations. Its parameter s is measured in
-//! "seconds at full speed": each piece gets Δs = maxᵢ |Δqᵢ| / vᵢ, so with ṡ ≤ 1 no joint
-//! exceeds its speed limit, and with s̈ ≤ minᵢ aᵢ / vᵢ none exceeds its acceleration
-//! limit. s(t) follows a trapezoidal (or triangular) profile from rest to rest.
+//! The path is a polyline of joint configurations, split at its corners (where the arm
+//! must stop to turn). Each corner-free run is the cubic spline through its knots
+//! ([`super::spline`]), timed from rest to rest as fast as each joint's own limits allow
+//! ([`super::topp`]), and sampled at the grid points of that timing, where the executor's
+//! cubic Hermite between two samples follows it; where the cubic would still overshoot a
+//! limit, only that stretch is slowed.
 
 use cell_ipc::hermite::HermiteCubic;
 use cell_ipc::{GripperCommand, Waypoint};
 
+use super::spline::JointSpline;
+use super::topp;
 use crate::kinematics::Joints;
 
 /// A knot of a timed trajectory.
@@ -18,71 +22,6 @@ pub struct TimedWaypoint {
     pub velocities: Joints,
     pub gripper: GripperCommand,
     pub gripper_width_m: f64,
-}
-
-/// Largest spacing of output samples (s); the executor interpolates between them.
-pub const SAMPLE_DT_S: f64 = 0.05;
-
-struct Profile {
-    length: f64,
-    accel: f64,
-    peak: f64,
-    t_acc: f64,
-    t_total: f64,
-}
-
-impl Profile {
-    fn new(length: f64, accel: f64) -> Self {
-        let full_speed_distance = 1.0 / accel;
-        if length >= full_speed_distance {
-            let t_acc = 1.0 / accel;
-            Self {
-                length,
-                accel,
-                peak: 1.0,
-                t_acc,
-                t_total: 2.0 * t_acc + (length - full_speed_distance),
-            }
-        } else {
-            let t_acc = (length / accel).sqrt();
-            Self {
-                length,
-                accel,
-                peak: accel * t_acc,
-                t_acc,
-                t_total: 2.0 * t_acc,
-            }
-        }
-    }
-
-    /// (s, ṡ) at time t.
-    fn at(&self, t: f64) -> (f64, f64) {
-        let t = t.clamp(0.0, self.t_total);
-        let cruise_end = self.t_total - self.t_acc;
-        if t < self.t_acc {
-            (0.5 * self.accel * t * t, self.accel * t)
-        } else if t <= cruise_end {
-            (
-                0.5 * self.accel * self.t_acc * self.t_acc + self.peak * (t - self.t_acc),
-                self.peak,
-            )
-        } else {
-            let r = self.t_total - t;
-            (self.length - 0.5 * self.accel * r * r, self.accel * r)
-        }
-    }
-
-    /// The time at which s is reached.
-    fn time_of(&self, s: f64) -> f64 {
-        let s_acc = 0.5 * self.accel * self.t_acc * self.t_acc;
-        if s <= s_acc {
-            (2.0 * s / self.accel).sqrt()
-        } else if s <= self.length - s_acc {
-            self.t_acc + (s - s_acc) / self.peak
-        } else {
-            self.t_total - (2.0 * (self.length - s).max(0.0) / self.accel).sqrt()
-        }
-    }
 }
 
 /// A knot where some joint's full-speed velocity would change by more than this fraction of
@@ -100,7 +39,21 @@ pub struct TimingLimits {
 
 /// Timed waypoints along `path` from rest to rest, stopping at corners.
 pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
-    let speed = &limits.speed_rad_s;
+    let runs = runs(path, &limits.speed_rad_s);
+    let mut out: Vec<TimedWaypoint> = Vec::new();
+    for run in runs {
+        let offset = out.last().map_or(0.0, |w| w.time_s);
+        let skip = usize::from(!out.is_empty());
+        out.extend(time_run(run, limits).into_iter().skip(skip).map(|mut w| {
+            w.time_s += offset;
+            w
+        }));
+    }
+    out
+}
+
+/// `path` split at its corners: the stretches timed each from rest to rest.
+pub fn runs<'p>(path: &'p [Joints], speed: &Joints) -> Vec<&'p [Joints]> {
     let tangent = |a: &Joints, b: &Joints| -> Joints {
         let ds = (0..6)
             .map(|i| (b[i] - a[i]).abs() / speed[i])
@@ -124,19 +77,9 @@ pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         }
     }
     runs.push(&path[start..]);
-    let mut out: Vec<TimedWaypoint> = Vec::new();
-    for run in runs {
-        let offset = out.last().map_or(0.0, |w| w.time_s);
-        let skip = usize::from(!out.is_empty());
-        out.extend(time_run(run, limits).into_iter().skip(skip).map(|mut w| {
-            w.time_s += offset;
-            w
-        }));
-    }
-    out
+    runs
 }
 
-/// Timed waypoints along a corner-free `path` from rest to rest.
 /// The least time (s) of each piece of `path` at the joint speed limits `speed`: its
 /// largest joint travel over that joint's limit.
 pub fn least_times(path: &[Joints], speed: &Joints) -> Vec<f64> {
@@ -150,71 +93,115 @@ pub fn least_times(path: &[Joints], speed: &Joints) -> Vec<f64> {
 }
 
 fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
-    let (speed, accel) = (&limits.speed_rad_s, &limits.accel_rad_s2);
-    let wp = |t: f64, q: Joints, v: Joints| TimedWaypoint {
-        time_s: t,
-        positions: q,
-        velocities: v,
-        gripper: GripperCommand::Keep,
-        gripper_width_m: 0.0,
-    };
-    let pieces = least_times(path, speed);
-    let length: f64 = pieces.iter().sum();
-    if path.len() < 2 || length <= 1e-12 {
-        return vec![wp(0.0, path[0], [0.0; 6])];
+    let speed = &limits.speed_rad_s;
+    let spline = JointSpline::through(path, speed);
+    if spline.length() <= 1e-12 {
+        return vec![still(path[0])];
     }
-    let s_accel = (0..6)
-        .map(|i| accel[i] / speed[i])
-        .fold(f64::INFINITY, f64::min);
-    let profile = Profile::new(length, s_accel);
-    let knots_s: Vec<f64> = std::iter::once(0.0)
-        .chain(pieces.iter().scan(0.0, |s, d| {
-            *s += d;
-            Some(*s)
-        }))
+    let intervals = ((spline.length() / GRID_SPACING).ceil() as usize).max(MIN_GRID_INTERVALS);
+    let grid: Vec<f64> = (0..=intervals)
+        .map(|k| spline.length() * k as f64 / intervals as f64)
         .collect();
-
-    // Sample times: a uniform grid, the profile's phase changes and every knot.
-    let mut times: Vec<f64> = (0..=((profile.t_total / SAMPLE_DT_S).ceil() as usize))
-        .map(|k| (k as f64 * SAMPLE_DT_S).min(profile.t_total))
-        .collect();
-    times.extend([profile.t_acc, profile.t_total - profile.t_acc]);
-    times.extend(knots_s.iter().map(|&s| profile.time_of(s)));
-    times.sort_by(f64::total_cmp);
-    // A little over the executor's minimum, so differences taken later still pass.
-    let times = thin(&times, limits.min_interval_s * 1.01);
-
-    let mut out: Vec<TimedWaypoint> = times
-        .into_iter()
-        .map(|t| {
-            let (s, s_dot) = profile.at(t);
-            let (q, dq_ds) = point_at(path, &pieces, &knots_s, s);
-            wp(t, q, std::array::from_fn(|i| dq_ds[i] * s_dot))
-        })
-        .collect();
-    slow_to_fit(&mut out, limits);
-    out
-}
-
-/// Sorted `times` with none closer than `gap` to the one kept before it; the first and
-/// the last are always kept (the run starts and ends at rest there).
-fn thin(times: &[f64], gap: f64) -> Vec<f64> {
-    let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
-        return Vec::new();
-    };
-    let mut kept = vec![first];
-    for &t in &times[1..] {
-        if t - kept[kept.len() - 1] >= gap {
-            kept.push(t);
+    // Where what the executor follows between two samples (the cubic Hermite through
+    // them) would overshoot a limit, that stretch alone is slowed and the path timed
+    // again; a few passes settle it.
+    let mut scale = vec![1.0; grid.len()];
+    let mut run = Vec::new();
+    for _ in 0..LOCAL_PASSES {
+        let timed = topp::parameterize(&spline, &grid, speed, &limits.accel_rad_s2, &scale);
+        let (samples, at) = sample(&spline, &timed, limits);
+        run = samples;
+        let mut settled = true;
+        for (k, pair) in run.windows(2).enumerate() {
+            let over = overshoot(&pair[0], &pair[1], limits);
+            if over > 1.0 + 1e-9 {
+                settled = false;
+                for g in &mut scale[at[k]..=at[k + 1]] {
+                    *g = g.min(1.0 / (over * (1.0 + SLOW_MARGIN)));
+                }
+            }
+        }
+        if settled {
+            return run;
         }
     }
-    while kept.len() > 1 && last - kept[kept.len() - 1] < gap {
-        kept.pop();
+    // What the passes left is slowed as a whole.
+    slow_to_fit(&mut run, limits);
+    run
+}
+
+/// The grid of the time-optimal parameterisation: no coarser than this much of the path's
+/// parameter (about 10 ms of the fastest joint move at full speed) per interval ...
+const GRID_SPACING: f64 = 0.0025;
+/// ... and at least this many intervals on a short path.
+const MIN_GRID_INTERVALS: usize = 100;
+/// Passes of local slow-down before the rest is slowed as a whole.
+const LOCAL_PASSES: usize = 8;
+/// How much more than an overshoot a stretch is slowed by, so the next pass need not
+/// come back for rounding.
+const SLOW_MARGIN: f64 = 1e-3;
+
+/// The arm at rest at `q`.
+fn still(q: Joints) -> TimedWaypoint {
+    TimedWaypoint {
+        time_s: 0.0,
+        positions: q,
+        velocities: [0.0; 6],
+        gripper: GripperCommand::Keep,
+        gripper_width_m: 0.0,
     }
-    if last > first {
-        kept.push(last);
+}
+
+/// The timed path at its grid points, none closer than the executor's shortest interval
+/// (the first and last kept), and the grid index each sample came from.
+fn sample(
+    spline: &JointSpline,
+    timed: &topp::Parameterized,
+    limits: &TimingLimits,
+) -> (Vec<TimedWaypoint>, Vec<usize>) {
+    let times = timed.times();
+    let gap = limits.min_interval_s * 1.01;
+    let last = times.len() - 1;
+    let mut kept: Vec<usize> = vec![0];
+    for k in 1..last {
+        if times[k] - times[kept[kept.len() - 1]] >= gap && times[last] - times[k] >= gap {
+            kept.push(k);
+        }
     }
-    kept
+    kept.push(last);
+    let samples = kept
+        .iter()
+        .map(|&k| {
+            let p = spline.at(timed.grid[k]);
+            let s_dot = timed.x[k].sqrt();
+            TimedWaypoint {
+                time_s: times[k],
+                velocities: if k == last {
+                    [0.0; 6]
+                } else {
+                    p.d1.map(|d| d * s_dot)
+                },
+                ..still(p.q)
+            }
+        })
+        .collect();
+    (samples, kept)
+}
+
+/// By how much the cubic Hermite from `a` to `b` exceeds the limits as a time scale: the
+/// factor by which slowing it down (time × k) brings it within them.
+fn overshoot(a: &TimedWaypoint, b: &TimedWaypoint, limits: &TimingLimits) -> f64 {
+    let (a, b) = (knot(a), knot(b));
+    let mut k: f64 = limits.min_interval_s * 1.01 / (b.time_from_start_s - a.time_from_start_s);
+    for j in 0..6 {
+        let cubic = HermiteCubic::new(&a, &b, j);
+        let accel = cubic.end_accelerations().map(f64::abs);
+        k = k.max((accel[0].max(accel[1]) / limits.accel_rad_s2[j]).sqrt());
+        if let Some(tau) = cubic.speed_peak_time() {
+            k = k.max(cubic.velocity(tau).abs() / limits.speed_rad_s[j]);
+        }
+    }
+    k
 }
 
 /// The wire's knot of a timed waypoint (for the cubic the executor follows).
@@ -227,27 +214,14 @@ fn knot(w: &TimedWaypoint) -> Waypoint {
     }
 }
 
-/// Slows a run down uniformly (time × k, velocities ÷ k) until what the executor
-/// follows between the samples, the cubic Hermite through them, keeps within the speed
-/// and acceleration limits, and its samples lie the minimum interval apart. The profile
-/// bounds only the acceleration along the path; on a curved path (a straight line of the
-/// flange is one in joint space) the turning adds ṡ² · d²q/ds², and where a sample's
-/// velocity averages two path pieces the cubic adds its own. Slowing by k divides both
-/// by k².
+/// Slows a run down uniformly (time × k, velocities ÷ k) by the largest overshoot of its
+/// intervals, which brings every one within the limits: slowing by k divides a cubic's
+/// speed by k and its acceleration by k².
 fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits) {
-    let mut k: f64 = 1.0;
-    for pair in run.windows(2) {
-        let (a, b) = (knot(&pair[0]), knot(&pair[1]));
-        k = k.max(limits.min_interval_s * 1.01 / (b.time_from_start_s - a.time_from_start_s));
-        for j in 0..6 {
-            let cubic = HermiteCubic::new(&a, &b, j);
-            let accel = cubic.end_accelerations().map(f64::abs);
-            k = k.max((accel[0].max(accel[1]) / limits.accel_rad_s2[j]).sqrt());
-            if let Some(tau) = cubic.speed_peak_time() {
-                k = k.max(cubic.velocity(tau).abs() / limits.speed_rad_s[j]);
-            }
-        }
-    }
+    let k = run
+        .windows(2)
+        .map(|pair| overshoot(&pair[0], &pair[1], limits))
+        .fold(1.0, f64::max);
     // The executor allows for rounding (1e-6 of a limit); a factor this close to 1 is that.
     if k > 1.0 + 1e-9 {
         for w in run {
@@ -255,34 +229,6 @@ fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits) {
             w.velocities = w.velocities.map(|v| v / k);
         }
     }
-}
-
-/// Position and path tangent dq/ds at s; at a knot the tangent is the mean of its pieces'.
-fn point_at(path: &[Joints], pieces: &[f64], knots_s: &[f64], s: f64) -> (Joints, Joints) {
-    let tangent = |j: usize| -> Joints {
-        if pieces[j] <= 0.0 {
-            return [0.0; 6];
-        }
-        std::array::from_fn(|i| (path[j + 1][i] - path[j][i]) / pieces[j])
-    };
-    let n = pieces.len();
-    let j = knots_s[1..]
-        .iter()
-        .position(|&k| s < k - 1e-12)
-        .unwrap_or(n - 1);
-    let u = if pieces[j] > 0.0 {
-        ((s - knots_s[j]) / pieces[j]).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let q: Joints = std::array::from_fn(|i| path[j][i] + u * (path[j + 1][i] - path[j][i]));
-    let mut t = tangent(j);
-    let at_start_knot = (s - knots_s[j]).abs() < 1e-9 && j > 0;
-    if at_start_knot {
-        let before = tangent(j - 1);
-        t = std::array::from_fn(|i| 0.5 * (t[i] + before[i]));
-    }
-    (q, t)
 }
 
 #[cfg(test)]
@@ -307,11 +253,13 @@ mod tests {
         assert_eq!(w.first().unwrap().velocities, [0.0; 6]);
         assert!(w.last().unwrap().velocities.iter().all(|v| v.abs() < 1e-9));
         assert!((w.last().unwrap().positions[0] - 2.0).abs() < 1e-12);
-        // Trapezoid: 2 s²·a/v accelerations plus the cruise at full speed.
+        // Trapezoid: 2 s²·a/v accelerations plus the cruise at full speed; the grid's
+        // interval where the cruise begins costs a little.
         let t = w.last().unwrap().time_s;
+        let exact = 2.0 / SPEED[0] + SPEED[0] / ACCEL[0];
         assert!(
-            (t - (2.0 / SPEED[0] + SPEED[0] / ACCEL[0])).abs() < 1e-9,
-            "{t}"
+            t >= exact - 1e-9 && t < exact * 1.005,
+            "{t} s, exact {exact} s"
         );
     }
 
@@ -377,27 +325,16 @@ mod tests {
         let last = w.last().unwrap();
         assert_eq!(last.velocities, [0.0; 6]);
         assert_eq!(last.positions, path[2000]);
-        // The arc's turning at full speed needs about 40 rad/s² of J2: the run is slowed
-        // to keep it within 6.98, so it takes longer than the bare profile.
-        let length: f64 = path
-            .windows(2)
-            .map(|p| {
-                (0..6)
-                    .map(|i| (p[1][i] - p[0][i]).abs() / SPEED[i])
-                    .fold(0.0, f64::max)
-            })
-            .sum();
-        let bare = Profile::new(length, ACCEL[0] / SPEED[0]).t_total;
+        // The arc's turning at full speed needs about 40 rad/s² of J2: it is timed as fast
+        // as the independent reference allows along the same spline, and no faster.
+        let spline = JointSpline::through(&path, &SPEED);
+        let reference =
+            super::super::topp_reference::least_time(&spline, &SPEED, &ACCEL, 400, 2000, 40);
+        let ratio = last.time_s / reference;
         assert!(
-            last.time_s > 1.5 * bare,
-            "{} s for a {bare} s profile",
+            (0.99..1.01).contains(&ratio),
+            "{} s, reference {reference} s",
             last.time_s
         );
-    }
-
-    #[test]
-    fn thinning_keeps_both_ends_and_the_gap() {
-        let t = thin(&[0.0, 0.0004, 0.001, 0.0015, 0.5, 0.9995, 1.0], 0.001);
-        assert_eq!(t, [0.0, 0.001, 0.5, 1.0]);
     }
 }
