@@ -102,6 +102,10 @@ enum Command {
         no_motion: bool,
         #[arg(long)]
         json: bool,
+        /// With --json: every move's kind, its geometric path (the knots it was timed
+        /// along) and its timed waypoints (t, q, q̇), to check or replay elsewhere.
+        #[arg(long, requires = "json", conflicts_with = "no_motion")]
+        waypoints: bool,
         /// Find up to K distinct plans (each next one starting another way) and report the
         /// cheapest to execute, with the others' costs.
         #[arg(long, default_value_t = 1)]
@@ -243,6 +247,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             arm,
             no_motion,
             json,
+            waypoints,
             alternatives,
         } => {
             let command = PlanCommand {
@@ -254,6 +259,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                 arm: arm.as_deref(),
                 motion: !no_motion,
                 json,
+                waypoints,
                 alternatives,
             };
             return plan(&cell, robot, &command);

@@ -92,6 +92,17 @@ pub fn spawn_with_lines(
     (child, rx)
 }
 
+/// The default cell's lid flip, as `planner plan` takes it.
+pub const LID_FLIP: [&str; 7] = [
+    "plan",
+    "--object",
+    "1t1p",
+    "--from",
+    "0.45,-0.1,0,0",
+    "--to",
+    "0.5,0.05,0.5,5",
+];
+
 /// Runs `command` to its end: exit code (-1 when killed by a signal), stdout and stderr.
 pub fn run_to_end(command: &mut std::process::Command) -> (i32, String, String) {
     let out = command.output().expect("run the binary");

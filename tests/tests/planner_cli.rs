@@ -2,16 +2,7 @@
 
 use serde_json::Value;
 
-/// The default cell's lid flip, as `planner plan` takes it.
-const LID_FLIP: [&str; 7] = [
-    "plan",
-    "--object",
-    "1t1p",
-    "--from",
-    "0.45,-0.1,0,0",
-    "--to",
-    "0.5,0.05,0.5,5",
-];
+use cell_tests::LID_FLIP;
 
 fn planner(args: &[&str]) -> (i32, String, String) {
     cell_tests::run_to_end(cell_tests::cell_command("planner").args(args))

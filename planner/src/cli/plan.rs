@@ -39,6 +39,8 @@ pub struct PlanCommand<'a> {
     pub arm: Option<&'a str>,
     pub motion: bool,
     pub json: bool,
+    /// With `json`: each move's kind, path and timed waypoints.
+    pub waypoints: bool,
     /// Plans to find (1: the first the search finds); the cheapest to execute is reported.
     pub alternatives: usize,
 }
@@ -207,6 +209,11 @@ fn plan_output(
     let report = &reports[0].1;
     if command.json {
         let mut value = json_report(planner, report);
+        if command.waypoints
+            && let Some(Ok(motion)) = &report.motion
+        {
+            value["moves"] = moves_json(motion);
+        }
         if command.alternatives > 1 {
             value["alternatives"] = reports
                 .iter()
@@ -239,6 +246,42 @@ fn plan_output(
         }
         text
     }
+}
+
+/// Every move of `motion`: its kind and transfer, the knots it was timed along, and its
+/// timed waypoints (times from the move's start; the gripper command where one is given).
+fn moves_json(motion: &MotionPlan) -> Value {
+    let mut start_s = 0.0;
+    motion
+        .moves
+        .iter()
+        .map(|m| {
+            let waypoints: Vec<Value> = m
+                .waypoints
+                .iter()
+                .map(|w| {
+                    let mut point = json!({ "t": w.time_s, "q": w.positions, "qd": w.velocities });
+                    if w.gripper != cell_ipc::GripperCommand::Keep {
+                        point["gripper"] = json!({
+                            "command": w.gripper.name().to_lowercase(),
+                            "width_m": w.gripper_width_m,
+                        });
+                    }
+                    point
+                })
+                .collect();
+            let value = json!({
+                "kind": m.kind.name(),
+                "transfer": m.transfer,
+                "start_s": start_s,
+                "duration_s": m.waypoints.last().map_or(0.0, |w| w.time_s),
+                "path": m.path,
+                "waypoints": waypoints,
+            });
+            start_s += m.waypoints.last().map_or(0.0, |w| w.time_s);
+            value
+        })
+        .collect()
 }
 
 fn json_report(planner: &RequestPlanner, report: &PlanReport) -> Value {
