@@ -50,6 +50,7 @@ fn main() {
     );
     print_header();
     let mut failures = Vec::new();
+    let mut by_kind = MotionByKind::default();
     for name in catalogue::NAMES {
         // Precompute, best of 3 (first run also warms caches).
         let precompute = (0..3)
@@ -77,6 +78,9 @@ fn main() {
             let t = Instant::now();
             let report_motion = planner.plan(name, settings.scale, r, true).expect("plan");
             motion_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            if let Some(Ok(motion)) = &report_motion.motion {
+                by_kind.add(motion, report_motion.timings.motion_ms);
+            }
             ok += usize::from(report.success() && report_motion.success());
             if let Some(reason) = report_motion.reason_code() {
                 *reasons.entry(reason).or_default() += 1;
@@ -113,7 +117,42 @@ fn main() {
     println!(
         "lazy / eager = mean ms per request of the lazy search vs checking every node's grasps first (baseline)"
     );
+    by_kind.print();
     cost_choice(&config, &robot, &settings);
+}
+
+/// Each move kind's count and total time over the planned requests' motions, and the
+/// motion planning time per move.
+#[derive(Default)]
+struct MotionByKind {
+    kinds: std::collections::BTreeMap<&'static str, (usize, f64)>,
+    moves: usize,
+    motion_ms: f64,
+}
+
+impl MotionByKind {
+    fn add(&mut self, motion: &cell_planner::motion::MotionPlan, motion_ms: f64) {
+        for m in &motion.moves {
+            let entry = self.kinds.entry(m.kind.name()).or_default();
+            entry.0 += 1;
+            entry.1 += m.waypoints.last().map_or(0.0, |w| w.time_s);
+        }
+        self.moves += motion.moves.len();
+        self.motion_ms += motion_ms;
+    }
+
+    fn print(&self) {
+        println!("motion time by move kind over the planned requests:");
+        let total: f64 = self.kinds.values().map(|k| k.1).sum();
+        for (kind, (count, seconds)) in &self.kinds {
+            println!("  {kind:<9} {count:>5} moves {seconds:>9.3} s");
+        }
+        println!(
+            "  all       {:>5} moves {total:>9.3} s; motion planning {:.3} ms per move",
+            self.moves,
+            self.motion_ms / self.moves.max(1) as f64
+        );
+    }
 }
 
 /// The table's column names.
