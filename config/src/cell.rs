@@ -40,6 +40,10 @@ pub struct RobotConfig {
     /// Per-joint acceleration limits (rad/s²). ABB publishes none for the IRB140; the default
     /// is twice each joint's speed limit per second.
     pub acceleration_limits_rad_s2: [f64; 6],
+    /// Per-joint jerk limits (rad/s³). None published either; the default builds each
+    /// joint's full acceleration over 20 ms (five of the robot's 4 ms EGM cycles), so the
+    /// commanded acceleration never changes within one cycle: 50 × the acceleration limit.
+    pub jerk_limits_rad_s3: [f64; 6],
 }
 
 /// The Robotiq 2F-85 box model (gripper frame: z = approach, y = jaw opening, origin at the

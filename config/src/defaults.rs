@@ -38,6 +38,7 @@ impl Default for RobotConfig {
         Self {
             urdf: "builtin".into(),
             acceleration_limits_rad_s2,
+            jerk_limits_rad_s3: acceleration_limits_rad_s2.map(|a| (a * 50.0 * 1e4).round() / 1e4),
         }
     }
 }

@@ -17,6 +17,7 @@ pub struct MotionParameters {
     pub yaw_samples: u32,
     pub intermediate_offset_m: [f64; 2],
     pub acceleration_limits_rad_s2: [f64; JOINT_COUNT],
+    pub jerk_limits_rad_s3: [f64; JOINT_COUNT],
     /// The executor refuses waypoints closer in time than this (s).
     pub min_waypoint_interval_s: f64,
 }
@@ -55,6 +56,7 @@ impl CellModel {
             yaw_samples: p.yaw_samples,
             intermediate_offset_m: p.intermediate_offset_m,
             acceleration_limits_rad_s2: config.robot.acceleration_limits_rad_s2,
+            jerk_limits_rad_s3: config.robot.jerk_limits_rad_s3,
             min_waypoint_interval_s: config.executor.min_waypoint_interval_s,
         };
         let gripper = GripperModel::new(config.gripper.clone());

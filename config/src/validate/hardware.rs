@@ -94,13 +94,24 @@ pub fn check_robot_and_gripper(c: &mut Checker, config: &CellConfig) {
             "must be \"builtin\" or a path to a URDF file",
         );
     }
-    for (i, a) in config.robot.acceleration_limits_rad_s2.iter().enumerate() {
-        c.positive(
-            &format!("robot.acceleration_limits_rad_s2[{i}]"),
-            *a,
+    let robot = &config.robot;
+    for (key, limits, hi, unit) in [
+        (
+            "acceleration_limits_rad_s2",
+            &robot.acceleration_limits_rad_s2,
             200.0,
             "rad/s²",
-        );
+        ),
+        (
+            "jerk_limits_rad_s3",
+            &robot.jerk_limits_rad_s3,
+            1e5,
+            "rad/s³",
+        ),
+    ] {
+        for (i, v) in limits.iter().enumerate() {
+            c.positive(&format!("robot.{key}[{i}]"), *v, hi, unit);
+        }
     }
     let g = &config.gripper;
     c.positive("gripper.stroke_m", g.stroke_m, 0.3, "m");

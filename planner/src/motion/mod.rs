@@ -9,12 +9,14 @@
 //! - [`MotionPlan::waypoints`]: the timed waypoints with gripper commands, the stream the
 //!   executor runs.
 
+mod jerk;
 mod moves;
 #[cfg(test)]
 mod optimality;
 pub mod path;
 pub mod put_down;
 pub mod spline;
+mod timed;
 pub mod timing;
 pub mod topp;
 #[cfg(test)]

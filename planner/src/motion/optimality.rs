@@ -26,6 +26,9 @@ fn compare(
     let own = TimingLimits {
         speed_rad_s: cell.robot.velocity_limits(),
         accel_rad_s2: cell.params.acceleration_limits_rad_s2,
+        // Against a reference of speed and acceleration alone: no jerk limit (the jerk
+        // tests measure what one costs).
+        jerk_rad_s3: [f64::INFINITY; 6],
         min_interval_s: cell.params.min_waypoint_interval_s,
     };
     let limits = limits(&own);

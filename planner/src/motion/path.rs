@@ -350,6 +350,7 @@ impl<'a> MoveBuilder<'a> {
         let limits = TimingLimits {
             speed_rad_s: robot.velocity_limits(),
             accel_rad_s2: self.cell.params.acceleration_limits_rad_s2,
+            jerk_rad_s3: self.cell.params.jerk_limits_rad_s3,
             min_interval_s: self.cell.params.min_waypoint_interval_s,
         };
         let mut waypoints = time_path(&path, &limits);

@@ -7,35 +7,19 @@
 //! cubic Hermite between two samples follows it; where the cubic would still overshoot a
 //! limit, only that stretch is slowed.
 
+use cell_ipc::GripperCommand;
 use cell_ipc::hermite::HermiteCubic;
-use cell_ipc::{GripperCommand, Waypoint};
 
+use super::jerk;
 use super::spline::JointSpline;
+use super::timed::knot;
+pub use super::timed::{TimedWaypoint, TimingLimits};
 use super::topp;
 use crate::kinematics::Joints;
-
-/// A knot of a timed trajectory.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimedWaypoint {
-    pub time_s: f64,
-    pub positions: Joints,
-    pub velocities: Joints,
-    pub gripper: GripperCommand,
-    pub gripper_width_m: f64,
-}
 
 /// A knot where some joint's full-speed velocity would change by more than this fraction of
 /// its speed limit is a corner: the path stops there instead of turning at speed.
 const CORNER_FRACTION: f64 = 0.02;
-
-/// How the executor will run the waypoints: its shortest waypoint interval and its limits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimingLimits {
-    pub speed_rad_s: Joints,
-    pub accel_rad_s2: Joints,
-    /// No two waypoints closer in time than this (s).
-    pub min_interval_s: f64,
-}
 
 /// Timed waypoints along `path` from rest to rest, stopping at corners.
 pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
@@ -44,7 +28,11 @@ pub fn time_path(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
     for run in runs {
         let offset = out.last().map_or(0.0, |w| w.time_s);
         let skip = usize::from(!out.is_empty());
-        out.extend(time_run(run, limits).into_iter().skip(skip).map(|mut w| {
+        let mut timed = jerk::limit_jerk(&time_run(run, limits), limits);
+        // What the executor follows between the samples, checked once more with the jerk;
+        // the averaging keeps within the limits, so this slows nothing but for rounding.
+        slow_to_fit(&mut timed, limits, true);
+        out.extend(timed.into_iter().skip(skip).map(|mut w| {
             w.time_s += offset;
             w
         }));
@@ -113,7 +101,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         run = samples;
         let mut settled = true;
         for (k, pair) in run.windows(2).enumerate() {
-            let over = overshoot(&pair[0], &pair[1], limits);
+            let over = overshoot(&pair[0], &pair[1], limits, false);
             if over > 1.0 + 1e-9 {
                 settled = false;
                 for g in &mut scale[at[k]..=at[k + 1]] {
@@ -126,7 +114,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         }
     }
     // What the passes left is slowed as a whole.
-    slow_to_fit(&mut run, limits);
+    slow_to_fit(&mut run, limits, false);
     run
 }
 
@@ -188,9 +176,11 @@ fn sample(
     (samples, kept)
 }
 
-/// By how much the cubic Hermite from `a` to `b` exceeds the limits as a time scale: the
-/// factor by which slowing it down (time × k) brings it within them.
-fn overshoot(a: &TimedWaypoint, b: &TimedWaypoint, limits: &TimingLimits) -> f64 {
+/// By how much the cubic Hermite from `a` to `b` exceeds the limits (the jerk limit too
+/// with `jerk`) as a time scale: the factor by which slowing it down (time × k) brings it
+/// within them. Slowing by k divides a cubic's speed by k, its acceleration by k² and its
+/// jerk by k³.
+fn overshoot(a: &TimedWaypoint, b: &TimedWaypoint, limits: &TimingLimits, jerk: bool) -> f64 {
     let (a, b) = (knot(a), knot(b));
     let mut k: f64 = limits.min_interval_s * 1.01 / (b.time_from_start_s - a.time_from_start_s);
     for j in 0..6 {
@@ -200,27 +190,19 @@ fn overshoot(a: &TimedWaypoint, b: &TimedWaypoint, limits: &TimingLimits) -> f64
         if let Some(tau) = cubic.speed_peak_time() {
             k = k.max(cubic.velocity(tau).abs() / limits.speed_rad_s[j]);
         }
+        if jerk {
+            k = k.max((6.0 * cubic.c3.abs() / limits.jerk_rad_s3[j]).cbrt());
+        }
     }
     k
 }
 
-/// The wire's knot of a timed waypoint (for the cubic the executor follows).
-fn knot(w: &TimedWaypoint) -> Waypoint {
-    Waypoint {
-        time_from_start_s: w.time_s,
-        positions_rad: w.positions,
-        velocities_rad_s: w.velocities,
-        ..Waypoint::default()
-    }
-}
-
 /// Slows a run down uniformly (time × k, velocities ÷ k) by the largest overshoot of its
-/// intervals, which brings every one within the limits: slowing by k divides a cubic's
-/// speed by k and its acceleration by k².
-fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits) {
+/// intervals (with or without the jerk), which brings every one within the limits.
+fn slow_to_fit(run: &mut [TimedWaypoint], limits: &TimingLimits, jerk: bool) {
     let k = run
         .windows(2)
-        .map(|pair| overshoot(&pair[0], &pair[1], limits))
+        .map(|pair| overshoot(&pair[0], &pair[1], limits, jerk))
         .fold(1.0, f64::max);
     // The executor allows for rounding (1e-6 of a limit); a factor this close to 1 is that.
     if k > 1.0 + 1e-9 {
@@ -238,29 +220,40 @@ mod tests {
     // The IRB140's speed limits (200, 200, 260, 360, 360, 450 °/s), rounded.
     const SPEED: Joints = [3.49, 3.49, 4.54, 6.3, 6.3, 7.85];
     const ACCEL: Joints = [6.98, 6.98, 9.08, 12.6, 12.6, 15.7];
+    const JERK: Joints = [349.0, 349.0, 454.0, 628.0, 628.0, 785.0];
     const LIMITS: TimingLimits = TimingLimits {
         speed_rad_s: SPEED,
         accel_rad_s2: ACCEL,
+        jerk_rad_s3: JERK,
         min_interval_s: 0.001,
+    };
+    const NO_JERK: TimingLimits = TimingLimits {
+        jerk_rad_s3: [f64::INFINITY; 6],
+        ..LIMITS
     };
 
     #[test]
     fn a_long_move_reaches_but_never_exceeds_the_slowest_joint_speed() {
         let path = [[0.0; 6], [2.0, 0.0, 0.0, 0.0, 0.0, 0.0]];
-        let w = time_path(&path, &LIMITS);
-        let peak = w.iter().map(|w| w.velocities[0].abs()).fold(0.0, f64::max);
-        assert!((peak - SPEED[0]).abs() < 1e-9, "{peak}");
-        assert_eq!(w.first().unwrap().velocities, [0.0; 6]);
-        assert!(w.last().unwrap().velocities.iter().all(|v| v.abs() < 1e-9));
-        assert!((w.last().unwrap().positions[0] - 2.0).abs() < 1e-12);
         // Trapezoid: 2 s²·a/v accelerations plus the cruise at full speed; the grid's
-        // interval where the cruise begins costs a little.
-        let t = w.last().unwrap().time_s;
+        // interval where the cruise begins costs a little. With the jerk limited, each
+        // change of acceleration takes a/j = 20 ms more, and the rounding of the samples
+        // where the averaged motion changes its jerk a little more.
         let exact = 2.0 / SPEED[0] + SPEED[0] / ACCEL[0];
-        assert!(
-            t >= exact - 1e-9 && t < exact * 1.005,
-            "{t} s, exact {exact} s"
-        );
+        for (limits, least, most) in [
+            (NO_JERK, exact, exact * 1.005),
+            (LIMITS, exact + 0.02, (exact + 0.02) * 1.01),
+        ] {
+            let w = time_path(&path, &limits);
+            let peak = w.iter().map(|w| w.velocities[0].abs()).fold(0.0, f64::max);
+            assert!(peak <= SPEED[0] + 1e-9 && peak > 0.99 * SPEED[0], "{peak}");
+            assert_eq!(w.first().unwrap().velocities, [0.0; 6]);
+            assert!(w.last().unwrap().velocities.iter().all(|v| v.abs() < 1e-9));
+            assert!((w.last().unwrap().positions[0] - 2.0).abs() < 1e-12);
+            let t = w.last().unwrap().time_s;
+            assert!(t >= least - 1e-9 && t < most, "{t} s, exact {least} s");
+            assert_executable(&w, &limits);
+        }
     }
 
     #[test]
@@ -271,35 +264,61 @@ mod tests {
             [0.35, -0.2, 0.55, 1.0, -0.4, 2.1],
         ];
         let w = time_path(&path, &LIMITS);
+        assert_executable(&w, &LIMITS);
         for pair in w.windows(2) {
             let dt = pair[1].time_s - pair[0].time_s;
-            assert!(dt > 0.0);
-            for i in 0..6 {
-                assert!(pair[1].velocities[i].abs() <= SPEED[i] + 1e-9);
+            for (i, limit) in ACCEL.iter().enumerate() {
                 let a = (pair[1].velocities[i] - pair[0].velocities[i]) / dt;
                 assert!(
-                    a.abs() <= ACCEL[i] * 1.05 + 1e-6,
+                    a.abs() <= limit * (1.0 + 1e-6),
                     "joint {i}: {a} over {dt} s"
                 );
             }
         }
     }
 
-    /// What the executor checks of each interval: gap, the cubic's acceleration and peak
-    /// speed.
-    fn assert_executable(w: &[TimedWaypoint]) {
+    /// What the executor checks of each interval: gap, the cubic's acceleration, peak
+    /// speed and jerk; and, which it does not, that the acceleration changes across a
+    /// sample by no more than the jerk limit allows over the shortest interval.
+    fn assert_executable(w: &[TimedWaypoint], limits: &TimingLimits) {
+        let mut before: Option<Joints> = None;
         for pair in w.windows(2) {
             let (a, b) = (knot(&pair[0]), knot(&pair[1]));
-            assert!(b.time_from_start_s - a.time_from_start_s >= LIMITS.min_interval_s);
+            assert!(b.time_from_start_s - a.time_from_start_s >= limits.min_interval_s);
+            let mut ends = [0.0; 6];
             for j in 0..6 {
                 let cubic = HermiteCubic::new(&a, &b, j);
-                for acc in cubic.end_accelerations() {
-                    assert!(acc.abs() <= ACCEL[j] * (1.0 + 1e-6), "J{} {acc}", j + 1);
+                let [first, last] = cubic.end_accelerations();
+                for acc in [first, last] {
+                    assert!(
+                        acc.abs() <= limits.accel_rad_s2[j] * (1.0 + 1e-6),
+                        "J{} {acc}",
+                        j + 1
+                    );
                 }
                 if let Some(tau) = cubic.speed_peak_time() {
-                    assert!(cubic.velocity(tau).abs() <= SPEED[j] * (1.0 + 1e-6));
+                    assert!(cubic.velocity(tau).abs() <= limits.speed_rad_s[j] * (1.0 + 1e-6));
                 }
+                let jerk = 6.0 * cubic.c3;
+                assert!(
+                    jerk.abs() <= limits.jerk_rad_s3[j] * (1.0 + 1e-6),
+                    "J{} {jerk}",
+                    j + 1
+                );
+                if let Some(before) = before
+                    && limits.jerk_rad_s3[j].is_finite()
+                {
+                    let jump = (first - before[j]).abs();
+                    assert!(
+                        jump <= limits.jerk_rad_s3[j] * limits.min_interval_s,
+                        "J{}: the acceleration jumps by {jump} at {} s",
+                        j + 1,
+                        a.time_from_start_s
+                    );
+                }
+                ends[j] = last;
             }
+            before = Some(ends);
         }
     }
 
@@ -320,21 +339,25 @@ mod tests {
                 ]
             })
             .collect();
-        let w = time_path(&path, &LIMITS);
-        assert_executable(&w);
-        let last = w.last().unwrap();
-        assert_eq!(last.velocities, [0.0; 6]);
-        assert_eq!(last.positions, path[2000]);
-        // The arc's turning at full speed needs about 40 rad/s² of J2: it is timed as fast
-        // as the independent reference allows along the same spline, and no faster.
         let spline = JointSpline::through(&path, &SPEED);
         let reference =
             super::super::topp_reference::least_time(&spline, &SPEED, &ACCEL, 400, 2000, 40);
-        let ratio = last.time_s / reference;
-        assert!(
-            (0.99..1.01).contains(&ratio),
-            "{} s, reference {reference} s",
-            last.time_s
-        );
+        for limits in [NO_JERK, LIMITS] {
+            let w = time_path(&path, &limits);
+            assert_executable(&w, &limits);
+            let last = w.last().unwrap();
+            assert_eq!(last.velocities, [0.0; 6]);
+            assert_eq!(last.positions, path[2000]);
+            // The arc's turning at full speed needs about 40 rad/s² of J2: without a jerk
+            // limit it is timed as fast as the independent reference allows along the
+            // same spline, and no faster; with one, within 5 % of that.
+            let ratio = last.time_s / reference;
+            let most = if limits == NO_JERK { 1.01 } else { 1.05 };
+            assert!(
+                (0.99..most).contains(&ratio),
+                "{} s, reference {reference} s",
+                last.time_s
+            );
+        }
     }
 }

@@ -154,6 +154,7 @@ fn slow_down(
                     .map_or(0.0, |tau| cubic.velocity(tau).abs())
                     .max(pair[0].velocities_rad_s[j].abs());
                 accel[0].max(accel[1]) <= limits.accel_rad_s2[j] * MARGIN
+                    && 6.0 * cubic.c3.abs() <= limits.jerk_rad_s3[j] * MARGIN
                     && speed <= limits.speed_rad_s[j]
             })
     });
@@ -222,6 +223,7 @@ pub fn replacement(
     let limits = TimingLimits {
         speed_rad_s: cell.robot.velocity_limits(),
         accel_rad_s2: cell.params.acceleration_limits_rad_s2,
+        jerk_rad_s3: cell.params.jerk_limits_rad_s3,
         min_interval_s: cell.params.min_waypoint_interval_s,
     };
     let rest = rest_on_path(&exe.segments, exe.streamed(), &state, &limits, id)?;
@@ -243,6 +245,7 @@ mod tests {
     const LIMITS: TimingLimits = TimingLimits {
         speed_rad_s: [2.0; 6],
         accel_rad_s2: [7.0; 6],
+        jerk_rad_s3: [350.0; 6],
         min_interval_s: 0.002,
     };
 
@@ -356,6 +359,7 @@ mod tests {
             true,
             &TimingLimits {
                 accel_rad_s2: [1e3; 6],
+                jerk_rad_s3: [1e9; 6],
                 ..LIMITS
             },
         )
