@@ -206,6 +206,9 @@ wire_enum! {
         /// A replacement that cannot be made: the plan it names is not running, its time
         /// has passed or has not been streamed yet, or another replacement is pending.
         Replacement = 17,
+        /// The motion between waypoints changes its acceleration faster than a joint's
+        /// jerk limit.
+        JerkLimit = 18,
     }
 }
 

@@ -39,6 +39,7 @@ pub fn motion_limits(
         upper_rad: robot.upper_limits(),
         velocity_rad_s: robot.velocity_limits(),
         acceleration_rad_s2: config.robot.acceleration_limits_rad_s2,
+        jerk_rad_s3: config.robot.jerk_limits_rad_s3,
         max_duration_s: config.executor.max_segment_duration_s,
         min_interval_s: config.executor.min_waypoint_interval_s,
         stroke_m: gripper.stroke_m(),

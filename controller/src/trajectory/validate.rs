@@ -2,8 +2,8 @@
 //!
 //! - [`check_segment`]: everything a segment carries, against the arm's limits: counts,
 //!   flags, finite numbers, time, the part pose, the gripper, and the *motion* between the
-//!   knots (each interval's cubic: its position extrema, its peak speed and its
-//!   acceleration). It needs nothing of the executor's state, so the IPC thread runs it
+//!   knots (each interval's cubic: its position extrema, its peak speed, its
+//!   acceleration and its jerk). It needs nothing of the executor's state, so the IPC thread runs it
 //!   before a segment is queued.
 //! - [`check_continuation`]: sequence and continuity with where the arm will be when the
 //!   segment starts. The control logic runs it against its live state; it neither
@@ -39,6 +39,7 @@ pub struct MotionLimits {
     pub upper_rad: Joints,
     pub velocity_rad_s: Joints,
     pub acceleration_rad_s2: Joints,
+    pub jerk_rad_s3: Joints,
     /// Longest segment (s).
     pub max_duration_s: f64,
     /// Shortest time between two waypoints (s).
@@ -321,8 +322,9 @@ fn check_ends_at_rest(waypoints: &[Waypoint], limits: &MotionLimits) -> Result<(
 }
 
 /// The motion between two knots, joint by joint: position extrema within the limits,
-/// the peak speed within the speed limit, and the acceleration (linear in time, so its
-/// largest magnitude is at an end) within the acceleration limit.
+/// the peak speed within the speed limit, the acceleration (linear in time, so its
+/// largest magnitude is at an end) within the acceleration limit, and the jerk (constant)
+/// within the jerk limit.
 fn check_interval(
     a: &Waypoint,
     b: &Waypoint,
@@ -353,6 +355,20 @@ fn check_interval(
                     j,
                 ));
             }
+        }
+        let (value_rad_s3, limit_rad_s3) = (6.0 * cubic.c3, limits.jerk_rad_s3[j]);
+        if !within(value_rad_s3, limit_rad_s3 * (1.0 + LIMIT_SLACK)) {
+            return Err((
+                Rejection::new(
+                    RejectReason::JerkLimit,
+                    Problem::JerkLimit {
+                        value_rad_s3,
+                        limit_rad_s3,
+                        at_s: t0,
+                    },
+                ),
+                j,
+            ));
         }
     }
     Ok(())

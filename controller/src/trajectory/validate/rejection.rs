@@ -78,6 +78,12 @@ pub enum Problem {
         limit_rad_s2: f64,
         at_s: f64,
     },
+    /// Over the interval from `at_s` (a cubic's jerk is constant on it).
+    JerkLimit {
+        value_rad_s3: f64,
+        limit_rad_s3: f64,
+        at_s: f64,
+    },
     NotReady {
         mode: ExecutorMode,
     },
@@ -189,6 +195,7 @@ impl std::fmt::Display for Rejection {
             p @ (Problem::PositionLimit { .. }
             | Problem::SpeedLimit { .. }
             | Problem::AccelerationLimit { .. }
+            | Problem::JerkLimit { .. }
             | Problem::EndsMoving { .. }
             | Problem::PositionGap { .. }
             | Problem::VelocityGap { .. }) => joint_text(p, j, f),
@@ -306,6 +313,14 @@ fn joint_text(p: Problem, j: usize, f: &mut std::fmt::Formatter<'_>) -> std::fmt
         } => write!(
             f,
             "J{j} accelerates at {value_rad_s2:.4} rad/s² at {at_s:.4} s, over its {limit_rad_s2:.4} rad/s²"
+        ),
+        Problem::JerkLimit {
+            value_rad_s3,
+            limit_rad_s3,
+            at_s,
+        } => write!(
+            f,
+            "J{j}'s acceleration changes at {value_rad_s3:.1} rad/s³ from {at_s:.4} s to the next waypoint, over its {limit_rad_s3:.1} rad/s³ (robot.jerk_limits_rad_s3)"
         ),
         Problem::EndsMoving {
             velocity_rad_s,

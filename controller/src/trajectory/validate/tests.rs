@@ -333,3 +333,35 @@ fn the_checked_cubic_is_the_interpolated_one() {
         assert!((cubic.velocity(tau) - v[0]).abs() < 1e-12);
     }
 }
+
+#[test]
+fn an_acceleration_changed_faster_than_the_jerk_limit_is_refused() {
+    // Rest to rest over h with both ends still: the cubic's jerk is 12·Δq/h³ and its
+    // acceleration at the ends 6·Δq/h². J1 by 4 mrad over 60 ms: 222 rad/s³ and
+    // 6.7 rad/s², within J1's 349 and 6.98; by 0.9 mrad over 30 ms: 6 rad/s², within, but
+    // 400 rad/s³, over: the jerk is what refuses it.
+    let within = mid_plan(segment(&[
+        (0.0, j1(0.0), [0.0; 6]),
+        (0.06, j1(0.004), [0.0; 6]),
+    ]));
+    check_segment(&within, &limits()).expect("222 rad/s³ is within 349");
+    let over = mid_plan(segment(&[
+        (0.0, j1(0.0), [0.0; 6]),
+        (0.03, j1(0.0009), [0.0; 6]),
+    ]));
+    let e = rejection(&over);
+    assert_eq!(e.reason, RejectReason::JerkLimit, "{e}");
+    assert_eq!((e.waypoint, e.joint), (Some(0), Some(0)));
+    match e.problem {
+        Problem::JerkLimit {
+            value_rad_s3,
+            limit_rad_s3,
+            at_s,
+        } => {
+            assert!((value_rad_s3.abs() - 400.0).abs() < 1e-6, "{value_rad_s3}");
+            assert_eq!((limit_rad_s3, at_s), (limits().jerk_rad_s3[0], 0.0));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().contains("rad/s³"), "{e}");
+}
