@@ -72,3 +72,28 @@ impl Run {
         self.out
     }
 }
+
+/// Every state `arm` publishes on `root` (polled faster than the loop runs, so most ticks
+/// are seen), until `stop` is set.
+pub fn sample_states(
+    root: String,
+    arm: &'static str,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> std::thread::JoinHandle<Vec<cell_ipc::JointState>> {
+    std::thread::spawn(move || {
+        let names = cell_ipc::ServiceNames::new(&root);
+        let node = cell_ipc::services::create_node(&names.node("state-sampler")).unwrap();
+        let states = cell_ipc::services::state_subscriber(&node, &names, arm).unwrap();
+        let mut seen: Vec<cell_ipc::JointState> = Vec::new();
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Some(s) = states.latest().unwrap() {
+                let s = *s.payload();
+                if seen.last().is_none_or(|last| last.tick != s.tick) {
+                    seen.push(s);
+                }
+            }
+            std::thread::sleep(Duration::from_micros(300));
+        }
+        seen
+    })
+}

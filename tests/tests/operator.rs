@@ -10,7 +10,7 @@ use cell_ipc::services::{self, create_node};
 use cell_ipc::{ExecutorMode, ServiceNames};
 use cell_tests::unique_root;
 
-use cell_tests::run::{Run, cell};
+use cell_tests::run::{Run, cell, sample_states};
 
 #[test]
 fn with_no_cell_running_the_commands_say_so_and_fail() {
@@ -117,30 +117,6 @@ fn hold_and_resume_finish_the_task_and_stop_then_reset_lets_the_next_one_run() {
     );
 }
 
-/// Every state `arm1` publishes on `root` (polled faster than the loop runs, so most
-/// ticks are seen), until `stop` is set.
-fn sample_states(
-    root: String,
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-) -> std::thread::JoinHandle<Vec<cell_ipc::JointState>> {
-    std::thread::spawn(move || {
-        let names = ServiceNames::new(&root);
-        let node = create_node(&names.node("operator-sampler")).unwrap();
-        let states = services::state_subscriber(&node, &names, "arm1").unwrap();
-        let mut seen: Vec<cell_ipc::JointState> = Vec::new();
-        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-            if let Some(s) = states.latest().unwrap() {
-                let s = *s.payload();
-                if seen.last().is_none_or(|last| last.tick != s.tick) {
-                    seen.push(s);
-                }
-            }
-            std::thread::sleep(Duration::from_micros(300));
-        }
-        seen
-    })
-}
-
 /// The seconds of motion a `planned    TASK: …, D s of motion in …` line states.
 fn planned_motion_s(line: &str) -> f64 {
     let before = line.split(" s of motion").next().unwrap();
@@ -155,7 +131,7 @@ fn speed_30_slows_the_running_task_within_the_limits_and_100_brings_it_back() {
     let motion_s = planned_motion_s(&planned);
     run.wait_for("executing  lid flip");
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let sampler = sample_states(root.clone(), stop.clone());
+    let sampler = sample_states(root.clone(), "arm1", stop.clone());
     std::thread::sleep(Duration::from_millis(600));
     let (code, text) = cell(&["speed", "arm1", "30", "--root", &root]);
     assert_eq!(code, 0, "{text}");

@@ -42,6 +42,9 @@ impl JointSpline {
                 q.push(*k);
             }
         }
+        // A last knot dropped for repeating the one before still ends the path exactly.
+        let n = q.len();
+        q[n - 1] = knots[knots.len() - 1];
         let m = second_derivatives(&s, &q);
         Self { s, q, m }
     }
@@ -140,6 +143,15 @@ mod tests {
         let p = spline.at(0.25);
         assert!((p.q[0] - 0.15).abs() < 1e-12 && (p.q[1] + 0.2).abs() < 1e-12);
         assert!((p.d1[0] - 0.6).abs() < 1e-12 && p.d2.iter().all(|v| *v == 0.0));
+    }
+
+    #[test]
+    fn a_repeated_last_knot_still_ends_the_path_exactly() {
+        let end = [0.3, 0.2, 0.1, 0.0, 0.0, 0.0];
+        let nearly = end.map(|v| v - 1e-14);
+        let spline = JointSpline::through(&[[0.0; 6], nearly, end], &SCALE);
+        assert_eq!(spline.knots().len(), 2);
+        assert_eq!(spline.at(spline.length()).q, end);
     }
 
     #[test]
