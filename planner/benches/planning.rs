@@ -1,7 +1,8 @@
 //! Planner figures: precompute per object, per-request planning with and without motion,
 //! and the lazy two-layer search against an eager baseline that checks every grasp of
-//! every node up front (what the two-layer graph avoids). Run with
-//! `cargo bench -p cell-planner --bench planning`.
+//! every node up front (what the two-layer graph avoids), and the motion's time by move
+//! kind. Run with `cargo bench -p cell-planner --bench planning` (`CELL_BENCH_NO_JERK=1`
+//! for the motion without its jerk limits).
 
 use std::time::Instant;
 
@@ -41,7 +42,13 @@ fn random_request(rng: &mut StdRng, planar: usize) -> PlanRequest {
 }
 
 fn main() {
-    let config = CellConfig::default();
+    let mut config = CellConfig::default();
+    // `CELL_BENCH_NO_JERK=1`: the motion timed for speed and acceleration alone, to see
+    // what the jerk limits cost.
+    if std::env::var_os("CELL_BENCH_NO_JERK").is_some() {
+        config.robot.jerk_limits_rad_s3 = [f64::INFINITY; 6];
+        println!("jerk limits off (CELL_BENCH_NO_JERK)");
+    }
     let robot = RobotModel::builtin().expect("builtin robot");
     let gripper = GripperModel::new(config.gripper.clone());
     let settings = PartSettings::from_config(&config);
