@@ -50,9 +50,9 @@ fn every_tick_of_the_default_tasks_keeps_the_speed_acceleration_and_jerk_limits(
             continue;
         }
         pairs += 1;
-        for j in 0..6 {
+        for (j, limit) in accel.iter().enumerate() {
             let dv = c.commanded_velocities_rad_s[j] - b.commanded_velocities_rad_s[j];
-            let ratio = (dv.abs() / dt - start_step).max(0.0) / accel[j];
+            let ratio = (dv.abs() / dt - start_step).max(0.0) / limit;
             worst_accel = worst_accel.max(ratio);
             assert!(
                 ratio <= 1.0 + 1e-6,
@@ -69,10 +69,10 @@ fn every_tick_of_the_default_tasks_keeps_the_speed_acceleration_and_jerk_limits(
             continue;
         }
         triples += 1;
-        for j in 0..6 {
+        for (j, limit) in jerk.iter().enumerate() {
             let v = [a, b, c].map(|s| s.commanded_velocities_rad_s[j]);
             let value = (v[2] - 2.0 * v[1] + v[0]) / (dt * dt);
-            worst_jerk = worst_jerk.max(value.abs() / jerk[j]);
+            worst_jerk = worst_jerk.max(value.abs() / limit);
         }
     }
     eprintln!(
