@@ -330,19 +330,7 @@ mod tests {
     fn a_dense_curved_path_is_executable_as_the_executor_interpolates_it() {
         // 0.2 mrad steps around an arc in J1/J2 with J4 drifting: knots crowd the
         // profile's samples and every knot's velocity averages two directions.
-        let path: Vec<Joints> = (0..=2000)
-            .map(|k| {
-                let u = k as f64 / 2000.0;
-                [
-                    0.4 * (2.0 * u).sin(),
-                    0.3 * (1.0 - (2.0 * u).cos()),
-                    0.0,
-                    0.2 * u,
-                    0.0,
-                    0.0,
-                ]
-            })
-            .collect();
+        let path: Vec<Joints> = super::super::topp_reference::arc(2000);
         let spline = JointSpline::through(&path, &SPEED);
         let reference =
             super::super::topp_reference::least_time(&spline, &SPEED, &ACCEL, 400, 2000, 40);

@@ -250,19 +250,7 @@ mod tests {
 
     #[test]
     fn no_joint_exceeds_its_limits_at_the_grid_points() {
-        let knots: Vec<Joints> = (0..=30)
-            .map(|k| {
-                let u = k as f64 / 30.0;
-                [
-                    0.4 * (2.0 * u).sin(),
-                    0.3 * (1.0 - (2.0 * u).cos()),
-                    0.0,
-                    0.2 * u,
-                    0.0,
-                    0.0,
-                ]
-            })
-            .collect();
+        let knots: Vec<Joints> = super::super::topp_reference::arc(30);
         let spline = JointSpline::through(&knots, &SPEED);
         let grid = grid(&spline, 0.01);
         let p = parameterize(&spline, &grid, &SPEED, &ACCEL, &vec![1.0; grid.len()]);

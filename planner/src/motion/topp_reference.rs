@@ -166,3 +166,20 @@ fn interpolate(values: &[f64], at: f64) -> f64 {
     }
     (1.0 - w) * values[below] + w * values[below + 1]
 }
+
+/// The tests' curved path: `intervals` + 1 knots around an arc in J1/J2 with J4 drifting.
+pub fn arc(intervals: usize) -> Vec<Joints> {
+    (0..=intervals)
+        .map(|k| {
+            let u = k as f64 / intervals as f64;
+            [
+                0.4 * (2.0 * u).sin(),
+                0.3 * (1.0 - (2.0 * u).cos()),
+                0.0,
+                0.2 * u,
+                0.0,
+                0.0,
+            ]
+        })
+        .collect()
+}
