@@ -86,14 +86,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
     if spline.length() <= 1e-12 {
         return vec![still(path[0])];
     }
-    let intervals = ((spline.length() / GRID_SPACING).ceil() as usize).max(MIN_GRID_INTERVALS);
-    // The last point exactly the path's end (L·n/n need not round to L).
-    let grid: Vec<f64> = (0..=intervals)
-        .map(|k| match k == intervals {
-            true => spline.length(),
-            false => spline.length() * k as f64 / intervals as f64,
-        })
-        .collect();
+    let grid = topp::grid(&spline, GRID_SPACING, MIN_GRID_INTERVALS);
     // Where what the executor follows between two samples (the cubic Hermite through
     // them) would overshoot a limit, that stretch alone is slowed and the path timed
     // again; a few passes settle it.

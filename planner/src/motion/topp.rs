@@ -147,17 +147,17 @@ impl Parameterized {
     }
 }
 
-/// The grid for `spline`: its knots, with every interval longer than `spacing` split
-/// evenly.
-pub fn grid(spline: &JointSpline, spacing: f64) -> Vec<f64> {
-    let mut grid = vec![0.0];
-    for w in spline.knots().windows(2) {
-        let pieces = ((w[1] - w[0]) / spacing).ceil().max(1.0) as usize;
-        for p in 1..=pieces {
-            grid.push(w[0] + (w[1] - w[0]) * p as f64 / pieces as f64);
-        }
-    }
-    grid
+/// An even grid over `spline`: intervals no longer than `spacing`, at least `fewest` of
+/// them, the last point exactly the path's end (L·n/n need not round to L).
+pub fn grid(spline: &JointSpline, spacing: f64, fewest: usize) -> Vec<f64> {
+    let length = spline.length();
+    let intervals = ((length / spacing).ceil() as usize).max(fewest);
+    (0..=intervals)
+        .map(|k| match k == intervals {
+            true => length,
+            false => length * k as f64 / intervals as f64,
+        })
+        .collect()
 }
 
 /// The time-optimal ṡ² along `spline` at the points of `grid`, from rest to rest, with
@@ -205,7 +205,7 @@ mod tests {
 
     fn duration(knots: &[Joints], accel: &Joints, spacing: f64) -> f64 {
         let spline = JointSpline::through(knots, &SPEED);
-        let grid = grid(&spline, spacing);
+        let grid = grid(&spline, spacing, 1);
         let p = parameterize(&spline, &grid, &SPEED, accel, &vec![1.0; grid.len()]);
         *p.times().last().unwrap()
     }
@@ -252,7 +252,7 @@ mod tests {
     fn no_joint_exceeds_its_limits_at_the_grid_points() {
         let knots: Vec<Joints> = super::super::topp_reference::arc(30);
         let spline = JointSpline::through(&knots, &SPEED);
-        let grid = grid(&spline, 0.01);
+        let grid = grid(&spline, 0.01, 1);
         let p = parameterize(&spline, &grid, &SPEED, &ACCEL, &vec![1.0; grid.len()]);
         assert_eq!((p.x[0], p.x[p.x.len() - 1]), (0.0, 0.0));
         for k in 0..grid.len() - 1 {
