@@ -1,18 +1,15 @@
 //! Every move of planned motions timed as fast as its path allows: each corner-free run's
-//! time against the independent phase-plane search of [`super::topp_reference`] along the
-//! same spline with the same limits, for the default cell's limits and for a wrist allowed
-//! four times its speed per second (the limits no longer in one ratio).
+//! time against the phase-plane integration of [`super::topp_reference`] (20 000 steps,
+//! its own grid, the limits checked where they are) along the same spline with the same
+//! limits, for the default cell's limits and for a wrist allowed four times its speed per
+//! second (the limits no longer in one ratio); and that integration against the
+//! dynamic-programming search, a method of another kind.
 
+use super::MoveKind;
 use super::tests::motions;
-use super::timing::{TimingLimits, runs, time_path};
-use super::topp_reference::least_time;
-use super::{MoveKind, spline::JointSpline};
+use super::timing::{TimingLimits, time_path};
+use super::topp_reference::path_time;
 use crate::plan::SupportMode;
-
-/// The reference's resolution: stations along a run, levels of ṡ², accelerations tried.
-const STATIONS: usize = 100;
-const LEVELS: usize = 2000;
-const CONTROLS: usize = 20;
 
 /// (kind, timed, reference) of every moving move of the test plans, timed with `limits`
 /// (the reference left at 0 without `reference`).
@@ -43,23 +40,7 @@ fn compare(
             continue;
         }
         let timed = time_path(&m.path, &limits).last().map_or(0.0, |w| w.time_s);
-        let reference: f64 = runs(&m.path, &limits.speed_rad_s)
-            .into_iter()
-            .map(|run| {
-                let spline = JointSpline::through(run, &limits.speed_rad_s);
-                if spline.length() <= 1e-12 {
-                    return 0.0;
-                }
-                least_time(
-                    &spline,
-                    &limits.speed_rad_s,
-                    &limits.accel_rad_s2,
-                    STATIONS,
-                    LEVELS,
-                    CONTROLS,
-                )
-            })
-            .sum();
+        let reference = path_time(&m.path, &limits);
         out.push((m.kind, timed, reference));
     }
     out
@@ -78,11 +59,12 @@ fn assert_optimal(label: &str, moves: &[(MoveKind, f64, f64)]) {
         if *r <= 0.0 {
             continue;
         }
-        // The reference converges from above (its grid only restricts the motion), so the
-        // timing may come out a little under it, never far.
+        // The integration is the path's own optimum to within its fine step; the timing
+        // meets the limits at its grid points and between its samples, not everywhere on
+        // the spline, so it may come out a hair under it, never more.
         let ratio = t / r;
         assert!(
-            (0.98..1.01).contains(&ratio),
+            (0.995..1.01).contains(&ratio),
             "{label}: a {} move takes {t:.4} s, the reference {r:.4} s ({ratio:.4}×)",
             kind.name()
         );
@@ -119,4 +101,40 @@ fn a_faster_wrist_is_used_and_still_within_one_percent() {
         fast < own,
         "{fast} s with the faster wrist, {own} s without"
     );
+}
+
+/// The phase-plane dynamic programming (an other method than the integration, with its own
+/// stations and levels) agrees with the integration from above on every move of a test
+/// plan, within what its coarser resolution costs.
+#[test]
+fn the_dynamic_programming_reference_agrees_from_above() {
+    use super::spline::JointSpline;
+    use super::timing::runs;
+    use super::topp_reference::{integrated_time, least_time};
+    let (_, cell, found) = motions("l", SupportMode::Mixed);
+    let speed = cell.robot.velocity_limits();
+    let accel = cell.params.acceleration_limits_rad_s2;
+    let mut compared = 0;
+    for m in found
+        .iter()
+        .flat_map(|f| &f.moves)
+        .filter(|m| m.path.len() >= 2)
+    {
+        for run in runs(&m.path, &speed) {
+            let spline = JointSpline::through(run, &speed);
+            if spline.length() <= 1e-12 {
+                continue;
+            }
+            let integrated = integrated_time(&spline, &speed, &accel, 20_000);
+            let programmed = least_time(&spline, &speed, &accel, 100, 1000, 20);
+            let ratio = programmed / integrated;
+            assert!(
+                (0.999..1.04).contains(&ratio),
+                "a {} run: {programmed:.4} s by the programming, {integrated:.4} s integrated",
+                m.kind.name()
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared > 20, "{compared} runs compared");
 }
