@@ -86,22 +86,40 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
     if spline.length() <= 1e-12 {
         return vec![still(path[0])];
     }
-    let grid = topp::grid(&spline, GRID_SPACING, MIN_GRID_INTERVALS);
+    let mut grid = Grid::even(&spline);
     // Where what the executor follows between two samples (the cubic Hermite through
-    // them) would overshoot a limit, that stretch alone is slowed and the path timed
-    // again; a few passes settle it.
-    let mut scale = vec![1.0; grid.len()];
+    // them) would overshoot a limit, the grid is made finer there (the cubic follows a
+    // curving path better over a shorter interval), and where it is as fine as it goes,
+    // that stretch alone is slowed; the path is timed again, and a few passes settle it.
     let mut run = Vec::new();
     for _ in 0..LOCAL_PASSES {
-        let timed = topp::parameterize(&spline, &grid, speed, &limits.accel_rad_s2, &scale);
+        let timed = topp::parameterize(
+            &spline,
+            &grid.points,
+            speed,
+            &limits.accel_rad_s2,
+            &grid.scale,
+        );
         let (samples, at) = sample(&spline, &timed, limits);
         run = samples;
         let mut settled = true;
+        let mut split = vec![false; grid.points.len() - 1];
         for (k, pair) in run.windows(2).enumerate() {
             let over = overshoot(&pair[0], &pair[1], limits, false);
-            if over > 1.0 + 1e-9 {
-                settled = false;
-                for g in &mut scale[at[k]..=at[k + 1]] {
+            if over <= 1.0 + 1e-9 {
+                continue;
+            }
+            settled = false;
+            let (from, to) = (at[k], at[k + 1]);
+            // One grid interval, long enough that its halves are still two samples:
+            // halved, a few times at most; else that stretch is slowed.
+            let splits = to == from + 1
+                && grid.depth[from] < MAX_REFINEMENTS
+                && pair[1].time_s - pair[0].time_s > 4.0 * limits.min_interval_s;
+            if splits {
+                split[from] = true;
+            } else {
+                for g in &mut grid.scale[from..=to] {
                     *g = g.min(1.0 / (over * (1.0 + SLOW_MARGIN)));
                 }
             }
@@ -109,6 +127,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         if settled {
             return run;
         }
+        grid.split(&split);
     }
     // What the passes left is slowed as a whole.
     slow_to_fit(&mut run, limits, false);
@@ -120,11 +139,91 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
 const GRID_SPACING: f64 = 0.0025;
 /// ... and at least this many intervals on a short path.
 const MIN_GRID_INTERVALS: usize = 100;
-/// Passes of local slow-down before the rest is slowed as a whole.
+/// More knots than this within one grid interval, and a change of the path's curvature
+/// d²q/ds² across it by more than this fraction of it: the path turns there within less
+/// than the grid resolves, and the grid is made finer.
+const DENSE_KNOTS: usize = 8;
+const CURVATURE_CHANGE: f64 = 0.1;
+/// Passes of local refinement and slow-down before the rest is slowed as a whole.
 const LOCAL_PASSES: usize = 8;
+/// How many times one interval of the even grid may be halved where the executor's cubic
+/// would overshoot, before that stretch is slowed instead.
+const MAX_REFINEMENTS: u8 = 2;
 /// How much more than an overshoot a stretch is slowed by, so the next pass need not
 /// come back for rounding.
 const SLOW_MARGIN: f64 = 1e-3;
+
+/// The grid a run is timed over: even at first, finer where the samples needed it, and
+/// the time scale of the limits at each point (1 but where a stretch is slowed).
+struct Grid {
+    points: Vec<f64>,
+    scale: Vec<f64>,
+    /// How many times each interval's stretch of the even grid was halved.
+    depth: Vec<u8>,
+}
+
+impl Grid {
+    /// The even grid over `spline`, halved (as often as an overshoot may halve it) where
+    /// the path's curvature changes within an interval by more than a fraction of itself:
+    /// where a blended corner begins to turn.
+    fn even(spline: &JointSpline) -> Self {
+        let points = topp::grid(spline, GRID_SPACING, MIN_GRID_INTERVALS);
+        let n = points.len();
+        let mut grid = Self {
+            points,
+            scale: vec![1.0; n],
+            depth: vec![0; n - 1],
+        };
+        let knots = spline.knots();
+        for _ in 0..MAX_REFINEMENTS {
+            let curvature: Vec<Joints> = grid.points.iter().map(|&s| spline.at(s).d2).collect();
+            let split: Vec<bool> = (0..grid.points.len() - 1)
+                .map(|k| {
+                    let (a, b) = (&curvature[k], &curvature[k + 1]);
+                    let size = (0..6)
+                        .map(|i| a[i].abs().max(b[i].abs()))
+                        .fold(0.0, f64::max);
+                    let change = (0..6).map(|i| (b[i] - a[i]).abs()).fold(0.0, f64::max);
+                    let inside = knots
+                        .partition_point(|&s| s < grid.points[k + 1])
+                        .saturating_sub(knots.partition_point(|&s| s <= grid.points[k]));
+                    inside > DENSE_KNOTS && change > CURVATURE_CHANGE * size
+                })
+                .collect();
+            grid.split(&split);
+        }
+        grid
+    }
+
+    /// Halves the intervals `split` marks; a new point's scale is the slower of its
+    /// neighbours'.
+    fn split(&mut self, split: &[bool]) {
+        if !split.contains(&true) {
+            return;
+        }
+        let n = self.points.len();
+        let mut grid = Self {
+            points: Vec::with_capacity(2 * n),
+            scale: Vec::with_capacity(2 * n),
+            depth: Vec::with_capacity(2 * n),
+        };
+        for k in 0..n - 1 {
+            grid.points.push(self.points[k]);
+            grid.scale.push(self.scale[k]);
+            if split[k] {
+                grid.points
+                    .push(0.5 * (self.points[k] + self.points[k + 1]));
+                grid.scale.push(self.scale[k].min(self.scale[k + 1]));
+                grid.depth.extend([self.depth[k] + 1; 2]);
+            } else {
+                grid.depth.push(self.depth[k]);
+            }
+        }
+        grid.points.push(self.points[n - 1]);
+        grid.scale.push(self.scale[n - 1]);
+        *self = grid;
+    }
+}
 
 /// The arm at rest at `q`.
 fn still(q: Joints) -> TimedWaypoint {
@@ -145,11 +244,12 @@ fn sample(
     limits: &TimingLimits,
 ) -> (Vec<TimedWaypoint>, Vec<usize>) {
     let times = timed.times();
-    let gap = limits.min_interval_s * 1.01;
+    let shortest = limits.min_interval_s * 1.01;
     let last = times.len() - 1;
     let mut kept: Vec<usize> = vec![0];
     for k in 1..last {
-        if times[k] - times[kept[kept.len() - 1]] >= gap && times[last] - times[k] >= gap {
+        if times[k] - times[kept[kept.len() - 1]] >= shortest && times[last] - times[k] >= shortest
+        {
             kept.push(k);
         }
     }
@@ -326,7 +426,7 @@ mod tests {
         let path: Vec<Joints> = super::super::topp_reference::arc(2000);
         let spline = JointSpline::through(&path, &SPEED);
         let reference =
-            super::super::topp_reference::least_time(&spline, &SPEED, &ACCEL, 400, 2000, 40);
+            super::super::topp_reference::integrated_time(&spline, &SPEED, &ACCEL, 20_000);
         for limits in [NO_JERK, LIMITS] {
             let w = time_path(&path, &limits);
             assert_executable(&w, &limits);
