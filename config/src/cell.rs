@@ -255,6 +255,10 @@ pub struct PlannerConfig {
     pub lift_distance_m: f64,
     /// Largest TCP displacement between two collision checks along a motion (m).
     pub collision_step_m: f64,
+    /// How far (rad, any joint) the corners of a detour are cut so the arm turns them at
+    /// speed instead of stopping; each blend is collision-checked, and a corner whose blend
+    /// is not clear is kept. 0: the arm stops at every corner.
+    pub blend_tolerance_rad: f64,
     /// Scale of built-in objects (1.0 = 100 %).
     pub object_scale: f64,
     /// `planner serve` aborts a plan with `executor_stalled` when its executor's state

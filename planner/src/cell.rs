@@ -14,6 +14,8 @@ pub struct MotionParameters {
     pub approach_distance_m: f64,
     pub lift_distance_m: f64,
     pub collision_step_m: f64,
+    /// How far a detour's corners may be cut (rad, any joint); 0 keeps them.
+    pub blend_tolerance_rad: f64,
     pub yaw_samples: u32,
     pub intermediate_offset_m: [f64; 2],
     pub acceleration_limits_rad_s2: [f64; JOINT_COUNT],
@@ -53,6 +55,7 @@ impl CellModel {
             approach_distance_m: p.approach_distance_m,
             lift_distance_m: p.lift_distance_m,
             collision_step_m: p.collision_step_m,
+            blend_tolerance_rad: p.blend_tolerance_rad,
             yaw_samples: p.yaw_samples,
             intermediate_offset_m: p.intermediate_offset_m,
             acceleration_limits_rad_s2: config.robot.acceleration_limits_rad_s2,

@@ -97,6 +97,14 @@ fn check_planner_motion(c: &mut Checker, config: &CellConfig) {
         "m (at most the pin's diameter, so no check steps over the pin)",
     );
     c.range(
+        "planner.blend_tolerance_rad",
+        p.blend_tolerance_rad,
+        0.0,
+        0.5,
+        false,
+        "rad (0 stops at every corner)",
+    );
+    c.range(
         "planner.object_scale",
         p.object_scale,
         0.1,

@@ -9,6 +9,7 @@
 //! - [`MotionPlan::waypoints`]: the timed waypoints with gripper commands, the stream the
 //!   executor runs.
 
+mod blend;
 mod jerk;
 mod moves;
 #[cfg(test)]
@@ -19,8 +20,7 @@ pub mod spline;
 mod timed;
 pub mod timing;
 pub mod topp;
-#[cfg(test)]
-mod topp_reference;
+pub mod topp_reference;
 
 use cell_ipc::GripperCommand;
 use nalgebra::Isometry3;

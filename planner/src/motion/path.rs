@@ -240,7 +240,7 @@ impl<'a> MoveBuilder<'a> {
     }
 
     /// A collision-free joint path from `from` to `to`: direct, or up–across–down through
-    /// via points raised above both ends.
+    /// via points raised above both ends, its corners blended where the blend is clear.
     pub fn joint_move(
         &self,
         from: &Joints,
@@ -263,10 +263,29 @@ impl<'a> MoveBuilder<'a> {
             .windows(2)
             .all(|w| self.check_segment(&w[0], &w[1], context).is_none())
         {
-            Ok(path)
+            Ok(self.blended(path, context))
         } else {
             Err(hit)
         }
+    }
+
+    /// The clear `path` with its corners cut within the blend tolerance: both, or the one
+    /// whose blend is clear, or neither.
+    fn blended(&self, path: Vec<Joints>, context: &MoveContext) -> Vec<Joints> {
+        let tolerance = self.cell.params.blend_tolerance_rad;
+        if tolerance <= 0.0 || path.len() < 3 {
+            return path;
+        }
+        let inner = |k: usize| k > 0 && k + 1 < path.len();
+        let all: Vec<bool> = (0..path.len()).map(inner).collect();
+        let each = (1..path.len() - 1).map(|c| (0..path.len()).map(|k| k == c).collect());
+        for round in std::iter::once(all).chain(each) {
+            let candidate = super::blend::rounded(&path, &round, tolerance);
+            if self.check_path(&candidate, context).is_none() {
+                return candidate;
+            }
+        }
+        path
     }
 
     /// The way out for a hand left next to the part (a task aborted on its way in or out):

@@ -9,7 +9,17 @@ pub(super) fn motions(
     object: &str,
     support: SupportMode,
 ) -> (PartPlan, CellModel, Vec<MotionPlan>) {
-    let (part, cell) = setup(object);
+    motions_in(object, support, |_| {})
+}
+
+/// [`motions`] in the default cell changed by `change`.
+fn motions_in(
+    object: &str,
+    support: SupportMode,
+    change: impl Fn(&mut CellModel),
+) -> (PartPlan, CellModel, Vec<MotionPlan>) {
+    let (part, mut cell) = setup(object);
+    change(&mut cell);
     let mut out = Vec::new();
     let n = part.planar.len();
     for (start, goal, yaw) in [(0, n - 1, 0.0), (1 % n, 0, 0.8), (n - 1, 1 % n, -1.2)] {
@@ -72,13 +82,18 @@ fn trajectories_stay_within_joint_and_speed_limits() {
 /// Every move of `motion` re-checked with `fine`'s step.
 fn assert_collision_free(fine: &path::MoveBuilder, motion: &MotionPlan, object: &str) {
     for m in &motion.moves {
-        for pair in m.path.windows(2) {
-            assert_eq!(
-                fine.check_segment_every_pair(&pair[0], &pair[1], &m.context),
-                None,
-                "{object}: {} move",
-                m.kind.name()
-            );
+        // The path as checked, and the path as timed: the samples the executor follows
+        // (a blended corner's spline, not only its knots).
+        let timed: Vec<Joints> = m.waypoints.iter().map(|w| w.positions).collect();
+        for (what, path) in [("path", &m.path), ("timed path", &timed)] {
+            for pair in path.windows(2) {
+                assert_eq!(
+                    fine.check_segment_every_pair(&pair[0], &pair[1], &m.context),
+                    None,
+                    "{object}: {} move, its {what}",
+                    m.kind.name()
+                );
+            }
         }
     }
 }
@@ -452,7 +467,11 @@ fn the_pair_by_pair_sweep_gives_the_reference_verdicts() {
     let mut rng = rand::rngs::StdRng::seed_from_u64(23);
     let (mut segments, mut blocked, mut thin) = (0, 0, Vec::new());
     for object in ["l", "1t1p"] {
-        let (part, cell, found) = motions(object, SupportMode::Mixed);
+        // Corners kept: a blended corner's hundreds of short segments would swamp the
+        // population (the blends are checked at 1 mm with the rest of the paths).
+        let (part, cell, found) = motions_in(object, SupportMode::Mixed, |cell| {
+            cell.params.blend_tolerance_rad = 0.0
+        });
         let builder = path::MoveBuilder::new(&part.object.solid, &cell, &cell.world);
         let step = cell.params.collision_step_m;
         for motion in &found {
