@@ -4,41 +4,25 @@
 //! kind. Run with `cargo bench -p cell-planner --bench planning` (`CELL_BENCH_NO_JERK=1`
 //! for the motion without its jerk limits).
 
+mod common;
+
 use std::time::Instant;
 
 use cell_config::CellConfig;
 use cell_planner::graph::{PartPlan, PartSettings};
 use cell_planner::object::catalogue;
-use cell_planner::plan::{
-    PlanRequest, RequestPlanner, SupportMode, TablePose, build_graph, moment,
-};
+use cell_planner::plan::{PlanRequest, RequestPlanner, build_graph, moment};
 use cell_robot::{GripperModel, RobotModel};
+use common::{REQUESTS, SEED, default_tasks, random_request};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 
-const REQUESTS: usize = 60;
 /// Requests timed against the eager baseline (it is slow by design).
 const EAGER_REQUESTS: usize = 5;
 
 fn percentile(values: &mut [f64], p: f64) -> f64 {
     values.sort_by(f64::total_cmp);
     values[((values.len() - 1) as f64 * p).round() as usize]
-}
-
-fn random_request(rng: &mut StdRng, planar: usize) -> PlanRequest {
-    let mut pose = || TablePose {
-        x_m: rng.random_range(0.3..0.7),
-        y_m: rng.random_range(-0.3..0.3),
-        yaw_rad: rng.random_range(0.0..std::f64::consts::TAU),
-        placement: rng.random_range(0..planar),
-    };
-    PlanRequest {
-        start: pose(),
-        goal: pose(),
-        support: SupportMode::Mixed,
-        planar_spot_xy: None,
-        start_kind: cell_planner::placement::PlacementKind::Planar,
-    }
 }
 
 fn main() {
@@ -48,6 +32,12 @@ fn main() {
     if std::env::var_os("CELL_BENCH_NO_JERK").is_some() {
         config.robot.jerk_limits_rad_s3 = [f64::INFINITY; 6];
         println!("jerk limits off (CELL_BENCH_NO_JERK)");
+    }
+    // `CELL_BENCH_NO_BLEND=1`: every corner of a detour stopped at, to see what blending
+    // buys.
+    if std::env::var_os("CELL_BENCH_NO_BLEND").is_some() {
+        config.planner.blend_tolerance_rad = 0.0;
+        println!("blending off (CELL_BENCH_NO_BLEND)");
     }
     let robot = RobotModel::builtin().expect("builtin robot");
     let gripper = GripperModel::new(config.gripper.clone());
@@ -72,7 +62,7 @@ fn main() {
 
         let mut planner = RequestPlanner::new(&config, robot.clone(), &config.arms[0]);
         planner.part(name, settings.scale).expect("part");
-        let mut rng = StdRng::seed_from_u64(17);
+        let mut rng = StdRng::seed_from_u64(SEED);
         let requests: Vec<PlanRequest> = (0..REQUESTS)
             .map(|_| random_request(&mut rng, part.planar.len()))
             .collect();
@@ -125,7 +115,27 @@ fn main() {
         "lazy / eager = mean ms per request of the lazy search vs checking every node's grasps first (baseline)"
     );
     by_kind.print();
+    print_default_tasks(&config, &robot);
     cost_choice(&config, &robot, &settings);
+}
+
+/// The default tasks' motion as `cell run` plans it: the arm's moves, and with the
+/// gripper's dwells.
+fn print_default_tasks(config: &CellConfig, robot: &RobotModel) {
+    let mut planner = RequestPlanner::new(config, robot.clone(), &config.arms[0]);
+    let tasks = default_tasks(&mut planner);
+    let cycle_s: f64 = tasks.iter().map(|(_, m)| m.duration_s()).sum();
+    let motion_s: f64 = tasks
+        .iter()
+        .flat_map(|(_, m)| &m.moves)
+        .filter(|m| m.path.len() > 1)
+        .filter_map(|m| m.waypoints.last())
+        .map(|w| w.time_s)
+        .sum();
+    println!(
+        "default tasks: {} planned, arm moving {motion_s:.3} s, {cycle_s:.3} s with the gripper's dwells",
+        tasks.len()
+    );
 }
 
 /// Each move kind's count and total time over the planned requests' motions, and the
@@ -238,7 +248,7 @@ fn cost_choice(config: &CellConfig, robot: &RobotModel, settings: &PartSettings)
     for name in catalogue::NAMES {
         let mut planner = RequestPlanner::new(config, robot.clone(), &config.arms[0]);
         let (part, _) = planner.part(name, settings.scale).expect("part");
-        let mut rng = StdRng::seed_from_u64(17);
+        let mut rng = StdRng::seed_from_u64(SEED);
         let requests: Vec<PlanRequest> = (0..COST_REQUESTS)
             .map(|_| random_request(&mut rng, part.planar.len()))
             .collect();

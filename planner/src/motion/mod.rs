@@ -293,4 +293,6 @@ fn open_for(width_m: f64, builder: &MoveBuilder) -> f64 {
 }
 
 #[cfg(test)]
+mod sweep_tests;
+#[cfg(test)]
 mod tests;
