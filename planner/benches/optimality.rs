@@ -47,8 +47,15 @@ fn main() {
     let speed = RobotModel::builtin()
         .expect("builtin robot")
         .velocity_limits();
-    for i in 3..6 {
-        faster.robot.acceleration_limits_rad_s2[i] = 4.0 * speed[i];
+    // J4-J6 allowed 4x their speed per second instead of 2x.
+    for (a, v) in faster
+        .robot
+        .acceleration_limits_rad_s2
+        .iter_mut()
+        .zip(speed)
+        .skip(3)
+    {
+        *a = 4.0 * v;
     }
     for (label, mut config) in [("the cell's limits", own), ("wrist 4x", faster)] {
         // Speed and acceleration alone: the reference knows no jerk.

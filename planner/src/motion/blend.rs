@@ -173,7 +173,8 @@ mod tests {
     use crate::motion::spline::JointSpline;
     use crate::motion::timing::runs;
 
-    const SPEED: Joints = [3.49, 3.49, 4.54, 6.28, 6.28, 7.85];
+    // The IRB140's speed limits (200, 200, 260, 360, 360, 450 °/s), rounded.
+    const SPEED: Joints = [3.49, 3.49, 4.54, 6.3, 6.3, 7.85];
 
     /// A detour like the planner's: up, across, down, in several joints at once.
     fn detour() -> Vec<Joints> {

@@ -207,10 +207,10 @@ impl Grid {
             scale: Vec::with_capacity(2 * n),
             depth: Vec::with_capacity(2 * n),
         };
-        for k in 0..n - 1 {
+        for (k, &halve) in split.iter().enumerate().take(n - 1) {
             grid.points.push(self.points[k]);
             grid.scale.push(self.scale[k]);
-            if split[k] {
+            if halve {
                 grid.points
                     .push(0.5 * (self.points[k] + self.points[k + 1]));
                 grid.scale.push(self.scale[k].min(self.scale[k + 1]));
