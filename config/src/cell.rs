@@ -257,7 +257,7 @@ pub struct PlannerConfig {
     pub collision_step_m: f64,
     /// How far (rad, any joint) the corners of a detour are cut so the arm turns them at
     /// speed instead of stopping; each blend is collision-checked, and a corner whose blend
-    /// is not clear is kept. 0: the arm stops at every corner.
+    /// is not clear is kept. 0 (the default, see the README): the arm stops at every corner.
     pub blend_tolerance_rad: f64,
     /// Scale of built-in objects (1.0 = 100 %).
     pub object_scale: f64,

@@ -163,7 +163,7 @@ impl Default for PlannerConfig {
             approach_distance_m: 0.05,
             lift_distance_m: 0.05,
             collision_step_m: 0.002,
-            blend_tolerance_rad: 0.05,
+            blend_tolerance_rad: 0.0,
             object_scale: 1.0,
             stall_timeout_s: 10.0,
             plan_timeout_s: 10.0,

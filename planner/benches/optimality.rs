@@ -2,7 +2,8 @@
 //! bench's requests and of the default tasks, timed by the planner for speed and
 //! acceleration, against the independent phase-plane search of
 //! `cell_planner::motion::topp_reference` along the same path with the same limits; for
-//! the default cell's limits and for a wrist allowed four times its speed per second.
+//! the default cell's limits and for a wrist allowed four times its speed per second,
+//! detours blended within 0.05 rad.
 //! Run with `cargo bench -p cell-planner --bench optimality` (`CELL_BENCH_STRIDE=N` for
 //! every Nth request only).
 
@@ -23,6 +24,9 @@ use common::{REQUESTS, SEED, default_tasks, random_request};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rayon::prelude::*;
+
+/// The blend tolerance the bench plans with (the default cell's is 0).
+const BLEND_RAD: f64 = 0.05;
 
 /// One move: where it came from, its kind, its path and the planner's time for it.
 struct Timed {
@@ -58,8 +62,10 @@ fn main() {
         *a = 4.0 * v;
     }
     for (label, mut config) in [("the cell's limits", own), ("wrist 4x", faster)] {
-        // Speed and acceleration alone: the reference knows no jerk.
+        // Speed and acceleration alone: the reference knows no jerk. Detours blended
+        // (0.05 rad), so the curved paths are measured too.
         config.robot.jerk_limits_rad_s3 = [f64::INFINITY; 6];
+        config.planner.blend_tolerance_rad = BLEND_RAD;
         let started = Instant::now();
         let (moves, limits) = planned_moves(&config, stride);
         let planned_s = started.elapsed().as_secs_f64();

@@ -2,7 +2,7 @@
 //! and the lazy two-layer search against an eager baseline that checks every grasp of
 //! every node up front (what the two-layer graph avoids), and the motion's time by move
 //! kind. Run with `cargo bench -p cell-planner --bench planning` (`CELL_BENCH_NO_JERK=1`
-//! for the motion without its jerk limits).
+//! for the motion without its jerk limits, `CELL_BENCH_BLEND_RAD=0.05` for blended detours).
 
 mod common;
 
@@ -33,11 +33,14 @@ fn main() {
         config.robot.jerk_limits_rad_s3 = [f64::INFINITY; 6];
         println!("jerk limits off (CELL_BENCH_NO_JERK)");
     }
-    // `CELL_BENCH_NO_BLEND=1`: every corner of a detour stopped at, to see what blending
-    // buys.
-    if std::env::var_os("CELL_BENCH_NO_BLEND").is_some() {
-        config.planner.blend_tolerance_rad = 0.0;
-        println!("blending off (CELL_BENCH_NO_BLEND)");
+    // `CELL_BENCH_BLEND_RAD=0.05`: detours blended within that tolerance (the default
+    // cell stops at every corner), to see what blending buys.
+    if let Some(tolerance) = std::env::var("CELL_BENCH_BLEND_RAD")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        config.planner.blend_tolerance_rad = tolerance;
+        println!("detours blended within {tolerance} rad (CELL_BENCH_BLEND_RAD)");
     }
     let robot = RobotModel::builtin().expect("builtin robot");
     let gripper = GripperModel::new(config.gripper.clone());

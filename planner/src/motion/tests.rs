@@ -5,11 +5,17 @@ use crate::plan::{PlanRequest, SupportMode, TablePose, plan_sequence};
 
 use crate::plan::test_cell as setup;
 
+/// The blend tolerance the motion tests plan with (the default cell's is 0), so their
+/// checks cover blended detours too.
+pub(super) const TEST_BLEND_RAD: f64 = 0.05;
+
 pub(super) fn motions(
     object: &str,
     support: SupportMode,
 ) -> (PartPlan, CellModel, Vec<MotionPlan>) {
-    motions_in(object, support, |_| {})
+    motions_in(object, support, |cell| {
+        cell.params.blend_tolerance_rad = TEST_BLEND_RAD
+    })
 }
 
 /// [`motions`] in the default cell changed by `change`.

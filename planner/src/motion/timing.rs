@@ -104,6 +104,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         run = samples;
         let mut settled = true;
         let mut split = vec![false; grid.points.len() - 1];
+        let mut drop = vec![false; grid.points.len()];
         for (k, pair) in run.windows(2).enumerate() {
             let over = overshoot(&pair[0], &pair[1], limits, false);
             if over <= 1.0 + 1e-9 {
@@ -116,7 +117,12 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
             let splits = to == from + 1
                 && grid.depth[from] < MAX_REFINEMENTS
                 && pair[1].time_s - pair[0].time_s > 4.0 * limits.min_interval_s;
-            if splits {
+            if to > from + 1 {
+                // Grid points too close in time to be samples of their own: the cubic
+                // spans two of the grid's intervals, and a change of s̈ between them.
+                // Those points are dropped, so the samples and the grid agree again.
+                drop[from + 1..to].fill(true);
+            } else if splits {
                 split[from] = true;
             } else {
                 for g in &mut grid.scale[from..=to] {
@@ -127,7 +133,7 @@ fn time_run(path: &[Joints], limits: &TimingLimits) -> Vec<TimedWaypoint> {
         if settled {
             return run;
         }
-        grid.split(&split);
+        grid.refine(&split, &drop);
     }
     // What the passes left is slowed as a whole.
     slow_to_fit(&mut run, limits, false);
@@ -190,34 +196,44 @@ impl Grid {
                     inside > DENSE_KNOTS && change > CURVATURE_CHANGE * size
                 })
                 .collect();
-            grid.split(&split);
+            grid.refine(&split, &vec![false; grid.points.len()]);
         }
         grid
     }
 
-    /// Halves the intervals `split` marks; a new point's scale is the slower of its
-    /// neighbours'.
-    fn split(&mut self, split: &[bool]) {
-        if !split.contains(&true) {
+    /// Drops the inner points `drop` marks and halves the intervals `split` marks (an
+    /// interval losing an end is not halved); a new point's scale is the slower of its
+    /// neighbours', a merged interval's depth the deeper of its parts'.
+    fn refine(&mut self, split: &[bool], drop: &[bool]) {
+        let n = self.points.len();
+        if !split.contains(&true) && !drop.contains(&true) {
             return;
         }
-        let n = self.points.len();
+        let kept = |k: usize| k == 0 || k == n - 1 || !drop[k];
         let mut grid = Self {
             points: Vec::with_capacity(2 * n),
             scale: Vec::with_capacity(2 * n),
             depth: Vec::with_capacity(2 * n),
         };
-        for (k, &halve) in split.iter().enumerate().take(n - 1) {
-            grid.points.push(self.points[k]);
-            grid.scale.push(self.scale[k]);
-            if halve {
+        let mut depth = 0;
+        for k in 0..n - 1 {
+            depth = depth.max(self.depth[k]);
+            if kept(k) {
+                grid.points.push(self.points[k]);
+                grid.scale.push(self.scale[k]);
+            }
+            if !kept(k + 1) {
+                continue;
+            }
+            if split[k] && kept(k) {
                 grid.points
                     .push(0.5 * (self.points[k] + self.points[k + 1]));
                 grid.scale.push(self.scale[k].min(self.scale[k + 1]));
-                grid.depth.extend([self.depth[k] + 1; 2]);
+                grid.depth.extend([depth + 1; 2]);
             } else {
-                grid.depth.push(self.depth[k]);
+                grid.depth.push(depth);
             }
+            depth = 0;
         }
         grid.points.push(self.points[n - 1]);
         grid.scale.push(self.scale[n - 1]);
