@@ -216,7 +216,7 @@ impl Grid {
             depth: Vec::with_capacity(2 * n),
         };
         let mut depth = 0;
-        for k in 0..n - 1 {
+        for (k, &halve) in split.iter().enumerate().take(n - 1) {
             depth = depth.max(self.depth[k]);
             if kept(k) {
                 grid.points.push(self.points[k]);
@@ -225,7 +225,7 @@ impl Grid {
             if !kept(k + 1) {
                 continue;
             }
-            if split[k] && kept(k) {
+            if halve && kept(k) {
                 grid.points
                     .push(0.5 * (self.points[k] + self.points[k + 1]));
                 grid.scale.push(self.scale[k].min(self.scale[k + 1]));
