@@ -16,10 +16,27 @@ fn split() -> CellConfig {
     parse_str(SPLIT, "split.toml").expect("the split cell parses")
 }
 
-fn scratch(name: &str) -> PathBuf {
+/// A test's own directory under the system's temporary one, empty at first and removed
+/// when the test ends (passed or not).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("cell-certs-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    dir
+    Scratch(dir)
 }
 
 fn leaf(path: &Path) -> Vec<u8> {
