@@ -34,14 +34,13 @@ fn compare(
         if m.path.len() < 2 {
             continue;
         }
-        if !reference {
-            let timed = time_path(&m.path, &limits).last().map_or(0.0, |w| w.time_s);
-            out.push((m.kind, timed, 0.0));
-            continue;
-        }
         let timed = time_path(&m.path, &limits).last().map_or(0.0, |w| w.time_s);
-        let reference = path_time(&m.path, &limits);
-        out.push((m.kind, timed, reference));
+        let best = if reference {
+            path_time(&m.path, &limits)
+        } else {
+            0.0
+        };
+        out.push((m.kind, timed, best));
     }
     out
 }
@@ -110,7 +109,7 @@ fn a_faster_wrist_is_used_and_still_within_one_percent() {
 fn the_dynamic_programming_reference_agrees_from_above() {
     use super::spline::JointSpline;
     use super::timing::runs;
-    use super::topp_reference::{integrated_time, least_time};
+    use super::topp_reference::{STEPS, integrated_time, least_time};
     let (_, cell, found) = motions("l", SupportMode::Mixed);
     let speed = cell.robot.velocity_limits();
     let accel = cell.params.acceleration_limits_rad_s2;
@@ -125,7 +124,7 @@ fn the_dynamic_programming_reference_agrees_from_above() {
             if spline.length() <= 1e-12 {
                 continue;
             }
-            let integrated = integrated_time(&spline, &speed, &accel, 20_000);
+            let integrated = integrated_time(&spline, &speed, &accel, STEPS);
             let programmed = least_time(&spline, &speed, &accel, 100, 1000, 20);
             let ratio = programmed / integrated;
             assert!(

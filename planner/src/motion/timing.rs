@@ -181,22 +181,32 @@ impl Grid {
             depth: vec![0; n - 1],
         };
         let knots = spline.knots();
+        // No interval can hold more knots than the path has: nothing to look at (a straight
+        // joint move, a Cartesian line), as on most runs.
+        if knots.len() <= DENSE_KNOTS {
+            return grid;
+        }
         for _ in 0..MAX_REFINEMENTS {
-            let curvature: Vec<Joints> = grid.points.iter().map(|&s| spline.at(s).d2).collect();
-            let split: Vec<bool> = (0..grid.points.len() - 1)
-                .map(|k| {
-                    let (a, b) = (&curvature[k], &curvature[k + 1]);
+            let points = &grid.points;
+            let split: Vec<bool> = points
+                .windows(2)
+                .map(|w| {
+                    let inside = knots
+                        .partition_point(|&s| s < w[1])
+                        .saturating_sub(knots.partition_point(|&s| s <= w[0]));
+                    if inside <= DENSE_KNOTS {
+                        return false;
+                    }
+                    let (a, b) = (spline.at(w[0]).d2, spline.at(w[1]).d2);
                     let size = (0..6)
                         .map(|i| a[i].abs().max(b[i].abs()))
                         .fold(0.0, f64::max);
                     let change = (0..6).map(|i| (b[i] - a[i]).abs()).fold(0.0, f64::max);
-                    let inside = knots
-                        .partition_point(|&s| s < grid.points[k + 1])
-                        .saturating_sub(knots.partition_point(|&s| s <= grid.points[k]));
-                    inside > DENSE_KNOTS && change > CURVATURE_CHANGE * size
+                    change > CURVATURE_CHANGE * size
                 })
                 .collect();
-            grid.refine(&split, &vec![false; grid.points.len()]);
+            let keep_all = vec![false; points.len()];
+            grid.refine(&split, &keep_all);
         }
         grid
     }
@@ -441,8 +451,12 @@ mod tests {
         // profile's samples and every knot's velocity averages two directions.
         let path: Vec<Joints> = super::super::topp_reference::arc(2000);
         let spline = JointSpline::through(&path, &SPEED);
-        let reference =
-            super::super::topp_reference::integrated_time(&spline, &SPEED, &ACCEL, 20_000);
+        let reference = super::super::topp_reference::integrated_time(
+            &spline,
+            &SPEED,
+            &ACCEL,
+            super::super::topp_reference::STEPS,
+        );
         for limits in [NO_JERK, LIMITS] {
             let w = time_path(&path, &limits);
             assert_executable(&w, &limits);

@@ -1,13 +1,14 @@
-//! An independent time-optimal reference for the tests and the optimality bench: dynamic
-//! programming over the phase plane (s, ṡ) of a path, as Shin and McKay posed it. Stations
-//! along the path, and at each station speed levels ṡ evenly from rest up to the fastest
-//! the joints' limits allow there; a step from a level at one station to a level at the
-//! next, at the constant s̈ that joins them, is allowed when every joint keeps its speed and
-//! acceleration limits at both ends of the step, and the least total time from rest to rest
-//! is found by going backwards over the stations. It shares nothing with the reachability
-//! pass but the path: its grid is its own, its constraints are checked where they are, not
-//! rewritten as lines, and it tries every pair of levels a step can join instead of taking
-//! the greatest.
+//! Independent time-optimal references for the tests and the optimality bench, sharing
+//! nothing with the reachability pass but the path: their grids are their own and their
+//! constraints are checked where they are, not rewritten as lines.
+//!
+//! [`integrated_time`], the reference the timing is measured against: the phase plane
+//! (s, ṡ) integrated in fine steps, backwards at the hardest deceleration and forwards at
+//! the hardest acceleration. [`least_time`], a cross-check of another kind: dynamic
+//! programming over the phase plane as Shin and McKay posed it, stations along the path
+//! and speed levels at each from rest up to the fastest the joints allow there, a step
+//! between levels of neighbouring stations at the constant s̈ that joins them allowed when
+//! every joint keeps its limits at both ends, every pair of levels a step can join tried.
 
 use super::spline::{JointSpline, PathPoint};
 use super::timing::{TimingLimits, runs};
