@@ -26,6 +26,8 @@ pub struct CellConfig {
     pub bridge: BridgeConfig,
     pub physics: PhysicsConfig,
     pub tasks: TaskSettings,
+    /// The face towards ROS 2 (`cell-ros`).
+    pub ros: crate::RosConfig,
     /// The arms of the cell; each is served by one executor process addressed by its name.
     #[serde(rename = "arm")]
     pub arms: Vec<ArmConfig>,

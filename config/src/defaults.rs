@@ -21,6 +21,7 @@ impl Default for CellConfig {
             bridge: BridgeConfig::default(),
             physics: PhysicsConfig::default(),
             tasks: TaskSettings::default(),
+            ros: crate::RosConfig::default(),
             arms: vec![ArmConfig {
                 name: "arm1".into(),
                 base_position_m: [0.0; 3],

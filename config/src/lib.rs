@@ -14,6 +14,7 @@ mod defaults;
 mod error;
 mod load;
 mod per_joint;
+mod ros;
 mod tasks;
 mod validate;
 
@@ -21,5 +22,6 @@ pub use cell::*;
 pub use error::{ConfigError, Problem};
 pub use load::{Cell, CellSource, DEFAULT_CELL_TOML, parse_str};
 pub use per_joint::PerJoint;
+pub use ros::{MAX_DOMAIN_ID, RosConfig};
 pub use tasks::{DEFAULT_TASKS_TOML, TaskConfig, parse_tasks};
 pub use validate::{MAX_ARM_NAME_LEN, validate};

@@ -399,3 +399,32 @@ fn tolerances_take_one_value_or_six_and_name_the_bad_joint() {
         ],
     );
 }
+
+#[test]
+fn the_ros_section_defaults_to_off_on_loopback_and_names_its_bad_values() {
+    let config = CellConfig::default();
+    assert!(!config.ros.enabled);
+    assert_eq!(
+        (config.ros.domain_id, config.ros.interface.as_str()),
+        (0, "127.0.0.1")
+    );
+    assert_message(
+        "[ros]\ndomain_id = 233\n",
+        &["ros.domain_id", "233", "0 … 232"],
+    );
+    assert_message(
+        "[ros]\ninterface = \"eth0\"\n",
+        &["ros.interface", "\"eth0\"", "IPv4 address"],
+    );
+    // At most the executor's rate: a state is published once.
+    assert_message(
+        "[executor]\nrate_hz = 250.0\n[ros]\njoint_state_rate_hz = 500.0\n",
+        &["ros.joint_state_rate_hz", "500", "[1, 250]"],
+    );
+    let fast = parse_str(
+        "[executor]\nrate_hz = 500.0\n[ros]\nenabled = true\njoint_state_rate_hz = 500.0\n",
+        "ros.toml",
+    )
+    .unwrap();
+    assert!(fast.ros.enabled);
+}

@@ -89,7 +89,8 @@ pub fn split_cell_plain(dir: &Path) -> SplitCell {
     }
 }
 
-fn ip(args: &[&str]) -> Result<(), String> {
+/// Runs `ip ARGS` (iproute2, as root); `Err` says what failed.
+pub fn ip(args: &[&str]) -> Result<(), String> {
     let out = Command::new("ip")
         .args(args)
         .output()

@@ -5,6 +5,7 @@ pub mod hosts;
 pub mod latency;
 pub mod lines;
 pub mod meshes;
+pub mod ros;
 pub mod run;
 pub mod samples;
 

@@ -9,7 +9,7 @@ mod planner;
 
 use crate::cell::CellConfig;
 use crate::error::Problem;
-use checker::Checker;
+pub(crate) use checker::Checker;
 
 pub use cell::MAX_ARM_NAME_LEN;
 
@@ -23,5 +23,6 @@ pub fn validate(config: &CellConfig) -> Vec<Problem> {
     cell::check_arms(&mut c, config);
     cell::check_bridge(&mut c, config);
     cell::check_physics_and_tasks(&mut c, config);
+    crate::ros::check_ros(&mut c, config);
     c.problems
 }

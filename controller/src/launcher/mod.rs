@@ -114,6 +114,7 @@ pub(crate) fn launch(
         } else {
             "planner"
         }),
+        ros: cell.config.ros.enabled && !options.arms_only,
     };
     let (mut processes, roles) = start_children(cell, &common, &recording, &host)?;
     let rules = tasks::TaskRules {
@@ -163,14 +164,18 @@ struct Host<'a> {
     planner: bool,
     /// The bridge's side (`planner` or `arms`) when the cell has remote arms.
     bridge: Option<&'static str>,
+    /// The face towards ROS 2 (`[ros] enabled`), on the planner's host.
+    ros: bool,
 }
 
 /// Label of the bridge child.
 const BRIDGE: &str = "bridge";
+/// Label of the ROS 2 face.
+const ROS: &str = "cell-ros";
 
 /// Starts the launch's children, each ready before the next: per arm of this host its
 /// simulated robot controller (with EGM and `simulate_robot`) and its executor, then the
-/// bridge and the planner when this host has them. Returns them with the recording role of
+/// bridge, the ROS 2 face and the planner when this host has them. Returns them with the recording role of
 /// each that logs.
 fn start_children(
     cell: &Cell,
@@ -249,6 +254,17 @@ fn start_children(
             args,
             Box::new(|_| Vec::new()),
             "bridge: serving",
+            Some(READY_WITHIN),
+        )?);
+        roles.push(None);
+    }
+    if host.ros {
+        processes.push(Supervised::spawn(
+            ROS,
+            sibling("cell-ros")?,
+            common.to_vec(),
+            Box::new(|_| Vec::new()),
+            "ros: serving",
             Some(READY_WITHIN),
         )?);
         roles.push(None);

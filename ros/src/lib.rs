@@ -1,0 +1,112 @@
+//! `cell-ros`: the cell's face towards ROS 2. It speaks DDS/RTPS as ROS 2's default
+//! middleware (Fast DDS) does, through ros2-client over RustDDS, so a ROS 2 machine sees the
+//! cell as it sees a ROS 2 arm driver, and the cell's host needs no ROS installation.
+//!
+//! What it serves today ([`joint_states`]): `/joint_states` (sensor_msgs/JointState, the
+//! URDF's joint names, measured positions and velocities, stamped with the executor's
+//! sample time), and per arm `/<arm>/speed_scaling` (std_msgs/Float64, percent, as UR's
+//! driver publishes it) and `/<arm>/gripper_opening` (std_msgs/Float64, m). It reads each
+//! arm's executor over the same iceoryx2 state service the planner and the bridge read.
+//!
+//! Why ros2-client over RustDDS: it is the one ROS 2 client library in pure Rust (r2r and
+//! rclrs need a sourced ROS 2 installation), it interoperates with Fast DDS (tested here
+//! against rclpy), and it has actions. What it does not do: announce REP-2011 type hashes
+//! in DDS discovery (RustDDS sends no endpoint user data), so rclpy lists the face's
+//! endpoints with an INVALID type hash; matching in DDS is by topic and type name and does
+//! not depend on it ([`type_hash`] computes the hashes the face's types have).
+
+pub mod joint_states;
+pub mod msg;
+mod qos;
+pub mod type_hash;
+
+use std::net::Ipv4Addr;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use cell_ipc::ServiceNames;
+use cell_ipc::services::create_node;
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::{Context, NodeName, NodeOptions};
+
+/// What one `cell-ros` serves.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub root: String,
+    pub arms: Vec<String>,
+    pub domain_id: u16,
+    /// The interface DDS uses (its IPv4 address).
+    pub interface: Ipv4Addr,
+    pub joint_state_rate_hz: f64,
+}
+
+/// The ROS 2 node's name.
+pub const NODE_NAME: &str = "cell_ros";
+
+/// Serves until SIGINT/SIGTERM (or the launcher's death).
+pub fn run(options: &Options) -> anyhow::Result<()> {
+    let names = ServiceNames::new(&options.root);
+    let ipc = create_node(&names.node("ros"))?;
+    let participant = DomainParticipantBuilder::new(options.domain_id)
+        .with_only_networks([options.interface])
+        .build()
+        .with_context(|| {
+            format!(
+                "creating the DDS participant in domain {} on {}",
+                options.domain_id, options.interface
+            )
+        })?;
+    let context =
+        Context::from_domain_participant(participant).context("creating the ROS 2 context")?;
+    let mut node = context
+        .new_node(
+            NodeName::new("/", NODE_NAME).map_err(|e| anyhow::anyhow!("node name: {e:?}"))?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .context("creating the ROS 2 node")?;
+    let mut states = joint_states::JointStates::new(&mut node, &ipc, &names, &options.arms)?;
+    eprintln!(
+        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz)",
+        options.arms,
+        options.root,
+        options.domain_id,
+        options.interface,
+        options.joint_state_rate_hz
+    );
+    let launcher = cell_ipc::supervision::LauncherWatch::from_env();
+    let period = Duration::from_secs_f64(1.0 / options.joint_state_rate_hz);
+    let mut next = Instant::now();
+    loop {
+        let now = Instant::now();
+        if now >= next {
+            states.publish(wall_ns())?;
+            // The next slot on the grid; a late turn skips the slots it missed.
+            while next <= now {
+                next += period;
+            }
+        }
+        let sleep = next
+            .saturating_duration_since(Instant::now())
+            .min(qos::IDLE);
+        if ipc.wait(sleep).is_err() {
+            break;
+        }
+        if let Some(watch) = launcher.filter(|w| w.launcher_gone()) {
+            eprintln!("ros: the launcher (pid {}) is gone; stopping", watch.pid());
+            break;
+        }
+    }
+    let c = states.counts;
+    eprintln!(
+        "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed",
+        c.published, c.invalid, c.send_failures
+    );
+    Ok(())
+}
+
+/// Now, in ns since the Unix epoch.
+fn wall_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64)
+}
