@@ -7,7 +7,7 @@ use std::process::{Child, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use cell_tests::ros::{LoopbackOnly, rclpy_venv};
 use cell_tests::{Terminated, scratch_dir, spawn_with_lines, unique_root, workspace_binary};
@@ -227,4 +227,68 @@ fn rclpy_hears_the_joint_states_of_the_executor_at_the_configured_rate() {
     );
     assert!(done.iter().any(|l| l.contains("lid flip")), "{done:?}");
     let _ = guard.0.pop().map(|mut c| c.wait());
+}
+
+#[test]
+fn a_killed_cell_ros_comes_back_and_leaves_the_running_task_alone() {
+    let venv = rclpy_venv();
+    let cell = RosCell::new("ros-kill");
+    let (run, lines) = cell.run();
+    let _guard = Terminated(vec![run]);
+    let listener = cell.listen(&venv, 10.0);
+    let config = cell.dir.join("cell.toml");
+    // The task is under way (planned, moving) and the listener hears the first face.
+    let started = Instant::now();
+    while !cell.stderr().contains("planner: serving") {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "{}",
+            cell.stderr()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_secs(3));
+    let first = cell_tests::pid_of("cell-ros", &cell.root);
+    cell_tests::signal_pid(first, "-KILL");
+    while !cell.stderr().contains("cell: cell-ros restarted") {
+        assert!(
+            started.elapsed() < Duration::from_secs(90),
+            "{}",
+            cell.stderr()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_ne!(cell_tests::pid_of("cell-ros", &cell.root), first);
+    // It died while the task ran, and the task was not touched.
+    assert!(
+        cell.stderr().contains(&format!(
+            "cell-ros (pid {first}) was killed by signal 9 while serving lid flip"
+        )),
+        "{}",
+        cell.stderr()
+    );
+    let (messages, _) = heard(listener, &cell);
+    let summary = cell_tests::wait_for_line(&lines, "1 of 1 tasks succeeded", &config);
+    let row = cell_tests::summary_row(&summary, "lid flip");
+    assert!(row.ends_with("done"), "{row}");
+    // The listener heard states before the kill and again from the new face after it.
+    let received: Vec<i64> = messages
+        .iter()
+        .map(|m| m["received_ns"].as_i64().unwrap())
+        .collect();
+    let (at, gap) = received
+        .windows(2)
+        .enumerate()
+        .map(|(i, w)| (i, w[1] - w[0]))
+        .max_by_key(|(_, g)| *g)
+        .unwrap();
+    assert!(
+        gap > 100_000_000,
+        "no gap in the states: the face was not killed? ({gap} ns)"
+    );
+    assert!(
+        at > 50 && received.len() - at > 50,
+        "{at} states before the gap, {} after",
+        received.len() - at
+    );
 }

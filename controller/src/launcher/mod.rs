@@ -198,13 +198,11 @@ fn start_children(
                 .into_iter()
                 .chain(config_args(common))
                 .collect();
-            processes.push(Supervised::spawn(
+            processes.push(plain_child(
                 &robot_label(arm),
-                sibling("egm-sim")?,
+                "egm-sim",
                 sim_args,
-                Box::new(|_| Vec::new()),
                 "streaming",
-                Some(READY_WITHIN),
             )?);
             roles.push(None);
         }
@@ -216,13 +214,11 @@ fn start_children(
                 .into_iter()
                 .chain(common.iter().cloned())
                 .collect();
-            processes.push(Supervised::spawn(
+            processes.push(plain_child(
                 &gripper_label(arm),
-                sibling("gripper-sim")?,
+                "gripper-sim",
                 sim_args,
-                Box::new(|_| Vec::new()),
                 "on Modbus",
-                Some(READY_WITHIN),
             )?);
             roles.push(None);
         }
@@ -248,24 +244,15 @@ fn start_children(
             .map(str::to_string)
             .chain(common.iter().cloned())
             .collect();
-        processes.push(Supervised::spawn(
-            BRIDGE,
-            sibling("cell-bridge")?,
-            args,
-            Box::new(|_| Vec::new()),
-            "bridge: serving",
-            Some(READY_WITHIN),
-        )?);
+        processes.push(plain_child(BRIDGE, "cell-bridge", args, "bridge: serving")?);
         roles.push(None);
     }
     if host.ros {
-        processes.push(Supervised::spawn(
+        processes.push(plain_child(
             ROS,
-            sibling("cell-ros")?,
+            "cell-ros",
             common.to_vec(),
-            Box::new(|_| Vec::new()),
             "ros: serving",
-            Some(READY_WITHIN),
         )?);
         roles.push(None);
     }
@@ -284,6 +271,24 @@ fn start_children(
     )?);
     roles.push(Some(PLANNER.to_string()));
     Ok((processes, roles))
+}
+
+/// A child that logs nothing of its own, started from the sibling binary `program` and ready
+/// when a stderr line contains `ready`.
+fn plain_child(
+    label: &str,
+    program: &str,
+    args: Vec<String>,
+    ready: &'static str,
+) -> anyhow::Result<Supervised> {
+    Supervised::spawn(
+        label,
+        sibling(program)?,
+        args,
+        Box::new(|_| Vec::new()),
+        ready,
+        Some(READY_WITHIN),
+    )
 }
 
 /// A child that is not ready this long after its start has failed to start.
