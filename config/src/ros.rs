@@ -18,6 +18,12 @@ pub struct RosConfig {
     pub interface: String,
     /// `/joint_states` messages per second, at most the executor's rate.
     pub joint_state_rate_hz: f64,
+    /// Who may move the arms over ROS 2: `"off"` (states only; every trajectory refused,
+    /// with why) or `"when_idle"` (trajectories run when the arm has no cell task and are
+    /// refused while it runs one; a cell task waits while one runs).
+    pub control: String,
+    /// Where each arm's trajectory controller interface is, `{arm}` standing for its name.
+    pub controller_namespace: String,
 }
 
 impl Default for RosConfig {
@@ -27,6 +33,8 @@ impl Default for RosConfig {
             domain_id: 0,
             interface: "127.0.0.1".into(),
             joint_state_rate_hz: 100.0,
+            control: "off".into(),
+            controller_namespace: "/{arm}/joint_trajectory_controller".into(),
         }
     }
 }
@@ -49,6 +57,30 @@ pub(crate) fn check_ros(c: &mut Checker, config: &crate::CellConfig) {
             "ros.interface",
             format!("\"{}\"", ros.interface),
             "must be the IPv4 address of one of this host's interfaces, e.g. \"127.0.0.1\" (loopback: this host only) or \"10.0.0.5\"",
+        );
+    }
+    if !["off", "when_idle"].contains(&ros.control.as_str()) {
+        c.fail(
+            "ros.control",
+            format!("\"{}\"", ros.control),
+            "must be \"off\" (ROS 2 watches the arms) or \"when_idle\" (ROS 2 trajectories run on an arm without a cell task)",
+        );
+    }
+    let ns = &ros.controller_namespace;
+    let valid = ns.starts_with('/')
+        && !ns.ends_with('/')
+        && ns.replace("{arm}", "arm").split('/').skip(1).all(|part| {
+            !part.is_empty()
+                && part
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+                && !part.starts_with(|ch: char| ch.is_ascii_digit())
+        });
+    if !valid || (config.arms.len() > 1 && !ns.contains("{arm}")) {
+        c.fail(
+            "ros.controller_namespace",
+            format!("\"{ns}\""),
+            "must be an absolute ROS 2 namespace of letters, digits and '_' (each part not starting with a digit), with {arm} for the arm's name when the cell has several arms, e.g. \"/{arm}/joint_trajectory_controller\"",
         );
     }
     c.range(

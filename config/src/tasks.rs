@@ -41,11 +41,21 @@ fn mixed() -> String {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TaskFile {
+    #[serde(default)]
     task: Vec<TaskConfig>,
 }
 
 /// Parses and checks a task list; `file` names it in errors.
 pub fn parse_tasks(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigError> {
+    parse(text, file, false)
+}
+
+/// As [`parse_tasks`], but a file with no task is an empty list (`cell run --serve`).
+pub fn parse_tasks_or_none(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigError> {
+    parse(text, file, true)
+}
+
+fn parse(text: &str, file: &str, may_be_empty: bool) -> Result<Vec<TaskConfig>, ConfigError> {
     let spans = SpanIndex::new(text);
     let parsed: TaskFile = toml::from_str(text).map_err(|e| parse_error(text, file, &spans, &e))?;
     let mut problems = Vec::new();
@@ -58,7 +68,7 @@ pub fn parse_tasks(text: &str, file: &str) -> Result<Vec<TaskConfig>, ConfigErro
             allowed: allowed.to_string(),
         });
     };
-    if parsed.task.is_empty() {
+    if parsed.task.is_empty() && !may_be_empty {
         fail(
             "task".into(),
             "[]".into(),

@@ -15,6 +15,7 @@
 //! endpoints with an INVALID type hash; matching in DDS is by topic and type name and does
 //! not depend on it ([`type_hash`] computes the hashes the face's types have).
 
+pub mod follow;
 pub mod joint_states;
 pub mod msg;
 mod qos;
@@ -38,6 +39,11 @@ pub struct Options {
     /// The interface DDS uses (its IPv4 address).
     pub interface: Ipv4Addr,
     pub joint_state_rate_hz: f64,
+    pub control: follow::Control,
+    /// Each arm's controller namespace, in the order of `arms`.
+    pub namespaces: Vec<String>,
+    /// The limits a motion's rest on its path keeps to.
+    pub limits: cell_planner::motion::timing::TimingLimits,
 }
 
 /// The ROS 2 node's name.
@@ -65,13 +71,26 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         )
         .context("creating the ROS 2 node")?;
     let mut states = joint_states::JointStates::new(&mut node, &ipc, &names, &options.arms)?;
+    let mut follows = Vec::new();
+    for (i, arm) in options.arms.iter().enumerate() {
+        let setup = follow::FollowSetup {
+            arm,
+            names: joint_states::joint_names(arm, options.arms.len()),
+            namespace: options.namespaces[i].clone(),
+            control: options.control,
+            limits: options.limits,
+        };
+        follows.push(follow::Follow::new(&mut node, &ipc, &names, setup)?);
+    }
     eprintln!(
-        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz)",
+        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz; trajectories at {:?}, control {:?})",
         options.arms,
         options.root,
         options.domain_id,
         options.interface,
-        options.joint_state_rate_hz
+        options.joint_state_rate_hz,
+        options.namespaces,
+        options.control,
     );
     let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     let period = Duration::from_secs_f64(1.0 / options.joint_state_rate_hz);
@@ -85,11 +104,16 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
                 next += period;
             }
         }
+        for f in &mut follows {
+            f.step()?;
+        }
         let sleep = next
             .saturating_duration_since(Instant::now())
-            .min(qos::IDLE);
-        if ipc.wait(sleep).is_err() {
-            break;
+            .min(qos::TURN);
+        match ipc.wait(sleep) {
+            Err(iceoryx2::node::NodeWaitFailure::TerminationRequest) => break,
+            // Another signal (SIGCONT after a stop, a debugger) is no reason to end.
+            Err(iceoryx2::node::NodeWaitFailure::Interrupt) | Ok(()) => {}
         }
         if let Some(watch) = launcher.filter(|w| w.launcher_gone()) {
             eprintln!("ros: the launcher (pid {}) is gone; stopping", watch.pid());

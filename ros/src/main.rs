@@ -33,12 +33,30 @@ fn options(args: &Args) -> anyhow::Result<cell_ros::Options> {
     let Ok(interface) = ros.interface.parse() else {
         bail!("ros.interface `{}` is not an IPv4 address", ros.interface);
     };
+    let arms = cell.arm_names();
+    let robot = cell_robot::RobotModel::for_cell(&cell)?;
+    let r = &cell.config.robot;
     Ok(cell_ros::Options {
         root: args.root.clone(),
-        arms: cell.arm_names(),
+        namespaces: arms
+            .iter()
+            .map(|a| ros.controller_namespace.replace("{arm}", a))
+            .collect(),
+        arms,
         domain_id: ros.domain_id,
         interface,
         joint_state_rate_hz: ros.joint_state_rate_hz,
+        control: if ros.control == "when_idle" {
+            cell_ros::follow::Control::WhenIdle
+        } else {
+            cell_ros::follow::Control::Off
+        },
+        limits: cell_planner::motion::timing::TimingLimits {
+            speed_rad_s: robot.velocity_limits(),
+            accel_rad_s2: r.acceleration_limits_rad_s2,
+            jerk_rad_s3: r.jerk_limits_rad_s3,
+            min_interval_s: cell.config.executor.min_waypoint_interval_s,
+        },
     })
 }
 

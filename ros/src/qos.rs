@@ -15,5 +15,22 @@ pub fn state() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
-/// How long the loop may sleep when nothing is due (it wakes on SIGINT/SIGTERM too).
-pub const IDLE: Duration = Duration::from_millis(50);
+/// Services and command topics: reliable, volatile, a few deep (rclcpp's service default).
+pub fn services() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Wait(Duration::from_millis(100)))
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// An action's status: transient-local, so a client that joins late sees the last array.
+pub fn latched() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Wait(Duration::from_millis(100)))
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// How long the loop sleeps at most between looks at the actions and the executors (it
+/// wakes on SIGINT/SIGTERM too): a goal's segments go out within it.
+pub const TURN: Duration = Duration::from_millis(5);

@@ -11,12 +11,59 @@ pub fn scripts() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("ros")
 }
 
-/// The venv with rclpy: `CELL_RCLPY_VENV`, or a folder under the system's temp folder named
-/// after the pinned requirements, made (pip from PyPI, about 15 s and 260 MB) the first time
-/// a test asks for it. Tests that run at once share one: the first makes it under a lock.
+/// The interface packages of the repository (`ros/interfaces/`), built into the venv.
+fn interface_packages() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../ros/interfaces");
+    let mut packages: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("ros/interfaces")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.join("package.xml").exists())
+        .collect();
+    packages.sort();
+    packages
+}
+
+/// Every file of the interface packages, named and in full: what the venv's build is of.
+fn interface_sources() -> String {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    for package in interface_packages() {
+        walk(&package, &mut files);
+    }
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            format!(
+                "{}\n{}",
+                f.display(),
+                std::fs::read_to_string(f).unwrap_or_default()
+            )
+        })
+        .collect()
+}
+
+/// The venv with rclpy and the repository's interface packages: `CELL_RCLPY_VENV`, or a
+/// folder under the system's temp folder named after what it is made from (the pinned
+/// requirements, the interface files, the build script), made the first time a test asks
+/// for it (pip from PyPI, about 25 s and 300 MB, then about 20 s of building). Tests that
+/// run at once share one: the first makes it under a lock.
 pub fn rclpy_venv() -> PathBuf {
     let requirements = scripts().join("requirements.txt");
-    let pins = std::fs::read_to_string(&requirements).expect("tests/ros/requirements.txt");
+    let build = scripts().join("build_interfaces.sh");
+    let pins = std::fs::read_to_string(&requirements).expect("tests/ros/requirements.txt")
+        + &std::fs::read_to_string(&build).expect("tests/ros/build_interfaces.sh")
+        + &interface_sources();
     let dir = std::env::var_os("CELL_RCLPY_VENV").map_or_else(
         || std::env::temp_dir().join(format!("cell-rclpy-{:016x}", fnv(&pins))),
         PathBuf::from,
@@ -49,6 +96,10 @@ pub fn rclpy_venv() -> PathBuf {
             .args(["install", "--quiet", "--disable-pip-version-check", "-r"])
             .arg(&requirements),
         "pip install of the rclpy wheels",
+    );
+    run(
+        Command::new(&build).arg(&dir).args(interface_packages()),
+        "building the interface packages (tests/ros/build_interfaces.sh)",
     );
     std::fs::write(&made, &pins).expect("mark the venv made");
     dir

@@ -34,6 +34,10 @@ enum Command {
         /// until Ctrl-C.
         #[arg(long)]
         arms_only: bool,
+        /// After the tasks (none with an empty task file), stay up until Ctrl-C or SIGTERM:
+        /// a cell that ROS 2 drives ([ros] in the cell file).
+        #[arg(long, conflicts_with = "arms_only")]
+        serve: bool,
         /// Service name root.
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
@@ -203,6 +207,7 @@ fn main() -> ExitCode {
             rrd,
             no_log,
             arms_only,
+            serve,
         } => {
             let sink = if no_log {
                 Some("none")
@@ -226,6 +231,7 @@ fn main() -> ExitCode {
                 },
                 progress: true,
                 arms_only,
+                serve,
             };
             return report(launcher::run(&options).map(|report| {
                 let ok = report.tasks.iter().all(|r| r.success);
@@ -369,6 +375,7 @@ fn soak(
             },
             progress: false,
             arms_only: false,
+            serve: false,
         },
         duration: std::time::Duration::from_secs_f64(minutes * 60.0),
         seed,

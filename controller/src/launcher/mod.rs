@@ -45,7 +45,12 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read task file {}", path.display()))?;
-            parse_tasks(&text, &path.display().to_string())?
+            let file = path.display().to_string();
+            if options.serve {
+                cell_config::parse_tasks_or_none(&text, &file)?
+            } else {
+                parse_tasks(&text, &file)?
+            }
         }
         None => parse_tasks(cell_config::DEFAULT_TASKS_TOML, "<embedded tasks.toml>")?,
     };
@@ -61,7 +66,11 @@ pub fn run(options: &RunOptions) -> anyhow::Result<RunReport> {
             );
         }
     }
-    launch(options, &cell, &mut TaskList(tasks.into_iter()))
+    let mut list = TaskList(tasks.into_iter());
+    if options.serve {
+        return launch(options, &cell, &mut Serve(list));
+    }
+    launch(options, &cell, &mut list)
 }
 
 /// The arms whose executors run on this host, and the arms this host's supervision loop
@@ -309,6 +318,18 @@ struct NoTasks;
 impl TaskFeed for NoTasks {
     fn next(&mut self, _unsettled: usize) -> Next {
         Next::Later
+    }
+}
+
+/// `cell run --serve`: the task list, then the loop serves until SIGINT/SIGTERM.
+struct Serve(TaskList);
+
+impl TaskFeed for Serve {
+    fn next(&mut self, unsettled: usize) -> Next {
+        match self.0.next(unsettled) {
+            Next::End => Next::Later,
+            next => next,
+        }
     }
 }
 

@@ -28,6 +28,9 @@ pub struct RunOptions {
     /// bridge, for the planner's host to reach: the arms' host of a split cell. No tasks;
     /// runs until SIGINT/SIGTERM.
     pub arms_only: bool,
+    /// After the task file's tasks, stay up until SIGINT/SIGTERM (a cell that ROS 2 or
+    /// an operator drives).
+    pub serve: bool,
 }
 
 /// What `cell run` did: one result per task, and lines about the recording.

@@ -46,6 +46,9 @@ use crate::viz::{Level, PlanLog};
 use arm::Arm;
 use events::{PlanServer, end_with_failure, event};
 
+/// A running plan brought to rest on its path: the planner's cancelled tasks, and the ROS 2
+/// face's cancelled goals.
+pub use rest::{RestOnPath, rest_on_path};
 pub use stream::LOOKAHEAD_SEGMENTS;
 pub use watch::EXECUTOR_TIMEOUT;
 

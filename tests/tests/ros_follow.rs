@@ -1,0 +1,184 @@
+//! FollowJointTrajectory through `cell run --serve` as MoveIt's controller manager sends it,
+//! from real rclpy (Kilted, Fast DDS) with control_msgs built from the repository's
+//! definitions; every ROS process in a network namespace with only a loopback.
+
+use std::path::PathBuf;
+use std::process::{Child, Stdio};
+
+use cell_tests::ros::{LoopbackOnly, rclpy_venv};
+use cell_tests::{Terminated, scratch_dir, unique_root, workspace_binary};
+use serde_json::Value;
+
+const DOMAIN: u16 = 23;
+
+struct Cell {
+    ns: LoopbackOnly,
+    dir: PathBuf,
+    venv: PathBuf,
+    _run: Terminated,
+}
+
+impl Cell {
+    /// `cell run --serve` of `tasks` (the embedded defaults with `None`) with `control`.
+    fn serve(test: &str, control: &str, tasks: Option<&str>) -> Self {
+        let venv = rclpy_venv();
+        let ns = LoopbackOnly::create(test).unwrap_or_else(|e| {
+            panic!("the ROS 2 tests run every ROS process in a network namespace with only a loopback and need root for it: {e}")
+        });
+        let dir = scratch_dir(test);
+        let config = dir.join("cell.toml");
+        std::fs::write(
+            &config,
+            format!("[ros]\nenabled = true\ndomain_id = {DOMAIN}\ncontrol = \"{control}\"\n"),
+        )
+        .unwrap();
+        let mut command = ns.command(&workspace_binary("cell"));
+        command
+            .args([
+                "run",
+                "--serve",
+                "--no-log",
+                "--root",
+                &unique_root(test),
+                "--config",
+            ])
+            .arg(&config)
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(dir.join("cell.err")).unwrap());
+        if let Some(text) = tasks {
+            std::fs::write(dir.join("tasks.toml"), text).unwrap();
+            command.arg("--tasks").arg(dir.join("tasks.toml"));
+        }
+        let run: Child = command.spawn().expect("start cell run --serve");
+        Self {
+            ns,
+            dir,
+            venv,
+            _run: Terminated(vec![run]),
+        }
+    }
+
+    /// `follow.py CASE`: its report.
+    fn follow(&self, case: &str) -> Value {
+        let out = self
+            .ns
+            .python(&self.venv, DOMAIN, "follow.py")
+            .arg(case)
+            .output()
+            .expect("run follow.py");
+        let text = String::from_utf8_lossy(&out.stdout);
+        let report: Value = text
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok())
+            .unwrap_or_else(|| {
+                panic!(
+                    "follow.py {case} said nothing:\n{text}\n{}\ncell:\n{}",
+                    String::from_utf8_lossy(&out.stderr),
+                    std::fs::read_to_string(self.dir.join("cell.err")).unwrap_or_default()
+                )
+            });
+        assert!(report.get("error").is_none(), "{report}");
+        report
+    }
+}
+
+fn joint(report: &Value, when: &str, name: &str) -> f64 {
+    report[when][name].as_f64().unwrap()
+}
+
+/// The report's goal ended with `status` and `code`, its text containing `text`, and the
+/// arm where it was.
+fn refused(report: &Value, code: i64, text: &str) {
+    assert_eq!(report["status"], 6, "{report}");
+    assert_eq!(report["error_code"], code, "{report}");
+    let why = report["error_string"].as_str().unwrap();
+    assert!(why.contains(text), "`{why}` lacks `{text}`");
+    assert_eq!(report["before"], report["after"], "the arm moved: {report}");
+    assert_eq!(report["feedback"], 0, "{report}");
+}
+
+#[test]
+fn a_follow_joint_trajectory_client_moves_the_arm_and_its_bad_goals_are_refused_with_why() {
+    let cell = Cell::serve("ros-follow", "when_idle", Some(""));
+    // Two joints through three points, the names in another order than the arm's.
+    let moved = cell.follow("move");
+    assert_eq!(
+        (moved["status"].as_i64(), moved["error_code"].as_i64()),
+        (Some(4), Some(0)),
+        "{moved}"
+    );
+    let tolerance = 1e-3;
+    for (name, delta) in [
+        ("joint_1", -0.20),
+        ("joint_3", 0.15),
+        ("joint_2", 0.0),
+        ("joint_6", 0.0),
+    ] {
+        let (before, after) = (joint(&moved, "before", name), joint(&moved, "after", name));
+        assert!(
+            (after - before - delta).abs() < tolerance,
+            "{name}: {before} → {after}"
+        );
+    }
+    assert!(moved["feedback"].as_i64().unwrap() >= 30, "{moved}");
+    assert_eq!(
+        moved["feedback_indices"],
+        serde_json::json!([0, 1, 2]),
+        "{moved}"
+    );
+    // Refused, with the code and the reason, and the arm never moved.
+    refused(&cell.follow("unknown"), -2, "unknown here: joint_7");
+    refused(&cell.follow("past_limit"), -1, "outside [-3.1416, 3.1416]");
+    refused(&cell.follow("far_first"), -1, "J1 starts at");
+    // Cancelled mid-goal: CANCELED, the arm standing on the path short of the goal.
+    let cancel = cell.follow("cancel");
+    assert_eq!(cancel["status"], 5, "{cancel}");
+    assert_eq!(cancel["cancel_return_code"], 0, "{cancel}");
+    let (from, at_cancel, to) = (
+        joint(&cancel, "before", "joint_1"),
+        joint(&cancel, "at_cancel", "joint_1"),
+        joint(&cancel, "before", "joint_1") + 1.2,
+    );
+    let stood = joint(&cancel, "after", "joint_1");
+    assert!(
+        at_cancel > from + 0.01 && stood > at_cancel && stood < to - 0.1,
+        "{from} {at_cancel} {stood} {to}: {cancel}"
+    );
+    let speed: f64 = cancel["after_velocity"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_f64().unwrap().abs())
+        .sum();
+    assert!(speed < 1e-6, "still moving: {cancel}");
+    for other in ["joint_2", "joint_3", "joint_4", "joint_5", "joint_6"] {
+        assert!(
+            (joint(&cancel, "after", other) - joint(&cancel, "before", other)).abs() < 1e-9,
+            "{other} left the path"
+        );
+    }
+    // The topic takes the same trajectory, with no result.
+    let topic = cell.follow("topic");
+    assert!(
+        (joint(&topic, "after", "joint_1") - joint(&topic, "before", "joint_1") + 0.20).abs()
+            < tolerance,
+        "{topic}"
+    );
+}
+
+#[test]
+fn with_control_off_ros_watches_and_every_goal_is_refused_with_why() {
+    let cell = Cell::serve("ros-off", "off", Some(""));
+    refused(&cell.follow("move"), -1, "control is \"off\"");
+}
+
+#[test]
+fn a_trajectory_while_a_cell_task_runs_is_refused_and_the_task_goes_on() {
+    let cell = Cell::serve("ros-busy", "when_idle", None);
+    let busy = cell.follow("while_task");
+    assert_eq!(busy["status"], 6, "{busy}");
+    let why = busy["error_string"].as_str().unwrap();
+    assert!(why.contains("runs a cell task"), "{why}");
+}
