@@ -121,8 +121,14 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         }
     }
     let c = states.counts;
+    let (mut malformed, mut refused, mut succeeded) = (0, 0, 0);
+    for f in &follows {
+        malformed += f.counts.malformed;
+        refused += f.counts.refused;
+        succeeded += f.counts.succeeded;
+    }
     eprintln!(
-        "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed",
+        "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed; trajectories: {succeeded} done, {refused} refused or aborted, {malformed} malformed messages dropped",
         c.published, c.invalid, c.send_failures
     );
     Ok(())

@@ -292,3 +292,46 @@ fn a_killed_cell_ros_comes_back_and_leaves_the_running_task_alone() {
         received.len() - at
     );
 }
+
+#[test]
+fn the_type_hashes_of_the_face_are_those_of_the_generated_packages() {
+    let venv = rclpy_venv();
+    // Every type the rosidl generator described, in the wheels and in the control_msgs
+    // package built from the repository's definitions.
+    let files = [
+        "share/control_msgs/action/FollowJointTrajectory.json",
+        "share/sensor_msgs/msg/JointState.json",
+        "share/std_msgs/msg/Float64.json",
+        "share/trajectory_msgs/msg/JointTrajectory.json",
+        "share/action_msgs/srv/CancelGoal.json",
+        "share/action_msgs/msg/GoalStatusArray.json",
+    ];
+    let mut checked = 0;
+    for file in files {
+        let text =
+            std::fs::read_to_string(venv.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let description: Value = serde_json::from_str(&text).unwrap();
+        for entry in description["type_hashes"].as_array().unwrap() {
+            let name = entry["type_name"].as_str().unwrap();
+            let theirs = entry["hash_string"].as_str().unwrap();
+            let ours =
+                cell_ros::type_hash::type_hash(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(ours, theirs, "{name} (from {file})");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 30, "only {checked} types checked");
+    // What `cell-ros --type-hashes` lists is these.
+    let out = std::process::Command::new(workspace_binary("cell-ros"))
+        .arg("--type-hashes")
+        .output()
+        .unwrap();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let (name, hash) = line.split_once(' ').unwrap();
+        assert_eq!(
+            cell_ros::type_hash::type_hash(name).unwrap(),
+            hash,
+            "{line}"
+        );
+    }
+}

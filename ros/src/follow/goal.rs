@@ -29,6 +29,15 @@ pub struct Motion {
     pub point_knots: Vec<usize>,
 }
 
+/// The longest goal taken (s) and the most points: bounds on what a goal may ask the face
+/// to build, whatever arrives.
+pub const MAX_GOAL_S: f64 = 600.0;
+pub const MAX_POINTS: usize = 20_000;
+
+/// The largest position (rad) or velocity (rad/s) a goal may state: far beyond any joint's
+/// range or speed, so the checks' arithmetic cannot overflow.
+pub const MAX_VALUE: f64 = 1000.0;
+
 /// Knots at most this far apart (s): the goal's cubic sampled with its own velocities, the
 /// same curve, dense enough for a cancel to find its way to rest a little ahead of the arm.
 pub const KNOT_STEP_S: f64 = 0.02;
@@ -115,11 +124,26 @@ pub fn motion(goal: &Goal, names: &[String], arm_at: &[f64; JOINTS]) -> Result<M
     if points.is_empty() {
         return Err(refuse(INVALID_GOAL, "the goal's trajectory has no points"));
     }
+    if points.len() > MAX_POINTS {
+        return Err(refuse(
+            INVALID_GOAL,
+            format!(
+                "the goal has {} points; this face takes {MAX_POINTS} at most",
+                points.len()
+            ),
+        ));
+    }
     let mut times = Vec::with_capacity(points.len());
     let mut positions = Vec::with_capacity(points.len());
     let mut given = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
         let t = p.time_from_start.as_secs_f64();
+        if !(0.0..=MAX_GOAL_S).contains(&t) {
+            return Err(refuse(
+                INVALID_GOAL,
+                format!("point {i}: time_from_start {t:.3} s is outside 0 … {MAX_GOAL_S} s"),
+            ));
+        }
         if i > 0 && t <= times[i - 1] {
             return Err(refuse(
                 INVALID_GOAL,
@@ -175,6 +199,17 @@ pub fn motion(goal: &Goal, names: &[String], arm_at: &[f64; JOINTS]) -> Result<M
         })
         .collect();
     let (waypoints, at) = densified(&knots);
+    if waypoints.iter().any(|w| {
+        w.positions_rad
+            .iter()
+            .chain(&w.velocities_rad_s)
+            .any(|x| !x.is_finite())
+    }) {
+        return Err(refuse(
+            INVALID_GOAL,
+            "the goal's points are so close in time that its velocities overflow",
+        ));
+    }
     Ok(Motion {
         waypoints,
         point_knots: at[lead..].to_vec(),
@@ -198,10 +233,16 @@ fn ordered(
             format!("point {i}: {} {what} for {JOINTS} joints", values.len()),
         ));
     }
-    if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+    if let Some(j) = values
+        .iter()
+        .position(|v| !(v.is_finite() && v.abs() <= MAX_VALUE))
+    {
         return Err(refuse(
             INVALID_GOAL,
-            format!("point {i}: {what}[{j}] is {}", values[j]),
+            format!(
+                "point {i}: {what}[{j}] is {} (no joint goes past ±{MAX_VALUE})",
+                values[j]
+            ),
         ));
     }
     Ok(Some(std::array::from_fn(|j| values[order[j]])))

@@ -72,7 +72,22 @@ pub struct Follow {
     waiting: Option<Waiting>,
     next_plan: u64,
     last_status: Instant,
+    pub counts: FollowCounts,
 }
+
+/// What the server refused, said when the face stops.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FollowCounts {
+    /// Goals, trajectories, cancels and result requests that did not decode.
+    pub malformed: u64,
+    /// Goals and trajectories refused (by the face's checks or the executor's).
+    pub refused: u64,
+    /// Goals that ran to their end.
+    pub succeeded: u64,
+}
+
+/// Most messages of one kind taken per turn: a flood waits for the next turn.
+const TAKE_PER_TURN: usize = 16;
 
 /// What one arm's server is built from.
 pub struct FollowSetup<'a> {
@@ -142,6 +157,7 @@ impl Follow {
             waiting: None,
             next_plan: ROS_PLAN_IDS | now_ms(),
             last_status: Instant::now(),
+            counts: FollowCounts::default(),
         })
     }
 
@@ -154,11 +170,20 @@ impl Follow {
         }
         self.take_goals();
         self.take_cancels();
-        while let Ok(Some((request, r))) = self.server.receive_result_request() {
-            self.goals.wait_for_result(request, r.goal_id);
+        for _ in 0..TAKE_PER_TURN {
+            match self.server.receive_result_request() {
+                Ok(Some((request, r))) => self.goals.wait_for_result(request, r.goal_id),
+                Ok(None) => break,
+                Err(_) => self.counts.malformed += 1,
+            }
         }
         if let (Some(run), Some(state)) = (&mut self.running, self.latest) {
             if let Some((status, result)) = run.step(&state, &self.trajectory) {
+                match status {
+                    GoalStatusEnum::Succeeded => self.counts.succeeded += 1,
+                    GoalStatusEnum::Aborted => self.counts.refused += 1,
+                    _ => {}
+                }
                 if let Some(id) = run.goal_id {
                     self.goals.end(&id, status, result);
                 }
@@ -262,6 +287,7 @@ impl Follow {
     }
 
     fn refuse(&mut self, goal_id: Option<GoalId>, code: i32, text: String) {
+        self.counts.refused += 1;
         eprintln!("ros: {}: trajectory refused: {text}", self.arm);
         if let Some(id) = goal_id {
             self.goals.end(
@@ -306,7 +332,15 @@ impl Follow {
     }
 
     fn take_cancels(&mut self) {
-        while let Ok(Some((request, cancel))) = self.server.receive_cancel_request() {
+        for _ in 0..TAKE_PER_TURN {
+            let (request, cancel) = match self.server.receive_cancel_request() {
+                Ok(Some(c)) => c,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counts.malformed += 1;
+                    continue;
+                }
+            };
             let Some(info) = running::cancelled_goal(&cancel) else {
                 continue;
             };
