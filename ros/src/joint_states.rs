@@ -73,6 +73,10 @@ struct ArmState {
     epoch: Epoch,
     /// (executor pid, tick) of the last state sent: each is sent once.
     last: Option<(u32, u64)>,
+    /// The newest state read, with its stamp (wall ns).
+    newest: Option<(cell_ipc::JointState, i64)>,
+    /// When the arm's publication slot came, until it is served (wall ns).
+    due_since: Option<i64>,
     speed_scaling: Publisher<Float64>,
     gripper_opening: Publisher<Float64>,
 }
@@ -80,6 +84,8 @@ struct ArmState {
 /// Every arm's states.
 pub struct JointStates {
     publisher: Publisher<JointState>,
+    /// The executor's tick (ns).
+    tick_ns: i64,
     arms: Vec<ArmState>,
     pub counts: Counts,
 }
@@ -110,6 +116,7 @@ impl JointStates {
         ipc: &IpcNode<Ipc>,
         names: &ServiceNames,
         arms: &[String],
+        executor_rate_hz: f64,
     ) -> anyhow::Result<Self> {
         let publisher = publisher(node, "/", "joint_states", JOINT_STATE)?;
         let mut states = Vec::new();
@@ -120,38 +127,61 @@ impl JointStates {
                 names: joint_names(arm, arms.len()),
                 epoch: Epoch::default(),
                 last: None,
+                newest: None,
+                due_since: None,
                 speed_scaling: publisher_of(node, &namespace, "speed_scaling")?,
                 gripper_opening: publisher_of(node, &namespace, "gripper_opening")?,
             });
         }
         Ok(Self {
             publisher,
+            tick_ns: (1e9 / executor_rate_hz).round() as i64,
             arms: states,
             counts: Counts::default(),
         })
     }
 
-    /// Sends each arm's newest state if it is new since the last call; `read_at_ns` is the
-    /// wall-clock time now.
-    pub fn publish(&mut self, read_at_ns: i64) -> anyhow::Result<()> {
+    /// One look at the arms; `slot` when a publication slot of the configured rate has
+    /// come. An arm whose slot came sends the executor's next sample just after its tick,
+    /// not whichever sample the slot happens to find (up to a tick old): the face keeps to
+    /// the executor's phase. Returns when it wants to look again (wall ns), if before the
+    /// next slot.
+    pub fn publish(&mut self, read_at_ns: i64, slot: bool) -> anyhow::Result<Option<i64>> {
+        let mut again: Option<i64> = None;
         for arm in &mut self.arms {
-            let Some(sample) = arm.subscriber.latest()? else {
+            if let Some(sample) = arm.subscriber.latest()? {
+                let state: cell_ipc::JointState = *sample;
+                if state.validate().is_err() {
+                    self.counts.invalid += 1;
+                } else {
+                    let stamp = arm
+                        .epoch
+                        .stamp_ns(state.executor_pid, state.time_s, read_at_ns);
+                    arm.newest = Some((state, stamp));
+                }
+            }
+            if slot {
+                arm.due_since.get_or_insert(read_at_ns);
+            }
+            let (Some(since), Some((state, stamp))) = (arm.due_since, arm.newest) else {
                 continue;
             };
-            let state: &cell_ipc::JointState = &sample;
-            if state.validate().is_err() {
-                self.counts.invalid += 1;
-                continue;
-            }
             let id = (state.executor_pid, state.tick);
-            if arm.last == Some(id) {
+            let fresh = arm.last != Some(id);
+            // A sample taken at or after the slot is the one to send; failing that, the
+            // newest once a tick has passed without one (an executor that is late).
+            let waited = read_at_ns - since > self.tick_ns + TICK_MARGIN_NS;
+            if !(fresh && (stamp + TICK_MARGIN_NS >= since || waited)) {
+                if !waited {
+                    let next_tick = stamp + self.tick_ns + TICK_MARGIN_NS;
+                    let at = next_tick.max(read_at_ns + TICK_MARGIN_NS / 2);
+                    again = Some(again.map_or(at, |a| a.min(at)));
+                }
                 continue;
             }
             arm.last = Some(id);
-            let stamp = arm
-                .epoch
-                .stamp_ns(state.executor_pid, state.time_s, read_at_ns);
-            let message = message_of(state, &arm.names, stamp);
+            arm.due_since = None;
+            let message = message_of(&state, &arm.names, stamp);
             let sends = [
                 self.publisher.publish(message).is_ok(),
                 arm.speed_scaling
@@ -168,9 +198,13 @@ impl JointStates {
             self.counts.published += 1;
             self.counts.send_failures += sends.iter().filter(|ok| !**ok).count() as u64;
         }
-        Ok(())
+        Ok(again)
     }
 }
+
+/// How long after an executor tick its sample is looked for (ns): the executor publishes
+/// within its tick, well inside this.
+const TICK_MARGIN_NS: i64 = 300_000;
 
 fn publisher_of(
     node: &mut Node,

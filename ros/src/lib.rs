@@ -39,6 +39,8 @@ pub struct Options {
     /// The interface DDS uses (its IPv4 address).
     pub interface: Ipv4Addr,
     pub joint_state_rate_hz: f64,
+    /// The executors' loop rate: the face reads each sample just after its tick.
+    pub executor_rate_hz: f64,
     pub control: follow::Control,
     /// Each arm's controller namespace, in the order of `arms`.
     pub namespaces: Vec<String>,
@@ -70,7 +72,13 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
             NodeOptions::new().enable_rosout(false),
         )
         .context("creating the ROS 2 node")?;
-    let mut states = joint_states::JointStates::new(&mut node, &ipc, &names, &options.arms)?;
+    let mut states = joint_states::JointStates::new(
+        &mut node,
+        &ipc,
+        &names,
+        &options.arms,
+        options.executor_rate_hz,
+    )?;
     let mut follows = Vec::new();
     for (i, arm) in options.arms.iter().enumerate() {
         let setup = follow::FollowSetup {
@@ -95,10 +103,17 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
     let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     let period = Duration::from_secs_f64(1.0 / options.joint_state_rate_hz);
     let mut next = Instant::now();
+    let mut look_again: Option<Instant> = None;
     loop {
         let now = Instant::now();
-        if now >= next {
-            states.publish(wall_ns())?;
+        let slot = now >= next;
+        if slot || look_again.is_some_and(|t| now >= t) {
+            let wall = wall_ns();
+            look_again = states
+                .publish(wall, slot)?
+                .map(|at| now + Duration::from_nanos((at - wall).max(0) as u64));
+        }
+        if slot {
             // The next slot on the grid; a late turn skips the slots it missed.
             while next <= now {
                 next += period;
@@ -107,7 +122,8 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         for f in &mut follows {
             f.step()?;
         }
-        let sleep = next
+        let wake = look_again.map_or(next, |t| t.min(next));
+        let sleep = wake
             .saturating_duration_since(Instant::now())
             .min(qos::TURN);
         match ipc.wait(sleep) {

@@ -46,6 +46,7 @@ fn options(args: &Args) -> anyhow::Result<cell_ros::Options> {
         domain_id: ros.domain_id,
         interface,
         joint_state_rate_hz: ros.joint_state_rate_hz,
+        executor_rate_hz: cell.config.executor.rate_hz,
         control: if ros.control == "when_idle" {
             cell_ros::follow::Control::WhenIdle
         } else {

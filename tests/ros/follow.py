@@ -110,8 +110,18 @@ def main():
         end = time.monotonic() + 30
         while pub.get_subscription_count() == 0 and time.monotonic() < end:
             arm.spin_for(0.05)
+        # This side sees the face's reader before the face has matched this writer: a
+        # sample sent at once waits for the next heartbeat (3 s) to be repaired. Settle.
+        arm.spin_for(1.0)
         pub.publish(goal.trajectory)
-        arm.spin_for(5.0)
+        # Until the arm has moved and stands again.
+        moved, end = False, time.monotonic() + 15
+        while time.monotonic() < end:
+            arm.spin_for(0.05)
+            speed = max(abs(v) for v in arm.state[1].values())
+            moved = moved or speed > 1e-3
+            if moved and speed < 1e-9:
+                break
         out["after"], out["after_velocity"] = arm.state
         print(json.dumps(out))
         return 0

@@ -184,6 +184,20 @@ impl Follow {
                     GoalStatusEnum::Aborted => self.counts.refused += 1,
                     _ => {}
                 }
+                eprintln!(
+                    "ros: {}: {} ended {status:?}{}",
+                    self.arm,
+                    if run.goal_id.is_some() {
+                        "goal"
+                    } else {
+                        "trajectory"
+                    },
+                    if result.error_string.is_empty() {
+                        String::new()
+                    } else {
+                        format!(": {}", result.error_string)
+                    }
+                );
                 if let Some(id) = run.goal_id {
                     self.goals.end(&id, status, result);
                 }
@@ -232,6 +246,21 @@ impl Follow {
     /// `goal` replaces what waits, and what runs is brought to rest for it (JTC's rule: the
     /// newest goal wins); one that may not run now ends at once.
     fn queue(&mut self, goal_id: Option<GoalId>, goal: Goal) {
+        eprintln!(
+            "ros: {}: {} of {} points{}",
+            self.arm,
+            if goal_id.is_some() {
+                "goal"
+            } else {
+                "trajectory on the topic"
+            },
+            goal.trajectory.points.len(),
+            match (&self.running, &self.waiting) {
+                (Some(_), _) => ", replacing the running one",
+                (None, Some(_)) => ", replacing the waiting one",
+                _ => "",
+            }
+        );
         if let Err(why) = self.may_run() {
             self.refuse(goal_id, INVALID_GOAL, why);
             return;
