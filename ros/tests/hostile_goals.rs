@@ -64,7 +64,7 @@ fn take(bytes: &[u8]) -> Option<bool> {
 
 #[test]
 fn hostile_goals_are_refused_or_checked_never_a_panic() {
-    let mut rng = StdRng::seed_from_u64(0x5eed_0f_9047);
+    let mut rng = StdRng::seed_from_u64(0x005e_ed0f_9047);
     let (mut undecoded, mut refused, mut made) = (0, 0, 0);
     for round in 0..4000 {
         let goal = valid_goal(&mut rng);

@@ -4,7 +4,7 @@
 
 use cell_ipc::{GripperCommand, JOINTS, SEGMENT_CAPACITY, TrajectorySegment, Waypoint};
 
-use super::msg::{Goal, INVALID_GOAL, INVALID_JOINTS};
+use super::msg::{Goal, INVALID_GOAL, INVALID_JOINTS, JointTrajectoryPoint};
 
 /// Why a goal is refused: its result code and the text for `error_string`.
 #[derive(Debug, Clone, PartialEq)]
@@ -133,42 +133,7 @@ pub fn motion(goal: &Goal, names: &[String], arm_at: &[f64; JOINTS]) -> Result<M
             ),
         ));
     }
-    let mut times = Vec::with_capacity(points.len());
-    let mut positions = Vec::with_capacity(points.len());
-    let mut given = Vec::with_capacity(points.len());
-    for (i, p) in points.iter().enumerate() {
-        let t = p.time_from_start.as_secs_f64();
-        if !(0.0..=MAX_GOAL_S).contains(&t) {
-            return Err(refuse(
-                INVALID_GOAL,
-                format!("point {i}: time_from_start {t:.3} s is outside 0 … {MAX_GOAL_S} s"),
-            ));
-        }
-        if i > 0 && t <= times[i - 1] {
-            return Err(refuse(
-                INVALID_GOAL,
-                format!(
-                    "point {i}: time_from_start {t:.6} s is not later than point {}'s {:.6} s; times must increase strictly",
-                    i - 1,
-                    times[i - 1]
-                ),
-            ));
-        }
-        let q = ordered(&p.positions, &order, i, "positions", true)?;
-        let v = ordered(&p.velocities, &order, i, "velocities", false)?;
-        if !p.accelerations.is_empty() && p.accelerations.len() != JOINTS {
-            return Err(refuse(
-                INVALID_GOAL,
-                format!(
-                    "point {i}: {} accelerations for {JOINTS} joints",
-                    p.accelerations.len()
-                ),
-            ));
-        }
-        times.push(t);
-        positions.push(q.expect("positions are required"));
-        given.push(v);
-    }
+    let (mut times, mut positions, mut given) = points_of(points, &order)?;
     if given.iter().any(Option::is_some) && given.iter().any(Option::is_none) {
         return Err(refuse(
             INVALID_GOAL,
@@ -214,6 +179,49 @@ pub fn motion(goal: &Goal, names: &[String], arm_at: &[f64; JOINTS]) -> Result<M
         waypoints,
         point_knots: at[lead..].to_vec(),
     })
+}
+
+/// Each point's time, positions and (given) velocities in the arm's joint order.
+type Points = (Vec<f64>, Vec<[f64; JOINTS]>, Vec<Option<[f64; JOINTS]>>);
+
+fn points_of(points: &[JointTrajectoryPoint], order: &[usize; JOINTS]) -> Result<Points, Refusal> {
+    let mut times = Vec::with_capacity(points.len());
+    let mut positions = Vec::with_capacity(points.len());
+    let mut given = Vec::with_capacity(points.len());
+    for (i, p) in points.iter().enumerate() {
+        let t = p.time_from_start.as_secs_f64();
+        if !(0.0..=MAX_GOAL_S).contains(&t) {
+            return Err(refuse(
+                INVALID_GOAL,
+                format!("point {i}: time_from_start {t:.3} s is outside 0 … {MAX_GOAL_S} s"),
+            ));
+        }
+        if i > 0 && t <= times[i - 1] {
+            return Err(refuse(
+                INVALID_GOAL,
+                format!(
+                    "point {i}: time_from_start {t:.6} s is not later than point {}'s {:.6} s; times must increase strictly",
+                    i - 1,
+                    times[i - 1]
+                ),
+            ));
+        }
+        let q = ordered(&p.positions, order, i, "positions", true)?;
+        let v = ordered(&p.velocities, order, i, "velocities", false)?;
+        if !p.accelerations.is_empty() && p.accelerations.len() != JOINTS {
+            return Err(refuse(
+                INVALID_GOAL,
+                format!(
+                    "point {i}: {} accelerations for {JOINTS} joints",
+                    p.accelerations.len()
+                ),
+            ));
+        }
+        times.push(t);
+        positions.push(q.expect("positions are required"));
+        given.push(v);
+    }
+    Ok((times, positions, given))
 }
 
 /// `values` of point `i` in the arm's joint order; `None` when empty and not `required`.
