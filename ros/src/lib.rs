@@ -27,7 +27,10 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::Context as _;
 use cell_ipc::ServiceNames;
 use cell_ipc::services::create_node;
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::dds::rustdds::{
+    DomainParticipantBuilder, DomainParticipantStatusEvent, DomainParticipantStatusListener,
+    StatusEvented,
+};
 use ros2_client::{Context, NodeName, NodeOptions};
 
 /// What one `cell-ros` serves.
@@ -51,10 +54,8 @@ pub struct Options {
 /// The ROS 2 node's name.
 pub const NODE_NAME: &str = "cell_ros";
 
-/// Serves until SIGINT/SIGTERM (or the launcher's death).
-pub fn run(options: &Options) -> anyhow::Result<()> {
-    let names = ServiceNames::new(&options.root);
-    let ipc = create_node(&names.node("ros"))?;
+/// The DDS participant on the cell file's domain and interface, and the face's node.
+fn ros_node(options: &Options) -> anyhow::Result<(Context, ros2_client::Node)> {
     let participant = DomainParticipantBuilder::new(options.domain_id)
         .with_only_networks([options.interface])
         .build()
@@ -66,12 +67,20 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         })?;
     let context =
         Context::from_domain_participant(participant).context("creating the ROS 2 context")?;
-    let mut node = context
+    let node = context
         .new_node(
             NodeName::new("/", NODE_NAME).map_err(|e| anyhow::anyhow!("node name: {e:?}"))?,
             NodeOptions::new().enable_rosout(false),
         )
         .context("creating the ROS 2 node")?;
+    Ok((context, node))
+}
+
+/// Serves until SIGINT/SIGTERM (or the launcher's death).
+pub fn run(options: &Options) -> anyhow::Result<()> {
+    let names = ServiceNames::new(&options.root);
+    let ipc = create_node(&names.node("ros"))?;
+    let (context, mut node) = ros_node(options)?;
     let mut states = joint_states::JointStates::new(
         &mut node,
         &ipc,
@@ -100,6 +109,8 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         options.namespaces,
         options.control,
     );
+    // Who leaves the domain: a running goal whose client left comes to rest.
+    let departures = context.domain_participant().status_listener();
     let launcher = cell_ipc::supervision::LauncherWatch::from_env();
     let period = Duration::from_secs_f64(1.0 / options.joint_state_rate_hz);
     let mut next = Instant::now();
@@ -119,7 +130,11 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
                 next += period;
             }
         }
+        let gone = departed(&departures);
         for f in &mut follows {
+            if !gone.is_empty() {
+                f.clients_gone(&gone);
+            }
             f.step()?;
         }
         let wake = look_again.map_or(next, |t| t.min(next));
@@ -148,6 +163,26 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         c.published, c.invalid, c.send_failures
     );
     Ok(())
+}
+
+/// The participants and writers that left since the last look (a few at a time).
+fn departed(listener: &DomainParticipantStatusListener) -> Vec<follow::Gone> {
+    let mut gone = Vec::new();
+    for _ in 0..64 {
+        match listener.try_recv_status() {
+            Some(DomainParticipantStatusEvent::ParticipantLost { id, .. }) => {
+                let mut prefix = [0; 12];
+                prefix.copy_from_slice(&id.as_ref()[..12]);
+                gone.push(follow::Gone::Participant(prefix));
+            }
+            Some(DomainParticipantStatusEvent::WriterLost { guid, .. }) => {
+                gone.push(follow::Gone::Writer(guid.into()));
+            }
+            Some(_) => {}
+            None => break,
+        }
+    }
+    gone
 }
 
 /// Now, in ns since the Unix epoch.

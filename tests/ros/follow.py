@@ -8,6 +8,7 @@ Usage: follow.py CASE [NAMESPACE]. CASE is one of
   cancel      a 6 s move of joint_1, cancelled after 1.5 s
   topic       the `move` trajectory on the joint_trajectory topic (no result)
   while_task  `move`, sent as soon as the arm is seen moving (a cell task runs)
+  vanish      the `cancel` move, and the client leaves 1.5 s into it without a word
 Prints one JSON line: the goal's status (4 succeeded, 5 canceled, 6 aborted), its error
 code and text, feedback messages seen, and the arm's joint state before and after.
 """
@@ -80,7 +81,7 @@ def trajectory(case, at):
         p2 = list(p)
         p2[1] += 0.1
         t.points.append(point(p2, 1.0))
-    elif case == "cancel":
+    elif case in ("cancel", "vanish"):
         p = list(q)
         p[1] += 1.2
         t.points.append(point(p, 6.0))
@@ -137,6 +138,13 @@ def main():
     out["accepted"] = handle.accepted
     if not handle.accepted:
         print(json.dumps(out))
+        return 0
+    if case == "vanish":
+        arm.spin_for(1.5)
+        out["at_exit"] = arm.state[0]
+        print(json.dumps(out))
+        node.destroy_node()
+        rclpy.shutdown()
         return 0
     if case == "cancel":
         arm.spin_for(1.5)

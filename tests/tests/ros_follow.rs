@@ -14,6 +14,7 @@ const DOMAIN: u16 = 23;
 struct Cell {
     ns: LoopbackOnly,
     dir: PathBuf,
+    root: String,
     venv: PathBuf,
     _run: Terminated,
 }
@@ -32,16 +33,10 @@ impl Cell {
             format!("[ros]\nenabled = true\ndomain_id = {DOMAIN}\ncontrol = \"{control}\"\n"),
         )
         .unwrap();
+        let root = unique_root(test);
         let mut command = ns.command(&workspace_binary("cell"));
         command
-            .args([
-                "run",
-                "--serve",
-                "--no-log",
-                "--root",
-                &unique_root(test),
-                "--config",
-            ])
+            .args(["run", "--serve", "--no-log", "--root", &root, "--config"])
             .arg(&config)
             .current_dir(&dir)
             .stdout(Stdio::null())
@@ -54,6 +49,7 @@ impl Cell {
         Self {
             ns,
             dir,
+            root,
             venv,
             _run: Terminated(vec![run]),
         }
@@ -181,4 +177,37 @@ fn a_trajectory_while_a_cell_task_runs_is_refused_and_the_task_goes_on() {
     assert_eq!(busy["status"], 6, "{busy}");
     let why = busy["error_string"].as_str().unwrap();
     assert!(why.contains("runs a cell task"), "{why}");
+}
+
+#[test]
+fn a_client_that_leaves_mid_goal_leaves_the_arm_at_rest_on_its_path() {
+    let cell = Cell::serve("ros-vanish", "when_idle", Some(""));
+    let left = cell.follow("vanish");
+    let (from, at_exit) = (
+        joint(&left, "before", "joint_1"),
+        joint(&left, "at_exit", "joint_1"),
+    );
+    // The executor's own state, read over iceoryx2 once the arm has had time to stop.
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let node =
+        cell_ipc::services::create_node(&format!("ros-test-{}", std::process::id())).unwrap();
+    let names = cell_ipc::ServiceNames::new(&cell.root);
+    let states = cell_ipc::services::state_subscriber(&node, &names, "arm1").unwrap();
+    let state = cell_tests::newest_state(&states);
+    let stood = state.positions_rad[0];
+    // On the path (joint_1 only), past where the client left, well short of the goal's
+    // end (from + 1.2 rad at 6 s), and standing.
+    assert!(
+        stood > at_exit && stood < from + 1.0,
+        "{from} {at_exit} {stood}"
+    );
+    assert!(
+        state.velocities_rad_s.iter().all(|v| v.abs() < 1e-9),
+        "{state:?}"
+    );
+    let err = std::fs::read_to_string(cell.dir.join("cell.err")).unwrap_or_default();
+    assert!(
+        err.contains("the client of the running goal is gone"),
+        "{err}"
+    );
 }

@@ -27,7 +27,7 @@ use ros2_client::action::{
     ActionServer, ActionServerQosPolicies, GoalId, GoalStatusEnum, SendGoalResponse,
 };
 use ros2_client::builtin_interfaces::Time;
-use ros2_client::{ActionTypeName, MessageTypeName, Name, Node, ServiceMapping, Subscription};
+use ros2_client::{ActionTypeName, Gid, MessageTypeName, Name, Node, ServiceMapping, Subscription};
 
 use goals::Goals;
 use msg::{Feedback, FollowResult, Goal, INVALID_GOAL, JointTrajectory};
@@ -42,6 +42,23 @@ pub enum Control {
     WhenIdle,
 }
 
+/// Who left the DDS domain: a participant (by its GUID prefix) or one writer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gone {
+    Participant([u8; 12]),
+    Writer(Gid),
+}
+
+impl Gone {
+    /// Whether `client` (a request writer) was, or was of, what left.
+    pub fn is(&self, client: &Gid) -> bool {
+        match self {
+            Gone::Participant(prefix) => client.as_bytes()[..12] == prefix[..],
+            Gone::Writer(writer) => writer == client,
+        }
+    }
+}
+
 /// Plan ids of motions ROS 2 sent: above the planner's requests, below the cell's own.
 pub const ROS_PLAN_IDS: u64 = 1 << 60;
 
@@ -53,6 +70,8 @@ pub fn is_ros_plan(id: u64) -> bool {
 /// A goal or topic trajectory waiting for the arm to stand.
 struct Waiting {
     goal_id: Option<GoalId>,
+    /// The action client that sent it (the writer of its request).
+    client: Option<Gid>,
     goal: Goal,
 }
 
@@ -226,26 +245,39 @@ impl Follow {
 
     /// New goals are accepted, then wait for the arm or end with why they cannot run.
     fn take_goals(&mut self) {
-        while let Ok(Some((request, new))) = self.server.receive_goal() {
+        for _ in 0..TAKE_PER_TURN {
+            let (request, new) = match self.server.receive_goal() {
+                Ok(Some(goal)) => goal,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counts.malformed += 1;
+                    continue;
+                }
+            };
             let stamp = Time::now();
-            let _ = self.server.send_goal_response(
-                request,
-                SendGoalResponse {
-                    accepted: true,
-                    stamp,
-                },
-            );
+            let accepted = SendGoalResponse {
+                accepted: true,
+                stamp,
+            };
+            let _ = self.server.send_goal_response(request, accepted);
             self.goals.add(new.goal_id, stamp);
-            self.queue(Some(new.goal_id), new.goal);
+            let client = Some(request.writer_gid);
+            self.queue(Some(new.goal_id), client, new.goal);
         }
-        while let Ok(Some((trajectory, _))) = self.topic.take() {
-            self.queue(None, Goal::of_trajectory(trajectory));
+        for _ in 0..TAKE_PER_TURN {
+            match self.topic.take() {
+                Ok(Some((trajectory, _))) => {
+                    self.queue(None, None, Goal::of_trajectory(trajectory))
+                }
+                Ok(None) => break,
+                Err(_) => self.counts.malformed += 1,
+            }
         }
     }
 
     /// `goal` replaces what waits, and what runs is brought to rest for it (JTC's rule: the
     /// newest goal wins); one that may not run now ends at once.
-    fn queue(&mut self, goal_id: Option<GoalId>, goal: Goal) {
+    fn queue(&mut self, goal_id: Option<GoalId>, client: Option<Gid>, goal: Goal) {
         eprintln!(
             "ros: {}: {} of {} points{}",
             self.arm,
@@ -283,7 +315,11 @@ impl Follow {
                 self.goals.end(&id, GoalStatusEnum::Canceled, replaced());
             }
         }
-        self.waiting = Some(Waiting { goal_id, goal });
+        self.waiting = Some(Waiting {
+            goal_id,
+            client,
+            goal,
+        });
     }
 
     /// Why the arm takes no ROS 2 motion now, if it does not.
@@ -357,7 +393,42 @@ impl Follow {
         if let Some(id) = w.goal_id {
             self.goals.set(&id, GoalStatusEnum::Executing);
         }
-        self.running = Some(Running::new(w.goal_id, segments, motion.point_knots));
+        let mut running = Running::new(w.goal_id, segments, motion.point_knots);
+        running.client = w.client;
+        self.running = Some(running);
+    }
+
+    /// The DDS participants (or the writers) that left: a running goal whose client is
+    /// among them comes to rest on its path and ends ABORTED, as if it had been cancelled.
+    pub fn clients_gone(&mut self, gone: &[Gone]) {
+        let Some(run) = &mut self.running else {
+            return;
+        };
+        let (Some(client), Some(id)) = (run.client, run.goal_id) else {
+            return;
+        };
+        if !gone.iter().any(|g| g.is(&client)) {
+            return;
+        }
+        eprintln!(
+            "ros: {}: the client of the running goal is gone; the arm comes to rest on its path",
+            self.arm
+        );
+        let outcome = (
+            GoalStatusEnum::Aborted,
+            FollowResult {
+                error_code: INVALID_GOAL,
+                error_string: "the goal's client left: the arm came to rest on its path".into(),
+            },
+        );
+        run.rest(
+            self.latest.as_ref(),
+            &self.trajectory,
+            &self.limits,
+            &mut self.next_plan,
+            outcome,
+        );
+        self.goals.set(&id, GoalStatusEnum::Canceling);
     }
 
     fn take_cancels(&mut self) {

@@ -31,6 +31,8 @@ pub type Outcome = (GoalStatusEnum, FollowResult);
 pub struct Running {
     /// The action goal it serves (`None`: a topic trajectory, or a goal already ended).
     pub goal_id: Option<GoalId>,
+    /// The action client that sent it (the writer of its request).
+    pub client: Option<ros2_client::Gid>,
     plan_id: u64,
     segments: Vec<Box<TrajectorySegment>>,
     sent: usize,
@@ -57,6 +59,7 @@ impl Running {
     ) -> Self {
         Self {
             goal_id,
+            client: None,
             plan_id: segments[0].plan_id,
             segments,
             sent: 0,
