@@ -108,6 +108,20 @@ pub struct FollowCounts {
 /// Most messages of one kind taken per turn: a flood waits for the next turn.
 const TAKE_PER_TURN: usize = 16;
 
+/// Up to [`TAKE_PER_TURN`] messages from `receive`; one that does not decode is dropped and
+/// counted in `malformed`.
+fn take<T, E>(mut receive: impl FnMut() -> Result<Option<T>, E>, malformed: &mut u64) -> Vec<T> {
+    let mut out = Vec::new();
+    for _ in 0..TAKE_PER_TURN {
+        match receive() {
+            Ok(Some(message)) => out.push(message),
+            Ok(None) => break,
+            Err(_) => *malformed += 1,
+        }
+    }
+    out
+}
+
 /// What one arm's server is built from.
 pub struct FollowSetup<'a> {
     pub arm: &'a str,
@@ -189,12 +203,12 @@ impl Follow {
         }
         self.take_goals();
         self.take_cancels();
-        for _ in 0..TAKE_PER_TURN {
-            match self.server.receive_result_request() {
-                Ok(Some((request, r))) => self.goals.wait_for_result(request, r.goal_id),
-                Ok(None) => break,
-                Err(_) => self.counts.malformed += 1,
-            }
+        let results = take(
+            || self.server.receive_result_request(),
+            &mut self.counts.malformed,
+        );
+        for (request, r) in results {
+            self.goals.wait_for_result(request, r.goal_id);
         }
         if let (Some(run), Some(state)) = (&mut self.running, self.latest) {
             if let Some((status, result)) = run.step(&state, &self.trajectory) {
@@ -245,15 +259,8 @@ impl Follow {
 
     /// New goals are accepted, then wait for the arm or end with why they cannot run.
     fn take_goals(&mut self) {
-        for _ in 0..TAKE_PER_TURN {
-            let (request, new) = match self.server.receive_goal() {
-                Ok(Some(goal)) => goal,
-                Ok(None) => break,
-                Err(_) => {
-                    self.counts.malformed += 1;
-                    continue;
-                }
-            };
+        let goals = take(|| self.server.receive_goal(), &mut self.counts.malformed);
+        for (request, new) in goals {
             let stamp = Time::now();
             let accepted = SendGoalResponse {
                 accepted: true,
@@ -264,14 +271,9 @@ impl Follow {
             let client = Some(request.writer_gid);
             self.queue(Some(new.goal_id), client, new.goal);
         }
-        for _ in 0..TAKE_PER_TURN {
-            match self.topic.take() {
-                Ok(Some((trajectory, _))) => {
-                    self.queue(None, None, Goal::of_trajectory(trajectory))
-                }
-                Ok(None) => break,
-                Err(_) => self.counts.malformed += 1,
-            }
+        let trajectories = take(|| self.topic.take(), &mut self.counts.malformed);
+        for (trajectory, _) in trajectories {
+            self.queue(None, None, Goal::of_trajectory(trajectory));
         }
     }
 
@@ -432,15 +434,11 @@ impl Follow {
     }
 
     fn take_cancels(&mut self) {
-        for _ in 0..TAKE_PER_TURN {
-            let (request, cancel) = match self.server.receive_cancel_request() {
-                Ok(Some(c)) => c,
-                Ok(None) => break,
-                Err(_) => {
-                    self.counts.malformed += 1;
-                    continue;
-                }
-            };
+        let cancels = take(
+            || self.server.receive_cancel_request(),
+            &mut self.counts.malformed,
+        );
+        for (request, cancel) in cancels {
             let Some(info) = running::cancelled_goal(&cancel) else {
                 continue;
             };
