@@ -19,7 +19,7 @@ pub use plan_event::{MAX_ALTERNATIVES, PlanEvent, RUNNERS_UP, comparison_text};
 pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
 pub use trajectory::{
     SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck,
-    TrajectorySegment, Waypoint,
+    TrajectorySegment, Waypoint, split_into_segments,
 };
 
 use iceoryx2::prelude::ZeroCopySend;

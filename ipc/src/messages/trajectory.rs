@@ -89,6 +89,47 @@ impl TrajectorySegment {
     }
 }
 
+/// `waypoints` (timed from the motion's start) as the segments of plan `plan_id`: the
+/// `k`-th holds `length(k)` waypoints at most (the split ends where it says `None` or the
+/// waypoints do), each starts at the waypoint the one before ends on and is timed from its
+/// own first waypoint, and every one knows how many there are.
+pub fn split_into_segments(
+    plan_id: u64,
+    waypoints: &[Waypoint],
+    mut length: impl FnMut(usize) -> Option<usize>,
+) -> Vec<Box<TrajectorySegment>> {
+    let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
+    let mut start = 0;
+    while let Some(len) = length(out.len()) {
+        // Two at least: a segment that ended where it began would never get further.
+        let end = (start + len.clamp(2, SEGMENT_CAPACITY)).min(waypoints.len());
+        let chunk = &waypoints[start..end];
+        let t0 = chunk[0].time_from_start_s;
+        let mut segment = Box::new(TrajectorySegment {
+            plan_id,
+            segment_index: out.len() as u32,
+            waypoint_count: chunk.len() as u32,
+            ..TrajectorySegment::default()
+        });
+        for (k, w) in chunk.iter().enumerate() {
+            segment.waypoints[k] = Waypoint {
+                time_from_start_s: w.time_from_start_s - t0,
+                ..*w
+            };
+        }
+        out.push(segment);
+        if end == waypoints.len() {
+            break;
+        }
+        start = end - 1;
+    }
+    let count = out.len() as u32;
+    for s in &mut out {
+        s.segment_count = count;
+    }
+    out
+}
+
 /// The executor's answer to one segment.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

@@ -277,35 +277,7 @@ pub fn computed_velocities(times: &[f64], positions: &[[f64; JOINTS]]) -> Vec<[f
 /// The motion as segments of plan `plan_id`: at most [`SEGMENT_CAPACITY`] knots each, the
 /// next starting at the knot the last ends on, each timed from its own first knot.
 pub fn segments(plan_id: u64, waypoints: &[Waypoint]) -> Vec<Box<TrajectorySegment>> {
-    let mut out: Vec<Box<TrajectorySegment>> = Vec::new();
-    let mut start = 0;
-    loop {
-        let end = (start + SEGMENT_CAPACITY).min(waypoints.len());
-        let chunk = &waypoints[start..end];
-        let t0 = chunk[0].time_from_start_s;
-        let mut segment = Box::new(TrajectorySegment {
-            plan_id,
-            segment_index: out.len() as u32,
-            waypoint_count: chunk.len() as u32,
-            ..TrajectorySegment::default()
-        });
-        for (k, w) in chunk.iter().enumerate() {
-            segment.waypoints[k] = Waypoint {
-                time_from_start_s: w.time_from_start_s - t0,
-                ..*w
-            };
-        }
-        out.push(segment);
-        if end == waypoints.len() {
-            break;
-        }
-        start = end - 1;
-    }
-    let count = out.len() as u32;
-    for s in &mut out {
-        s.segment_count = count;
-    }
-    out
+    cell_ipc::split_into_segments(plan_id, waypoints, |_| Some(SEGMENT_CAPACITY))
 }
 
 #[cfg(test)]

@@ -188,7 +188,7 @@ impl Follow {
             goals: Goals::default(),
             running: None,
             waiting: None,
-            next_plan: ROS_PLAN_IDS | now_ms(),
+            next_plan: ROS_PLAN_IDS | plan_ids_of_this_start(),
             last_status: Instant::now(),
             counts: FollowCounts::default(),
         })
@@ -304,18 +304,11 @@ impl Follow {
         {
             self.goals.end(&id, GoalStatusEnum::Canceled, replaced());
         }
-        if let Some(run) = &mut self.running {
-            let outcome = (GoalStatusEnum::Canceled, replaced());
-            run.rest(
-                self.latest.as_ref(),
-                &self.trajectory,
-                &self.limits,
-                &mut self.next_plan,
-                outcome,
-            );
-            if let Some(id) = run.goal_id.take() {
-                self.goals.end(&id, GoalStatusEnum::Canceled, replaced());
-            }
+        self.rest_running((GoalStatusEnum::Canceled, replaced()));
+        if let Some(run) = &mut self.running
+            && let Some(id) = run.goal_id.take()
+        {
+            self.goals.end(&id, GoalStatusEnum::Canceled, replaced());
         }
         self.waiting = Some(Waiting {
             goal_id,
@@ -403,7 +396,7 @@ impl Follow {
     /// The DDS participants (or the writers) that left: a running goal whose client is
     /// among them comes to rest on its path and ends ABORTED, as if it had been cancelled.
     pub fn clients_gone(&mut self, gone: &[Gone]) {
-        let Some(run) = &mut self.running else {
+        let Some(run) = &self.running else {
             return;
         };
         let (Some(client), Some(id)) = (run.client, run.goal_id) else {
@@ -416,21 +409,27 @@ impl Follow {
             "ros: {}: the client of the running goal is gone; the arm comes to rest on its path",
             self.arm
         );
-        let outcome = (
+        self.rest_running((
             GoalStatusEnum::Aborted,
             FollowResult {
                 error_code: INVALID_GOAL,
                 error_string: "the goal's client left: the arm came to rest on its path".into(),
             },
-        );
-        run.rest(
-            self.latest.as_ref(),
-            &self.trajectory,
-            &self.limits,
-            &mut self.next_plan,
-            outcome,
-        );
+        ));
         self.goals.set(&id, GoalStatusEnum::Canceling);
+    }
+
+    /// Brings the running motion, if any, to rest on its path, to end with `outcome`.
+    fn rest_running(&mut self, outcome: running::Outcome) {
+        if let Some(run) = &mut self.running {
+            run.rest(
+                self.latest.as_ref(),
+                &self.trajectory,
+                &self.limits,
+                &mut self.next_plan,
+                outcome,
+            );
+        }
     }
 
     fn take_cancels(&mut self) {
@@ -457,15 +456,8 @@ impl Follow {
                 && (all || id == info.goal_id)
             {
                 self.goals.set(&id, GoalStatusEnum::Canceling);
-                let outcome = (GoalStatusEnum::Canceled, canceled());
-                run.rest(
-                    self.latest.as_ref(),
-                    &self.trajectory,
-                    &self.limits,
-                    &mut self.next_plan,
-                    outcome,
-                );
                 canceling.push(id);
+                self.rest_running((GoalStatusEnum::Canceled, canceled()));
             }
             let _ = self
                 .server
@@ -488,7 +480,9 @@ fn canceled() -> FollowResult {
     }
 }
 
-fn now_ms() -> u64 {
+/// Where this process's plan ids start: the start time (ms) shifted clear of the 65,536
+/// ids one run may use, so a restarted face never reuses one its predecessor sent.
+fn plan_ids_of_this_start() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis() as u64)

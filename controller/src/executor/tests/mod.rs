@@ -217,35 +217,7 @@ fn smooth_motion(duration_s: f64, n: usize, amplitude: [f64; 6]) -> Vec<Waypoint
 /// `waypoints` as plan `plan` in segments of the given lengths (in waypoints), each
 /// starting at the previous one's last waypoint, as the planner splits long moves.
 fn split(plan: u64, waypoints: &[Waypoint], lengths: &[usize]) -> Vec<Box<TrajectorySegment>> {
-    let mut out = Vec::new();
-    let mut start = 0;
-    for &len in lengths {
-        let end = (start + len).min(waypoints.len());
-        let chunk = &waypoints[start..end];
-        let t0 = chunk[0].time_from_start_s;
-        let mut s = Box::new(TrajectorySegment {
-            plan_id: plan,
-            segment_index: out.len() as u32,
-            waypoint_count: chunk.len() as u32,
-            ..TrajectorySegment::default()
-        });
-        for (k, w) in chunk.iter().enumerate() {
-            s.waypoints[k] = Waypoint {
-                time_from_start_s: w.time_from_start_s - t0,
-                ..*w
-            };
-        }
-        out.push(s);
-        if end == waypoints.len() {
-            break;
-        }
-        start = end - 1;
-    }
-    let count = out.len() as u32;
-    for s in &mut out {
-        s.segment_count = count;
-    }
-    out
+    cell_ipc::split_into_segments(plan, waypoints, |k| lengths.get(k).copied())
 }
 
 /// The measurement of an arm that follows its command exactly.
