@@ -93,6 +93,24 @@ pub fn spawn_with_lines(
     (child, rx)
 }
 
+/// The lines still to come from a reader of `spawn_with_lines` once its child has ended:
+/// the reader thread ends with the pipe, so this waits for it (at most `within`, for a
+/// pipe a grandchild still holds) rather than taking only what has arrived so far.
+pub fn remaining_lines(
+    rx: &std::sync::mpsc::Receiver<String>,
+    within: std::time::Duration,
+) -> Vec<String> {
+    let deadline = std::time::Instant::now() + within;
+    let mut lines = Vec::new();
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(line) => lines.push(line),
+            Err(_) => return lines,
+        }
+    }
+}
+
 /// The default cell's lid flip, as `planner plan` takes it.
 pub const LID_FLIP: [&str; 7] = [
     "plan",

@@ -136,7 +136,10 @@ fn a_planner_killed_inside_cell_run_is_restarted_and_later_tasks_complete() {
             .success()
     );
     let exit = run.wait().unwrap();
-    lines.extend(rx.try_iter());
+    lines.extend(cell_tests::remaining_lines(
+        &rx,
+        std::time::Duration::from_secs(10),
+    ));
     let mut stderr = String::new();
     std::io::Read::read_to_string(&mut run.stderr.take().unwrap(), &mut stderr).unwrap();
     let out = lines.join("\n");

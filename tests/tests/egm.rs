@@ -188,9 +188,7 @@ fn loss_run(attempt: u32) -> bool {
     cell_tests::signal(&mut sim, "-TERM");
     let sim_out = sim.wait_with_output().unwrap();
     let sim_log = String::from_utf8_lossy(&sim_out.stderr);
-    // The reader thread ends with the pipe; give it the last lines.
-    std::thread::sleep(Duration::from_millis(200));
-    let cell_log: String = waited.try_iter().collect::<Vec<_>>().join("\n");
+    let cell_log = cell_tests::remaining_lines(&waited, Duration::from_secs(10)).join("\n");
     if !out.status.success() && cell_tests::host_stalled(attempt, &format!("{cell_log}\n{sim_log}"))
     {
         return false;
