@@ -23,5 +23,5 @@ pub use error::{ConfigError, Problem};
 pub use load::{Cell, CellSource, DEFAULT_CELL_TOML, parse_str};
 pub use per_joint::PerJoint;
 pub use ros::{MAX_DOMAIN_ID, RosConfig};
-pub use tasks::{DEFAULT_TASKS_TOML, TaskConfig, parse_tasks, parse_tasks_or_none};
+pub use tasks::{DEFAULT_TASKS_TOML, TaskConfig, parse_tasks, parse_tasks_or_none, task_problems};
 pub use validate::{MAX_ARM_NAME_LEN, validate};

@@ -55,6 +55,34 @@ pub fn parse_tasks_or_none(text: &str, file: &str) -> Result<Vec<TaskConfig>, Co
     parse(text, file, true)
 }
 
+/// What is wrong with one task, each as (its key, the value found, what is allowed): the
+/// checks a task file's `[[task]]` gets, for a task that arrives another way too.
+pub fn task_problems(t: &TaskConfig) -> Vec<(&'static str, String, &'static str)> {
+    let mut problems = Vec::new();
+    if !["planar", "pin", "mixed"].contains(&t.support.as_str()) {
+        problems.push((
+            "support",
+            format!("\"{}\"", t.support),
+            "must be \"planar\", \"pin\" or \"mixed\"",
+        ));
+    }
+    let ends = [("from", t.from.as_ref()), ("to", Some(&t.to))];
+    for (key, pose) in ends.into_iter().filter_map(|(k, p)| Some((k, p?))) {
+        let id = pose[3];
+        if !pose.iter().all(|v| v.is_finite()) || id < 0.0 || id.fract() != 0.0 {
+            problems.push((
+                key,
+                format!("{pose:?}"),
+                "must be [x, y, yaw, placement index] with finite numbers and a whole index ≥ 0",
+            ));
+        }
+    }
+    if !(t.scale.is_finite() && (0.1..=10.0).contains(&t.scale)) {
+        problems.push(("scale", t.scale.to_string(), "must be in [0.1, 10]"));
+    }
+    problems
+}
+
 fn parse(text: &str, file: &str, may_be_empty: bool) -> Result<Vec<TaskConfig>, ConfigError> {
     let spans = SpanIndex::new(text);
     let parsed: TaskFile = toml::from_str(text).map_err(|e| parse_error(text, file, &spans, &e))?;
@@ -76,30 +104,8 @@ fn parse(text: &str, file: &str, may_be_empty: bool) -> Result<Vec<TaskConfig>, 
         );
     }
     for (i, t) in parsed.task.iter().enumerate() {
-        if !["planar", "pin", "mixed"].contains(&t.support.as_str()) {
-            fail(
-                format!("task[{i}].support"),
-                format!("\"{}\"", t.support),
-                "must be \"planar\", \"pin\" or \"mixed\"",
-            );
-        }
-        let ends = [("from", t.from.as_ref()), ("to", Some(&t.to))];
-        for (key, pose) in ends.into_iter().filter_map(|(k, p)| Some((k, p?))) {
-            let id = pose[3];
-            if !pose.iter().all(|v| v.is_finite()) || id < 0.0 || id.fract() != 0.0 {
-                fail(
-                    format!("task[{i}].{key}"),
-                    format!("{pose:?}"),
-                    "must be [x, y, yaw, placement index] with finite numbers and a whole index ≥ 0",
-                );
-            }
-        }
-        if !(t.scale.is_finite() && (0.1..=10.0).contains(&t.scale)) {
-            fail(
-                format!("task[{i}].scale"),
-                t.scale.to_string(),
-                "must be in [0.1, 10]",
-            );
+        for (key, value, allowed) in task_problems(t) {
+            fail(format!("task[{i}].{key}"), value, allowed);
         }
     }
     if problems.is_empty() {

@@ -263,6 +263,24 @@ wire_enum! {
 }
 
 wire_enum! {
+    /// Where a task submitted to a running cell (`<root>/tasks`) stands: what one
+    /// `TaskUpdate` says.
+    TaskStage, "task stage" {
+        /// Taken into the cell's queue (it runs after the tasks before it).
+        Queued = 0,
+        /// Not taken: the update's text says why. The last update of the submission.
+        Refused = 1,
+        /// The planner's news of it: the update's event (planned, executing, …).
+        Event = 2,
+        /// Aborted and run again from where its part is (`[tasks] retries`).
+        Retrying = 3,
+        /// Ended; `success` says whether it reached its goal within the cell's
+        /// tolerances, the text what the summary says of it. The last update.
+        Settled = 4,
+    }
+}
+
+wire_enum! {
     /// What `cell cancel TASK` did.
     CancelOutcome, "cancel outcome" {
         /// No such task in this run (nothing changed).

@@ -5,6 +5,7 @@
 //! | `<root>/plan` | request-response `PlacementRequest` → stream of `PlanEvent` | no overflow: nothing lost |
 //! | `<root>/<arm>/trajectory` | request-response `TrajectorySegment` → `SegmentAck` | no overflow |
 //! | `<root>/<arm>/command` | request-response `ExecutorCommand` → `CommandAck` | no overflow |
+//! | `<root>/tasks` | request-response `TaskSubmission` → stream of `TaskUpdate` | server discards what a full client buffer cannot take |
 //! | `<root>/<arm>/state` | publish-subscribe `JointState` | latest value: buffer 1, history 1, overflow on |
 //! | `<root>/<arm>/link` | publish-subscribe `LinkState` (remote arms only) | latest value |
 //!
@@ -33,8 +34,9 @@ mod root;
 mod state;
 
 pub use requests::{
-    Active, Pending, RequestClient, RequestServer, cancel_client, cancel_server, command_client,
-    command_server, plan_client, plan_server, trajectory_client, trajectory_server,
+    Active, MAX_OPEN_TASKS, Pending, RequestClient, RequestServer, TASK_PROGRESS_EVERY,
+    cancel_client, cancel_server, command_client, command_server, plan_client, plan_server,
+    task_client, task_server, trajectory_client, trajectory_server,
 };
 pub use root::{Occupant, RootTaken, claim_root, occupants, remove_dead_nodes};
 pub use state::{
@@ -121,6 +123,10 @@ impl ServiceNames {
 
     pub fn cancel(&self) -> String {
         format!("{}/cancel", self.root)
+    }
+
+    pub fn tasks(&self) -> String {
+        format!("{}/tasks", self.root)
     }
 
     pub fn link(&self, arm: &str) -> String {

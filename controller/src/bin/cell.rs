@@ -112,6 +112,15 @@ enum Command {
         #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
         root: String,
     },
+    /// Hand the tasks of TASKS.toml to the running cell (`cell run --serve`): they join
+    /// its queue; follow them to their end and print a summary; exit 1 if one failed.
+    /// Ctrl-C gives up those not yet ended.
+    Submit {
+        /// Task list (TOML, [[task]] entries, as `cell run --tasks` takes).
+        tasks: PathBuf,
+        #[arg(long, default_value = cell_ipc::services::DEFAULT_ROOT)]
+        root: String,
+    },
     /// Cell configuration files.
     Config {
         #[command(subcommand)]
@@ -270,6 +279,9 @@ fn main() -> ExitCode {
         Command::Reset(a) => operator(a, ExecutorCommand::new(0, CommandKind::Reset)),
         Command::Speed { arm, percent } => speed(arm, percent),
         Command::Cancel { task, root } => cli::operator::cancel(&root, &task),
+        Command::Submit { tasks, root } => {
+            return report(cli::submit::submit(&root, &tasks));
+        }
         Command::Config {
             command: ConfigCommand::Check { file },
         } => cli::config::check(file.as_deref()),

@@ -3,6 +3,7 @@
 //! was serving is reported aborted; the remaining tasks go on.
 
 pub mod children;
+mod intake;
 pub mod recording;
 pub mod soak;
 mod supervise;
@@ -17,6 +18,7 @@ use cell_ipc::ServiceNames;
 use cell_ipc::services;
 use children::{Supervised, sibling};
 use recording::LaunchRecording;
+pub use task_events::{done_line, planned_line};
 pub(crate) use tasks::{Next, TaskFeed};
 use tasks::{PLANNER, gripper_label, robot_label};
 pub use tasks::{RunOptions, RunReport, TaskResult};

@@ -12,6 +12,7 @@ use cell_ipc::{
 };
 
 use super::children::Supervised;
+use super::intake;
 use super::task_events::poll_task;
 use super::tasks::{
     Next, PLANNER, RunOptions, Supervision, TIMED_OUT, TaskFeed, TaskResult, TaskRules, Tracked,
@@ -29,6 +30,7 @@ pub(super) fn supervise(
     let node = create_node(&names.node("launcher"))?;
     let client = services::plan_client(&node, &names)?;
     let cancels = services::cancel_server(&node, &names)?;
+    let intake = services::task_server(&node, &names)?;
     let states: Vec<StateSubscriber> = arm_names
         .iter()
         .map(|a| services::state_subscriber(&node, &names, a))
@@ -59,6 +61,10 @@ pub(super) fn supervise(
         if feed_open {
             feed_open = take_tasks(feed, &mut tracked, arm_names, &mut next_id)?;
         }
+        let closed = (!feed_open).then_some(
+            "the cell takes no more tasks: it is ending (a cell that `cell run --serve` started takes tasks until it is stopped)",
+        );
+        intake::take_submissions(&intake, &mut tracked, arm_names, &mut next_id, closed)?;
         submit_more(&mut tracked, &client)?;
         serve_cancels(&cancels, &mut tracked, &settled)?;
         if node.wait(Duration::from_millis(10)).is_err() {
@@ -87,8 +93,12 @@ pub(super) fn supervise(
                 t.finish(result);
             }
         }
-        for t in tracked.extract_if(.., |t| t.result.is_some()) {
-            let result = t.result.expect("extracted for its result");
+        intake::tell_submitters(&intake, &mut tracked);
+        for mut t in tracked.extract_if(.., |t| t.result.is_some()) {
+            let result = t.result.take().expect("extracted for its result");
+            if let Some(submitter) = t.submitter.take() {
+                submitter.settled(&intake, &result);
+            }
             feed.settled(&result);
             settled.push((t.request.request_id, result));
         }
@@ -111,16 +121,7 @@ fn take_tasks(
                 let arm = task.arm.clone().unwrap_or_else(|| arm_names[0].clone());
                 let request = placement_request(*next_id, &arm, &task)?;
                 *next_id += 1;
-                tracked.push(Tracked {
-                    task,
-                    arm,
-                    request,
-                    pending: None,
-                    result: None,
-                    planned: None,
-                    started: None,
-                    retries: 0,
-                });
+                tracked.push(Tracked::new(task, arm, request));
             }
             Next::Later => return Ok(true),
             Next::End => return Ok(false),

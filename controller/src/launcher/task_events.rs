@@ -28,6 +28,16 @@ pub(super) fn poll_task(
         let Ok((kind, reason)) = event.validate() else {
             continue;
         };
+        let retry = kind == PlanEventKind::Aborted
+            && t.retries < rules.retries
+            && !matches!(reason, FailureReason::Stopped);
+        if let Some(s) = &mut t.submitter {
+            if retry {
+                s.retrying(&event, t.retries + 1);
+            } else {
+                s.event(&event);
+            }
+        }
         match kind {
             PlanEventKind::Accepted => {}
             PlanEventKind::Planned => {
@@ -48,9 +58,7 @@ pub(super) fn poll_task(
             }
             // An abort the operator did not ask for runs again, from where the part is
             // (the planner puts a held part down first).
-            PlanEventKind::Aborted
-                if t.retries < rules.retries && !matches!(reason, FailureReason::Stopped) =>
-            {
+            PlanEventKind::Aborted if retry => {
                 t.retries += 1;
                 println!(
                     "retrying   {}: {} ({}); retry {} of {}, from where its part is",
@@ -77,20 +85,16 @@ pub(super) fn poll_task(
     }
 }
 
-/// Where the part came to rest against its goal: (m, degrees).
-fn pose_error(event: &PlanEvent) -> (f64, f64) {
-    let error = event.part_goal.to_isometry().inverse() * event.part_final.to_isometry();
-    (
-        error.translation.vector.norm(),
-        error.rotation.angle().to_degrees(),
-    )
-}
-
 /// The `planned` line of task `t`.
 fn print_planned(t: &Tracked, event: &PlanEvent) {
-    println!(
+    println!("{}", planned_line(&t.task.name, event));
+}
+
+/// The line that says task `name` was planned as `event` says.
+pub fn planned_line(name: &str, event: &PlanEvent) -> String {
+    format!(
         "planned    {}: {} regrasp(s), {:.1} ms planning, {:.1} s of motion in {} segments{}{}",
-        t.task.name,
+        name,
         event.regrasps,
         event.plan_time_s * 1e3,
         event.duration_s,
@@ -101,24 +105,15 @@ fn print_planned(t: &Tracked, event: &PlanEvent) {
             ""
         },
         cell_ipc::comparison_text(event.alternatives as usize, event.runners_up())
-    );
+    )
 }
 
 /// Task `t` done: where the part came to rest when the executor completed the plan (the
 /// planner judged it within the cell's tolerances; by now the arm's state may show the
 /// next task's part), and whether that is within the launcher's `rules` too.
 fn done(t: &Tracked, event: &PlanEvent, rules: TaskRules) -> TaskResult {
-    let (m, deg) = pose_error(event);
-    let at = event.part_final.translation_m;
-    println!(
-        "done       {}: the part rests {:.4} mm {:.3}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
-        t.task.name,
-        m * 1e3,
-        deg,
-        at[0],
-        at[1],
-        at[2]
-    );
+    let (m, deg) = event.pose_error();
+    println!("{}", done_line(&t.task.name, event));
     TaskResult {
         name: t.task.name.clone(),
         outcome: "done".into(),
@@ -129,6 +124,21 @@ fn done(t: &Tracked, event: &PlanEvent, rules: TaskRules) -> TaskResult {
         execution_s: t.started.map(|s| s.elapsed().as_secs_f64()),
         pose_error: Some((m, deg)),
     }
+}
+
+/// The line that says task `name` is done, with where its part came to rest.
+pub fn done_line(name: &str, event: &PlanEvent) -> String {
+    let (m, deg) = event.pose_error();
+    let at = event.part_final.translation_m;
+    format!(
+        "done       {}: the part rests {:.4} mm {:.3}° from its goal, at [{:.7}, {:.7}, {:.7}] m",
+        name,
+        m * 1e3,
+        deg,
+        at[0],
+        at[1],
+        at[2]
+    )
 }
 
 /// Task `t` failed or aborted (`kind`) for `reason`, with the event's text.
@@ -150,7 +160,7 @@ fn ended(t: &Tracked, event: &PlanEvent, kind: PlanEventKind, reason: FailureRea
     );
     result.outcome = format!("{verb}: {}", reason.name());
     if reason == FailureReason::PartOffGoal {
-        result.pose_error = Some(pose_error(event));
+        result.pose_error = Some(event.pose_error());
     }
     result
 }

@@ -66,9 +66,26 @@ pub(crate) struct Tracked {
     pub(crate) started: Option<Instant>,
     /// Times it has been run again after an abort.
     pub(crate) retries: u32,
+    /// Who handed it to the running cell (`<root>/tasks`); none for the task file's.
+    pub(crate) submitter: Option<super::intake::Submitter>,
 }
 
 impl Tracked {
+    /// Task `task` on `arm` as `request`, queued.
+    pub(crate) fn new(task: TaskConfig, arm: String, request: PlacementRequest) -> Self {
+        Self {
+            task,
+            arm,
+            request,
+            pending: None,
+            result: None,
+            planned: None,
+            started: None,
+            retries: 0,
+            submitter: None,
+        }
+    }
+
     /// Submitted and waiting for its terminal event.
     pub(crate) fn in_flight(&self) -> bool {
         self.pending.is_some() && self.result.is_none()

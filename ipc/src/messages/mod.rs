@@ -7,6 +7,7 @@ mod link;
 mod placement;
 mod plan_event;
 mod state;
+mod task;
 mod trajectory;
 
 pub use cancel::{CancelAck, CancelRequest, TASK_NAME_CAPACITY};
@@ -17,6 +18,7 @@ pub use placement::{
 };
 pub use plan_event::{MAX_ALTERNATIVES, PlanEvent, RUNNERS_UP, comparison_text};
 pub use state::{GRIPPER_ACTIVATION_FAILED, GRIPPER_NOT_ACTIVATED, JointState, LoopTiming};
+pub use task::{TaskSubmission, TaskUpdate};
 pub use trajectory::{
     SEGMENT_CAPACITY, SEGMENT_REPLACES_FLAG, SEGMENT_SETS_PART_POSE_FLAG, SegmentAck,
     TrajectorySegment, Waypoint, split_into_segments,

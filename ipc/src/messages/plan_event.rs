@@ -73,6 +73,16 @@ impl PlanEvent {
         }
     }
 
+    /// Where the part came to rest against where it was to (`part_final` against
+    /// `part_goal`): (m, degrees).
+    pub fn pose_error(&self) -> (f64, f64) {
+        let error = self.part_goal.to_isometry().inverse() * self.part_final.to_isometry();
+        (
+            error.translation.vector.norm(),
+            error.rotation.angle().to_degrees(),
+        )
+    }
+
     /// The runners-up's costs this event carries (empty unless it compared plans).
     pub fn runners_up(&self) -> &[f64] {
         let n = (self.alternatives.saturating_sub(1) as usize).min(RUNNERS_UP);

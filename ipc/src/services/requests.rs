@@ -1,4 +1,5 @@
-//! The cell's request-response services (`plan`, `trajectory`, `command`, `cancel`):
+//! The cell's request-response services (`plan`, `trajectory`, `command`, `cancel`,
+//! `tasks`):
 //! their QoS, and typed clients and servers that wake the other side on every message.
 
 use iceoryx2::active_request::ActiveRequest;
@@ -7,7 +8,7 @@ use iceoryx2::pending_response::PendingResponse;
 use iceoryx2::port::client::Client;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2::prelude::{BackpressureStrategy, ZeroCopySend};
 
 use super::{
     EVENT_RESPONDED, EVENT_SENT, Endpoint, Ipc, IpcError, MAX_OPEN_PLAN_REQUESTS,
@@ -15,7 +16,7 @@ use super::{
 };
 use crate::messages::{
     CancelAck, CancelRequest, CommandAck, ExecutorCommand, PlacementRequest, PlanEvent, SegmentAck,
-    TrajectorySegment,
+    TaskSubmission, TaskUpdate, TrajectorySegment,
 };
 
 /// QoS of one request-response conversation.
@@ -23,28 +24,50 @@ struct RequestQos {
     max_active_requests_per_client: usize,
     max_response_buffer_size: usize,
     max_clients: usize,
+    /// The server drops a response its client's full buffer cannot take instead of
+    /// waiting for the client to read: a client that stops reading cannot stall it.
+    discard_when_full: bool,
 }
 
 const PLAN_QOS: RequestQos = RequestQos {
     max_active_requests_per_client: MAX_OPEN_PLAN_REQUESTS,
     max_response_buffer_size: PLAN_EVENT_BUFFER,
     max_clients: 16,
+    discard_when_full: false,
 };
 const TRAJECTORY_QOS: RequestQos = RequestQos {
     max_active_requests_per_client: MAX_SEGMENTS_IN_FLIGHT,
     max_response_buffer_size: 2,
     max_clients: 8,
+    discard_when_full: false,
 };
 const CANCEL_QOS: RequestQos = RequestQos {
     max_active_requests_per_client: 2,
     max_response_buffer_size: 2,
     max_clients: 8,
+    discard_when_full: false,
 };
 const COMMAND_QOS: RequestQos = RequestQos {
     max_active_requests_per_client: 4,
     max_response_buffer_size: 2,
     max_clients: 8,
+    discard_when_full: false,
 };
+
+/// Tasks handed to a running cell: a few open per client, their updates buffered while the
+/// client reads (the launcher sends progress at most every [`TASK_PROGRESS_EVERY`]).
+const TASK_QOS: RequestQos = RequestQos {
+    max_active_requests_per_client: MAX_OPEN_TASKS,
+    max_response_buffer_size: 16,
+    max_clients: 8,
+    discard_when_full: true,
+};
+
+/// Most tasks one client of `<root>/tasks` may have open at once.
+pub const MAX_OPEN_TASKS: usize = 32;
+
+/// The launcher forwards a task's progress at most this often.
+pub const TASK_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_millis(250);
 
 type RequestFactory<Req, Resp> =
     iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
@@ -112,8 +135,14 @@ where
     Resp: std::fmt::Debug + ZeroCopySend + Copy,
 {
     let factory = request_service::<Req, Resp>(node, name, qos)?;
+    let strategy = if qos.discard_when_full {
+        BackpressureStrategy::DiscardData
+    } else {
+        BackpressureStrategy::RetryUntilDelivered
+    };
     let port = factory
         .server_builder()
+        .backpressure_strategy(strategy)
         .create()
         .map_err(|e| IpcError::new(format!("create server on `{name}`"), e))?;
     with_events(node, name, port)
@@ -230,4 +259,20 @@ pub fn cancel_server(
     names: &ServiceNames,
 ) -> Result<RequestServer<CancelRequest, CancelAck>, IpcError> {
     server(node, &names.cancel(), &CANCEL_QOS)
+}
+
+/// Client of `<root>/tasks` (`cell submit`, the ROS 2 face).
+pub fn task_client(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestClient<TaskSubmission, TaskUpdate>, IpcError> {
+    client(node, &names.tasks(), &TASK_QOS)
+}
+
+/// Server of `<root>/tasks` (the launcher running the tasks).
+pub fn task_server(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<RequestServer<TaskSubmission, TaskUpdate>, IpcError> {
+    server(node, &names.tasks(), &TASK_QOS)
 }
