@@ -15,6 +15,7 @@
 //! endpoints with an INVALID type hash; matching in DDS is by topic and type name and does
 //! not depend on it ([`type_hash`] computes the hashes the face's types have).
 
+pub mod cell;
 pub mod follow;
 pub mod joint_states;
 pub mod msg;
@@ -99,8 +100,11 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         };
         follows.push(follow::Follow::new(&mut node, &ipc, &names, setup)?);
     }
+    let mut moves = cell::MoveParts::new(&mut node, &ipc, &names, options.control)?;
+    let mut world =
+        cell::world::World::new(&mut node, &ipc, &names, &options.arms, options.control)?;
     eprintln!(
-        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz; trajectories at {:?}, control {:?})",
+        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz; trajectories at {:?}; /cell/move_part, /cell/world_state, /cell/command; control {:?})",
         options.arms,
         options.root,
         options.domain_id,
@@ -137,6 +141,8 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
             }
             f.step()?;
         }
+        moves.step();
+        world.step();
         let wake = look_again.map_or(next, |t| t.min(next));
         let sleep = wake
             .saturating_duration_since(Instant::now())
@@ -152,15 +158,15 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         }
     }
     let c = states.counts;
-    let (mut malformed, mut refused, mut succeeded) = (0, 0, 0);
+    let (mut malformed, mut refused, mut succeeded) = (moves.malformed + world.malformed, 0, 0);
     for f in &follows {
         malformed += f.counts.malformed;
         refused += f.counts.refused;
         succeeded += f.counts.succeeded;
     }
     eprintln!(
-        "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed; trajectories: {succeeded} done, {refused} refused or aborted, {malformed} malformed messages dropped",
-        c.published, c.invalid, c.send_failures
+        "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed; trajectories: {succeeded} done, {refused} refused or aborted; moves: {} done, {} not; {malformed} malformed messages dropped",
+        c.published, c.invalid, c.send_failures, moves.succeeded, moves.failed
     );
     Ok(())
 }

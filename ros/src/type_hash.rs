@@ -75,8 +75,8 @@ fn full_name(spec: &str) -> String {
     }
 }
 
-/// The field of the line `TYPE NAME`, or `None` for a constant.
-fn field(line: &str) -> Result<Option<Field>, String> {
+/// The field of the line `TYPE NAME` of a type of `package`, or `None` for a constant.
+fn field(line: &str, package: &str) -> Result<Option<Field>, String> {
     let mut words = line.split_whitespace();
     let (Some(ty), Some(name)) = (words.next(), words.next()) else {
         return Err("needs a type and a name".into());
@@ -111,9 +111,13 @@ fn field(line: &str) -> Result<Option<Field>, String> {
         None => match primitive_id(element) {
             Some(id) => (id, 0, String::new()),
             None if element.contains('/') => (NESTED, 0, full_name(element)),
+            // A message of the same package, named without it.
+            None if element.starts_with(|c: char| c.is_ascii_uppercase()) => {
+                (NESTED, 0, format!("{package}/msg/{element}"))
+            }
             None => {
                 return Err(format!(
-                    "`{element}` is no type; a nested one is `pkg/Type`"
+                    "`{element}` is no type; a nested one is `pkg/Type` (or `Type` of the same package)"
                 ));
             }
         },
@@ -131,13 +135,14 @@ fn field(line: &str) -> Result<Option<Field>, String> {
 pub fn fields(type_name: &str) -> Result<Vec<Field>, DefinitionError> {
     let text =
         definitions::of(type_name).ok_or_else(|| DefinitionError::Unknown(type_name.into()))?;
+    let package = type_name.split('/').next().unwrap_or_default();
     let mut fields = Vec::new();
     for line in text.lines() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
             continue;
         }
-        let parsed = field(line).map_err(|why| DefinitionError::BadLine {
+        let parsed = field(line, package).map_err(|why| DefinitionError::BadLine {
             type_name: type_name.into(),
             line: line.into(),
             why,

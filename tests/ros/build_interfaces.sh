@@ -9,7 +9,7 @@ venv="$(cd "$1" && pwd)"; shift
 py="$venv/bin/python"
 include="$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
 numpy_include="$("$py" -c 'import numpy; print(numpy.get_include())')"
-grep -rl --include='*.cmake' cp311-cp311 "$venv/share" | while read -r f; do
+{ grep -rl --include="*.cmake" cp311-cp311 "$venv/share" || true; } | while read -r f; do
   "$py" - "$f" "$include" "$numpy_include" <<'PY'
 import re, sys
 path, include, numpy_include = sys.argv[1:]

@@ -153,3 +153,79 @@ impl Drop for LoopbackOnly {
         let _ = crate::hosts::ip(&["netns", "delete", &self.name]);
     }
 }
+
+/// `cell run --serve` of a cell with `[ros]` enabled on `domain`, in a loopback-only
+/// network namespace, and rclpy scripts of `tests/ros/` run beside it. Its stderr is in
+/// `dir/cell.err`; dropping it ends the cell.
+pub struct ServingCell {
+    pub ns: LoopbackOnly,
+    pub dir: PathBuf,
+    pub root: String,
+    pub venv: PathBuf,
+    pub domain: u16,
+    _run: crate::Terminated,
+}
+
+impl ServingCell {
+    /// `cell run --serve` of `tasks` (the embedded defaults with `None`) with `control`.
+    pub fn serve(test: &str, domain: u16, control: &str, tasks: Option<&str>) -> Self {
+        let venv = rclpy_venv();
+        let ns = LoopbackOnly::create(test).unwrap_or_else(|e| {
+            panic!("the ROS 2 tests run every ROS process in a network namespace with only a loopback and need root for it: {e}")
+        });
+        let dir = crate::scratch_dir(test);
+        let config = dir.join("cell.toml");
+        std::fs::write(
+            &config,
+            format!("[ros]\nenabled = true\ndomain_id = {domain}\ncontrol = \"{control}\"\n"),
+        )
+        .unwrap();
+        let root = crate::unique_root(test);
+        let mut command = ns.command(&crate::workspace_binary("cell"));
+        command
+            .args(["run", "--serve", "--no-log", "--root", &root, "--config"])
+            .arg(&config)
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(File::create(dir.join("cell.err")).unwrap());
+        if let Some(text) = tasks {
+            std::fs::write(dir.join("tasks.toml"), text).unwrap();
+            command.arg("--tasks").arg(dir.join("tasks.toml"));
+        }
+        let run = command.spawn().expect("start cell run --serve");
+        Self {
+            ns,
+            dir,
+            root,
+            venv,
+            domain,
+            _run: crate::Terminated(vec![run]),
+        }
+    }
+
+    /// `tests/ros/SCRIPT ARGS…` against the cell: the last JSON line it printed (one with
+    /// an `error` fails the test, with what the script and the cell said).
+    pub fn script(&self, script: &str, args: &[&str]) -> serde_json::Value {
+        let out = self
+            .ns
+            .python(&self.venv, self.domain, script)
+            .args(args)
+            .output()
+            .unwrap_or_else(|e| panic!("run {script}: {e}"));
+        let text = String::from_utf8_lossy(&out.stdout);
+        let cell = || std::fs::read_to_string(self.dir.join("cell.err")).unwrap_or_default();
+        let report: serde_json::Value = text
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok())
+            .unwrap_or_else(|| {
+                panic!(
+                    "{script} {args:?} said nothing:\n{text}\n{}\ncell:\n{}",
+                    String::from_utf8_lossy(&out.stderr),
+                    cell()
+                )
+            });
+        assert!(report.get("error").is_none(), "{report}\ncell:\n{}", cell());
+        report
+    }
+}

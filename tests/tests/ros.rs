@@ -305,6 +305,9 @@ fn the_type_hashes_of_the_face_are_those_of_the_generated_packages() {
         "share/trajectory_msgs/msg/JointTrajectory.json",
         "share/action_msgs/srv/CancelGoal.json",
         "share/action_msgs/msg/GoalStatusArray.json",
+        "share/cell_msgs/action/MovePart.json",
+        "share/cell_msgs/msg/WorldState.json",
+        "share/cell_msgs/srv/Command.json",
     ];
     let mut checked = 0;
     for file in files {

@@ -2,81 +2,28 @@
 //! from real rclpy (Kilted, Fast DDS) with control_msgs built from the repository's
 //! definitions; every ROS process in a network namespace with only a loopback.
 
-use std::path::PathBuf;
-use std::process::{Child, Stdio};
-
-use cell_tests::ros::{LoopbackOnly, rclpy_venv};
-use cell_tests::{Terminated, scratch_dir, unique_root, workspace_binary};
+use cell_tests::ros::ServingCell;
 use serde_json::Value;
 
 const DOMAIN: u16 = 23;
 
-struct Cell {
-    ns: LoopbackOnly,
-    dir: PathBuf,
-    root: String,
-    venv: PathBuf,
-    _run: Terminated,
-}
+/// `cell run --serve` on domain 23 with `control`, and `follow.py CASE` against it.
+struct Cell(ServingCell);
 
 impl Cell {
-    /// `cell run --serve` of `tasks` (the embedded defaults with `None`) with `control`.
     fn serve(test: &str, control: &str, tasks: Option<&str>) -> Self {
-        let venv = rclpy_venv();
-        let ns = LoopbackOnly::create(test).unwrap_or_else(|e| {
-            panic!("the ROS 2 tests run every ROS process in a network namespace with only a loopback and need root for it: {e}")
-        });
-        let dir = scratch_dir(test);
-        let config = dir.join("cell.toml");
-        std::fs::write(
-            &config,
-            format!("[ros]\nenabled = true\ndomain_id = {DOMAIN}\ncontrol = \"{control}\"\n"),
-        )
-        .unwrap();
-        let root = unique_root(test);
-        let mut command = ns.command(&workspace_binary("cell"));
-        command
-            .args(["run", "--serve", "--no-log", "--root", &root, "--config"])
-            .arg(&config)
-            .current_dir(&dir)
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.join("cell.err")).unwrap());
-        if let Some(text) = tasks {
-            std::fs::write(dir.join("tasks.toml"), text).unwrap();
-            command.arg("--tasks").arg(dir.join("tasks.toml"));
-        }
-        let run: Child = command.spawn().expect("start cell run --serve");
-        Self {
-            ns,
-            dir,
-            root,
-            venv,
-            _run: Terminated(vec![run]),
-        }
+        Self(ServingCell::serve(test, DOMAIN, control, tasks))
     }
 
-    /// `follow.py CASE`: its report.
     fn follow(&self, case: &str) -> Value {
-        let out = self
-            .ns
-            .python(&self.venv, DOMAIN, "follow.py")
-            .arg(case)
-            .output()
-            .expect("run follow.py");
-        let text = String::from_utf8_lossy(&out.stdout);
-        let report: Value = text
-            .lines()
-            .rev()
-            .find_map(|l| serde_json::from_str(l).ok())
-            .unwrap_or_else(|| {
-                panic!(
-                    "follow.py {case} said nothing:\n{text}\n{}\ncell:\n{}",
-                    String::from_utf8_lossy(&out.stderr),
-                    std::fs::read_to_string(self.dir.join("cell.err")).unwrap_or_default()
-                )
-            });
-        assert!(report.get("error").is_none(), "{report}");
-        report
+        self.0.script("follow.py", &[case])
+    }
+}
+
+impl std::ops::Deref for Cell {
+    type Target = ServingCell;
+    fn deref(&self) -> &ServingCell {
+        &self.0
     }
 }
 

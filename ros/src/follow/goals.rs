@@ -1,5 +1,6 @@
-//! The action's bookkeeping: each goal's status as `GoalStatusArray` says it, its result
-//! once it has one, and the result requests that wait for it.
+//! An action's bookkeeping: each goal's status as `GoalStatusArray` says it, its result
+//! (`R`) once it has one, and the result requests that wait for it. The trajectory
+//! controller's action and the cell's move action keep theirs so.
 
 use std::time::{Duration, Instant};
 
@@ -8,28 +9,35 @@ use ros2_client::action_msgs::{GoalStatus, GoalStatusArray};
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::service::RmwRequestId;
 
-use super::msg::FollowResult;
-
 /// How long an ended goal stays listed (and its result kept) for late readers.
 pub const KEEP_ENDED: Duration = Duration::from_secs(30);
 
-struct Entry {
+struct Entry<R> {
     info: GoalInfo,
     status: GoalStatusEnum,
-    result: Option<FollowResult>,
+    result: Option<R>,
     ended: Option<Instant>,
 }
 
 /// Every goal the server knows.
-#[derive(Default)]
-pub struct Goals {
-    entries: Vec<Entry>,
+pub struct Goals<R> {
+    entries: Vec<Entry<R>>,
     waiting: Vec<(RmwRequestId, GoalId)>,
     /// Set when a status changed and the array should go out again.
     pub changed: bool,
 }
 
-impl Goals {
+impl<R> Default for Goals<R> {
+    fn default() -> Self {
+        Self {
+            entries: Vec::new(),
+            waiting: Vec::new(),
+            changed: false,
+        }
+    }
+}
+
+impl<R: Clone> Goals<R> {
     pub fn add(&mut self, goal_id: GoalId, stamp: Time) {
         self.entries.push(Entry {
             info: GoalInfo { goal_id, stamp },
@@ -50,7 +58,7 @@ impl Goals {
     }
 
     /// Ends the goal with `status` and `result` (once: a goal that has ended stays so).
-    pub fn end(&mut self, goal_id: &GoalId, status: GoalStatusEnum, result: FollowResult) {
+    pub fn end(&mut self, goal_id: &GoalId, status: GoalStatusEnum, result: R) {
         if let Some(e) = self.entries.iter_mut().find(|e| &e.info.goal_id == goal_id)
             && e.result.is_none()
         {
@@ -67,8 +75,12 @@ impl Goals {
     }
 
     /// The result requests that can be answered now, and with what; a request for a goal
-    /// nobody knows is answered at once, with status unknown.
-    pub fn answers(&mut self) -> Vec<(RmwRequestId, GetResultResponse<FollowResult>)> {
+    /// nobody knows is answered at once, with status unknown and the result `unknown`
+    /// makes.
+    pub fn answers(
+        &mut self,
+        unknown: impl Fn() -> R,
+    ) -> Vec<(RmwRequestId, GetResultResponse<R>)> {
         let mut out = Vec::new();
         let entries = &self.entries;
         self.waiting.retain(|(request, goal_id)| {
@@ -76,10 +88,7 @@ impl Goals {
             let answer = match entry {
                 None => Some(GetResultResponse {
                     status: GoalStatusEnum::Unknown,
-                    result: FollowResult {
-                        error_code: super::msg::INVALID_GOAL,
-                        error_string: "no such goal".into(),
-                    },
+                    result: unknown(),
                 }),
                 Some(e) => e.result.clone().map(|result| GetResultResponse {
                     status: e.status,

@@ -12,7 +12,7 @@
 //! the trajectory's clock to a standstill); the next one starts from where the arm stands.
 
 pub mod goal;
-mod goals;
+pub(crate) mod goals;
 pub mod msg;
 mod running;
 
@@ -32,6 +32,7 @@ use ros2_client::{ActionTypeName, Gid, MessageTypeName, Name, Node, ServiceMappi
 use goals::Goals;
 use msg::{Feedback, FollowResult, Goal, INVALID_GOAL, JointTrajectory};
 use running::Running;
+pub(crate) use running::{cancel_response, cancelled_goal};
 
 /// Who may move the arm over ROS 2 (`[ros] control`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -86,7 +87,7 @@ pub struct Follow {
     trajectory: RequestClient<TrajectorySegment, SegmentAck>,
     state: StateSubscriber,
     latest: Option<JointState>,
-    goals: Goals,
+    goals: Goals<FollowResult>,
     running: Option<Running>,
     waiting: Option<Waiting>,
     next_plan: u64,
@@ -110,7 +111,10 @@ const TAKE_PER_TURN: usize = 16;
 
 /// Up to [`TAKE_PER_TURN`] messages from `receive`; one that does not decode is dropped and
 /// counted in `malformed`.
-fn take<T, E>(mut receive: impl FnMut() -> Result<Option<T>, E>, malformed: &mut u64) -> Vec<T> {
+pub(crate) fn take<T, E>(
+    mut receive: impl FnMut() -> Result<Option<T>, E>,
+    malformed: &mut u64,
+) -> Vec<T> {
     let mut out = Vec::new();
     for _ in 0..TAKE_PER_TURN {
         match receive() {
@@ -131,7 +135,7 @@ pub struct FollowSetup<'a> {
     pub limits: cell_planner::motion::timing::TimingLimits,
 }
 
-fn action_qos() -> ActionServerQosPolicies {
+pub(crate) fn action_qos() -> ActionServerQosPolicies {
     let services = crate::qos::services();
     ActionServerQosPolicies {
         goal_service: services.clone(),
@@ -246,7 +250,11 @@ impl Follow {
         if self.running.is_none() {
             self.start_waiting();
         }
-        for (request, answer) in self.goals.answers() {
+        let unknown = || FollowResult {
+            error_code: INVALID_GOAL,
+            error_string: "no such goal".into(),
+        };
+        for (request, answer) in self.goals.answers(unknown) {
             let _ = self.server.send_result(request, answer);
         }
         if self.goals.changed || self.last_status.elapsed() > Duration::from_secs(1) {

@@ -13,6 +13,11 @@ pub const FACE_TYPES: &[&str] = &[
     "control_msgs/action/FollowJointTrajectory_FeedbackMessage",
     "action_msgs/srv/CancelGoal",
     "action_msgs/msg/GoalStatusArray",
+    "cell_msgs/action/MovePart_SendGoal",
+    "cell_msgs/action/MovePart_GetResult",
+    "cell_msgs/action/MovePart_FeedbackMessage",
+    "cell_msgs/msg/WorldState",
+    "cell_msgs/srv/Command",
 ];
 
 const MESSAGES: &[(&str, &str)] = &[
@@ -62,6 +67,11 @@ const MESSAGES: &[(&str, &str)] = &[
         "geometry_msgs/msg/Quaternion",
         "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
     ),
+    (
+        "geometry_msgs/msg/Pose",
+        "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation",
+    ),
+    ("geometry_msgs/msg/Point", "float64 x\nfloat64 y\nfloat64 z"),
     ("unique_identifier_msgs/msg/UUID", "uint8[16] uuid"),
     (
         "service_msgs/msg/ServiceEventInfo",
@@ -87,19 +97,43 @@ const MESSAGES: &[(&str, &str)] = &[
         "control_msgs/msg/JointComponentTolerance",
         include_str!("../../interfaces/control_msgs/msg/JointComponentTolerance.msg"),
     ),
+    (
+        "cell_msgs/msg/TablePose",
+        include_str!("../../interfaces/cell_msgs/msg/TablePose.msg"),
+    ),
+    (
+        "cell_msgs/msg/ArmWorld",
+        include_str!("../../interfaces/cell_msgs/msg/ArmWorld.msg"),
+    ),
+    (
+        "cell_msgs/msg/WorldState",
+        include_str!("../../interfaces/cell_msgs/msg/WorldState.msg"),
+    ),
 ];
 
 /// Services: request and response.
-const SERVICES: &[(&str, &str)] = &[(
-    "action_msgs/srv/CancelGoal",
-    "action_msgs/GoalInfo goal_info\n---\nint8 return_code\naction_msgs/GoalInfo[] goals_canceling",
-)];
+const SERVICES: &[(&str, &str)] = &[
+    (
+        "action_msgs/srv/CancelGoal",
+        "action_msgs/GoalInfo goal_info\n---\nint8 return_code\naction_msgs/GoalInfo[] goals_canceling",
+    ),
+    (
+        "cell_msgs/srv/Command",
+        include_str!("../../interfaces/cell_msgs/srv/Command.srv"),
+    ),
+];
 
 /// Actions: goal, result, feedback.
-const ACTIONS: &[(&str, &str)] = &[(
-    "control_msgs/action/FollowJointTrajectory",
-    include_str!("../../interfaces/control_msgs/action/FollowJointTrajectory.action"),
-)];
+const ACTIONS: &[(&str, &str)] = &[
+    (
+        "control_msgs/action/FollowJointTrajectory",
+        include_str!("../../interfaces/control_msgs/action/FollowJointTrajectory.action"),
+    ),
+    (
+        "cell_msgs/action/MovePart",
+        include_str!("../../interfaces/cell_msgs/action/MovePart.action"),
+    ),
+];
 
 /// Part `index` of a definition split at its `---` lines.
 fn part(text: &str, index: usize) -> Option<String> {

@@ -42,8 +42,13 @@ fn every_type_of_the_face_hashes_as_the_kilted_generator_does() {
     for (name, expected) in KILTED {
         assert_eq!(type_hash(name).unwrap(), *expected, "{name}");
     }
-    // The list `--type-hashes` prints is these.
-    let listed: Vec<&str> = face_types().iter().map(|(n, _)| *n).collect();
+    // The list `--type-hashes` prints is these, and the cell's own (checked against the
+    // package the tests generate from `ros/interfaces/cell_msgs`: tests/tests/ros.rs).
+    let listed: Vec<&str> = face_types()
+        .iter()
+        .map(|(n, _)| *n)
+        .filter(|n| !n.starts_with("cell_msgs/"))
+        .collect();
     let mut known: Vec<&str> = KILTED.iter().map(|(n, _)| *n).collect();
     known.sort();
     let mut sorted = listed.clone();
@@ -58,7 +63,7 @@ fn the_hash_changes_with_a_name_a_type_or_the_order() {
         json,
         "{\"type_description\": {\"type_name\": \"std_msgs/msg/Float64\", \"fields\": [{\"name\": \"data\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}]}, \"referenced_type_descriptions\": []}"
     );
-    let f = |line: &str| field(line).unwrap().unwrap();
+    let f = |line: &str| field(line, "pkg").unwrap().unwrap();
     assert_eq!(
         (f("float64[] a").type_id, f("float64[] a").capacity),
         (155, 0)
@@ -75,10 +80,11 @@ fn the_hash_changes_with_a_name_a_type_or_the_order() {
         (f("string<=8 a").type_id, f("string<=8 a").string_capacity),
         (21, 8)
     );
-    assert_eq!(field("int32 OK = 0").unwrap(), None);
-    assert_eq!(field("uint16 X_AXIS=1").unwrap(), None);
-    assert!(field("strin a").is_err());
-    assert!(field("float64[x] a").is_err());
+    assert_eq!(f("T a").nested, "pkg/msg/T", "a type of the same package");
+    assert_eq!(field("int32 OK = 0", "pkg").unwrap(), None);
+    assert_eq!(field("uint16 X_AXIS=1", "pkg").unwrap(), None);
+    assert!(field("strin a", "pkg").is_err());
+    assert!(field("float64[x] a", "pkg").is_err());
     assert!(matches!(
         fields("nope/msg/Nope"),
         Err(DefinitionError::Unknown(_))
