@@ -4,77 +4,14 @@
 //! most every [`TASK_PROGRESS_EVERY`]), its retries and its end. A submitter that lets its
 //! request go (it left, or cancelled) gives the task up as `cell cancel` would.
 
-use std::time::Instant;
-
 use cell_config::{TaskConfig, task_problems};
-use cell_ipc::services::{Active, RequestServer, TASK_PROGRESS_EVERY};
-use cell_ipc::{PlanEvent, PlanEventKind, SupportMode, TaskStage, TaskSubmission, TaskUpdate};
+use cell_ipc::{PlanEvent, PlanEventKind, SupportMode, TaskSubmission, TaskUpdate};
 
-use super::tasks::{TaskResult, Tracked, placement_request};
-
-/// The server of `<root>/tasks`.
-pub(crate) type Intake = RequestServer<TaskSubmission, TaskUpdate>;
+use super::submitter::{Intake, Submitter};
+use super::tasks::{Tracked, placement_request};
 
 /// Most submissions taken per turn of the loop: a flood waits for the next turn.
 const TAKE_PER_TURN: usize = 16;
-
-/// Whoever handed a task in, and what they have not been told yet.
-pub(crate) struct Submitter {
-    request: Active<TaskSubmission, TaskUpdate>,
-    outbox: Vec<TaskUpdate>,
-    latest: PlanEvent,
-    progress_sent: Option<Instant>,
-}
-
-impl Submitter {
-    /// The planner's `event` of the task; progress more often than the limit is left out.
-    pub(crate) fn event(&mut self, event: &PlanEvent) {
-        self.latest = *event;
-        if event.kind == PlanEventKind::Executing.code() {
-            if self
-                .progress_sent
-                .is_some_and(|t| t.elapsed() < TASK_PROGRESS_EVERY)
-            {
-                return;
-            }
-            self.progress_sent = Some(Instant::now());
-        }
-        self.outbox
-            .push(TaskUpdate::new(TaskStage::Event, *event, ""));
-    }
-
-    /// The task aborted with `event` and runs again, for the `retries`-th time.
-    pub(crate) fn retrying(&mut self, event: &PlanEvent, retries: u32) {
-        self.latest = *event;
-        self.outbox.push(TaskUpdate {
-            retries,
-            ..TaskUpdate::new(TaskStage::Retrying, *event, event.text.to_display())
-        });
-    }
-
-    /// Whether the submitter still holds its request.
-    fn connected(&self) -> bool {
-        self.request.is_connected()
-    }
-
-    /// Sends what waits; a response its client's buffer cannot take is lost (the server
-    /// does not wait for a client that stopped reading).
-    fn flush(&mut self, intake: &Intake) {
-        for update in self.outbox.drain(..) {
-            let _ = intake.respond(&self.request, &update);
-        }
-    }
-
-    /// The task ended with `result`: the last update, then the request is let go.
-    pub(crate) fn settled(mut self, intake: &Intake, result: &TaskResult) {
-        self.outbox.push(TaskUpdate {
-            success: u32::from(result.success),
-            retries: result.retries,
-            ..TaskUpdate::new(TaskStage::Settled, self.latest, &result.outcome)
-        });
-        self.flush(intake);
-    }
-}
 
 /// Takes new submissions: each is refused with why (all of them when the cell takes no
 /// more tasks: `closed`), or queued as a task of `arm_names`' cell under the next request
@@ -114,12 +51,7 @@ pub(crate) fn take_submissions(
         *next_id += 1;
         println!("received   {} (submitted to the running cell)", task.name);
         let latest = PlanEvent::new(placement.request_id, PlanEventKind::Accepted);
-        let mut submitter = Submitter {
-            request,
-            outbox: vec![TaskUpdate::new(TaskStage::Queued, latest, "")],
-            latest,
-            progress_sent: None,
-        };
+        let mut submitter = Submitter::new(request, latest);
         submitter.flush(intake);
         let mut t = Tracked::new(task, arm, placement);
         t.submitter = Some(submitter);

@@ -6,6 +6,7 @@ pub mod children;
 mod intake;
 pub mod recording;
 pub mod soak;
+mod submitter;
 mod supervise;
 mod task_events;
 mod tasks;

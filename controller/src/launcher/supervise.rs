@@ -97,7 +97,7 @@ pub(super) fn supervise(
         for mut t in tracked.extract_if(.., |t| t.result.is_some()) {
             let result = t.result.take().expect("extracted for its result");
             if let Some(submitter) = t.submitter.take() {
-                submitter.settled(&intake, &result);
+                submitter.settled(&intake, result.success, result.retries, &result.outcome);
             }
             feed.settled(&result);
             settled.push((t.request.request_id, result));

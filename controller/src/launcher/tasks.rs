@@ -67,7 +67,7 @@ pub(crate) struct Tracked {
     /// Times it has been run again after an abort.
     pub(crate) retries: u32,
     /// Who handed it to the running cell (`<root>/tasks`); none for the task file's.
-    pub(crate) submitter: Option<super::intake::Submitter>,
+    pub(crate) submitter: Option<super::submitter::Submitter>,
 }
 
 impl Tracked {
