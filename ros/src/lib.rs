@@ -15,6 +15,7 @@
 //! endpoints with an INVALID type hash; matching in DDS is by topic and type name and does
 //! not depend on it ([`type_hash`] computes the hashes the face's types have).
 
+pub mod bind;
 pub mod cell;
 pub mod follow;
 pub mod joint_states;
@@ -52,11 +53,16 @@ pub struct Options {
     pub limits: cell_planner::motion::timing::TimingLimits,
 }
 
+/// How often the face looks for DDS sockets open to every interface.
+const SOCKETS_EVERY: Duration = Duration::from_secs(3);
+
 /// The ROS 2 node's name.
 pub const NODE_NAME: &str = "cell_ros";
 
-/// The DDS participant on the cell file's domain and interface, and the face's node.
-fn ros_node(options: &Options) -> anyhow::Result<(Context, ros2_client::Node)> {
+/// The DDS participant on the cell file's domain and interface (its sockets kept to the
+/// interface's device: [`bind`]), and the face's node.
+fn ros_node(options: &Options) -> anyhow::Result<(Context, ros2_client::Node, String)> {
+    let device = bind::device_of(options.interface)?;
     let participant = DomainParticipantBuilder::new(options.domain_id)
         .with_only_networks([options.interface])
         .build()
@@ -66,6 +72,7 @@ fn ros_node(options: &Options) -> anyhow::Result<(Context, ros2_client::Node)> {
                 options.domain_id, options.interface
             )
         })?;
+    bind::keep_to(&device)?;
     let context =
         Context::from_domain_participant(participant).context("creating the ROS 2 context")?;
     let node = context
@@ -74,14 +81,15 @@ fn ros_node(options: &Options) -> anyhow::Result<(Context, ros2_client::Node)> {
             NodeOptions::new().enable_rosout(false),
         )
         .context("creating the ROS 2 node")?;
-    Ok((context, node))
+    bind::keep_to(&device)?;
+    Ok((context, node, device))
 }
 
 /// Serves until SIGINT/SIGTERM (or the launcher's death).
 pub fn run(options: &Options) -> anyhow::Result<()> {
     let names = ServiceNames::new(&options.root);
     let ipc = create_node(&names.node("ros"))?;
-    let (context, mut node) = ros_node(options)?;
+    let (context, mut node, device) = ros_node(options)?;
     let mut states = joint_states::JointStates::new(
         &mut node,
         &ipc,
@@ -104,7 +112,7 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
     let mut world =
         cell::world::World::new(&mut node, &ipc, &names, &options.arms, options.control)?;
     eprintln!(
-        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} (/joint_states at {} Hz; trajectories at {:?}; /cell/move_part, /cell/world_state, /cell/command; control {:?})",
+        "ros: serving arms {:?} on `{}` to ROS 2 domain {} on {} ({device} only; /joint_states at {} Hz; trajectories at {:?}; /cell/move_part, /cell/world_state, /cell/command; control {:?})",
         options.arms,
         options.root,
         options.domain_id,
@@ -119,7 +127,17 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
     let period = Duration::from_secs_f64(1.0 / options.joint_state_rate_hz);
     let mut next = Instant::now();
     let mut look_again: Option<Instant> = None;
+    let mut sockets_checked = Instant::now();
     loop {
+        if sockets_checked.elapsed() > SOCKETS_EVERY {
+            sockets_checked = Instant::now();
+            let late = bind::keep_to(&device)?;
+            if !late.is_empty() {
+                eprintln!(
+                    "ros: kept DDS sockets opened since the start to {device}: ports {late:?}"
+                );
+            }
+        }
         let now = Instant::now();
         let slot = now >= next;
         if slot || look_again.is_some_and(|t| now >= t) {
