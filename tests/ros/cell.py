@@ -6,6 +6,8 @@ Usage: cell.py CASE. CASE is one of
   unknown   a move of an object the cell does not know
   cancel    the L reorientation, cancelled once it executes
   commands  speed 40 % of arm1, then an unknown command, then a command to an unknown arm
+  while_planned  the move, and at once a 4 s FollowJointTrajectory goal that starts while
+                 the cell plans the move (the move waits for it, then runs)
 Prints one JSON line: the goal's status (4 succeeded, 5 canceled, 6 aborted) and result,
 the feedback phases seen, the world state after it; or the commands' answers.
 """
@@ -100,6 +102,49 @@ def move(node, case):
     return out
 
 
+def trajectory_goal(node):
+    """A 4 s turn of joint_1 by 0.4 rad from where the arm is, as MoveIt would send it."""
+    from builtin_interfaces.msg import Duration
+    from control_msgs.action import FollowJointTrajectory
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectoryPoint
+    seen = {}
+    node.create_subscription(JointState, "/joint_states", lambda m: seen.update(q=dict(zip(m.name, m.position))), 10)
+    spin_until(node, lambda: "q" in seen, 30)
+    goal = FollowJointTrajectory.Goal()
+    names = ["joint_%d" % i for i in range(1, 7)]
+    goal.trajectory.joint_names = names
+    point = JointTrajectoryPoint()
+    point.positions = [seen["q"][n] + (0.4 if n == "joint_1" else 0.0) for n in names]
+    point.time_from_start = Duration(sec=4)
+    goal.trajectory.points = [point]
+    client = ActionClient(node, FollowJointTrajectory, "/arm1/joint_trajectory_controller/follow_joint_trajectory")
+    client.wait_for_server(timeout_sec=30.0)
+    return client, goal
+
+
+def while_planned(node):
+    client, goal = trajectory_goal(node)
+    mover = ActionClient(node, MovePart, "/cell/move_part")
+    if not mover.wait_for_server(timeout_sec=30.0):
+        return {"error": "no /cell/move_part"}
+    phases = []
+    moving = mover.send_goal_async(goal_of("move"), feedback_callback=lambda f: phases.append(f.feedback.phase))
+    spin_until(node, lambda: "queued" in phases, 30)
+    following = client.send_goal_async(goal)
+    spin_until(node, following.done, 30)
+    spin_until(node, moving.done, 30)
+    results = [h.result().get_result_async() for h in (following, moving)]
+    spin_until(node, lambda: all(r.done() for r in results), 180)
+    if not all(r.done() for r in results):
+        return {"error": "no results within 180 s"}
+    follow, move = (r.result() for r in results)
+    return {"case": "while_planned", "follow_status": follow.status, "follow_code": follow.result.error_code,
+            "follow_text": follow.result.error_string, "move_status": move.status,
+            "move_outcome": move.result.outcome, "move_text": move.result.text,
+            "position_error": move.result.position_error}
+
+
 def commands(node):
     client = node.create_client(Command, "/cell/command")
     if not client.wait_for_service(timeout_sec=30.0):
@@ -119,7 +164,12 @@ def main():
     case = sys.argv[1]
     rclpy.init()
     node = rclpy.create_node("cell_test_client")
-    out = commands(node) if case == "commands" else move(node, case)
+    if case == "commands":
+        out = commands(node)
+    elif case == "while_planned":
+        out = while_planned(node)
+    else:
+        out = move(node, case)
     print(json.dumps(out))
     node.destroy_node()
     rclpy.shutdown()

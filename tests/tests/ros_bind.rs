@@ -10,7 +10,7 @@ use cell_tests::hosts::ip;
 use cell_tests::ros::{LoopbackOnly, ServingCell, scripts};
 use serde_json::Value;
 
-const DOMAIN: u16 = 27;
+const DOMAIN: u16 = 31;
 
 /// The UDP ports `program` listens on in namespace `ns`, each with its bound address.
 fn listening(ns: &str, program: &str) -> Vec<(String, u16)> {

@@ -110,3 +110,20 @@ fn with_control_off_a_move_is_refused_with_why() {
         "{refused}"
     );
 }
+
+#[test]
+fn a_move_planned_while_a_ros_trajectory_starts_waits_for_it_then_runs() {
+    let cell = ServingCell::serve("ros-cell-wait", DOMAIN + 3, "when_idle", Some(""));
+    let both = cell.script("cell.py", &["while_planned"]);
+    // The trajectory began while the cell planned the move (the arm was idle): it runs.
+    assert_eq!(both["follow_status"], 4, "the trajectory SUCCEEDED: {both}");
+    assert_eq!(both["follow_code"], 0, "{both}");
+    // The move's plan, made from the arm at rest, was stale: it waited and was planned again.
+    assert_eq!(both["move_status"], 4, "the move SUCCEEDED: {both}");
+    assert_eq!(both["move_outcome"], "done", "{both}");
+    let err = std::fs::read_to_string(cell.dir.join("cell.err")).unwrap_or_default();
+    assert!(
+        err.contains("waits: the arm began motion") && err.contains("(not this planner's)"),
+        "the planner should say the move waited:\n{err}"
+    );
+}

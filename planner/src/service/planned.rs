@@ -122,6 +122,9 @@ impl Arm {
                     part_start,
                 } => {
                     if let Some(request) = planning.request.take() {
+                        let Some(request) = self.unless_the_arm_is_taken(request, log) else {
+                            continue;
+                        };
                         let planned = (&plan_request, &report, runners_up.as_slice());
                         self.execute_whole(plans, request, planned, plan_time_s, part_start, log);
                     }
@@ -133,6 +136,9 @@ impl Arm {
                 } => {
                     if let Some(request) = planning.request.take() {
                         planning.plan_request = Some(plan_request);
+                        let Some(request) = self.unless_the_arm_is_taken(request, log) else {
+                            continue;
+                        };
                         self.execute_first(plans, request, &moves, part_start, log);
                     }
                 }
@@ -164,6 +170,28 @@ impl Arm {
             }
         }
         Ok(())
+    }
+
+    /// A plan is planned from the arm at rest; if another's motion (a ROS 2 trajectory) began
+    /// on the arm meanwhile, its start is stale: `request` goes back to the front of the
+    /// queue, to be planned again once the arm is idle, and the plan is dropped. `request`
+    /// back when the arm is free for its plan.
+    fn unless_the_arm_is_taken(&mut self, request: Request, log: &mut PlanLog) -> Option<Request> {
+        let r = *request.payload();
+        let Some(s) = self.latest else {
+            return Some(request);
+        };
+        if s.active_plan_id == 0 || s.active_plan_id == r.request_id {
+            return Some(request);
+        }
+        let text = format!(
+            "request {} waits: the arm began motion {} (not this planner's) while it was planned; it is planned again once the arm is idle",
+            r.request_id, s.active_plan_id
+        );
+        recovery_note(&self.name, log, &text, Level::Info);
+        self.planning = None;
+        self.queue.push_front(request);
+        None
     }
 
     /// Executes `request`'s plan, found whole: every segment is known before the first
