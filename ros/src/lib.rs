@@ -175,9 +175,20 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
             break;
         }
     }
+    say_stopped(&states, &follows, &moves, &world);
+    Ok(())
+}
+
+/// The stop line: what the face sent, refused and dropped.
+fn say_stopped(
+    states: &joint_states::JointStates,
+    follows: &[follow::Follow],
+    moves: &cell::MoveParts,
+    world: &cell::world::World,
+) {
     let c = states.counts;
     let (mut malformed, mut refused, mut succeeded) = (moves.malformed + world.malformed, 0, 0);
-    for f in &follows {
+    for f in follows {
         malformed += f.counts.malformed;
         refused += f.counts.refused;
         succeeded += f.counts.succeeded;
@@ -186,7 +197,6 @@ pub fn run(options: &Options) -> anyhow::Result<()> {
         "ros: stopped; {} joint states sent, {} invalid states refused, {} sends failed; trajectories: {succeeded} done, {refused} refused or aborted; moves: {} done, {} not; {malformed} malformed messages dropped",
         c.published, c.invalid, c.send_failures, moves.succeeded, moves.failed
     );
-    Ok(())
 }
 
 /// The participants and writers that left since the last look (a few at a time).

@@ -107,3 +107,71 @@ fn hostile_goals_are_refused_or_checked_never_a_panic() {
     let mut rng = StdRng::seed_from_u64(1);
     assert_eq!(take(&encoded(&valid_goal(&mut rng))), Some(true));
 }
+
+#[test]
+fn hostile_move_goals_are_a_submission_or_a_refusal_never_a_panic() {
+    use cell_ros::cell::msg::{MoveGoal, TablePose};
+    use cell_ros::cell::submission;
+    let valid = MoveGoal {
+        name: "lid flip".into(),
+        arm: String::new(),
+        object: "1t1p".into(),
+        scale: 1.0,
+        has_from: true,
+        from_pose: TablePose {
+            x: 0.45,
+            y: -0.1,
+            yaw: 0.0,
+            placement: 0,
+        },
+        to_pose: TablePose {
+            x: 0.5,
+            y: 0.05,
+            yaw: 0.5,
+            placement: 5,
+        },
+        support: "pin".into(),
+    };
+    let mut bytes = Vec::new();
+    to_writer_with_rep_id(&mut bytes, &valid, RepresentationIdentifier::CDR_LE).unwrap();
+    let mut rng = StdRng::seed_from_u64(0x3076_e9a1);
+    let (mut undecoded, mut refused, mut taken) = (0, 0, 0);
+    for round in 0..3000 {
+        let mut b = bytes.clone();
+        match round % 3 {
+            0 => {
+                for _ in 0..rng.random_range(1..6) {
+                    let at = rng.random_range(0..b.len());
+                    b[at] = rng.random();
+                }
+            }
+            1 => b.truncate(rng.random_range(0..b.len())),
+            _ => {
+                let at = 4 + 4 * rng.random_range(0..(b.len() - 8) / 4);
+                let huge: u32 = rng.random_range(1 << 20..=u32::MAX);
+                b[at..at + 4].copy_from_slice(&huge.to_le_bytes());
+            }
+        }
+        let Ok((goal, _)) =
+            deserialize_from_cdr_with_rep_id::<MoveGoal>(&b, RepresentationIdentifier::CDR_LE)
+        else {
+            undecoded += 1;
+            continue;
+        };
+        match submission("hostile", &goal) {
+            Ok(s) => {
+                assert!(s.validate().is_ok());
+                taken += 1;
+            }
+            Err(why) => {
+                assert!(!why.is_empty());
+                refused += 1;
+            }
+        }
+    }
+    assert!(
+        undecoded > 500 && refused > 10 && taken > 500,
+        "{undecoded} {refused} {taken}"
+    );
+    assert!(submission("lid flip", &valid).is_ok());
+}

@@ -29,49 +29,25 @@ fn listening(ns: &str, program: &str) -> Vec<(String, u16)> {
         .collect()
 }
 
+/// A veth link between namespaces `cell` (10.77.0.1) and `other` (10.77.0.2), up; the
+/// name of its end in `cell`.
+fn veth(cell: &str, other: &str) -> String {
+    let tag = std::process::id() % 100_000;
+    let (here, there) = (format!("vc{tag}a"), format!("vc{tag}b"));
+    #[rustfmt::skip]
+    ip(&["link", "add", &here, "netns", cell, "type", "veth", "peer", "name", &there, "netns", other]).unwrap();
+    ip(&["-n", cell, "addr", "add", "10.77.0.1/24", "dev", &here]).unwrap();
+    ip(&["-n", other, "addr", "add", "10.77.0.2/24", "dev", &there]).unwrap();
+    ip(&["-n", cell, "link", "set", &here, "up"]).unwrap();
+    ip(&["-n", other, "link", "set", &there, "up"]).unwrap();
+    here
+}
+
 #[test]
 fn from_another_host_every_port_of_the_face_is_closed() {
     let cell = ServingCell::serve("ros-bind", DOMAIN, "when_idle", Some(""));
     let other = LoopbackOnly::create("ros-bind-peer").expect("a second namespace");
-    let tag = std::process::id() % 100_000;
-    let (here, there) = (format!("vc{tag}a"), format!("vc{tag}b"));
-    ip(&[
-        "link",
-        "add",
-        &here,
-        "netns",
-        &cell.ns.name,
-        "type",
-        "veth",
-        "peer",
-        "name",
-        &there,
-        "netns",
-        &other.name,
-    ])
-    .unwrap();
-    ip(&[
-        "-n",
-        &cell.ns.name,
-        "addr",
-        "add",
-        "10.77.0.1/24",
-        "dev",
-        &here,
-    ])
-    .unwrap();
-    ip(&[
-        "-n",
-        &other.name,
-        "addr",
-        "add",
-        "10.77.0.2/24",
-        "dev",
-        &there,
-    ])
-    .unwrap();
-    ip(&["-n", &cell.ns.name, "link", "set", &here, "up"]).unwrap();
-    ip(&["-n", &other.name, "link", "set", &there, "up"]).unwrap();
+    let here = veth(&cell.ns.name, &other.name);
 
     // The face's sockets, once it serves (its discovery and user ports, unicast and
     // multicast, and its sender's).

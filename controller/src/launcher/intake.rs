@@ -128,3 +128,108 @@ fn task_of(s: &TaskSubmission, arm_names: &[String]) -> Result<TaskConfig, Strin
         Err(format!("task `{name}`: {}", problems.join("; ")))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_ipc::FixedText;
+
+    fn lid_flip() -> TaskSubmission {
+        TaskSubmission {
+            name: FixedText::new("lid flip").unwrap(),
+            arm: FixedText::empty(),
+            object: FixedText::new("1t1p").unwrap(),
+            scale: 1.0,
+            from: [0.45, -0.1, 0.0, 0.0],
+            to: [0.5, 0.05, 0.5, 5.0],
+            has_from: 1,
+            support: SupportMode::Pin.code(),
+        }
+    }
+
+    #[test]
+    fn a_submission_is_checked_as_a_task_files_task_is() {
+        let arms = vec!["arm1".to_string()];
+        let task = task_of(&lid_flip(), &arms).unwrap();
+        assert_eq!((task.support.as_str(), task.arm), ("pin", None));
+        assert_eq!(task.from, Some([0.45, -0.1, 0.0, 0.0]));
+        let cases = [
+            (
+                TaskSubmission {
+                    scale: 50.0,
+                    ..lid_flip()
+                },
+                "`scale` = 50 must be in [0.1, 10]",
+            ),
+            (
+                TaskSubmission {
+                    to: [0.5, 0.05, 0.5, 2.5],
+                    ..lid_flip()
+                },
+                "`to` = [0.5, 0.05, 0.5, 2.5] must be [x, y, yaw, placement index]",
+            ),
+            (
+                TaskSubmission {
+                    arm: FixedText::new("left").unwrap(),
+                    ..lid_flip()
+                },
+                "names arm `left`, but the cell's arms are arm1",
+            ),
+            (
+                TaskSubmission {
+                    support: 9,
+                    ..lid_flip()
+                },
+                "unknown support mode code 9",
+            ),
+        ];
+        for (bad, says) in cases {
+            let why = task_of(&bad, &arms).unwrap_err();
+            assert!(why.contains(says), "`{why}` should say `{says}`");
+        }
+    }
+
+    #[test]
+    fn any_bytes_a_peer_writes_are_a_task_or_a_refusal_never_a_panic() {
+        // Every field of a submission is plain data, so any bytes are one; a peer process
+        // can write any into shared memory. Seeded xorshift, so a failure repeats.
+        let arms = vec!["arm1".to_string()];
+        let mut x: u64 = 0x5eed_7a5c;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut taken, mut refused) = (0, 0);
+        for round in 0..3000 {
+            let mut s = lid_flip();
+            let size = std::mem::size_of::<TaskSubmission>();
+            // SAFETY: TaskSubmission is repr(C) integers, floats and byte arrays: every
+            // bit pattern is a value of it.
+            let bytes = unsafe {
+                std::slice::from_raw_parts_mut((&mut s as *mut TaskSubmission).cast::<u8>(), size)
+            };
+            let flips = if round % 2 == 0 { 3 } else { size };
+            for _ in 0..flips {
+                let at = (next() % size as u64) as usize;
+                bytes[at] = next() as u8;
+            }
+            match task_of(&s, &arms) {
+                Ok(task) => {
+                    assert!(task_problems(&task).is_empty());
+                    assert!(task.arm.as_ref().is_none_or(|a| arms.contains(a)));
+                    taken += 1;
+                }
+                Err(why) => {
+                    assert!(!why.is_empty());
+                    refused += 1;
+                }
+            }
+        }
+        assert!(
+            taken > 100 && refused > 1000,
+            "{taken} taken, {refused} refused"
+        );
+    }
+}

@@ -219,7 +219,7 @@ impl MoveParts {
 }
 
 /// The submission of goal `goal` named `name`, or why it cannot be one.
-fn submission(name: &str, goal: &MoveGoal) -> Result<TaskSubmission, String> {
+pub fn submission(name: &str, goal: &MoveGoal) -> Result<TaskSubmission, String> {
     fn fixed<const N: usize>(what: &str, value: &str) -> Result<FixedText<N>, String> {
         FixedText::new(value).map_err(|e| {
             format!(
