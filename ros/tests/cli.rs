@@ -18,7 +18,12 @@ fn type_hashes_lists_every_type_of_the_face_with_the_kilted_hash() {
         ),
         "{text}"
     );
-    assert_eq!(text.lines().count(), 8, "{text}");
+    // control_msgs', the standard ones and the cell's own (cell_msgs).
+    assert_eq!(text.lines().count(), 13, "{text}");
+    assert!(
+        text.contains("cell_msgs/action/MovePart_SendGoal RIHS01_"),
+        "{text}"
+    );
     assert!(text.lines().all(|l| l.contains(" RIHS01_")), "{text}");
 }
 
