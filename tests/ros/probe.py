@@ -3,11 +3,14 @@
 Sends one datagram to each port from a connected socket and waits a second: a port with no
 socket for it (or one kept to another interface) makes the kernel answer ICMP port
 unreachable, which shows here as a refused connection; an open port takes the datagram
-silently. Prints one JSON line {"PORT": "closed" | "open"}.
+silently. The kernel limits how many ICMP errors it sends a host (a burst of a few, then
+one a second), so a port that seems open is tried again after a pause, three times in all.
+Prints one JSON line {"PORT": "closed" | "open"}.
 """
 import json
 import socket
 import sys
+import time
 
 
 def probe(address, port):
@@ -29,7 +32,12 @@ def probe(address, port):
 
 def main():
     address = sys.argv[1]
-    print(json.dumps({port: probe(address, int(port)) for port in sys.argv[2:]}))
+    seen = {port: probe(address, int(port)) for port in sys.argv[2:]}
+    for _ in range(2):
+        for port in [p for p, v in seen.items() if v == "open"]:
+            time.sleep(1.2)
+            seen[port] = probe(address, int(port))
+    print(json.dumps(seen))
 
 
 if __name__ == "__main__":
