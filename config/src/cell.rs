@@ -243,6 +243,10 @@ pub struct PlannerConfig {
     /// default) or "planner" (the planner's own: a frictionless table, `friction_mu` at
     /// the pin; keeps about half as many leans).
     pub robust_model: String,
+    /// Which lean each hull edge keeps among its candidates: "paper" (the highest centre
+    /// of mass, the paper's rule) or "margin" (the widest support margin: the centre of
+    /// mass farthest inside its support triangle, over its height).
+    pub lean_choice: String,
     /// Rotations sampled about each grasp's jaw axis.
     pub grasp_density: u32,
     /// Grid step of grasp contact centres on each face pair's overlap (m).

@@ -157,6 +157,7 @@ impl Default for PlannerConfig {
             friction_mu: 0.5,
             robust_placements: true,
             robust_model: "cell".to_string(),
+            lean_choice: "paper".to_string(),
             grasp_density: 8,
             grasp_sample_step_m: 0.01,
             yaw_samples: 8,

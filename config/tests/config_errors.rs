@@ -122,6 +122,18 @@ fn reversed_workspace_range_is_rejected() {
 }
 
 #[test]
+fn an_unknown_lean_choice_lists_the_two() {
+    assert_message(
+        "[planner]\nlean_choice = \"tallest\"\n",
+        &[
+            "bad.toml:2",
+            "`planner.lean_choice` = \"tallest\"",
+            "\"paper\" (the highest centre of mass) or \"margin\"",
+        ],
+    );
+}
+
+#[test]
 fn unknown_logging_sink_lists_the_choices() {
     assert_message(
         "[logging]\nsink = \"printer\"\n",

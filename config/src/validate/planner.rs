@@ -44,6 +44,13 @@ fn check_placements_and_grasps(c: &mut Checker, config: &CellConfig) {
             "must be \"cell\" (the cell file's frictions) or \"planner\" (a frictionless table)",
         );
     }
+    if p.lean_choice != "paper" && p.lean_choice != "margin" {
+        c.fail(
+            "planner.lean_choice",
+            format!("{:?}", p.lean_choice),
+            "must be \"paper\" (the highest centre of mass) or \"margin\" (the widest support margin)",
+        );
+    }
     c.count("planner.grasp_density", p.grasp_density, 1, 64);
     c.range(
         "planner.grasp_sample_step_m",

@@ -115,6 +115,7 @@ pub fn placements(config: &CellConfig, command: &PlacementsCommand) -> anyhow::R
                     mu,
                     radius_m: config.pin.radius_m,
                     tip: cell_sim::PinTip::of_cell(config),
+                    choice: crate::placement::LeanChoice::of_cell(config),
                 },
             )
         }

@@ -52,6 +52,7 @@ impl PartSettings {
                 mu: p.friction_mu,
                 radius_m: config.pin.radius_m,
                 tip: cell_sim::PinTip::of_cell(config),
+                choice: crate::placement::LeanChoice::of_cell(config),
             },
             pin_radius_m: config.pin.radius_m,
             sample_step_m: p.sample_step_m,

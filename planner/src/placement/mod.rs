@@ -19,7 +19,7 @@ mod verdict_cache;
 pub use physics::{
     PhysicsCheck, PhysicsModels, check_placement, holds_when_disturbed, keep_robust,
 };
-pub use pin::{PinParameters, pin_placements};
+pub use pin::{LeanChoice, PinParameters, pin_placements};
 pub use planar::planar_placements;
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};

@@ -29,6 +29,27 @@ pub struct PinParameters {
     pub mu: f64,
     pub radius_m: f64,
     pub tip: PinTip,
+    pub choice: LeanChoice,
+}
+
+/// Which of an edge's valid leans the search keeps (`[planner] lean_choice`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LeanChoice {
+    /// The highest centre of mass (the paper's rule).
+    Paper,
+    /// The widest support margin: the centre of mass farthest inside the support
+    /// triangle (edge and contact), over its height.
+    Margin,
+}
+
+impl LeanChoice {
+    /// The cell file's `lean_choice` ("margin", else the paper's).
+    pub fn of_cell(config: &cell_config::CellConfig) -> Self {
+        match config.planner.lean_choice.as_str() {
+            "margin" => Self::Margin,
+            _ => Self::Paper,
+        }
+    }
 }
 
 /// Fixed-point rounds that place a flat tip's centre (each moves it by far less than the
@@ -47,7 +68,8 @@ struct Candidate {
     sample: Point3<f64>,
 }
 
-/// For every hull edge, the valid pin placement with the highest centre of mass.
+/// For every hull edge, the valid pin placement `pin.choice` picks: the highest centre of
+/// mass, or the widest support margin.
 pub fn pin_placements(
     object: &ObjectModel,
     samples: &[SurfaceSample],
@@ -55,12 +77,15 @@ pub fn pin_placements(
 ) -> Vec<Placement> {
     let mut out = Vec::new();
     for &edge in &object.hull.edges {
-        let best = samples
+        let candidates = samples
             .iter()
-            .filter_map(|s| candidate(object, edge, s, pin))
-            // Heights equal to 1e-12 m are one height: the last such sample wins, as the
-            // samples come in the faces' fixed order.
-            .max_by_key(|c| (c.com_height * 1e12).round() as i64);
+            .filter_map(|s| candidate(object, edge, s, pin));
+        // Values equal to 1e-12 are one value: the last such sample wins, as the samples
+        // come in the faces' fixed order.
+        let best = match pin.choice {
+            LeanChoice::Paper => candidates.max_by_key(|c| (c.com_height * 1e12).round() as i64),
+            LeanChoice::Margin => candidates.max_by_key(|c| (c.margin * 1e12).round() as i64),
+        };
         if let Some(c) = best {
             let [e1, e2] = edge.map(|i| object.mesh.vertices[i]);
             let pose = placement_pose(table_rotation(&c.up, &(e2 - e1)), &c.base);

@@ -14,6 +14,7 @@ const PIN: PinParameters = PinParameters {
     mu: 0.5,
     radius_m: 0.003,
     tip: cell_sim::PinTip::Point,
+    choice: LeanChoice::Paper,
 };
 
 fn all_placements(name: &str) -> (ObjectModel, Vec<Placement>, Vec<Placement>) {
@@ -308,4 +309,55 @@ fn the_pin_collision_test_is_the_pins_body_not_its_axis() {
     assert!(leans > 100, "{leans}");
     // 119 of 137 here.
     assert!(cut * 5 >= leans * 4, "only {cut} of {leans} cut");
+}
+
+/// Choosing each edge's lean by its support margin instead of its height (`lean_choice =
+/// "margin"`): more of them hold when nudged in the cell's physics, and the cross, none of
+/// whose highest leans holds, gets leans that do (measured over the eight parts: 104 of 137
+/// against 51).
+#[test]
+fn leans_chosen_by_margin_hold_where_the_highest_do_not() {
+    use crate::graph::PartSettings;
+    let config = cell_config::CellConfig::default();
+    let models = PhysicsModels::of_cell(&config, config.planner.friction_mu);
+    let settings = PartSettings::from_config(&config);
+    let held = |name: &str, choice: LeanChoice| {
+        let object = ObjectModel::load(name, 1.0).unwrap();
+        let samples = surface_samples(
+            &object.mesh,
+            &object.faces,
+            config.planner.sample_step_m,
+            config.planner.edge_margin_m,
+        );
+        let pin = PinParameters {
+            choice,
+            ..settings.pin
+        };
+        let leans = pin_placements(&object, &samples, &pin);
+        let shape = cell_sim::PartShape::load(name, 1.0).unwrap();
+        (
+            leans.len(),
+            keep_robust(&models, &shape, leans, config.pin.length_m).len(),
+        )
+    };
+    let (mut paper, mut margin) = (0, 0);
+    for name in ["cross", "l", "t", "1t1p"] {
+        let (found_paper, kept_paper) = held(name, LeanChoice::Paper);
+        let (found_margin, kept_margin) = held(name, LeanChoice::Margin);
+        // One lean per hull edge either way: only which one differs.
+        assert_eq!(found_paper, found_margin, "{name}");
+        if name == "cross" {
+            assert_eq!(kept_paper, 0, "the cross's highest leans should all fall");
+            assert!(
+                kept_margin > 0,
+                "no lean of the cross chosen by margin holds"
+            );
+        }
+        paper += kept_paper;
+        margin += kept_margin;
+    }
+    assert!(
+        margin >= 2 * paper,
+        "{margin} leans by margin hold, {paper} by height"
+    );
 }
