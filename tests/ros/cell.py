@@ -142,7 +142,7 @@ def while_planned(node):
     return {"case": "while_planned", "follow_status": follow.status, "follow_code": follow.result.error_code,
             "follow_text": follow.result.error_string, "move_status": move.status,
             "move_outcome": move.result.outcome, "move_text": move.result.text,
-            "position_error": move.result.position_error}
+            "position_error": None if math.isnan(move.result.position_error) else move.result.position_error}
 
 
 def commands(node):

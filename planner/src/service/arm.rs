@@ -344,6 +344,7 @@ impl Arm {
             }
             Step::Going(None) => {}
             Step::Completed => self.complete(plans, &state, log),
+            Step::Stale(text) => self.plan_again(&text, log),
             Step::Ends { reason, text, then } => match then {
                 Then::Nothing => self.abort(plans, log, reason, &text),
                 Then::Stop => {

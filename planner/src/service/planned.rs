@@ -194,6 +194,28 @@ impl Arm {
         None
     }
 
+    /// The running plan's first segment was refused while another's motion runs on the
+    /// arm (`text` says how): the plan is dropped and its request planned again once the
+    /// arm is idle.
+    pub(super) fn plan_again(&mut self, text: &str, log: &mut PlanLog) {
+        let Some(request) = self.execution.take().and_then(|e| e.request) else {
+            return;
+        };
+        let id = request.payload().request_id;
+        let note = format!(
+            "request {id} waits: its first segment was refused ({text}): another's motion began on the arm (not this planner's) while it was planned; it is planned again once the arm is idle"
+        );
+        recovery_note(&self.name, log, &note, Level::Info);
+        if self
+            .planning
+            .as_ref()
+            .is_some_and(|p| p.payload.request_id == id)
+        {
+            self.planning = None;
+        }
+        self.queue.push_front(request);
+    }
+
     /// Executes `request`'s plan, found whole: every segment is known before the first
     /// goes out.
     fn execute_whole(

@@ -30,6 +30,10 @@ pub enum Step {
     Going(Option<f64>),
     /// The executor completed it: the goal check decides how it ends.
     Completed,
+    /// Its first segment was refused for not starting where the arm will be, while
+    /// another's motion (a ROS 2 trajectory) runs on the arm: the plan was made before that
+    /// motion began and is stale; its request is planned again once the arm is idle.
+    Stale(String),
     /// It ends with `reason` and `text`, after `then` is done to the arm.
     Ends {
         reason: FailureReason,
@@ -63,7 +67,7 @@ pub fn advance(
     state: &JointState,
     streaming: &Streaming,
 ) -> anyhow::Result<Step> {
-    if let Some(ends) = read_acks(exe) {
+    if let Some(ends) = read_acks(exe, state) {
         return Ok(ends);
     }
     if state.last_completed_plan_id == exe.plan_id {
@@ -122,10 +126,13 @@ pub fn advance(
 
 /// Takes the acks that came: a rejection ends the plan (a link lost stops the arm too:
 /// segments before it may have reached it); a refusal by a stopped or faulted executor
-/// waits for the executor's own abort.
-fn read_acks(exe: &mut Execution) -> Option<Step> {
+/// waits for the executor's own abort; a first segment that does not start where the arm
+/// will be, with another's motion on the arm (`state`), is a stale plan.
+fn read_acks(exe: &mut Execution, state: &JointState) -> Option<Step> {
     let mut rejected = None;
     let mut refused = None;
+    let mut stale = None;
+    let foreign = state.active_plan_id != 0 && state.active_plan_id != exe.plan_id;
     exe.pending.retain(|pending| match pending.receive() {
         Ok(Some(ack)) => {
             let ack = *ack.payload();
@@ -144,6 +151,9 @@ fn read_acks(exe: &mut Execution) -> Option<Step> {
                 }
                 // Stopped or faulted: the executor ends the plan with its reason.
                 Ok((_, RejectReason::NotReady)) => refused = Some(text()),
+                Ok((_, RejectReason::Discontinuous)) if ack.segment_index == 0 && foreign => {
+                    stale = Some(text());
+                }
                 _ => rejected = Some((FailureReason::ExecutorRejected, text())),
             }
             false
@@ -152,6 +162,12 @@ fn read_acks(exe: &mut Execution) -> Option<Step> {
     });
     if let Some(text) = refused {
         exe.refused.get_or_insert((Instant::now(), text));
+    }
+    if let Some(text) = stale {
+        if exe.request.is_some() {
+            return Some(Step::Stale(text));
+        }
+        rejected.get_or_insert((FailureReason::ExecutorRejected, text));
     }
     let (reason, text) = rejected?;
     let then = match reason {
