@@ -19,8 +19,7 @@ use cell_ipc::{
     FixedText, Ipc, PlanEventKind, ServiceNames, SupportMode, TaskStage, TaskSubmission, TaskUpdate,
 };
 use iceoryx2::node::Node as IpcNode;
-use ros2_client::action::{ActionServer, GoalId, GoalStatusEnum, SendGoalResponse};
-use ros2_client::builtin_interfaces::Time;
+use ros2_client::action::{ActionServer, GoalId, GoalStatusEnum};
 use ros2_client::{ActionTypeName, Name, Node, ServiceMapping};
 
 use crate::follow::goals::Goals;
@@ -47,7 +46,6 @@ pub struct MoveParts {
     goals: Goals<MoveResult>,
     open: Vec<Open>,
     named: u64,
-    last_status: std::time::Instant,
     /// Goals, cancels and result requests that did not decode.
     pub malformed: u64,
     /// Goals that ended: succeeded, and not.
@@ -79,7 +77,6 @@ impl MoveParts {
             goals: Goals::default(),
             open: Vec::new(),
             named: 0,
-            last_status: std::time::Instant::now(),
             malformed: 0,
             succeeded: 0,
             failed: 0,
@@ -106,14 +103,7 @@ impl MoveParts {
             self.end(&open.goal_id, &open.name, result);
         }
         let unknown = || MoveResult::ended("unknown", "", "no such goal");
-        for (request, answer) in self.goals.answers(unknown) {
-            let _ = self.server.send_result(request, answer);
-        }
-        if self.goals.changed || self.last_status.elapsed() > std::time::Duration::from_secs(1) {
-            self.goals.changed = false;
-            self.last_status = std::time::Instant::now();
-            let _ = self.server.send_goal_statuses(self.goals.statuses());
-        }
+        self.goals.serve(&self.server, unknown);
     }
 
     fn end(&mut self, goal_id: &GoalId, name: &str, result: MoveResult) {
@@ -142,13 +132,7 @@ impl MoveParts {
     fn take_goals(&mut self) {
         let goals = take(|| self.server.receive_goal(), &mut self.malformed);
         for (request, new) in goals {
-            let stamp = Time::now();
-            let accepted = SendGoalResponse {
-                accepted: true,
-                stamp,
-            };
-            let _ = self.server.send_goal_response(request, accepted);
-            self.goals.add(new.goal_id, stamp);
+            self.goals.accept(&self.server, request, new.goal_id);
             self.named += 1;
             let name = match new.goal.name.trim() {
                 "" => format!("ros move {}", self.named),

@@ -4,9 +4,12 @@
 
 use std::time::{Duration, Instant};
 
-use ros2_client::action::{GetResultResponse, GoalId, GoalInfo, GoalStatusEnum};
+use ros2_client::action::{
+    ActionServer, GetResultResponse, GoalId, GoalInfo, GoalStatusEnum, SendGoalResponse,
+};
 use ros2_client::action_msgs::{GoalStatus, GoalStatusArray};
 use ros2_client::builtin_interfaces::Time;
+use ros2_client::message::Message;
 use ros2_client::service::RmwRequestId;
 
 /// How long an ended goal stays listed (and its result kept) for late readers.
@@ -24,8 +27,13 @@ pub struct Goals<R> {
     entries: Vec<Entry<R>>,
     waiting: Vec<(RmwRequestId, GoalId)>,
     /// Set when a status changed and the array should go out again.
-    pub changed: bool,
+    changed: bool,
+    /// When the array last went out.
+    statuses_sent: Option<Instant>,
 }
+
+/// The status array goes out at least this often, changed or not.
+const STATUSES_EVERY: Duration = Duration::from_secs(1);
 
 impl<R> Default for Goals<R> {
     fn default() -> Self {
@@ -33,11 +41,50 @@ impl<R> Default for Goals<R> {
             entries: Vec::new(),
             waiting: Vec::new(),
             changed: false,
+            statuses_sent: None,
         }
     }
 }
 
-impl<R: Clone> Goals<R> {
+impl<R: Message + Clone + 'static> Goals<R> {
+    /// Accepts goal `goal_id` of `request` on `server` and lists it: the face accepts every
+    /// goal, then ends one it cannot run with its code and why (a rejection carries no text).
+    pub fn accept<G: Message + Clone + 'static, F: Message>(
+        &mut self,
+        server: &ActionServer<G, R, F>,
+        request: RmwRequestId,
+        goal_id: GoalId,
+    ) {
+        let stamp = Time::now();
+        let accepted = SendGoalResponse {
+            accepted: true,
+            stamp,
+        };
+        let _ = server.send_goal_response(request, accepted);
+        self.add(goal_id, stamp);
+    }
+
+    /// Answers the result requests that can be answered (`unknown` for a goal nobody knows),
+    /// and sends the status array when it changed or a second has passed.
+    pub fn serve<G: Message + Clone + 'static, F: Message>(
+        &mut self,
+        server: &ActionServer<G, R, F>,
+        unknown: impl Fn() -> R,
+    ) {
+        for (request, answer) in self.answers(unknown) {
+            let _ = server.send_result(request, answer);
+        }
+        if self.changed
+            || self
+                .statuses_sent
+                .is_none_or(|t| t.elapsed() > STATUSES_EVERY)
+        {
+            self.changed = false;
+            self.statuses_sent = Some(Instant::now());
+            let _ = server.send_goal_statuses(self.statuses());
+        }
+    }
+
     pub fn add(&mut self, goal_id: GoalId, stamp: Time) {
         self.entries.push(Entry {
             info: GoalInfo { goal_id, stamp },

@@ -16,17 +16,12 @@ pub(crate) mod goals;
 pub mod msg;
 mod running;
 
-use std::time::{Duration, Instant};
-
 use anyhow::Context as _;
 use cell_ipc::services::RequestClient;
 use cell_ipc::services::{StateSubscriber, state_subscriber, trajectory_client};
 use cell_ipc::{ExecutorMode, Ipc, JointState, SegmentAck, ServiceNames, TrajectorySegment};
 use iceoryx2::node::Node as IpcNode;
-use ros2_client::action::{
-    ActionServer, ActionServerQosPolicies, GoalId, GoalStatusEnum, SendGoalResponse,
-};
-use ros2_client::builtin_interfaces::Time;
+use ros2_client::action::{ActionServer, ActionServerQosPolicies, GoalId, GoalStatusEnum};
 use ros2_client::{ActionTypeName, Gid, MessageTypeName, Name, Node, ServiceMapping, Subscription};
 
 use goals::Goals;
@@ -91,7 +86,6 @@ pub struct Follow {
     running: Option<Running>,
     waiting: Option<Waiting>,
     next_plan: u64,
-    last_status: Instant,
     pub counts: FollowCounts,
 }
 
@@ -193,7 +187,6 @@ impl Follow {
             running: None,
             waiting: None,
             next_plan: ROS_PLAN_IDS | plan_ids_of_this_start(),
-            last_status: Instant::now(),
             counts: FollowCounts::default(),
         })
     }
@@ -254,14 +247,7 @@ impl Follow {
             error_code: INVALID_GOAL,
             error_string: "no such goal".into(),
         };
-        for (request, answer) in self.goals.answers(unknown) {
-            let _ = self.server.send_result(request, answer);
-        }
-        if self.goals.changed || self.last_status.elapsed() > Duration::from_secs(1) {
-            self.goals.changed = false;
-            self.last_status = Instant::now();
-            let _ = self.server.send_goal_statuses(self.goals.statuses());
-        }
+        self.goals.serve(&self.server, unknown);
         Ok(())
     }
 
@@ -269,13 +255,7 @@ impl Follow {
     fn take_goals(&mut self) {
         let goals = take(|| self.server.receive_goal(), &mut self.counts.malformed);
         for (request, new) in goals {
-            let stamp = Time::now();
-            let accepted = SendGoalResponse {
-                accepted: true,
-                stamp,
-            };
-            let _ = self.server.send_goal_response(request, accepted);
-            self.goals.add(new.goal_id, stamp);
+            self.goals.accept(&self.server, request, new.goal_id);
             let client = Some(request.writer_gid);
             self.queue(Some(new.goal_id), client, new.goal);
         }
